@@ -1,0 +1,301 @@
+"""The paper's kinematic and dynamic model of a wheeled mobile manipulator.
+
+`Robot` is the public API (eq. 1-8): task posture r = f(q) (eq. 4), its
+Jacobian J (eq. 5), the wheel constraint A(q) (eq. 3, 12), the configuration
+kinematic model S(q) (eq. 2, 13), the posture kinematic model B = J S (eq. 6),
+and the dynamics D q̈ + C q̇ + g = A λ + S τ (eq. 7) with its reduced form
+M η̇ + m = SᵀS τ (eq. 8), M = SᵀDS, m = Sᵀ(D Ṡη + C(q, Sη) Sη + g).
+
+(The paper prints eq. 8 as η̇ = -M⁻¹(m + SᵀSτ); premultiplying eq. 7 by Sᵀ
+with q̇ = Sη gives η̇ = M⁻¹(SᵀSτ - m), which is what is implemented.)
+
+Every quantity is computed in one place, `ModelTerms`, from a plant context
+whose positions (and velocities) are already set, so the LeafSystems reuse the
+exact code that the tests check. Units are SI; q is in the description's order.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from drake_mm.constraints import make_base_constraint
+from drake_mm.description import DescriptionError, RobotDescription, load_description
+from drake_mm.plant_builder import RobotHandles, add_robot, position_indices
+
+_kV = JacobianWrtVariable.kV
+
+
+def wrap_angle(x):
+    """Maps angles to [-π, π): the heading error of a turn, not its winding."""
+    return (np.asarray(x) + math.pi) % (2 * math.pi) - math.pi
+
+
+class ModelTerms:
+    """f, J, J̇q̇, D, Cq̇, g of one robot on one plant, from a prepared context.
+
+    The plant may be any scalar type (float, AutoDiffXd, Expression); its
+    positions and velocities are in the description's order (checked at build).
+    """
+
+    def __init__(self, plant, handles: RobotHandles, description: RobotDescription):
+        self.plant = plant
+        self.description = description
+        self.task_kind = description.task.kind
+        self.world = plant.world_frame()
+        self.ee = plant.GetFrameByName("end_effector", handles.model_instance)
+        self.constraint = make_base_constraint(description)
+        self.n = description.num_positions
+        if self.task_kind == "planar_posture":
+            self.yaw_offset, self.yaw_signs = self._planar_yaw_model(handles)
+
+    def _planar_yaw_model(self, handles):
+        """ψ = ψ0 + Σ s_i q_i: exact and unwrapped when every revolute axis is vertical."""
+        plant = handles.plant   # always the float plant: this is construction-time geometry
+        ctx = plant.CreateDefaultContext()
+        signs = np.zeros(self.n)
+        signs[2] = 1.0   # the heading turns about the floor normal (plant_builder checks it)
+        for i, joint in enumerate(handles.joints[-(self.n - 3):] if self.n > 3 else [], start=3):
+            if joint.type_name() == "revolute":
+                axis = joint.frame_on_parent().CalcPoseInWorld(ctx).rotation().col(2)
+                if abs(abs(axis[2]) - 1.0) > 1e-9:
+                    raise DescriptionError(self.description.source, f"joints[{i}]",
+                                           "task 'planar_posture' needs every revolute joint to turn "
+                                           "about world up; use task kind 'position' for a 3D arm")
+                signs[i] = np.sign(axis[2])
+        R = handles.end_effector_frame.CalcPoseInWorld(ctx).rotation().matrix()
+        if math.hypot(R[0, 0], R[1, 0]) < 1e-9:
+            raise DescriptionError(self.description.source, "task",
+                                   "the end-effector x axis is vertical, so its yaw ψ_e is undefined")
+        return math.atan2(R[1, 0], R[0, 0]), signs
+
+    @property
+    def task_size(self) -> int:
+        return 3
+
+    def task_names(self) -> list[str]:
+        return ["x_e", "y_e", "psi_e"] if self.task_kind == "planar_posture" else ["x_e", "y_e", "z_e"]
+
+    def task_units(self) -> list[str]:
+        return ["m", "m", "rad"] if self.task_kind == "planar_posture" else ["m", "m", "m"]
+
+    def task_error(self, r_desired, r):
+        """r̃ = r_d − r (eq. 10), with the yaw difference wrapped to [-π, π)."""
+        e = np.asarray(r_desired, dtype=float) - np.asarray(r, dtype=float)
+        if self.task_kind == "planar_posture":
+            e[2] = wrap_angle(e[2])
+        return e
+
+    # --- kinematics (eq. 4-6) -------------------------------------------------
+    def end_effector_pose(self, context) -> RigidTransform:
+        return self.ee.CalcPoseInWorld(context)
+
+    def task_pose(self, context, q):
+        p_WE = self.ee.CalcPoseInWorld(context).translation()
+        if self.task_kind == "planar_posture":
+            return np.array([p_WE[0], p_WE[1], self.yaw_offset + self.yaw_signs @ q])
+        return np.array(p_WE)
+
+    def task_jacobian(self, context):
+        Jv = self.plant.CalcJacobianTranslationalVelocity(context, _kV, self.ee, [0, 0, 0],
+                                                          self.world, self.world)
+        if self.task_kind == "planar_posture":
+            return np.vstack([Jv[:2], self.yaw_signs.astype(Jv.dtype)[np.newaxis, :]])
+        return Jv
+
+    def task_jacobian_rate_term(self, context):
+        """J̇ q̇ for the velocities set in `context` (the yaw row of J is constant)."""
+        a = self.plant.CalcBiasTranslationalAcceleration(context, _kV, self.ee, [0, 0, 0],
+                                                         self.world, self.world)[:, 0]
+        if self.task_kind == "planar_posture":
+            return np.array([a[0], a[1], 0.0 * a[0]])
+        return np.array(a)
+
+    # --- dynamics (eq. 7) -----------------------------------------------------
+    def mass_matrix(self, context):
+        return self.plant.CalcMassMatrix(context)
+
+    def coriolis(self, context):
+        """C(q, q̇) q̇ for the velocities set in `context`."""
+        return self.plant.CalcBiasTerm(context)
+
+    def gravity(self, context):
+        """g(q) with the paper's sign (on the left of eq. 7): g = −τ_g."""
+        return -self.plant.CalcGravityGeneralizedForces(context)
+
+
+def _as_vector(x, size: int, name: str, what: str) -> np.ndarray:
+    try:
+        v = np.asarray(x, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected {size} numbers ({what}), got {x!r}") from None
+    if v.size != size or np.ndim(x) > 1 and np.shape(x)[-1] != size:
+        raise ValueError(f"{name}: expected {size} values ({what}), got shape {np.shape(x)}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{name}: expected finite values, got {v}")
+    return v
+
+
+class Robot:
+    """A wheeled mobile manipulator: the model API of the paper (eq. 1-8).
+
+    Build with `load_robot`. Methods take q in the description's order and
+    return numpy arrays in SI units; the plant is a MultibodyPlant without
+    SceneGraph used only for these computations.
+    """
+
+    def __init__(self, description: RobotDescription, plant_kind: str = "planar"):
+        self.description = description
+        self.plant_kind = plant_kind
+        plant = MultibodyPlant(time_step=0.0)
+        self.handles = add_robot(plant, description, plant_kind)
+        plant.Finalize()
+        if not np.array_equal(position_indices(self.handles), np.arange(plant.num_positions())):
+            raise AssertionError("plant position order differs from the description's")
+        self.plant = plant
+        self.terms = ModelTerms(plant, self.handles, description)
+        self.constraint = self.terms.constraint
+        self._context = plant.CreateDefaultContext()
+
+    # --- sizes and names ------------------------------------------------------
+    @property
+    def name(self) -> str:
+        return self.description.name
+
+    @property
+    def position_names(self) -> list[str]:
+        return [j.name for j in self.description.joints]
+
+    @property
+    def velocity_names(self) -> list[str]:
+        """Names of η, the actuator velocities."""
+        return list(self.constraint.velocity_names)
+
+    @property
+    def num_positions(self) -> int:
+        return self.description.num_positions
+
+    @property
+    def num_constraints(self) -> int:
+        return self.constraint.num_constraints
+
+    @property
+    def num_actuators(self) -> int:
+        return self.constraint.num_actuators
+
+    @property
+    def task_names(self) -> list[str]:
+        return self.terms.task_names()
+
+    @property
+    def task_units(self) -> list[str]:
+        return self.terms.task_units()
+
+    # --- state helpers --------------------------------------------------------
+    def _q(self, q):
+        return _as_vector(q, self.num_positions, "q", ", ".join(self.position_names))
+
+    def _eta(self, eta):
+        return _as_vector(eta, self.num_actuators, "eta", ", ".join(self.velocity_names))
+
+    def _set(self, q, qdot=None):
+        q = self._q(q)
+        self.plant.SetPositions(self._context, q)
+        self.plant.SetVelocities(self._context, np.zeros(self.num_positions) if qdot is None else qdot)
+        return q
+
+    # --- kinematics -----------------------------------------------------------
+    def end_effector_pose(self, q) -> RigidTransform:
+        """X_WE, the end-effector frame in the world."""
+        self._set(q)
+        return self.terms.end_effector_pose(self._context)
+
+    def task_pose(self, q) -> np.ndarray:
+        """r = f(q) (eq. 4); for a planar posture (x_e, y_e, ψ_e), ψ_e unwrapped."""
+        q = self._set(q)
+        return self.terms.task_pose(self._context, q)
+
+    def task_jacobian(self, q) -> np.ndarray:
+        """J = ∂f/∂q (eq. 5), p×n."""
+        self._set(q)
+        return self.terms.task_jacobian(self._context)
+
+    def task_error(self, r_desired, r) -> np.ndarray:
+        return self.terms.task_error(r_desired, r)
+
+    def constraint_matrix(self, q) -> np.ndarray:
+        """A(q), n×k (eq. 3, 12): the constraints are Aᵀq̇ = 0."""
+        return self.constraint.constraint_matrix(self._q(q))
+
+    def configuration_kinematics(self, q) -> np.ndarray:
+        """S(q), n×(n−k) (eq. 2, 13): q̇ = S(q) η, with AᵀS = 0."""
+        return self.constraint.configuration_kinematics(self._q(q))
+
+    def posture_kinematics(self, q) -> np.ndarray:
+        """B(q) = J(q) S(q) (eq. 6): ṙ = B η."""
+        q = self._q(q)
+        return self.task_jacobian(q) @ self.configuration_kinematics(q)
+
+    def posture_kinematics_bias(self, q, eta) -> np.ndarray:
+        """Ḃ(q, η) η = J̇ S η + J Ṡ η, exact (the paper estimates it)."""
+        q, eta = self._q(q), self._eta(eta)
+        S = self.constraint.configuration_kinematics(q)
+        self._set(q, S @ eta)
+        J = self.terms.task_jacobian(self._context)
+        return (self.terms.task_jacobian_rate_term(self._context)
+                + J @ self.constraint.configuration_kinematics_rate(q, eta))
+
+    def actuator_velocities(self, q, qdot) -> np.ndarray:
+        """η from q̇ (exact when the constraint holds)."""
+        return self.constraint.actuator_velocities(self._q(q), _as_vector(qdot, self.num_positions, "qdot", ""))
+
+    def constraint_residual(self, q, qdot) -> np.ndarray:
+        """Aᵀq̇: zero for motions the wheels allow."""
+        return self.constraint_matrix(q).T @ _as_vector(qdot, self.num_positions, "qdot", "")
+
+    # --- dynamics -------------------------------------------------------------
+    def mass_matrix(self, q) -> np.ndarray:
+        """D(q), n×n (eq. 7)."""
+        self._set(q)
+        return self.terms.mass_matrix(self._context)
+
+    def coriolis(self, q, qdot) -> np.ndarray:
+        """C(q, q̇) q̇ (eq. 7)."""
+        self._set(q, _as_vector(qdot, self.num_positions, "qdot", ""))
+        return self.terms.coriolis(self._context)
+
+    def gravity(self, q) -> np.ndarray:
+        """g(q) (eq. 7)."""
+        self._set(q)
+        return self.terms.gravity(self._context)
+
+    def kinetic_energy(self, q, qdot) -> float:
+        qdot = _as_vector(qdot, self.num_positions, "qdot", "")
+        return 0.5 * qdot @ self.mass_matrix(q) @ qdot
+
+    def reduced_mass_matrix(self, q) -> np.ndarray:
+        """M(q) = SᵀDS, (n−k)×(n−k) (eq. 8)."""
+        S = self.configuration_kinematics(q)
+        return S.T @ self.mass_matrix(q) @ S
+
+    def reduced_bias(self, q, eta) -> np.ndarray:
+        """m(q, η) = Sᵀ(D Ṡη + C(q, Sη) Sη + g(q)) (eq. 8)."""
+        q, eta = self._q(q), self._eta(eta)
+        S = self.constraint.configuration_kinematics(q)
+        self._set(q, S @ eta)
+        D = self.terms.mass_matrix(self._context)
+        h = self.terms.coriolis(self._context) + self.terms.gravity(self._context)
+        return S.T @ (D @ self.constraint.configuration_kinematics_rate(q, eta) + h)
+
+
+def load_robot(name_or_path: str | Path, plant: str = "planar") -> Robot:
+    """Loads a bundled robot ("paper_5dof") or a description file.
+
+    Args:
+        plant: "planar" (PlanarJoint base, the default) or "dh" (the paper's
+            literal prismatic-prismatic-revolute chain).
+    """
+    return Robot(load_description(name_or_path), plant)

@@ -1,0 +1,190 @@
+"""MultibodyPlants from one robot description, in two formulations.
+
+- "planar" (the design card's plant): the base body on a PlanarJoint (x, y,
+  heading) plus the arm's 1-dof joints.
+- "dh" (the paper's literal chain, Section 3): prismatic, prismatic, revolute,
+  then the arm, every row a Drake joint, the first two bodies massless.
+
+Both put DH frame {i} at the body frame of body i and use the description's
+joint order for q, so q and v mean the same in both. For these joints q̇ = v.
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.geometry import Box, Cylinder, Sphere
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import (
+    FixedOffsetFrame,
+    PlanarJoint,
+    PrismaticJoint,
+    RevoluteJoint,
+    RotationalInertia,
+    SpatialInertia,
+    UnitInertia,
+)
+
+from drake_mm.description import DescriptionError, RobotDescription
+from drake_mm.dh import joint_frames, joint_motion, snap_rotation
+
+PLANT_KINDS = ("planar", "dh")
+
+
+@dataclasses.dataclass
+class RobotHandles:
+    """What a plant builder added; frames looked up once, by name."""
+    plant: MultibodyPlant
+    kind: str
+    model_instance: object
+    bodies: list            # bodies[i] carries DH frame {i+1}; None for no body
+    joints: list            # Drake joints in plant order
+    end_effector_frame: object
+    base_body: object       # the body carrying the heading frame (frame {3})
+
+
+def world_from_frame0(description: RobotDescription) -> RigidTransform:
+    X = description.world_from_frame0.GetDeterministicValue()
+    return RigidTransform(snap_rotation(X.rotation()), X.translation())
+
+
+def _spatial_inertia(link) -> SpatialInertia:
+    p_BoBcm = np.asarray(link.center_of_mass, dtype=float)
+    if link.box is not None:
+        I_Bcm = UnitInertia.SolidBox(*link.box) * link.mass
+    else:
+        Ixx, Iyy, Izz, Ixy, Ixz, Iyz = link.inertia
+        I_Bcm = RotationalInertia(Ixx, Iyy, Izz, Ixy, Ixz, Iyz)
+    return SpatialInertia.MakeFromCentralInertia(link.mass, p_BoBcm, I_Bcm)
+
+
+def _shape(visual):
+    if visual.shape == "box":
+        return Box(*visual.size)
+    if visual.shape == "cylinder":
+        return Cylinder(visual.size[0], visual.size[1])
+    return Sphere(visual.size[0])
+
+
+def _add_body(plant, description, joint_name, model_instance):
+    link = description.link_for(joint_name)
+    inertia = _spatial_inertia(link) if link is not None else SpatialInertia.Zero()
+    body = plant.AddRigidBody(f"link_{joint_name}", model_instance, inertia)
+    if link is not None and plant.geometry_source_is_registered():
+        for k, vis in enumerate(link.visuals):
+            X_BG = RigidTransform(RollPitchYaw(np.radians(vis.rpy_deg)), vis.position)
+            plant.RegisterVisualGeometry(body, X_BG, _shape(vis), f"{joint_name}_visual_{k}",
+                                         np.asarray(vis.color))
+    return body
+
+
+def _add_dh_joint(plant, convention, row, parent_frame, child_body):
+    """Adds the Drake joint for one DH row between parent frame {i-1} and body i."""
+    X_PJ, X_JC = joint_frames(convention, row.alpha, row.a, row.theta, row.d)
+    frame_p = plant.AddFrame(FixedOffsetFrame(f"{row.name}_parent", parent_frame, X_PJ))
+    frame_c = plant.AddFrame(FixedOffsetFrame(f"{row.name}_child", child_body.body_frame(), X_JC.inverse()))
+    cls = RevoluteJoint if row.type == "revolute" else PrismaticJoint
+    return plant.AddJoint(cls(row.name, frame_p, frame_c, [0.0, 0.0, 1.0]))
+
+
+def planar_base_frames(description: RobotDescription):
+    """Poses that turn DH rows 1-3 into one PlanarJoint with (x, y, θ) = (q1, q2, q3).
+
+    With q1, q2 translating along fixed unit axes u1, u2 and q3 rotating about u3
+    through the point p3, the heading frame is X_W3 = X_WF · [Rz(q3), (q1, q2, 0)] · X_F3(0)
+    when F has origin p3 (at q = 0) and axes (u1, u2, u1 × u2), provided u1 ⊥ u2,
+    u3 = u1 × u2 (the heading turns about the plane's normal) and that normal is
+    world up (a flat floor, Section 5).
+
+    Returns:
+        (X_WF, X_M3): the joint frame on the world and the heading frame {3}
+        in the joint's child frame M.
+    """
+    rows = description.joints[:3]
+    X_W = [world_from_frame0(description)]   # X_W,J_i at q = 0 for each joint frame
+    X_prev = X_W[0]
+    axes, X_J = [], []
+    for row in rows:
+        X_PJ, X_JC = joint_frames(description.dh_convention, row.alpha, row.a, row.theta, row.d)
+        X_WJ = X_prev @ X_PJ
+        X_J.append(X_WJ)
+        axes.append(X_WJ.rotation().col(2))
+        X_prev = X_WJ @ X_JC
+    u1, u2, u3 = axes
+    normal = np.cross(u1, u2)
+    problem = None
+    if abs(u1 @ u2) > 1e-9:
+        problem = "the two prismatic base axes are not perpendicular"
+    elif np.linalg.norm(normal - u3) > 1e-9:
+        problem = ("the heading axis z is not u_x × u_y of the prismatic axes (reverse a "
+                   "prismatic axis or the heading axis)")
+    elif abs(normal[2] - 1.0) > 1e-9:
+        problem = "the base does not move on the horizontal floor (world x-y plane)"
+    if problem:
+        raise DescriptionError(description.source, "joints[0:3] / world_from_frame0",
+                               f"{problem}; the x and y rows must translate along perpendicular "
+                               "horizontal axes and the heading row rotate about world up")
+    R_WF = snap_rotation(RotationMatrix(np.column_stack([u1, u2, normal])))
+    X_WF = RigidTransform(R_WF, X_J[2].translation())
+    # At q = 0 the joint child frame M coincides with F, so X_M3 = X_F3(0).
+    X_M3 = X_WF.inverse() @ X_prev
+    return X_WF, X_M3
+
+
+def add_robot(plant: MultibodyPlant, description: RobotDescription, kind: str = "planar",
+              model_instance_name: str | None = None) -> RobotHandles:
+    """Adds the robot to an unfinalized plant; registers visuals if the plant has a SceneGraph.
+
+    Args:
+        plant: continuous-time plant; gravity is Drake's default (-9.81 m/s² along world z).
+        kind: "planar" (PlanarJoint base) or "dh" (literal DH chain).
+    """
+    if kind not in PLANT_KINDS:
+        raise ValueError(f"plant kind {kind!r}: expected one of {PLANT_KINDS}")
+    d = description
+    instance = plant.AddModelInstance(model_instance_name or d.name)
+    rows = d.joints
+    bodies, joints = [], []
+    if kind == "dh":
+        parent = plant.AddFrame(FixedOffsetFrame("frame0", plant.world_frame(), world_from_frame0(d)))
+        for row in rows:
+            body = _add_body(plant, d, row.name, instance)
+            joints.append(_add_dh_joint(plant, d.dh_convention, row, parent, body))
+            bodies.append(body)
+            parent = body.body_frame()
+    else:
+        X_WF, X_M3 = planar_base_frames(d)
+        base = _add_body(plant, d, rows[2].name, instance)
+        frame_F = plant.AddFrame(FixedOffsetFrame("base_plane", plant.world_frame(), X_WF))
+        frame_M = plant.AddFrame(FixedOffsetFrame("base_joint_child", base.body_frame(), X_M3.inverse()))
+        joints.append(plant.AddJoint(PlanarJoint("base", frame_F, frame_M)))
+        bodies = [None, None, base]
+        parent = base.body_frame()
+        for row in rows[3:]:
+            body = _add_body(plant, d, row.name, instance)
+            joints.append(_add_dh_joint(plant, d.dh_convention, row, parent, body))
+            bodies.append(body)
+            parent = body.body_frame()
+    ee = plant.AddFrame(FixedOffsetFrame("end_effector", bodies[-1].body_frame(),
+                                         RigidTransform(d.task.end_effector_offset)))
+    return RobotHandles(plant=plant, kind=kind, model_instance=instance, bodies=bodies,
+                        joints=joints, end_effector_frame=ee, base_body=bodies[2])
+
+
+def position_indices(handles: RobotHandles) -> np.ndarray:
+    """Plant position index of each description joint (the plant must be finalized)."""
+    idx = []
+    for joint in handles.joints:
+        idx.extend(range(joint.position_start(), joint.position_start() + joint.num_positions()))
+    return np.asarray(idx, dtype=int)
+
+
+def literal_chain_pose(description: RobotDescription, q) -> list[RigidTransform]:
+    """X_W{i} for i = 0..n by multiplying DH matrices (an independent reference)."""
+    X = world_from_frame0(description)
+    poses = [X]
+    for row, qi in zip(description.joints, q):
+        X_PJ, X_JC = joint_frames(description.dh_convention, row.alpha, row.a, row.theta, row.d)
+        X = X @ X_PJ @ joint_motion(row.type, qi) @ X_JC
+        poses.append(X)
+    return poses
