@@ -187,13 +187,18 @@ def load_description(name_or_path: str | Path | None = None, *, text: str | None
         source = str(path)
         text = path.read_text()
     source = source or "<robot description>"
-    check_structure(read_untyped(text, source) or None, RobotDescription, source)
     try:
-        raw = yaml_load_typed(schema=RobotDescription, data=text, allow_yaml_with_no_schema=False)
-    except Exception as e:  # Drake's loader: tags it does not know, bad rotations...
-        raise DescriptionError(source, "", f"could not be loaded by Drake's YAML loader: {e}") from None
-    raw.source = source
-    validate(raw)
+        check_structure(read_untyped(text, source) or None, RobotDescription, source)
+        try:
+            raw = yaml_load_typed(schema=RobotDescription, data=text, allow_yaml_with_no_schema=False)
+        except Exception as e:  # Drake's loader: tags it does not know, bad rotations...
+            raise DescriptionError(source, "", f"could not be loaded by Drake's YAML loader: {e}") from None
+        raw.source = source
+        validate(raw)
+    except InputError as e:
+        if isinstance(e, DescriptionError):
+            raise
+        raise DescriptionError(e.source, e.field, e.problem) from None
     return to_si(raw)
 
 

@@ -1,0 +1,54 @@
+"""drake-mm: model, simulate and benchmark wheeled mobile manipulators on Drake.
+
+Examples:
+  drake-mm model paper_5dof            # DH table, A(q), S(q), B(q), M(q) in closed form
+  drake-mm model paper_5dof --json     # the same, for machines
+"""
+
+import argparse
+import json
+import sys
+
+from drake_mm.schema_check import InputError
+
+
+def _cmd_model(args) -> int:
+    from drake_mm.closed_form import ClosedFormModel, dh_table_rows, format_report
+    from drake_mm.model import load_robot
+
+    robot = load_robot(args.robot)
+    model = ClosedFormModel(robot)
+    if args.json:
+        print(json.dumps({"robot": robot.name, "dh_convention": robot.description.dh_convention,
+                          "base_kind": robot.description.base.kind, "dh_table": dh_table_rows(robot),
+                          **model.as_dict()}, indent=2))
+    else:
+        print(format_report(robot, model))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="drake-mm", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("model", help="print the kinematic and dynamic model in closed form")
+    p.add_argument("robot", help="bundled robot name (paper_5dof) or path to a description .yaml")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(func=_cmd_model)
+    from drake_mm import cli_simulate   # noqa: E402 (keeps this module small)
+    cli_simulate.add_commands(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as e:
+        # One line, naming the file and field; no traceback for a user's mistake.
+        print(f"drake-mm: error: {e}".replace("\n", " "), file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

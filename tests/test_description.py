@@ -1,0 +1,110 @@
+"""Robot description files: the bundled paper robot and every kind of malformed input."""
+
+import math
+import re
+from pathlib import Path
+
+import pytest
+
+from drake_mm.description import DescriptionError, bundled_robot_path, load_description
+
+PAPER = bundled_robot_path("paper_5dof").read_text()
+
+
+def test_paper_tables_load_in_si_units():
+    d = load_description("paper_5dof")
+    assert [j.type for j in d.joints] == ["prismatic", "prismatic", "revolute", "revolute", "revolute"]
+    assert [j.alpha for j in d.joints] == [-math.pi / 2, math.pi / 2, 0, 0, 0]
+    assert [j.theta for j in d.joints] == [0, -math.pi / 2, 0, 0, 0]
+    assert [j.a for j in d.joints] == [0, 0, 0, 0.150, 0.168]
+    assert [j.d for j in d.joints] == [0, 0, 0.237, 0, 0]
+    assert [(l.joint, l.mass, l.box) for l in d.links] == [
+        ("theta3", 9.0, [0.445, 0.393, 0.237]), ("theta4", 0.1, [0.150, 0.050, 0.050]),
+        ("theta5", 0.1, [0.168, 0.050, 0.050])]
+    assert d.base.kind == "differential_drive" and d.base.joints == ["d1", "d2", "theta3"]
+
+
+def test_load_by_path_equals_bundled_name():
+    assert load_description(bundled_robot_path("paper_5dof")).joints == load_description("paper_5dof").joints
+
+
+def _mutated(old, new, count=1):
+    assert PAPER.count(old) >= 1, old
+    return PAPER.replace(old, new, count)
+
+
+BAD = [
+    # (what, old text, new text, field named, words expected in the message)
+    ("unknown joint type", "type: revolute,  alpha: 0,     a: 150", "type: helical,  alpha: 0,     a: 150",
+     "joints[3].type", "expected one of"),
+    ("missing field", "    mass: 9.0\n", "", "links[0].mass", "missing"),
+    ("wrong row length", "box: [445, 393, 237]", "box: [445, 393]", "links[0].box", "expected 3 values"),
+    ("NaN", "a: 168", "a: .nan", "joints[4].a", "finite"),
+    ("negative mass", "mass: 9.0", "mass: -9.0", "links[0].mass", "positive"),
+    ("invalid inertia", "box: [150, 50, 50]", "inertia: [1.0, 0.1, 0.1, 0, 0, 0]", "links[1].inertia",
+     "triangle inequality"),
+    ("unknown constraint kind", "kind: differential_drive", "kind: hovercraft", "base.kind", "expected one of"),
+    ("unknown field", "    mass: 9.0\n", "    mass: 9.0\n    colour: red\n", "links[0].colour", "unknown field"),
+    ("wrong type", "mass: 9.0", "mass: heavy", "links[0].mass", "expected a number"),
+    ("bad angle expression", "alpha: -pi/2", "alpha: -tau/2", "joints[0].alpha", "cannot read angle"),
+    ("unknown unit", "length_unit: mm", "length_unit: inch", "length_unit", "expected one of"),
+    ("unknown link joint", "joint: theta4", "joint: theta9", "links[1].joint", "unknown joint"),
+    ("base not first rows", "joints: [d1, d2, theta3]", "joints: [d2, d1, theta3]", "base.joints", "first three"),
+    ("list instead of mapping", "task:\n  kind", "task: [1]\nunused:\n  kind", "task", "expected a mapping"),
+    ("bad visual shape", "shape: sphere", "shape: cone", "links[2].visuals[1].shape", "expected one of"),
+    ("crooked floor", "deg: [0, 90, 0]", "deg: [0, 80, 0]", "world_from_frame0", "floor"),
+]
+
+
+@pytest.mark.parametrize("what,old,new,field,words", BAD, ids=[b[0] for b in BAD])
+def test_malformed_description_names_file_and_field(what, old, new, field, words, tmp_path):
+    path = tmp_path / "robot.yaml"
+    path.write_text(_mutated(old, new))
+    with pytest.raises(DescriptionError) as info:
+        _load_and_build(path)
+    message = str(info.value)
+    assert message.startswith(str(path)), message
+    assert field in message, message
+    assert words in message, message
+    assert "\n" not in message
+
+
+def _load_and_build(path):
+    # Geometry checks (a crooked floor) happen when the plant is built.
+    from drake_mm.model import Robot
+    return Robot(load_description(path))
+
+
+def test_missing_file():
+    with pytest.raises(DescriptionError, match=r"nowhere\.yaml: file does not exist"):
+        load_description("nowhere.yaml")
+
+
+def test_not_yaml(tmp_path):
+    path = tmp_path / "robot.yaml"
+    path.write_text("joints: [unclosed\n")
+    with pytest.raises(DescriptionError, match=re.escape(str(path)) + ": is not valid YAML"):
+        load_description(path)
+
+
+def test_empty_file(tmp_path):
+    path = tmp_path / "robot.yaml"
+    path.write_text("")
+    with pytest.raises(DescriptionError, match="is empty"):
+        load_description(path)
+
+
+def test_degrees_and_metres_give_the_same_robot(tmp_path):
+    text = (PAPER.replace("length_unit: mm", "length_unit: m").replace("angle_unit: rad", "angle_unit: deg")
+            .replace("alpha: -pi/2", "alpha: -90").replace("alpha: pi/2", "alpha: 90")
+            .replace("theta: -pi/2", "theta: -90"))
+    for mm in ("237", "150", "168", "445", "393", "118.5", "75", "84", "50", "97.5", "40", "221.5",
+               "139.5", "381", "20"):
+        text = re.sub(rf"(?<![\w.]){re.escape(mm)}(?![\w.])", str(float(mm) / 1000), text)
+    path = tmp_path / "robot_si.yaml"
+    path.write_text(text)
+    a, b = load_description(path), load_description("paper_5dof")
+    for ja, jb in zip(a.joints, b.joints):
+        for f in ("alpha", "a", "theta", "d"):
+            assert getattr(ja, f) == pytest.approx(getattr(jb, f), abs=1e-15)
+    assert a.links[0].center_of_mass == pytest.approx(b.links[0].center_of_mass, abs=1e-15)
