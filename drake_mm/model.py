@@ -43,6 +43,7 @@ class ModelTerms:
 
     def __init__(self, plant, handles: RobotHandles, description: RobotDescription):
         self.plant = plant
+        self.handles = handles
         self.description = description
         self.task_kind = description.task.kind
         self.world = plant.world_frame()

@@ -1,0 +1,75 @@
+"""The reduced-order plant of eq. 8 as a LeafSystem: state (q, η).
+
+    q̇ = S(q) η,    M(q) η̇ = SᵀS τ − m(q, η)
+
+q̇ = S η holds by construction, so Aᵀq̇ = 0 exactly. D, C, g come from the
+same MultibodyPlant as the projection formulation (through `ModelTerms`).
+The `positions` output drives Drake's MultibodyPositionToGeometryPose so the
+robot shows in Meshcat like the MultibodyPlant does.
+"""
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from drake_mm.model import ModelTerms
+from drake_mm.plant_cache import declare_plant_context_cache
+
+
+class ReducedOrderPlant(LeafSystem):
+    """Input `actuation` τ; outputs `state` (q, η), `plant_state` (q, Sη), `positions` q."""
+
+    def __init__(self, plant, terms: ModelTerms):
+        super().__init__()
+        n, m = terms.n, terms.constraint.num_actuators
+        self._n, self._m = n, m
+        self._terms = terms
+        self._constraint = terms.constraint
+        self.DeclareContinuousState(n + m)   # x = (q, η); q̇ ≠ η, so no second-order structure
+        self._actuation = self.DeclareVectorInputPort(name="actuation", size=m)
+        self._plant_context = declare_plant_context_cache(
+            self, plant, [self.xc_ticket()], self._set_plant_state)
+        self.DeclareVectorOutputPort("state", n + m, self._calc_state, {self.xc_ticket()})
+        self.DeclareVectorOutputPort("plant_state", 2 * n, self._calc_plant_state, {self.xc_ticket()})
+        self.DeclareVectorOutputPort("positions", n, self._calc_positions, {self.xc_ticket()})
+
+    def _split(self, context):
+        x = context.get_continuous_state_vector().CopyToVector()
+        return x[:self._n], x[self._n:]
+
+    def _set_plant_state(self, context, plant_context):
+        q, eta = self._split(context)
+        plant = self._terms.plant
+        plant.SetPositions(plant_context, q)
+        plant.SetVelocities(plant_context, self._constraint.configuration_kinematics(q) @ eta)
+
+    def set_initial_state(self, context, q0, eta0):
+        context.SetContinuousState(np.concatenate([q0, eta0]))
+
+    def reduced_dynamics(self, context):
+        """(M, m, SᵀS) at the current state."""
+        q, eta = self._split(context)
+        pc = self._plant_context.Eval(context)
+        S = self._constraint.configuration_kinematics(q)
+        D = self._terms.mass_matrix(pc)
+        h = self._terms.coriolis(pc) + self._terms.gravity(pc)
+        M = S.T @ D @ S
+        m = S.T @ (D @ self._constraint.configuration_kinematics_rate(q, eta) + h)
+        return M, m, S.T @ S
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        q, eta = self._split(context)
+        tau = self._actuation.Eval(context)
+        M, m, StS = self.reduced_dynamics(context)
+        eta_dot = np.linalg.solve(M, StS @ tau - m)
+        qdot = self._constraint.configuration_kinematics(q) @ eta
+        derivatives.get_mutable_vector().SetFromVector(np.concatenate([qdot, eta_dot]))
+
+    def _calc_state(self, context, output):
+        output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
+
+    def _calc_plant_state(self, context, output):
+        q, eta = self._split(context)
+        output.SetFromVector(np.concatenate([q, self._constraint.configuration_kinematics(q) @ eta]))
+
+    def _calc_positions(self, context, output):
+        output.SetFromVector(self._split(context)[0])

@@ -1,0 +1,135 @@
+"""Wires one scenario into one Drake diagram (the design card's shape).
+
+projection:  TrajectorySource ─► RAC ─► InverseDynamics ─► ConstraintProjection ─► MultibodyPlant
+                                  ▲           ▲                      ▲                   │
+                                  └───────────┴── (q, η) estimator ◄─┴──── plant state ◄─┘
+reduced:     the same controllers around a ReducedOrderPlant (eq. 8), whose q drives
+             MultibodyPositionToGeometryPose so SceneGraph/Meshcat show it the same way.
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+from drake_mm import references
+from drake_mm.controllers import InverseDynamicsController, ResolvedAccelerationController
+from drake_mm.description import load_description
+from drake_mm.model import ModelTerms, Robot
+from drake_mm.plant_builder import add_robot
+from drake_mm.projection import ActuatorVelocityEstimator, ConstraintProjection
+from drake_mm.reduced_plant import ReducedOrderPlant
+from drake_mm.scenario import Scenario, robot_reference, validate_scenario
+
+
+@dataclasses.dataclass
+class Station:
+    """The built diagram and the handles a runner needs."""
+    scenario: Scenario
+    robot: Robot                 # the model API (own plant), for post-processing
+    diagram: object
+    plant: MultibodyPlant        # the plant the systems use (in the diagram for "projection")
+    terms: ModelTerms
+    reference: object            # PiecewisePolynomial r_d(t)
+    q0: np.ndarray
+    eta0: np.ndarray
+    loggers: dict
+    systems: dict
+    visualizer: object = None
+
+
+def make_reference(scenario: Scenario, r0: np.ndarray):
+    ref = scenario.reference
+    start = r0 if ref.start is None else np.asarray(ref.start, float)
+    if ref.kind == "line":
+        return references.line(start, ref.goal, ref.duration, ref.start_time)
+    if ref.kind == "quintic":
+        return references.quintic(start, ref.goal, ref.duration, ref.start_time)
+    return references.waypoints([start] + list(ref.points), ref.durations, ref.interpolation, ref.start_time)
+
+
+def build_station(scenario: Scenario, meshcat=None) -> Station:
+    """Builds the closed-loop diagram for `scenario`; `meshcat` adds a visualizer."""
+    description = load_description(robot_reference(scenario))
+    robot = Robot(description)
+    n, m, p = robot.num_positions, robot.num_actuators, robot.terms.task_size
+    validate_scenario(scenario, n, m, p)
+    q0 = np.zeros(n) if scenario.initial_positions is None else np.asarray(scenario.initial_positions, float)
+    eta0 = np.zeros(m) if scenario.initial_velocities is None else np.asarray(scenario.initial_velocities, float)
+    trajectory = make_reference(scenario, robot.task_pose(q0))
+
+    builder = DiagramBuilder()
+    systems = {}
+    if scenario.formulation == "projection":
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+        handles = add_robot(plant, description)
+        plant.Finalize()
+        terms = ModelTerms(plant, handles, description)
+        projection = builder.AddSystem(ConstraintProjection(plant, terms, scenario.constraint_stabilization))
+        estimator = builder.AddSystem(ActuatorVelocityEstimator(terms))
+        builder.Connect(plant.get_state_output_port(), projection.GetInputPort("state"))
+        builder.Connect(plant.get_state_output_port(), estimator.GetInputPort("state"))
+        builder.Connect(projection.GetOutputPort("generalized_force"),
+                        plant.get_applied_generalized_force_input_port())
+        state_port = estimator.GetOutputPort("estimated_state")
+        plant_state_port = plant.get_state_output_port()
+        actuation_input = projection.GetInputPort("actuation")
+        systems.update(projection=projection, estimator=estimator)
+    else:
+        scene_graph = builder.AddSystem(SceneGraph())
+        plant = MultibodyPlant(time_step=0.0)   # not in the diagram: a model and a geometry source
+        plant.RegisterAsSourceForSceneGraph(scene_graph)
+        handles = add_robot(plant, description)
+        plant.Finalize()
+        terms = ModelTerms(plant, handles, description)
+        reduced = builder.AddSystem(ReducedOrderPlant(plant, terms))
+        to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant))
+        builder.Connect(reduced.GetOutputPort("positions"), to_pose.get_input_port())
+        builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
+        state_port = reduced.GetOutputPort("state")
+        plant_state_port = reduced.GetOutputPort("plant_state")
+        actuation_input = reduced.GetInputPort("actuation")
+        systems.update(reduced=reduced)
+
+    source = builder.AddSystem(TrajectorySource(trajectory, output_derivative_order=2))
+    rac = builder.AddSystem(ResolvedAccelerationController(plant, terms, scenario.controller, q0))
+    idc = builder.AddSystem(InverseDynamicsController(plant, terms))
+    builder.Connect(source.get_output_port(), rac.GetInputPort("task_reference"))
+    builder.Connect(state_port, rac.GetInputPort("estimated_state"))
+    builder.Connect(state_port, idc.GetInputPort("estimated_state"))
+    builder.Connect(rac.GetOutputPort("desired_acceleration"), idc.GetInputPort("desired_acceleration"))
+    builder.Connect(idc.GetOutputPort("actuation"), actuation_input)
+    systems.update(reference=source, rac=rac, idc=idc)
+
+    period = scenario.log_period
+    loggers = {
+        "plant_state": LogVectorOutput(plant_state_port, builder, period),
+        "estimated_state": LogVectorOutput(state_port, builder, period),
+        "tau": LogVectorOutput(idc.GetOutputPort("actuation"), builder, period),
+        "reference": LogVectorOutput(source.get_output_port(), builder, period),
+    }
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
+    diagram = builder.Build()
+    diagram.set_name(f"drake_mm_{description.name}_{scenario.formulation}")
+    return Station(scenario=scenario, robot=robot, diagram=diagram, plant=plant, terms=terms,
+                   reference=trajectory, q0=q0, eta0=eta0, loggers=loggers, systems=systems,
+                   visualizer=visualizer)
+
+
+def set_initial_state(station: Station, context) -> None:
+    """Writes q0 and η0 (as q̇0 = S(q0) η0 for the MultibodyPlant) into a diagram context."""
+    q0, eta0 = station.q0, station.eta0
+    if station.scenario.formulation == "projection":
+        plant_context = station.plant.GetMyMutableContextFromRoot(context)
+        station.plant.SetPositions(plant_context, q0)
+        station.plant.SetVelocities(plant_context, station.terms.constraint.configuration_kinematics(q0) @ eta0)
+    else:
+        reduced = station.systems["reduced"]
+        reduced.set_initial_state(reduced.GetMyMutableContextFromRoot(context), q0, eta0)
