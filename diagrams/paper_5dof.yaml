@@ -13,6 +13,6 @@ reference:                                       # the line; start = the initial
 controller:
   K0: [16.0, 16.0, 16.0]
   K1: [8.0, 8.0, 8.0]
-  null_space: {objective: posture, gain: 4.0, damping: 4.0}
+  null_space: {objective: posture, gain: 25.0, damping: 10.0}   # keep the arm near its start posture
 formulation: projection
 log_period: 0.01

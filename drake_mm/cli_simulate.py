@@ -1,5 +1,55 @@
-"""The simulate command (filled in with the closed loop)."""
+"""`drake-mm simulate`: run a scenario and write its results."""
+
+import json
+import sys
+from pathlib import Path
+
+
+def _make_meshcat(live: bool):
+    from pydrake.geometry import Meshcat, MeshcatParams
+
+    # localhost only; with no port given Drake takes the first free one from 7000.
+    meshcat = Meshcat(MeshcatParams(host="localhost"))
+    if live:
+        print(f"drake-mm: Meshcat is live at {meshcat.web_url()}", file=sys.stderr, flush=True)
+    return meshcat
+
+
+def cmd_simulate(args) -> int:
+    from drake_mm.scenario import load_scenario
+    from drake_mm.simulate import run_scenario
+
+    scenario = load_scenario(args.scenario, args.scenario_text or "")
+    out_dir = Path(args.out) if args.out else Path("out") / Path(str(args.scenario)).stem
+    meshcat = None if args.no_replay and args.no_meshcat else _make_meshcat(live=not args.no_meshcat)
+    result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=True)
+    s = result.summary
+    print(json.dumps({k: s[k] for k in ("status", "reason", "final_task_error_norm", "max_constraint_residual",
+                                        "sim_time_s", "wall_time_s", "realtime_factor", "steps",
+                                        "derivative_evaluations")}, indent=2))
+    print(f"drake-mm: results in {out_dir}/ (summary.json, log.npz, posture_error.png"
+          f"{', replay.html' if meshcat is not None else ''})", file=sys.stderr)
+    if meshcat is not None and args.wait and not args.no_meshcat:
+        print(f"drake-mm: serving {meshcat.web_url()} until Ctrl-C", file=sys.stderr)
+        try:
+            import time
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+    return 0 if s["status"] == "ok" else 1
 
 
 def add_commands(sub) -> None:
-    pass
+    p = sub.add_parser("simulate", help="run a scenario (closed loop) and write its results",
+                       description="Run a scenario and write summary.json, log.npz, posture_error.png and "
+                                   "replay.html (Meshcat's self-contained playback) to --out.")
+    p.add_argument("scenario", help="bundled scenario name (paper_5dof) or path to a scenario .yaml")
+    p.add_argument("--scenario_text", default="",
+                   help="YAML merged over the scenario, e.g. '{duration: 2.0, formulation: reduced}'")
+    p.add_argument("--out", help="output directory (default: out/<scenario>)")
+    p.add_argument("--no-meshcat", action="store_true",
+                   help="no live viewer (replay.html is still recorded through a localhost Meshcat)")
+    p.add_argument("--no-replay", action="store_true", help="with --no-meshcat: skip Meshcat and replay.html")
+    p.add_argument("--wait", action="store_true", help="keep the live Meshcat serving after the run")
+    p.set_defaults(func=cmd_simulate)

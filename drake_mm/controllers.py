@@ -37,8 +37,8 @@ class DampedLeastSquaresConfig:
 class NullSpaceConfig:
     """The secondary objective, acting only in the null space of B."""
     objective: str = "posture"  # none | posture | manipulability
-    gain: float = 4.0           # on the objective's gradient (1/s² for posture)
-    damping: float = 4.0        # on η in the null space (1/s); 0 lets null motion drift
+    gain: float = 25.0          # on the objective's gradient (1/s² for posture)
+    damping: float = 10.0       # on η in the null space (1/s); 0 lets null motion drift
     # Arm joints q[3:] the posture objective pulls towards; default: the initial ones.
     preferred_arm_positions: typing.Optional[typing.List[float]] = None
 
@@ -154,7 +154,9 @@ class ResolvedAccelerationController(LeafSystem):
             ad = self._ad_context.Eval(context)
             q_ad = self._ad_terms.plant.GetPositions(ad)
             B_ad = self._ad_terms.task_jacobian(ad) @ self._constraint.configuration_kinematics(q_ad)
-            dB = np.array([[b.derivatives() for b in row] for row in B_ad])   # p × m × n
+            # Constant entries (the yaw row, S's ones) are plain floats: zero gradient.
+            dB = np.array([[b.derivatives() if hasattr(b, "derivatives") else np.zeros(self._n)
+                            for b in row] for row in B_ad])   # p × m × n
             G = B @ B.T
             G_inv = np.linalg.inv(G)
             w = np.sqrt(max(np.linalg.det(G), 0.0))

@@ -3,13 +3,13 @@
 The paper's reference is a linear interpolation between two points in task
 space, which need not respect the wheel constraint. Also provided: a smooth
 rest-to-rest quintic segment and a list of waypoints. Each is a
-PiecewisePolynomial; `TrajectorySource(traj, output_derivative_order=2)`
-turns it into the (r_d, ṙ_d, r̈_d) input of the RAC law, with zero
-derivatives outside the trajectory's time span (holding the end points).
+PiecewisePolynomial; `TaskReferenceSource` turns it into the (r_d, ṙ_d, r̈_d)
+input of the RAC law, holding the end points outside the trajectory's span.
 """
 
 import numpy as np
 from pydrake.polynomial import Polynomial
+from pydrake.systems.framework import LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
 # s(τ) = 10τ³ − 15τ⁴ + 6τ⁵: zero velocity and acceleration at both ends.
@@ -53,3 +53,57 @@ def waypoints(points, durations, interpolation: str = "line", start_time: float 
         segments = [_quintic_segment(points[i], points[i + 1], durations[i]) for i in range(len(durations))]
         return PiecewisePolynomial(segments, list(breaks))
     raise ValueError(f"interpolation: expected 'line' or 'quintic', got {interpolation!r}")
+
+
+
+
+
+class TaskReferenceSource(LeafSystem):
+    """Outputs `task_reference` = (r_d, ṙ_d, r̈_d) of a trajectory, holding its end points.
+
+    ṙ_d jumps at the corners of a line (r̈_d at quintic joins). An
+    error-controlled integrator stepping across such a jump, or ending a step
+    on it, shrinks its step until it gives up. So the active segment is
+    discrete state, switched by an update event at each break: a step never
+    straddles a break, and every stage of a step sees the same polynomial
+    (the one of the segment the step lies in), as in a hybrid system.
+    """
+
+    def __init__(self, trajectory):
+        super().__init__()
+        self._rows = trajectory.rows()
+        self._breaks = list(trajectory.get_segment_times())
+        count = trajectory.get_number_of_segments()
+        self._segments = []
+        for k in range(count):
+            piece = trajectory.slice(k, 1)
+            self._segments.append((piece, piece.derivative(1), piece.derivative(2)))
+        self._hold = (trajectory.value(trajectory.start_time())[:, 0], trajectory.value(trajectory.end_time())[:, 0])
+        # Segment index -1 holds the start (before start_time), `count` holds the goal.
+        self._segment = self.DeclareDiscreteState([self.segment_at(0.0)])
+        self.DeclareVectorOutputPort("task_reference", 3 * self._rows, self._calc,
+                                     {self.time_ticket(), self.xd_ticket()})
+        for t in self._breaks:
+            if t > 0.0:
+                self.DeclarePeriodicDiscreteUpdateEvent(period_sec=1e12, offset_sec=float(t), update=self._switch)
+
+    def segment_at(self, t: float) -> int:
+        """The segment a step starting at t lies in (right-continuous)."""
+        if t < self._breaks[0]:
+            return -1
+        return min(sum(1 for b in self._breaks[1:] if b <= t), len(self._segments))
+
+    def _switch(self, context, discrete_state):
+        discrete_state.set_value(self._segment, [self.segment_at(context.get_time())])
+
+    def evaluate(self, t: float, segment: int | None = None):
+        """(r_d, ṙ_d, r̈_d) at time t, on `segment` (default: the one t lies in)."""
+        k = self.segment_at(t) if segment is None else segment
+        if k < 0 or k >= len(self._segments):
+            zero = np.zeros(self._rows)
+            return self._hold[0 if k < 0 else 1], zero, zero
+        return tuple(p.value(t)[:, 0] for p in self._segments[k])
+
+    def _calc(self, context, output):
+        k = int(context.get_discrete_state(self._segment).get_value()[0])
+        output.SetFromVector(np.concatenate(self.evaluate(context.get_time(), k)))

@@ -57,6 +57,9 @@ class Scenario:
     constraint_stabilization: float = 20.0   # γ (1/s) of the projection's drift correction
     simulator_config: SimulatorConfig = dataclasses.field(default_factory=_default_simulator_config)
     log_period: float = 0.01    # s between log samples; 0 logs every integrator step
+    # An error-controlled step below this (s) stops the run as failed instead of
+    # grinding on: near a singularity the integrator would otherwise shrink forever.
+    min_step_size: float = 1e-8
     # Where the scenario came from, for error messages and relative robot paths.
     source: typing.Optional[str] = None
 
@@ -140,6 +143,7 @@ def validate_scenario(scenario: Scenario, n: int, m: int, p: int) -> None:
             require_finite(value, src, field, size=size)
     require_finite(scenario.duration, src, "duration", positive=True)
     require_finite(scenario.log_period, src, "log_period", nonnegative=True)
+    require_finite(scenario.min_step_size, src, "min_step_size", nonnegative=True)
     require_finite(scenario.constraint_stabilization, src, "constraint_stabilization", nonnegative=True)
     ref = scenario.reference
     if ref.kind not in REFERENCE_KINDS:

@@ -73,6 +73,10 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, meshcat=
     station = build_station(scenario, meshcat)
     simulator = Simulator(station.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
+    integrator = simulator.get_mutable_integrator()
+    if scenario.min_step_size > 0 and integrator.get_fixed_step_mode() is False:
+        integrator.set_requested_minimum_step_size(scenario.min_step_size)
+        integrator.set_throw_on_minimum_step_size_violation(True)
     context = simulator.get_mutable_context()
     set_initial_state(station, context)
     simulator.set_monitor(_make_monitor(station, progress))
@@ -88,7 +92,6 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, meshcat=
     except RuntimeError as e:
         status, reason = "failed", str(e).strip().splitlines()[0] if str(e).strip() else repr(e)
     wall = time.perf_counter() - start
-    integrator = simulator.get_integrator()
     log = _collect_log(station, context)
     sim_time = context.get_time()
     error = log["task_error"]

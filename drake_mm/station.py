@@ -13,7 +13,7 @@ import numpy as np
 from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
+from pydrake.systems.primitives import LogVectorOutput
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from drake_mm import references
@@ -95,7 +95,7 @@ def build_station(scenario: Scenario, meshcat=None) -> Station:
         actuation_input = reduced.GetInputPort("actuation")
         systems.update(reduced=reduced)
 
-    source = builder.AddSystem(TrajectorySource(trajectory, output_derivative_order=2))
+    source = builder.AddSystem(references.TaskReferenceSource(trajectory))
     rac = builder.AddSystem(ResolvedAccelerationController(plant, terms, scenario.controller, q0))
     idc = builder.AddSystem(InverseDynamicsController(plant, terms))
     builder.Connect(source.get_output_port(), rac.GetInputPort("task_reference"))

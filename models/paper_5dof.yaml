@@ -16,6 +16,9 @@
 #  - Table 2 rows 4 and 5 are uniform boxes length x 50 x 50 mm spanning their
 #    link from joint to joint: in standard DH frame {i} sits at the far end of
 #    link i, so the centre is at -a_i/2 along x_i.
+#  - The arm boxes are drawn 25 mm higher than their centres of mass so they
+#    sit on the base's top face instead of inside it; the arm moves in a
+#    horizontal plane, so the height of its mass changes nothing in D(q).
 #  - Links 1 and 2 are massless virtual links (the prismatic "joints" of the
 #    floor); the paper gives them no data.
 #  - The arm moves in a horizontal plane, so gravity does no work (g(q) = 0).
@@ -49,14 +52,14 @@ links:
     box: [150, 50, 50]
     center_of_mass: [-75, 0, 0]
     visuals:
-      - {shape: box, size: [150, 50, 50], position: [-75, 0, 0], color: [0.7, 0.7, 0.75, 1.0]}
+      - {shape: box, size: [150, 50, 50], position: [-75, 0, 25], color: [0.7, 0.7, 0.75, 1.0]}
   - joint: theta5                     # Cyton link, elbow to end effector
     mass: 0.1
     box: [168, 50, 50]
     center_of_mass: [-84, 0, 0]
     visuals:
-      - {shape: box, size: [168, 50, 50], position: [-84, 0, 0], color: [0.5, 0.5, 0.55, 1.0]}
-      - {shape: sphere, size: [20], color: [0.9, 0.6, 0.1, 1.0]}
+      - {shape: box, size: [168, 50, 50], position: [-84, 0, 25], color: [0.5, 0.5, 0.55, 1.0]}
+      - {shape: sphere, size: [20], position: [0, 0, 25], color: [0.9, 0.6, 0.1, 1.0]}
 
 base:
   joints: [d1, d2, theta3]            # x, y, heading of the floor "manipulator"

@@ -1,0 +1,201 @@
+"""Each LeafSystem with fixed inputs against an independent oracle (the Robot model API)."""
+
+import numpy as np
+import pytest
+from conftest import random_state
+from pydrake.multibody.plant import MultibodyPlant
+
+from drake_mm.controllers import ControllerConfig, InverseDynamicsController, ResolvedAccelerationController
+from drake_mm.model import ModelTerms
+from drake_mm.plant_builder import add_robot
+from drake_mm.projection import ActuatorVelocityEstimator, ConstraintProjection
+from drake_mm.reduced_plant import ReducedOrderPlant
+
+
+@pytest.fixture(scope="module")
+def plant_and_terms(paper_robot):
+    plant = MultibodyPlant(time_step=0.0)
+    handles = add_robot(plant, paper_robot.description)
+    plant.Finalize()
+    return plant, ModelTerms(plant, handles, paper_robot.description)
+
+
+def _fd_rate(fun, q, qdot, h=1e-6):
+    return (fun(q + h * qdot) - fun(q - h * qdot)) / (2 * h)
+
+
+def _kkt_force(robot, q, qdot, tau, gamma):
+    """S τ + A λ from the saddle-point system [[D, −A], [Aᵀ, 0]] [q̈; λ] = [S τ − h; −Ȧᵀq̇ − γAᵀq̇]."""
+    D = robot.mass_matrix(q)
+    h = robot.coriolis(q, qdot) + robot.gravity(q)
+    A, S = robot.constraint_matrix(q), robot.configuration_kinematics(q)
+    Adot = _fd_rate(robot.constraint_matrix, q, qdot)
+    n, k = A.shape
+    K = np.block([[D, -A], [A.T, np.zeros((k, k))]])
+    rhs = np.concatenate([S @ tau - h, -Adot.T @ qdot - gamma * A.T @ qdot])
+    sol = np.linalg.solve(K, rhs)
+    return S @ tau + A @ sol[n:], sol[:n]
+
+
+@pytest.mark.parametrize("violate", [False, True])
+def test_constraint_projection_matches_saddle_point_solution(paper_robot, plant_and_terms, rng, violate):
+    plant, terms = plant_and_terms
+    gamma = 7.0
+    system = ConstraintProjection(plant, terms, stabilization=gamma)
+    ctx = system.CreateDefaultContext()
+    for _ in range(5):
+        q, eta = random_state(rng, paper_robot)
+        qdot = paper_robot.configuration_kinematics(q) @ eta
+        if violate:   # a state off the constraint: the drift correction must act
+            qdot = qdot + 0.1 * paper_robot.constraint_matrix(q)[:, 0]
+        tau = rng.uniform(-3, 3, 4)
+        system.GetInputPort("state").FixValue(ctx, np.concatenate([q, qdot]))
+        system.GetInputPort("actuation").FixValue(ctx, tau)
+        force = system.GetOutputPort("generalized_force").Eval(ctx)
+        expected, qddot = _kkt_force(paper_robot, q, qdot, tau, gamma)
+        np.testing.assert_allclose(force, expected, atol=1e-10)
+        # And the plant's own forward dynamics under that force keep d/dt(Aᵀq̇) = −γ Aᵀq̇.
+        pc = plant.CreateDefaultContext()
+        plant.SetPositionsAndVelocities(pc, np.concatenate([q, qdot]))
+        plant.get_applied_generalized_force_input_port().FixValue(pc, force)
+        vdot = plant.EvalTimeDerivatives(pc).CopyToVector()[5:]
+        A = paper_robot.constraint_matrix(q)
+        Adot = _fd_rate(paper_robot.constraint_matrix, q, qdot)
+        np.testing.assert_allclose(A.T @ vdot + Adot.T @ qdot, -gamma * A.T @ qdot, atol=1e-9)
+
+
+def test_estimator_recovers_actuator_velocities(paper_robot, plant_and_terms, rng):
+    _, terms = plant_and_terms
+    system = ActuatorVelocityEstimator(terms)
+    ctx = system.CreateDefaultContext()
+    q, eta = random_state(rng, paper_robot)
+    system.GetInputPort("state").FixValue(ctx, np.concatenate([q, paper_robot.configuration_kinematics(q) @ eta]))
+    np.testing.assert_allclose(system.GetOutputPort("estimated_state").Eval(ctx), np.concatenate([q, eta]),
+                               atol=1e-15)
+
+
+def test_reduced_plant_derivatives_match_eq8_and_the_constrained_plant(paper_robot, plant_and_terms, rng):
+    plant, terms = plant_and_terms
+    reduced = ReducedOrderPlant(plant, terms)
+    ctx = reduced.CreateDefaultContext()
+    projection = ConstraintProjection(plant, terms, stabilization=0.0)
+    pctx = projection.CreateDefaultContext()
+    for _ in range(5):
+        q, eta = random_state(rng, paper_robot)
+        tau = rng.uniform(-3, 3, 4)
+        reduced.set_initial_state(ctx, q, eta)
+        reduced.GetInputPort("actuation").FixValue(ctx, tau)
+        xdot = reduced.EvalTimeDerivatives(ctx).CopyToVector()
+        S = paper_robot.configuration_kinematics(q)
+        M, m = paper_robot.reduced_mass_matrix(q), paper_robot.reduced_bias(q, eta)
+        eta_dot = np.linalg.solve(M, S.T @ S @ tau - m)
+        np.testing.assert_allclose(xdot[:5], S @ eta, atol=1e-15)
+        np.testing.assert_allclose(xdot[5:], eta_dot, atol=1e-10)
+        # Two formulations, one motion: q̈ of the plant under S τ + A λ equals d/dt (S η).
+        qdot = S @ eta
+        projection.GetInputPort("state").FixValue(pctx, np.concatenate([q, qdot]))
+        projection.GetInputPort("actuation").FixValue(pctx, tau)
+        pc = plant.CreateDefaultContext()
+        plant.SetPositionsAndVelocities(pc, np.concatenate([q, qdot]))
+        plant.get_applied_generalized_force_input_port().FixValue(
+            pc, projection.GetOutputPort("generalized_force").Eval(pctx))
+        qddot = plant.EvalTimeDerivatives(pc).CopyToVector()[5:]
+        Sdot_eta = _fd_rate(paper_robot.configuration_kinematics, q, qdot) @ eta
+        np.testing.assert_allclose(qddot, Sdot_eta + S @ eta_dot, atol=1e-8)
+        np.testing.assert_allclose(reduced.GetOutputPort("plant_state").Eval(ctx), np.concatenate([q, qdot]))
+
+
+def test_inverse_dynamics_cancels_the_reduced_dynamics(paper_robot, plant_and_terms, rng):
+    plant, terms = plant_and_terms
+    idc = InverseDynamicsController(plant, terms)
+    ctx = idc.CreateDefaultContext()
+    reduced = ReducedOrderPlant(plant, terms)
+    rctx = reduced.CreateDefaultContext()
+    for _ in range(5):
+        q, eta = random_state(rng, paper_robot)
+        a = rng.uniform(-2, 2, 4)
+        idc.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, eta]))
+        idc.GetInputPort("desired_acceleration").FixValue(ctx, a)
+        tau = idc.GetOutputPort("actuation").Eval(ctx)
+        S = paper_robot.configuration_kinematics(q)
+        expected = np.linalg.solve(S.T @ S, paper_robot.reduced_bias(q, eta) + paper_robot.reduced_mass_matrix(q) @ a)
+        np.testing.assert_allclose(tau, expected, atol=1e-12)                       # eq. 9
+        reduced.set_initial_state(rctx, q, eta)
+        reduced.GetInputPort("actuation").FixValue(rctx, tau)
+        np.testing.assert_allclose(reduced.EvalTimeDerivatives(rctx).CopyToVector()[5:], a, atol=1e-9)  # η̇ = a
+
+
+def _rac(plant, terms, q0, **null):
+    config = ControllerConfig(K0=[16.0, 9.0, 4.0], K1=[8.0, 7.0, 5.0])
+    for key, value in null.items():
+        setattr(config.null_space, key, value)
+    return ResolvedAccelerationController(plant, terms, config, q0)
+
+
+def test_rac_imposes_the_error_dynamics(paper_robot, plant_and_terms, rng):
+    """B a + Ḃη = r̈_d + K1 ė + K0 e (eq. 10-11) whenever B has full row rank."""
+    plant, terms = plant_and_terms
+    for objective in ("none", "posture", "manipulability"):
+        rac = _rac(plant, terms, np.zeros(5), objective=objective)
+        ctx = rac.CreateDefaultContext()
+        for _ in range(4):
+            q, eta = random_state(rng, paper_robot)
+            q[3] = rng.uniform(-1.0, 1.0)   # away from cos θ4 = 0
+            ref = rng.uniform(-1, 1, 9)
+            rac.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, eta]))
+            rac.GetInputPort("task_reference").FixValue(ctx, ref)
+            a = rac.GetOutputPort("desired_acceleration").Eval(ctx)
+            B = paper_robot.posture_kinematics(q)
+            e = paper_robot.task_error(ref[:3], paper_robot.task_pose(q))
+            edot = ref[3:6] - B @ eta
+            w = ref[6:] + np.array([8.0, 7.0, 5.0]) * edot + np.array([16.0, 9.0, 4.0]) * e
+            np.testing.assert_allclose(B @ a + paper_robot.posture_kinematics_bias(q, eta), w, atol=1e-10,
+                                       err_msg=objective)
+            if objective == "none":   # only damping in the null space: a = B⁺ w' − N k_d η
+                N = np.eye(4) - np.linalg.pinv(B) @ B
+                a_expected = np.linalg.pinv(B) @ (w - paper_robot.posture_kinematics_bias(q, eta)) - N @ (10.0 * eta)
+                np.testing.assert_allclose(a, a_expected, atol=1e-10)
+
+
+def test_rac_null_space_objectives(paper_robot, plant_and_terms):
+    """The posture objective pulls the arm to its preferred posture; manipulability climbs √det(BBᵀ)."""
+    plant, terms = plant_and_terms
+    q = np.array([0.0, 0.0, 0.2, 0.9, 0.4])
+    eta = np.zeros(4)
+    ref_here = np.concatenate([paper_robot.task_pose(q), np.zeros(6)])
+    for objective, check in (("posture", lambda dq: dq[3] < 0),   # θ4 = 0.9 pulled towards 0.3
+                             ("manipulability", None)):
+        rac = _rac(plant, terms, np.array([0, 0, 0, 0.3, 0.4]), objective=objective, damping=0.0)
+        ctx = rac.CreateDefaultContext()
+        rac.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, eta]))
+        rac.GetInputPort("task_reference").FixValue(ctx, ref_here)
+        a = rac.GetOutputPort("desired_acceleration").Eval(ctx)
+        B = paper_robot.posture_kinematics(q)
+        np.testing.assert_allclose(B @ a, 0.0, atol=1e-12)   # at rest on the reference: null motion only
+        assert np.linalg.norm(a) > 1e-3
+        dq = paper_robot.configuration_kinematics(q) @ a
+        if check is not None:
+            assert check(dq)
+        else:
+            def w(x):
+                Bx = paper_robot.posture_kinematics(x)
+                return np.sqrt(np.linalg.det(Bx @ Bx.T))
+            assert w(q + 1e-4 * dq) > w(q)
+
+
+def test_rac_damped_least_squares_near_singularity(paper_robot, plant_and_terms):
+    """At cos θ4 = 0, B loses rank: the damped inverse stays bounded where B⁺ explodes."""
+    plant, terms = plant_and_terms
+    rac = _rac(plant, terms, np.zeros(5), objective="none")
+    q = np.array([0.0, 0.0, 0.0, np.pi / 2 - 1e-7, 0.3])
+    B = paper_robot.posture_kinematics(q)
+    assert np.linalg.svd(B, compute_uv=False)[-1] < 1e-6
+    B_sharp, N, lam2 = rac.damped_inverse(B)
+    assert lam2 == pytest.approx(0.05**2, rel=1e-3)
+    assert np.linalg.norm(B_sharp) < 1 / 0.05
+    np.testing.assert_allclose(B @ N, 0.0, atol=1e-12)
+    # Away from the singularity no damping acts and B# = B⁺.
+    B = paper_robot.posture_kinematics(np.array([0, 0, 0, 0.3, 0.3]))
+    B_sharp, _, lam2 = rac.damped_inverse(B)
+    assert lam2 == 0.0
+    np.testing.assert_allclose(B_sharp, np.linalg.pinv(B), atol=1e-12)
