@@ -19,7 +19,7 @@ def cmd_simulate(args) -> int:
     from drake_mm.scenario import load_scenario
     from drake_mm.simulate import run_scenario
 
-    scenario = load_scenario(args.scenario, args.scenario_text or "")
+    scenario = load_scenario(args.scenario, args.scenario_text or "")   # validated: fail before Meshcat starts
     out_dir = Path(args.out) if args.out else Path("out") / Path(str(args.scenario)).stem
     meshcat = None if args.no_replay and args.no_meshcat else _make_meshcat(live=not args.no_meshcat)
     result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=True)

@@ -20,7 +20,7 @@ from pydrake.common.schema import Transform
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.tree import RotationalInertia
 
-from drake_mm.schema_check import InputError, check_structure, read_untyped, require_finite
+from drake_mm.schema_check import InputError, check_structure, raising_as, read_untyped, require_finite
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 
@@ -187,7 +187,7 @@ def load_description(name_or_path: str | Path | None = None, *, text: str | None
         source = str(path)
         text = path.read_text()
     source = source or "<robot description>"
-    try:
+    with raising_as(DescriptionError):
         check_structure(read_untyped(text, source) or None, RobotDescription, source)
         try:
             raw = yaml_load_typed(schema=RobotDescription, data=text, allow_yaml_with_no_schema=False)
@@ -195,10 +195,6 @@ def load_description(name_or_path: str | Path | None = None, *, text: str | None
             raise DescriptionError(source, "", f"could not be loaded by Drake's YAML loader: {e}") from None
         raw.source = source
         validate(raw)
-    except InputError as e:
-        if isinstance(e, DescriptionError):
-            raise
-        raise DescriptionError(e.source, e.field, e.problem) from None
     return to_si(raw)
 
 

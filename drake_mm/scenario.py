@@ -14,7 +14,7 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
 from drake_mm.controllers import NULL_SPACE_OBJECTIVES, ControllerConfig
-from drake_mm.schema_check import InputError, check_structure, read_untyped, require_finite
+from drake_mm.schema_check import InputError, check_structure, raising_as, read_untyped, require_finite
 
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 FORMULATIONS = ("projection", "reduced")
@@ -97,39 +97,58 @@ def _merge(text: str, source: str, defaults: Scenario) -> Scenario:
 def load_scenario(name_or_path: str | Path | None = None, scenario_text: str = "") -> Scenario:
     """Loads a scenario file (or the defaults), then merges `scenario_text` on top.
 
+    Each pass is validated against its robot, so an error names the part that
+    introduced it: the file, or "--scenario_text".
+
     Raises:
-        ScenarioError naming the file (or "--scenario_text") and the field.
+        ScenarioError (or DescriptionError for its robot) naming the file and the field.
     """
     scenario = Scenario()
-    source = "<defaults>"
-    try:
+    with raising_as(ScenarioError):
         if name_or_path is not None:
             path = resolve_scenario_path(name_or_path)
-            source = str(path)
-            scenario = _merge(path.read_text(), source, scenario)
-            scenario.source = source
+            scenario = _merge(path.read_text(), str(path), scenario)
+            scenario.source = str(path)
+            _resolve_robot_relative_to(scenario, path)
+            validate_scenario(scenario)
         if scenario_text:
+            file_source = scenario.source
             scenario = _merge(scenario_text, "--scenario_text", scenario)
-            scenario.source = source
-    except InputError as e:
-        if isinstance(e, ScenarioError):
-            raise
-        raise ScenarioError(e.source, e.field, e.problem) from None
+            scenario.source = "--scenario_text"
+            validate_scenario(scenario)
+            scenario.source = file_source
     return scenario
 
 
-def robot_reference(scenario: Scenario) -> str:
-    """The robot as load_robot takes it: bundled names stay, paths resolve from the scenario file."""
+def _resolve_robot_relative_to(scenario: Scenario, path: Path) -> None:
+    """A robot path in a scenario file is relative to that file, as a user would expect."""
     robot = scenario.robot
-    if scenario.source and ("/" in robot or robot.endswith((".yaml", ".yml"))):
-        candidate = Path(scenario.source).parent / robot
-        if not Path(robot).is_absolute() and candidate.is_file():
-            return str(candidate)
-    return robot
+    if ("/" in robot or robot.endswith((".yaml", ".yml"))) and not Path(robot).is_absolute():
+        candidate = path.parent / robot
+        if candidate.is_file():
+            scenario.robot = str(candidate)
 
 
-def validate_scenario(scenario: Scenario, n: int, m: int, p: int) -> None:
-    """Checks sizes against the robot (n positions, m actuators, p task coordinates) and ranges."""
+def validate_scenario(scenario: Scenario) -> None:
+    """Checks ranges, and sizes against the robot (n positions, m actuators, p = 3 task coordinates)."""
+    from drake_mm.constraints import make_base_constraint
+    from drake_mm.description import load_description
+
+    from drake_mm.description import DescriptionError, resolve_robot_path
+
+    try:
+        resolve_robot_path(scenario.robot)
+    except DescriptionError as e:
+        raise ScenarioError(scenario.source or "<scenario>", "robot", f"{scenario.robot!r} {e.problem}") from None
+    description = load_description(scenario.robot)
+    n = description.num_positions
+    m = make_base_constraint(description).num_actuators
+    p = 3
+    with raising_as(ScenarioError):
+        _validate(scenario, n, m, p)
+
+
+def _validate(scenario: Scenario, n: int, m: int, p: int) -> None:
     src = scenario.source or "<scenario>"
 
     def err(field, problem):

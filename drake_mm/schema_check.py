@@ -8,6 +8,7 @@ untyped YAML first so that every structural mistake is reported as
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import typing
@@ -25,6 +26,17 @@ class InputError(ValueError):
         self.problem = problem
         where = f"{self.source}: {field}" if field else self.source
         super().__init__(f"{where}: {problem}")
+
+
+@contextlib.contextmanager
+def raising_as(error_type):
+    """Re-raises any InputError inside the block as `error_type` (same message)."""
+    try:
+        yield
+    except InputError as e:
+        if isinstance(e, error_type):
+            raise
+        raise error_type(e.source, e.field, e.problem) from None
 
 
 class _TagTolerantLoader(yaml.SafeLoader):

@@ -23,7 +23,7 @@ from drake_mm.model import ModelTerms, Robot
 from drake_mm.plant_builder import add_robot
 from drake_mm.projection import ActuatorVelocityEstimator, ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
-from drake_mm.scenario import Scenario, robot_reference, validate_scenario
+from drake_mm.scenario import Scenario, validate_scenario
 
 
 @dataclasses.dataclass
@@ -54,10 +54,10 @@ def make_reference(scenario: Scenario, r0: np.ndarray):
 
 def build_station(scenario: Scenario, meshcat=None) -> Station:
     """Builds the closed-loop diagram for `scenario`; `meshcat` adds a visualizer."""
-    description = load_description(robot_reference(scenario))
+    description = load_description(scenario.robot)
     robot = Robot(description)
     n, m, p = robot.num_positions, robot.num_actuators, robot.terms.task_size
-    validate_scenario(scenario, n, m, p)
+    validate_scenario(scenario)
     q0 = np.zeros(n) if scenario.initial_positions is None else np.asarray(scenario.initial_positions, float)
     eta0 = np.zeros(m) if scenario.initial_velocities is None else np.asarray(scenario.initial_velocities, float)
     trajectory = make_reference(scenario, robot.task_pose(q0))

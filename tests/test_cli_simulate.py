@@ -1,0 +1,50 @@
+"""`drake-mm simulate`: the files it writes, its exit codes, its one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from drake_mm.cli import main
+
+
+def test_simulate_writes_all_four_files(tmp_path):
+    out = tmp_path / "run"
+    code = main(["simulate", "paper_5dof", "--scenario_text", "{duration: 0.5}", "--out", str(out), "--no-meshcat"])
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("status", "final_task_error", "final_task_error_norm", "max_constraint_residual", "sim_time_s",
+                "wall_time_s", "realtime_factor", "steps", "derivative_evaluations"):
+        assert key in summary, key
+    assert summary["status"] == "ok" and summary["sim_time_s"] == 0.5 and len(summary["final_task_error"]) == 3
+    assert summary["steps"] > 0 and summary["derivative_evaluations"] >= summary["steps"]
+    log = np.load(out / "log.npz")
+    for key, width in (("q", 5), ("v", 5), ("eta", 4), ("r", 3), ("r_des", 3), ("tau", 4), ("constraint_residual", 1)):
+        assert log[key].shape == (len(log["t"]), width), key
+    assert log["t"][-1] == 0.5 and len(log["t"]) == 51
+    assert (out / "posture_error.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    html = (out / "replay.html").read_text()
+    assert "<html" in html.lower() and "meshcat" in html.lower() and len(html) > 10000
+
+
+def test_simulate_reports_a_failed_run_and_keeps_its_log(tmp_path):
+    out = tmp_path / "failed"
+    # A lateral goal with a plain pseudo-inverse drives B singular (see test_closed_loop).
+    text = ("{reference: {goal: [0.248, 0.676, 0.9]}, controller: {null_space: {objective: none}, "
+            "damped_least_squares: {threshold: 0.0}}}")
+    code = main(["simulate", "paper_5dof", "--scenario_text", text, "--out", str(out), "--no-meshcat", "--no-replay"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == 1 and summary["status"] == "failed" and summary["reason"]
+    log = np.load(out / "log.npz")
+    assert 0 < len(log["t"]) and log["t"][-1] <= summary["sim_time_s"] < 10.0
+    assert (out / "posture_error.png").exists()
+
+
+def test_bad_scenario_is_one_line_with_status_2(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "drake_mm.cli", "simulate", "paper_5dof", "--scenario_text",
+                             "{initial_positions: [0, 0]}", "--out", str(tmp_path), "--no-meshcat"],
+                            capture_output=True, text=True)
+    assert result.returncode == 2
+    assert result.stderr.strip().count("\n") == 0, result.stderr
+    assert "initial_positions" in result.stderr and "expected 5 values" in result.stderr
