@@ -15,4 +15,4 @@ controller:
   K1: [8.0, 8.0, 8.0]
   null_space: {objective: posture, gain: 25.0, damping: 10.0}   # keep the arm near its start posture
 formulation: projection
-log_period: 0.01
+log_period: 0.0      # log every integrator step (error control picks the steps)

@@ -37,6 +37,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_model)
     from drake_mm import cli_simulate   # noqa: E402 (keeps this module small)
     cli_simulate.add_commands(sub)
+    p = sub.add_parser("bench", help="benchmark the closed loop against the plant and a Pinocchio peer",
+                       add_help=False)
+    p.add_argument("rest", nargs=argparse.REMAINDER)
+    p.set_defaults(func=lambda args: __import__("drake_mm.benchmark", fromlist=["main"]).main(args.rest))
     return parser
 
 

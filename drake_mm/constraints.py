@@ -5,6 +5,8 @@ function works for float, AutoDiffXd and symbolic Expression arrays, so the
 closed-form models (`closed_form`) use the same code as the simulation.
 """
 
+import math
+
 import numpy as np
 
 from drake_mm.description import RobotDescription
@@ -22,10 +24,13 @@ class DifferentialDrive:
     """
     kind = "differential_drive"
     num_constraints = 1
+    orthonormal_columns = True   # SᵀS = I, so eq. 9 needs no solve
 
     def __init__(self, num_positions: int, position_names: list[str]):
         self.n = num_positions
         self.velocity_names = ["v", f"{position_names[2]}_dot"] + [f"{p}_dot" for p in position_names[3:]]
+        self._S_constant = np.zeros((num_positions, num_positions - 1))
+        self._S_constant[2:, 1:] = np.eye(num_positions - 2)
 
     @property
     def num_actuators(self) -> int:
@@ -40,6 +45,11 @@ class DifferentialDrive:
 
     def configuration_kinematics(self, q):
         """S(q), n×(n−k) (eq. 13): q̇ = S(q) η."""
+        if q.dtype == float:   # the hot path: a copy of the constant part, two entries set
+            S = self._S_constant.copy()
+            S[0, 0] = math.cos(q[2])
+            S[1, 0] = math.sin(q[2])
+            return S
         S = _zeros((self.n, self.n - 1), q)
         S[0, 0] = np.cos(q[2])
         S[1, 0] = np.sin(q[2])
@@ -50,20 +60,19 @@ class DifferentialDrive:
     def configuration_kinematics_rate(self, q, eta):
         """Ṡ(q, q̇) η with q̇ = S η: only the heading turns the forward direction."""
         out = _zeros(self.n, q)
-        v, phi_dot = eta[0], eta[1]
-        out[0] = -np.sin(q[2]) * phi_dot * v
-        out[1] = np.cos(q[2]) * phi_dot * v
+        w = eta[1] * eta[0]   # φ̇ v
+        out[0] = -np.sin(q[2]) * w
+        out[1] = np.cos(q[2]) * w
         return out
 
     def constraint_rate_term(self, q, qdot):
         """Ȧ(q, q̇)ᵀ q̇, the velocity-product term of d/dt (Aᵀq̇)."""
-        return np.array([np.cos(q[2]) * qdot[2] * qdot[0] + np.sin(q[2]) * qdot[2] * qdot[1]])
+        return np.array([qdot[2] * (np.cos(q[2]) * qdot[0] + np.sin(q[2]) * qdot[1])])
 
     def actuator_velocities(self, q, qdot):
         """η from q̇ (exact when Aᵀq̇ = 0; least squares otherwise; SᵀS = I here)."""
-        eta = _zeros(self.n - 1, q)
+        eta = np.array(qdot[1:], dtype=float if q.dtype != object else object)
         eta[0] = np.cos(q[2]) * qdot[0] + np.sin(q[2]) * qdot[1]
-        eta[1:] = qdot[2:]
         return eta
 
 
@@ -71,6 +80,7 @@ class Omnidirectional:
     """A base with no wheel constraint (k = 0): S = I, η = q̇."""
     kind = "omnidirectional"
     num_constraints = 0
+    orthonormal_columns = True
 
     def __init__(self, num_positions: int, position_names: list[str]):
         self.n = num_positions

@@ -14,6 +14,7 @@ posture, or Bayle's manipulability √det(BBᵀ)) minus a damping of η.
 """
 
 import dataclasses
+import math
 import typing
 
 import numpy as np
@@ -21,6 +22,7 @@ from pydrake.autodiffutils import InitializeAutoDiff
 from pydrake.systems.framework import LeafSystem
 
 from drake_mm.model import ModelTerms
+from drake_mm.model_evaluator import ModelValuesInput
 from drake_mm.plant_cache import declare_plant_context_cache
 
 NULL_SPACE_OBJECTIVES = ("none", "posture", "manipulability")
@@ -53,47 +55,34 @@ class ControllerConfig:
     null_space: NullSpaceConfig = dataclasses.field(default_factory=NullSpaceConfig)
 
 
-def _set_reduced_state(plant, constraint, n, port):
-    """Writes (q, Sη) of a reduced state input into a plant context."""
-    def set_state(context, plant_context):
-        x = port.Eval(context)
-        q = x[:n]
-        plant.SetPositions(plant_context, q)
-        plant.SetVelocities(plant_context, constraint.configuration_kinematics(q) @ x[n:])
-    return set_state
-
-
 class InverseDynamicsController(LeafSystem):
-    """eq. 9: inputs `estimated_state` (q, η), `desired_acceleration` a; output `actuation` τ."""
+    """eq. 9: inputs `estimated_state` (q, η) (or the shared `model_values`) and
+    `desired_acceleration` a; output `actuation` τ = (SᵀS)⁻¹(m + M a).
+
+    Computed as (SᵀS)⁻¹Sᵀ(D q̈_d + h) with q̈_d = Ṡη + S a, which is the same
+    thing (m + M a = Sᵀ(D Ṡη + h + D S a)) without forming M and m.
+    """
 
     def __init__(self, plant, terms: ModelTerms):
         super().__init__()
-        n, m = terms.n, terms.constraint.num_actuators
-        self._n = n
-        self._terms = terms
         self._constraint = terms.constraint
-        self._state = self.DeclareVectorInputPort(name="estimated_state", size=n + m)
-        self._accel = self.DeclareVectorInputPort(name="desired_acceleration", size=m)
-        self._plant_context = declare_plant_context_cache(
-            self, plant, [self.input_port_ticket(self._state.get_index())],
-            _set_reduced_state(plant, terms.constraint, n, self._state))
-        self.DeclareVectorOutputPort("actuation", m, self._calc)
+        self._model = ModelValuesInput(self, plant, terms)
+        self._accel = self.DeclareVectorInputPort(name="desired_acceleration", size=terms.constraint.num_actuators)
+        self.DeclareVectorOutputPort("actuation", terms.constraint.num_actuators, self._calc)
 
     def _calc(self, context, output):
-        x = self._state.Eval(context)
-        q, eta = x[:self._n], x[self._n:]
-        pc = self._plant_context.Eval(context)
-        S = self._constraint.configuration_kinematics(q)
-        D = self._terms.mass_matrix(pc)
-        h = self._terms.coriolis(pc) + self._terms.gravity(pc)
-        M = S.T @ D @ S
-        m = S.T @ (D @ self._constraint.configuration_kinematics_rate(q, eta) + h)
-        output.SetFromVector(np.linalg.solve(S.T @ S, m + M @ self._accel.Eval(context)))
+        v = self._model.eval(context)
+        force = v.D @ (v.Sdot_eta + v.S @ self._accel.Eval(context)) + v.h
+        tau = v.S.T @ force
+        if not self._constraint.orthonormal_columns:
+            tau = np.linalg.solve(v.S.T @ v.S, tau)
+        output.SetFromVector(tau)
 
 
 class ResolvedAccelerationController(LeafSystem):
-    """eq. 10-11: inputs `estimated_state` (q, η) and `task_reference` (r_d, ṙ_d, r̈_d);
-    output `desired_acceleration` a (= η̇ once the inner loop cancels the dynamics)."""
+    """eq. 10-11: inputs `estimated_state` (q, η) (or the shared `model_values`) and
+    `task_reference` (r_d, ṙ_d, r̈_d); output `desired_acceleration` a
+    (= η̇ once the inner loop cancels the dynamics)."""
 
     def __init__(self, plant, terms: ModelTerms, config: ControllerConfig, initial_positions):
         super().__init__()
@@ -107,46 +96,50 @@ class ResolvedAccelerationController(LeafSystem):
         self._null = config.null_space
         preferred = self._null.preferred_arm_positions
         self._preferred = np.asarray(initial_positions[3:] if preferred is None else preferred, float)
-        self._state = self.DeclareVectorInputPort(name="estimated_state", size=n + m)
+        self._model = ModelValuesInput(self, plant, terms)
         self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
-        state_ticket = self.input_port_ticket(self._state.get_index())
-        self._plant_context = declare_plant_context_cache(
-            self, plant, [state_ticket], _set_reduced_state(plant, terms.constraint, n, self._state))
         if self._null.objective == "manipulability":
             # Exact ∇w through AutoDiff of the same plant, kept in its own cache entry.
             self._ad_terms = ModelTerms(plant.ToAutoDiffXd(), terms.handles, terms.description)
             self._ad_context = declare_plant_context_cache(
-                self, self._ad_terms.plant, [state_ticket], self._set_ad_positions)
+                self, self._ad_terms.plant, [self.all_input_ports_ticket()], self._set_ad_positions)
         self.DeclareVectorOutputPort("desired_acceleration", m, self._calc)
 
     def _set_ad_positions(self, context, ad_context):
-        q = self._state.Eval(context)[:self._n]
+        q = self._model.eval(context).q
         self._ad_terms.plant.SetPositions(ad_context, InitializeAutoDiff(q)[:, 0])
 
-    def posture_kinematics(self, context):
-        """(r, B, Ḃη) at the estimated state."""
-        x = self._state.Eval(context)
-        q, eta = x[:self._n], x[self._n:]
-        pc = self._plant_context.Eval(context)
-        J = self._terms.task_jacobian(pc)
-        B = J @ self._constraint.configuration_kinematics(q)
-        Bdot_eta = (self._terms.task_jacobian_rate_term(pc)
-                    + J @ self._constraint.configuration_kinematics_rate(q, eta))
-        return self._terms.task_pose(pc, q), B, Bdot_eta
+    def damping(self, B) -> float:
+        """λ² of the damped least-squares inverse for this B (0 away from singularities)."""
+        return self._damping_from_gram(B @ B.T, None)
+
+    def _damping_from_gram(self, G, cholesky_det) -> float:
+        threshold = self._dls.threshold
+        if threshold <= 0.0:
+            return 0.0
+        p = G.shape[0]
+        # Cheap test first: σ_min² = λ_min(G) ≥ det G / (tr G / (p − 1))^(p − 1) (AM-GM on the others).
+        det = np.linalg.det(G) if cholesky_det is None else cholesky_det
+        trace = float(np.trace(G))
+        if p > 1 and trace > 0 and det / (trace / (p - 1)) ** (p - 1) >= threshold ** 2:
+            return 0.0
+        sigma_min = math.sqrt(max(np.linalg.eigvalsh(G)[0], 0.0))
+        if sigma_min >= threshold:
+            return 0.0
+        return self._dls.max_damping ** 2 * (1.0 - (sigma_min / threshold) ** 2)
 
     def damped_inverse(self, B):
         """(B#, N, λ²): damped least-squares inverse, null-space projector, damping used."""
+        lam2 = self.damping(B)
         U, s, Vt = np.linalg.svd(B)
         rank_part = Vt[:len(s)]
-        sigma_min = s[-1]
-        threshold, lam_max = self._dls.threshold, self._dls.max_damping
-        lam2 = 0.0 if sigma_min >= threshold else lam_max ** 2 * (1.0 - (sigma_min / threshold) ** 2)
         B_sharp = rank_part.T @ np.diag(s / (s ** 2 + lam2)) @ U.T
         N = np.eye(B.shape[1]) - rank_part.T @ rank_part
         return B_sharp, N, lam2
 
-    def null_space_gradient(self, context, q, B):
+    def null_space_gradient(self, context, values) -> np.ndarray:
         """∇_η of the objective w (δq = S δη, so ∇_η = Sᵀ ∇_q)."""
+        q, B = values.q, values.B
         grad_q = np.zeros(self._n)
         if self._null.objective == "posture":
             grad_q[3:] = -(q[3:] - self._preferred)   # w = −½ |q_arm − q_pref|²
@@ -163,23 +156,62 @@ class ResolvedAccelerationController(LeafSystem):
             for i in range(self._n):
                 dG = dB[:, :, i] @ B.T + B @ dB[:, :, i].T
                 grad_q[i] = 0.5 * w * np.trace(G_inv @ dG)   # ∂√det G = ½ √det G tr(G⁻¹ ∂G)
-        return self._constraint.configuration_kinematics(q).T @ grad_q
+        return values.S.T @ grad_q
 
     def _calc(self, context, output):
-        x = self._state.Eval(context)
-        q, eta = x[:self._n], x[self._n:]
+        v = self._model.eval(context)
         ref = self._reference.Eval(context)
         p = self._p
-        r_d, rdot_d, rddot_d = ref[:p], ref[p:2 * p], ref[2 * p:]
-        r, B, Bdot_eta = self.posture_kinematics(context)
-        e = self._terms.task_error(r_d, r)
-        edot = rdot_d - B @ eta
-        w = rddot_d + self._K1 * edot + self._K0 * e - Bdot_eta
-        B_sharp, N, _ = self.damped_inverse(B)
-        a = B_sharp @ w
-        if self._null.objective != "none" or self._null.damping > 0:
-            z = -self._null.damping * eta
-            if self._null.objective != "none":
-                z = z + self._null.gain * self.null_space_gradient(context, q, B)
-            a = a + N @ z
+        e = ref[:p] - v.r
+        if self._terms.task_kind == "planar_posture":
+            e[2] = (e[2] + math.pi) % (2 * math.pi) - math.pi   # r̃ with the yaw wrapped
+        edot = ref[p:2 * p] - v.B @ v.eta
+        w = ref[2 * p:] + self._K1 * edot + self._K0 * e - v.Bdot_eta
+        z = -self._null.damping * v.eta
+        if self._null.objective != "none":
+            z = z + self._null.gain * self.null_space_gradient(context, v)
+        B = v.B
+        G = B @ B.T
+        factor = cholesky_small(G)
+        lam2 = self._damping_from_gram(G, None if factor is None else factor[1])
+        if lam2 == 0.0 and factor is not None:
+            # a = B⁺(w − B z) + z: the task part plus z projected onto the null space of B.
+            a = z + B.T @ cholesky_solve_small(factor[0], (w - B @ z).tolist())
+        else:
+            B_sharp, N, _ = self.damped_inverse(B)
+            a = B_sharp @ w + N @ z
         output.SetFromVector(a)
+
+
+def cholesky_small(G):
+    """(L as nested lists, det G) of a small SPD matrix, or None if it is not positive definite.
+
+    For the p×p Gram matrix BBᵀ (p = 3 here) plain Python floats beat LAPACK:
+    np.linalg.solve spends ~5 µs in argument checks alone.
+    """
+    g = G.tolist()
+    p = len(g)
+    L = [[0.0] * p for _ in range(p)]
+    det = 1.0
+    for i in range(p):
+        for j in range(i + 1):
+            acc = g[i][j] - sum(L[i][k] * L[j][k] for k in range(j))
+            if i == j:
+                if acc <= 0.0:
+                    return None
+                L[i][i] = math.sqrt(acc)
+                det *= acc
+            else:
+                L[i][j] = acc / L[j][j]
+    return L, det
+
+
+def cholesky_solve_small(L, b):
+    """Solves L Lᵀ y = b for the factor of `cholesky_small`."""
+    p = len(b)
+    y = [0.0] * p
+    for i in range(p):
+        y[i] = (b[i] - sum(L[i][k] * y[k] for k in range(i))) / L[i][i]
+    for i in reversed(range(p)):
+        y[i] = (y[i] - sum(L[k][i] * y[k] for k in range(i + 1, p))) / L[i][i]
+    return np.array(y)

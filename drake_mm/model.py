@@ -14,19 +14,28 @@ whose positions (and velocities) are already set, so the LeafSystems reuse the
 exact code that the tests check. Units are SI; q is in the description's order.
 """
 
+import dataclasses
 import math
 from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
 
 from drake_mm.constraints import make_base_constraint
 from drake_mm.description import DescriptionError, RobotDescription, load_description
 from drake_mm.plant_builder import RobotHandles, add_robot, position_indices
 
 _kV = JacobianWrtVariable.kV
+
+
+def _scalar_of(plant):
+    """The scalar type T of a MultibodyPlant_[T]."""
+    from pydrake.autodiffutils import AutoDiffXd
+    from pydrake.symbolic import Expression
+    name = type(plant).__name__
+    return AutoDiffXd if "AutoDiff" in name else Expression if "Expression" in name else float
 
 
 def wrap_angle(x):
@@ -50,6 +59,9 @@ class ModelTerms:
         self.ee = plant.GetFrameByName("end_effector", handles.model_instance)
         self.constraint = make_base_constraint(description)
         self.n = description.num_positions
+        self._zero_acceleration = np.zeros(plant.num_velocities())
+        self._origin = np.zeros(3)   # the end-effector point in its frame
+        self._no_forces = MultibodyForces_[_scalar_of(plant)](plant)
         if self.task_kind == "planar_posture":
             self.yaw_offset, self.yaw_signs = self._planar_yaw_model(handles)
 
@@ -87,7 +99,7 @@ class ModelTerms:
         """r̃ = r_d − r (eq. 10), with the yaw difference wrapped to [-π, π)."""
         e = np.asarray(r_desired, dtype=float) - np.asarray(r, dtype=float)
         if self.task_kind == "planar_posture":
-            e[2] = wrap_angle(e[2])
+            e[2] = (e[2] + math.pi) % (2 * math.pi) - math.pi
         return e
 
     # --- kinematics (eq. 4-6) -------------------------------------------------
@@ -95,29 +107,37 @@ class ModelTerms:
         return self.ee.CalcPoseInWorld(context)
 
     def task_pose(self, context, q):
-        p_WE = self.ee.CalcPoseInWorld(context).translation()
+        r = self.ee.CalcPoseInWorld(context).translation().copy()
         if self.task_kind == "planar_posture":
-            return np.array([p_WE[0], p_WE[1], self.yaw_offset + self.yaw_signs @ q])
-        return np.array(p_WE)
+            r[2] = self.yaw_offset + self.yaw_signs @ q   # z_e is replaced by ψ_e
+        return r
 
     def task_jacobian(self, context):
-        Jv = self.plant.CalcJacobianTranslationalVelocity(context, _kV, self.ee, [0, 0, 0],
+        Jv = self.plant.CalcJacobianTranslationalVelocity(context, _kV, self.ee, self._origin,
                                                           self.world, self.world)
         if self.task_kind == "planar_posture":
-            return np.vstack([Jv[:2], self.yaw_signs.astype(Jv.dtype)[np.newaxis, :]])
+            J = np.empty((3, Jv.shape[1]), dtype=Jv.dtype)
+            J[:2] = Jv[:2]
+            J[2] = self.yaw_signs   # ψ_e = ψ0 + Σ s_i q_i
+            return J
         return Jv
 
     def task_jacobian_rate_term(self, context):
         """J̇ q̇ for the velocities set in `context` (the yaw row of J is constant)."""
-        a = self.plant.CalcBiasTranslationalAcceleration(context, _kV, self.ee, [0, 0, 0],
-                                                         self.world, self.world)[:, 0]
+        a = self.plant.CalcBiasTranslationalAcceleration(context, _kV, self.ee, self._origin,
+                                                         self.world, self.world)
+        rate = a[:, 0].copy()
         if self.task_kind == "planar_posture":
-            return np.array([a[0], a[1], 0.0 * a[0]])
-        return np.array(a)
+            rate[2] = 0.0 * rate[2]   # the ψ_e row of J is constant (keeps the scalar type)
+        return rate
 
     # --- dynamics (eq. 7) -----------------------------------------------------
     def mass_matrix(self, context):
         return self.plant.CalcMassMatrix(context)
+
+    def bias(self, context):
+        """h = C(q, q̇) q̇ + g(q) in one recursive Newton-Euler pass (inverse dynamics at q̈ = 0)."""
+        return self.plant.CalcInverseDynamics(context, self._zero_acceleration, self._no_forces)
 
     def coriolis(self, context):
         """C(q, q̇) q̇ for the velocities set in `context`."""
@@ -126,6 +146,42 @@ class ModelTerms:
     def gravity(self, context):
         """g(q) with the paper's sign (on the left of eq. 7): g = −τ_g."""
         return -self.plant.CalcGravityGeneralizedForces(context)
+
+    def evaluate(self, context, q, qdot, eta) -> "ModelValues":
+        """All model quantities at the state already set in `context` (positions q, velocities q̇)."""
+        c = self.constraint
+        S = c.configuration_kinematics(q)
+        Sdot_eta = c.configuration_kinematics_rate(q, eta)
+        J = self.task_jacobian(context)
+        return ModelValues(q=q, qdot=qdot, eta=eta, S=S, Sdot_eta=Sdot_eta, D=self.mass_matrix(context),
+                           h=self.bias(context), r=self.task_pose(context, q), J=J, B=J @ S,
+                           Bdot_eta=self.task_jacobian_rate_term(context) + J @ Sdot_eta)
+
+
+@dataclasses.dataclass
+class ModelValues:
+    """The model at one state: every quantity the controllers and the projection use.
+
+    Computed once per state by `ModelTerms.evaluate` (in the diagram, once per
+    derivative evaluation by `ModelEvaluator`) and shared, so D, h, J, ... are
+    never computed twice for the same state.
+    """
+    q: np.ndarray          # positions (n)
+    qdot: np.ndarray       # q̇ (n); S η up to the constraint drift
+    eta: np.ndarray        # actuator velocities (n − k)
+    S: np.ndarray          # S(q), eq. 13
+    Sdot_eta: np.ndarray   # Ṡ η
+    D: np.ndarray          # mass matrix, eq. 7
+    h: np.ndarray          # C(q, q̇) q̇ + g(q)
+    r: np.ndarray          # task pose f(q), eq. 4
+    J: np.ndarray          # task Jacobian, eq. 5
+    B: np.ndarray          # J S, eq. 6
+    Bdot_eta: np.ndarray   # Ḃ η = J̇ q̇ + J Ṡ η
+
+    def reduced(self):
+        """(M, m) of eq. 8: M = SᵀDS, m = Sᵀ(D Ṡη + h)."""
+        DS = self.D @ self.S
+        return self.S.T @ DS, self.S.T @ (self.D @ self.Sdot_eta + self.h)
 
 
 def _as_vector(x, size: int, name: str, what: str) -> np.ndarray:

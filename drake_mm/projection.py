@@ -16,62 +16,35 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_mm.model import ModelTerms
-from drake_mm.plant_cache import declare_plant_context_cache
+from drake_mm.model_evaluator import ModelValuesInput
 
 
 class ConstraintProjection(LeafSystem):
-    """Input ports `state` (q, q̇) and `actuation` τ; output `generalized_force`."""
+    """Input ports `state` (q, q̇) (or the shared `model_values`) and `actuation` τ;
+    output `generalized_force` S τ + A λ."""
 
     def __init__(self, plant, terms: ModelTerms, stabilization: float = 20.0):
         super().__init__()
-        n = terms.n
-        self._n = n
-        self._terms = terms
         self._constraint = terms.constraint
         self._gamma = float(stabilization)
-        self._state = self.DeclareVectorInputPort(name="state", size=2 * n)
+        self._model = ModelValuesInput(self, plant, terms, port_name="state", kind="plant")
         self._actuation = self.DeclareVectorInputPort(name="actuation", size=terms.constraint.num_actuators)
-        self._plant_context = declare_plant_context_cache(
-            self, plant, [self.input_port_ticket(self._state.get_index())],
-            lambda ctx, pc: plant.SetPositionsAndVelocities(pc, self._state.Eval(ctx)))
-        self.DeclareVectorOutputPort("generalized_force", n, self._calc_force)
+        self.DeclareVectorOutputPort("generalized_force", terms.n, self._calc_force)
 
     def constraint_force(self, q, qdot, D, h, tau):
         """S τ + A λ for the given state, D and h = C q̇ + g."""
         c = self._constraint
-        S = c.configuration_kinematics(q)
-        f = S @ tau
+        f = c.configuration_kinematics(q) @ tau
         if c.num_constraints == 0:
             return f
         A = c.constraint_matrix(q)
-        L = np.linalg.cholesky(D)
-        Dinv_A = np.linalg.solve(L.T, np.linalg.solve(L, A))
-        Dinv_f = np.linalg.solve(L.T, np.linalg.solve(L, f - h))
-        rhs = -c.constraint_rate_term(q, qdot) - self._gamma * (A.T @ qdot) - A.T @ Dinv_f
-        lam = np.linalg.solve(A.T @ Dinv_A, rhs)
-        return f + A @ lam
+        k = A.shape[1]
+        X = np.linalg.solve(D, np.column_stack([A, f - h]))   # D⁻¹A and D⁻¹(S τ − h) in one solve
+        rhs = -c.constraint_rate_term(q, qdot) - self._gamma * (A.T @ qdot) - A.T @ X[:, k]
+        if k == 1:
+            return f + A[:, 0] * (rhs[0] / (A[:, 0] @ X[:, 0]))
+        return f + A @ np.linalg.solve(A.T @ X[:, :k], rhs)
 
     def _calc_force(self, context, output):
-        x = self._state.Eval(context)
-        q, qdot = x[:self._n], x[self._n:]
-        pc = self._plant_context.Eval(context)
-        D = self._terms.mass_matrix(pc)
-        h = self._terms.coriolis(pc) + self._terms.gravity(pc)
-        output.SetFromVector(self.constraint_force(q, qdot, D, h, self._actuation.Eval(context)))
-
-
-class ActuatorVelocityEstimator(LeafSystem):
-    """Plant state (q, q̇) → estimated state (q, η), η the actuator velocities."""
-
-    def __init__(self, terms: ModelTerms):
-        super().__init__()
-        n, m = terms.n, terms.constraint.num_actuators
-        self._n = n
-        self._constraint = terms.constraint
-        self._state = self.DeclareVectorInputPort(name="state", size=2 * n)
-        self.DeclareVectorOutputPort("estimated_state", n + m, self._calc)
-
-    def _calc(self, context, output):
-        x = self._state.Eval(context)
-        q = x[:self._n]
-        output.SetFromVector(np.concatenate([q, self._constraint.actuator_velocities(q, x[self._n:])]))
+        v = self._model.eval(context)
+        output.SetFromVector(self.constraint_force(v.q, v.qdot, v.D, v.h, self._actuation.Eval(context)))

@@ -9,9 +9,11 @@ robot shows in Meshcat like the MultibodyPlant does.
 """
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from drake_mm.model import ModelTerms
+from drake_mm.model_evaluator import placeholder
 from drake_mm.plant_cache import declare_plant_context_cache
 
 
@@ -26,6 +28,8 @@ class ReducedOrderPlant(LeafSystem):
         self._constraint = terms.constraint
         self.DeclareContinuousState(n + m)   # x = (q, η); q̇ ≠ η, so no second-order structure
         self._actuation = self.DeclareVectorInputPort(name="actuation", size=m)
+        # Optional: the ModelEvaluator's values at this plant's own state (saves recomputing D, h).
+        self._shared = self.DeclareAbstractInputPort("model_values", placeholder())
         self._plant_context = declare_plant_context_cache(
             self, plant, [self.xc_ticket()], self._set_plant_state)
         self.DeclareVectorOutputPort("state", n + m, self._calc_state, {self.xc_ticket()})
@@ -46,14 +50,18 @@ class ReducedOrderPlant(LeafSystem):
         context.SetContinuousState(np.concatenate([q0, eta0]))
 
     def reduced_dynamics(self, context):
-        """(M, m, SᵀS) at the current state."""
-        q, eta = self._split(context)
-        pc = self._plant_context.Eval(context)
-        S = self._constraint.configuration_kinematics(q)
-        D = self._terms.mass_matrix(pc)
-        h = self._terms.coriolis(pc) + self._terms.gravity(pc)
-        M = S.T @ D @ S
-        m = S.T @ (D @ self._constraint.configuration_kinematics_rate(q, eta) + h)
+        """(M, m, SᵀS) at the current state, from the shared `model_values` when connected."""
+        if self._shared.HasValue(context):
+            values = self._shared.Eval(context).values
+            S = values.S
+            M, m = values.reduced()
+        else:
+            q, eta = self._split(context)
+            pc = self._plant_context.Eval(context)
+            S = self._constraint.configuration_kinematics(q)
+            D = self._terms.mass_matrix(pc)
+            M = S.T @ D @ S
+            m = S.T @ (D @ self._constraint.configuration_kinematics_rate(q, eta) + self._terms.bias(pc))
         return M, m, S.T @ S
 
     def DoCalcTimeDerivatives(self, context, derivatives):

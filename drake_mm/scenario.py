@@ -39,8 +39,10 @@ class ReferenceConfig:
 
 
 def _default_simulator_config() -> SimulatorConfig:
-    # Chosen by `drake-mm bench`-style measurements on the paper example: see README.
-    return SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-8, max_step_size=0.1,
+    # Measured on the paper example (see README, Performance): runge_kutta5 at 1e-9
+    # keeps the projection's max |Aᵀq̇| near 1.5e-9 and the final task error at its
+    # physical floor (2e-9) in 3.2k evaluations; runge_kutta3 needs 7k for the same.
+    return SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-9, max_step_size=0.1,
                            use_error_control=True, target_realtime_rate=0.0)
 
 
@@ -56,7 +58,9 @@ class Scenario:
     formulation: str = "projection"   # projection (MultibodyPlant + ConstraintProjection) | reduced (eq. 8)
     constraint_stabilization: float = 20.0   # γ (1/s) of the projection's drift correction
     simulator_config: SimulatorConfig = dataclasses.field(default_factory=_default_simulator_config)
-    log_period: float = 0.01    # s between log samples; 0 logs every integrator step
+    # s between log samples; 0 logs every integrator step. A positive period also makes
+    # the integrator stop at every sample, which costs steps when it is short.
+    log_period: float = 0.0
     # An error-controlled step below this (s) stops the run as failed instead of
     # grinding on: near a singularity the integrator would otherwise shrink forever.
     min_step_size: float = 1e-8

@@ -21,7 +21,8 @@ from drake_mm.controllers import InverseDynamicsController, ResolvedAcceleration
 from drake_mm.description import load_description
 from drake_mm.model import ModelTerms, Robot
 from drake_mm.plant_builder import add_robot
-from drake_mm.projection import ActuatorVelocityEstimator, ConstraintProjection
+from drake_mm.model_evaluator import ModelEvaluator
+from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
 from drake_mm.scenario import Scenario, validate_scenario
 
@@ -69,16 +70,16 @@ def build_station(scenario: Scenario, meshcat=None) -> Station:
         handles = add_robot(plant, description)
         plant.Finalize()
         terms = ModelTerms(plant, handles, description)
+        evaluator = builder.AddSystem(ModelEvaluator(plant, terms, "plant"))
         projection = builder.AddSystem(ConstraintProjection(plant, terms, scenario.constraint_stabilization))
-        estimator = builder.AddSystem(ActuatorVelocityEstimator(terms))
+        builder.Connect(plant.get_state_output_port(), evaluator.GetInputPort("state"))
         builder.Connect(plant.get_state_output_port(), projection.GetInputPort("state"))
-        builder.Connect(plant.get_state_output_port(), estimator.GetInputPort("state"))
+        builder.Connect(evaluator.GetOutputPort("model_values"), projection.GetInputPort("model_values"))
         builder.Connect(projection.GetOutputPort("generalized_force"),
                         plant.get_applied_generalized_force_input_port())
-        state_port = estimator.GetOutputPort("estimated_state")
         plant_state_port = plant.get_state_output_port()
         actuation_input = projection.GetInputPort("actuation")
-        systems.update(projection=projection, estimator=estimator)
+        systems.update(projection=projection)
     else:
         scene_graph = builder.AddSystem(SceneGraph())
         plant = MultibodyPlant(time_step=0.0)   # not in the diagram: a model and a geometry source
@@ -86,21 +87,28 @@ def build_station(scenario: Scenario, meshcat=None) -> Station:
         handles = add_robot(plant, description)
         plant.Finalize()
         terms = ModelTerms(plant, handles, description)
+        evaluator = builder.AddSystem(ModelEvaluator(plant, terms, "reduced"))
         reduced = builder.AddSystem(ReducedOrderPlant(plant, terms))
         to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant))
+        builder.Connect(reduced.GetOutputPort("state"), evaluator.GetInputPort("state"))
+        builder.Connect(evaluator.GetOutputPort("model_values"), reduced.GetInputPort("model_values"))
         builder.Connect(reduced.GetOutputPort("positions"), to_pose.get_input_port())
         builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
-        state_port = reduced.GetOutputPort("state")
         plant_state_port = reduced.GetOutputPort("plant_state")
         actuation_input = reduced.GetInputPort("actuation")
         systems.update(reduced=reduced)
+    # One evaluation of the model per state, shared by every consumer through Drake's cache.
+    state_port = evaluator.GetOutputPort("estimated_state")
+    model_values = evaluator.GetOutputPort("model_values")
+    systems.update(evaluator=evaluator)
 
     source = builder.AddSystem(references.TaskReferenceSource(trajectory))
     rac = builder.AddSystem(ResolvedAccelerationController(plant, terms, scenario.controller, q0))
     idc = builder.AddSystem(InverseDynamicsController(plant, terms))
     builder.Connect(source.get_output_port(), rac.GetInputPort("task_reference"))
-    builder.Connect(state_port, rac.GetInputPort("estimated_state"))
-    builder.Connect(state_port, idc.GetInputPort("estimated_state"))
+    for controller in (rac, idc):
+        builder.Connect(state_port, controller.GetInputPort("estimated_state"))
+        builder.Connect(model_values, controller.GetInputPort("model_values"))
     builder.Connect(rac.GetOutputPort("desired_acceleration"), idc.GetInputPort("desired_acceleration"))
     builder.Connect(idc.GetOutputPort("actuation"), actuation_input)
     systems.update(reference=source, rac=rac, idc=idc)

@@ -12,6 +12,7 @@ from drake_mm.cli import main
 def test_simulate_writes_all_four_files(tmp_path):
     out = tmp_path / "run"
     code = main(["simulate", "paper_5dof", "--scenario_text", "{duration: 0.5}", "--out", str(out), "--no-meshcat"])
+    # (a positive log_period samples on a grid instead; see test_logging_period)
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     for key in ("status", "final_task_error", "final_task_error_norm", "max_constraint_residual", "sim_time_s",
@@ -22,7 +23,7 @@ def test_simulate_writes_all_four_files(tmp_path):
     log = np.load(out / "log.npz")
     for key, width in (("q", 5), ("v", 5), ("eta", 4), ("r", 3), ("r_des", 3), ("tau", 4), ("constraint_residual", 1)):
         assert log[key].shape == (len(log["t"]), width), key
-    assert log["t"][-1] == 0.5 and len(log["t"]) == 51
+    assert log["t"][-1] == 0.5 and len(log["t"]) == summary["steps"] + 1   # log_period 0: every step
     assert (out / "posture_error.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     html = (out / "replay.html").read_text()
     assert "<html" in html.lower() and "meshcat" in html.lower() and len(html) > 10000
@@ -48,3 +49,11 @@ def test_bad_scenario_is_one_line_with_status_2(tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip().count("\n") == 0, result.stderr
     assert "initial_positions" in result.stderr and "expected 5 values" in result.stderr
+
+
+def test_logging_period(tmp_path):
+    code = main(["simulate", "paper_5dof", "--scenario_text", "{duration: 0.5, log_period: 0.01}", "--out",
+                 str(tmp_path), "--no-meshcat", "--no-replay"])
+    log = np.load(tmp_path / "log.npz")
+    assert code == 0 and len(log["t"]) == 51
+    np.testing.assert_allclose(np.diff(log["t"]), 0.01, atol=1e-12)

@@ -2,13 +2,15 @@
 
 import numpy as np
 import pytest
+from pydrake.common.value import AbstractValue
 from conftest import random_state
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_mm.controllers import ControllerConfig, InverseDynamicsController, ResolvedAccelerationController
 from drake_mm.model import ModelTerms
 from drake_mm.plant_builder import add_robot
-from drake_mm.projection import ActuatorVelocityEstimator, ConstraintProjection
+from drake_mm.model_evaluator import ModelEvaluator
+from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
 
 
@@ -64,14 +66,47 @@ def test_constraint_projection_matches_saddle_point_solution(paper_robot, plant_
         np.testing.assert_allclose(A.T @ vdot + Adot.T @ qdot, -gamma * A.T @ qdot, atol=1e-9)
 
 
-def test_estimator_recovers_actuator_velocities(paper_robot, plant_and_terms, rng):
-    _, terms = plant_and_terms
-    system = ActuatorVelocityEstimator(terms)
-    ctx = system.CreateDefaultContext()
+def test_model_evaluator_matches_the_model_api(paper_robot, plant_and_terms, rng):
+    plant, terms = plant_and_terms
+    for kind in ("plant", "reduced"):
+        system = ModelEvaluator(plant, terms, kind)
+        ctx = system.CreateDefaultContext()
+        q, eta = random_state(rng, paper_robot)
+        qdot = paper_robot.configuration_kinematics(q) @ eta
+        system.GetInputPort("state").FixValue(ctx, np.concatenate([q, qdot if kind == "plant" else eta]))
+        np.testing.assert_allclose(system.GetOutputPort("estimated_state").Eval(ctx), np.concatenate([q, eta]),
+                                   atol=1e-15)
+        v = system.GetOutputPort("model_values").Eval(ctx).values
+        np.testing.assert_allclose(v.D, paper_robot.mass_matrix(q), atol=1e-14)
+        np.testing.assert_allclose(v.h, paper_robot.coriolis(q, qdot) + paper_robot.gravity(q), atol=1e-13)
+        np.testing.assert_allclose(v.B, paper_robot.posture_kinematics(q), atol=1e-14)
+        np.testing.assert_allclose(v.Bdot_eta, paper_robot.posture_kinematics_bias(q, eta), atol=1e-13)
+        np.testing.assert_allclose(v.r, paper_robot.task_pose(q), atol=1e-15)
+        M, m = v.reduced()
+        np.testing.assert_allclose(M, paper_robot.reduced_mass_matrix(q), atol=1e-14)
+        np.testing.assert_allclose(m, paper_robot.reduced_bias(q, eta), atol=1e-13)
+
+
+def test_shared_model_values_give_the_same_outputs(paper_robot, plant_and_terms, rng):
+    """A controller reading the ModelEvaluator's values computes what it computes on its own."""
+    plant, terms = plant_and_terms
+    evaluator = ModelEvaluator(plant, terms, "reduced")
+    ectx = evaluator.CreateDefaultContext()
     q, eta = random_state(rng, paper_robot)
-    system.GetInputPort("state").FixValue(ctx, np.concatenate([q, paper_robot.configuration_kinematics(q) @ eta]))
-    np.testing.assert_allclose(system.GetOutputPort("estimated_state").Eval(ctx), np.concatenate([q, eta]),
-                               atol=1e-15)
+    x = np.concatenate([q, eta])
+    evaluator.GetInputPort("state").FixValue(ectx, x)
+    shared = evaluator.GetOutputPort("model_values").Eval(ectx)   # a slot holding .values
+    a = rng.uniform(-1, 1, 4)
+    outputs = []
+    for use_shared in (False, True):
+        idc = InverseDynamicsController(plant, terms)
+        ctx = idc.CreateDefaultContext()
+        idc.GetInputPort("estimated_state").FixValue(ctx, x)
+        if use_shared:
+            idc.GetInputPort("model_values").FixValue(ctx, AbstractValue.Make(shared))
+        idc.GetInputPort("desired_acceleration").FixValue(ctx, a)
+        outputs.append(idc.GetOutputPort("actuation").Eval(ctx))
+    np.testing.assert_array_equal(outputs[0], outputs[1])
 
 
 def test_reduced_plant_derivatives_match_eq8_and_the_constrained_plant(paper_robot, plant_and_terms, rng):
