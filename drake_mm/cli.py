@@ -44,7 +44,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    # Our warnings (a far goal, ...) name their field already; the source line adds nothing.
+    print(f"drake-mm: warning: {message}".replace("\n", " "), file=sys.stderr if file is None else file)
+
+
 def main(argv=None) -> int:
+    import warnings
+    warnings.showwarning = _one_line_warning
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

@@ -5,13 +5,16 @@ import sys
 from pathlib import Path
 
 
-def _make_meshcat(live: bool):
-    from pydrake.geometry import Meshcat, MeshcatParams
+def _make_meshcat(args, live: bool):
+    from drake_mm.meshcat_setup import is_loopback, network_url, start_meshcat
 
-    # localhost only; with no port given Drake takes the first free one from 7000.
-    meshcat = Meshcat(MeshcatParams(host="localhost"))
-    if live:
-        print(f"drake-mm: Meshcat is live at {meshcat.web_url()}", file=sys.stderr, flush=True)
+    if not live:
+        # Recording only (for replay.html): localhost, an ephemeral port, no "listening" line.
+        return start_meshcat(host="localhost", port=0, quiet=True)
+    meshcat = start_meshcat(host=args.meshcat_host, port=args.meshcat_port, open_to_network=args.meshcat_open)
+    extra = "" if is_loopback(args.meshcat_host) and not args.meshcat_open else \
+        f" (from other machines: {network_url(meshcat)})"
+    print(f"drake-mm: Meshcat is live at {meshcat.web_url()}{extra}", file=sys.stderr, flush=True)
     return meshcat
 
 
@@ -21,7 +24,7 @@ def cmd_simulate(args) -> int:
 
     scenario = load_scenario(args.scenario, args.scenario_text or "")   # validated: fail before Meshcat starts
     out_dir = Path(args.out) if args.out else Path("out") / Path(str(args.scenario)).stem
-    meshcat = None if args.no_replay and args.no_meshcat else _make_meshcat(live=not args.no_meshcat)
+    meshcat = None if args.no_replay and args.no_meshcat else _make_meshcat(args, live=not args.no_meshcat)
     result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=True)
     s = result.summary
     print(json.dumps({k: s[k] for k in ("status", "reason", "final_task_error_norm", "max_constraint_residual",
@@ -52,4 +55,14 @@ def add_commands(sub) -> None:
                    help="no live viewer (replay.html is still recorded through a localhost Meshcat)")
     p.add_argument("--no-replay", action="store_true", help="with --no-meshcat: skip Meshcat and replay.html")
     p.add_argument("--wait", action="store_true", help="keep the live Meshcat serving after the run")
+    g = p.add_argument_group("live Meshcat (ignored with --no-meshcat)")
+    g.add_argument("--meshcat-port", type=int, default=None, metavar="N",
+                   help="http port; if N is busy the next free one (up to N+99) is used and named on stderr; "
+                        "0: any free port (default: the first free port from 7000)")
+    g.add_argument("--meshcat-host", default="localhost", metavar="HOST",
+                   help="interface to listen on (default: localhost, reachable from this machine only); "
+                        "0.0.0.0 or '*' opens it to the network, with a warning")
+    g.add_argument("--meshcat-open", action="store_true",
+                   help="listen on all interfaces (same as --meshcat-host '*'): anyone who can reach this "
+                        "machine can connect to the viewer; prints a warning")
     p.set_defaults(func=cmd_simulate)

@@ -63,9 +63,12 @@ class InverseDynamicsController(LeafSystem):
     thing (m + M a = Sᵀ(D Ṡη + h + D S a)) without forming M and m.
     """
 
-    def __init__(self, plant, terms: ModelTerms):
+    def __init__(self, plant, terms: ModelTerms, torque_limits=None):
+        """Args:
+            torque_limits: optional |τ_i| bounds; τ is clipped to them (exact cancellation is then lost)."""
         super().__init__()
         self._constraint = terms.constraint
+        self._limits = None if torque_limits is None else np.asarray(torque_limits, float)
         self._model = ModelValuesInput(self, plant, terms)
         self._accel = self.DeclareVectorInputPort(name="desired_acceleration", size=terms.constraint.num_actuators)
         self.DeclareVectorOutputPort("actuation", terms.constraint.num_actuators, self._calc)
@@ -76,6 +79,10 @@ class InverseDynamicsController(LeafSystem):
         tau = v.S.T @ force
         if not self._constraint.orthonormal_columns:
             tau = np.linalg.solve(v.S.T @ v.S, tau)
+        if not np.all(np.isfinite(tau)):
+            raise RuntimeError(f"the actuation τ became non-finite at t = {context.get_time():.6g} s")
+        if self._limits is not None:
+            tau = np.clip(tau, -self._limits, self._limits)
         output.SetFromVector(tau)
 
 
@@ -84,8 +91,14 @@ class ResolvedAccelerationController(LeafSystem):
     `task_reference` (r_d, ṙ_d, r̈_d); output `desired_acceleration` a
     (= η̇ once the inner loop cancels the dynamics)."""
 
-    def __init__(self, plant, terms: ModelTerms, config: ControllerConfig, initial_positions):
+    # Velocity limits act as a damper: a is bounded so that η would reach its
+    # limit in this time (s), never beyond it.
+    VELOCITY_LIMIT_TIME_CONSTANT = 0.05
+
+    def __init__(self, plant, terms: ModelTerms, config: ControllerConfig, initial_positions,
+                 velocity_limits=None):
         super().__init__()
+        self._velocity_limits = None if velocity_limits is None else np.asarray(velocity_limits, float)
         n, m, p = terms.n, terms.constraint.num_actuators, terms.task_size
         self._n, self._m, self._p = n, m, p
         self._terms = terms
@@ -97,6 +110,8 @@ class ResolvedAccelerationController(LeafSystem):
         preferred = self._null.preferred_arm_positions
         self._preferred = np.asarray(initial_positions[3:] if preferred is None else preferred, float)
         self._model = ModelValuesInput(self, plant, terms)
+        self._zero_positions = np.zeros(n)
+        self._planar = terms.task_kind == "planar_posture"
         self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
         if self._null.objective == "manipulability":
             # Exact ∇w through AutoDiff of the same plant, kept in its own cache entry.
@@ -140,7 +155,7 @@ class ResolvedAccelerationController(LeafSystem):
     def null_space_gradient(self, context, values) -> np.ndarray:
         """∇_η of the objective w (δq = S δη, so ∇_η = Sᵀ ∇_q)."""
         q, B = values.q, values.B
-        grad_q = np.zeros(self._n)
+        grad_q = self._zero_positions.copy()
         if self._null.objective == "posture":
             grad_q[3:] = -(q[3:] - self._preferred)   # w = −½ |q_arm − q_pref|²
         elif self._null.objective == "manipulability":
@@ -163,7 +178,7 @@ class ResolvedAccelerationController(LeafSystem):
         ref = self._reference.Eval(context)
         p = self._p
         e = ref[:p] - v.r
-        if self._terms.task_kind == "planar_posture":
+        if self._planar:
             e[2] = (e[2] + math.pi) % (2 * math.pi) - math.pi   # r̃ with the yaw wrapped
         edot = ref[p:2 * p] - v.B @ v.eta
         w = ref[2 * p:] + self._K1 * edot + self._K0 * e - v.Bdot_eta
@@ -180,6 +195,9 @@ class ResolvedAccelerationController(LeafSystem):
         else:
             B_sharp, N, _ = self.damped_inverse(B)
             a = B_sharp @ w + N @ z
+        if self._velocity_limits is not None:
+            T = self.VELOCITY_LIMIT_TIME_CONSTANT
+            a = np.clip(a, (-self._velocity_limits - v.eta) / T, (self._velocity_limits - v.eta) / T)
         output.SetFromVector(a)
 
 
@@ -190,6 +208,21 @@ def cholesky_small(G):
     np.linalg.solve spends ~5 µs in argument checks alone.
     """
     g = G.tolist()
+    if len(g) == 3:   # unrolled: the planar-posture and position tasks
+        (a, b, c), (_, d, e), (_, _, f) = g
+        if a <= 0.0:
+            return None
+        l00 = math.sqrt(a)
+        l10, l20 = b / l00, c / l00
+        d2 = d - l10 * l10
+        if d2 <= 0.0:
+            return None
+        l11 = math.sqrt(d2)
+        l21 = (e - l20 * l10) / l11
+        f2 = f - l20 * l20 - l21 * l21
+        if f2 <= 0.0:
+            return None
+        return [[l00, 0.0, 0.0], [l10, l11, 0.0], [l20, l21, math.sqrt(f2)]], a * d2 * f2
     p = len(g)
     L = [[0.0] * p for _ in range(p)]
     det = 1.0
@@ -211,7 +244,13 @@ def cholesky_solve_small(L, b):
     p = len(b)
     y = [0.0] * p
     for i in range(p):
-        y[i] = (b[i] - sum(L[i][k] * y[k] for k in range(i))) / L[i][i]
+        acc = b[i]
+        for k in range(i):
+            acc -= L[i][k] * y[k]
+        y[i] = acc / L[i][i]
     for i in reversed(range(p)):
-        y[i] = (y[i] - sum(L[k][i] * y[k] for k in range(i + 1, p))) / L[i][i]
+        acc = y[i]
+        for k in range(i + 1, p):
+            acc -= L[k][i] * y[k]
+        y[i] = acc / L[i][i]
     return np.array(y)

@@ -16,6 +16,8 @@ import operator
 import typing
 from pathlib import Path
 
+import numpy as np
+
 from pydrake.common.schema import Transform
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.tree import RotationalInertia
@@ -33,6 +35,17 @@ DH_CONVENTIONS = ("standard", "modified")
 BASE_KINDS = ("differential_drive", "omnidirectional")
 TASK_KINDS = ("planar_posture", "position")
 VISUAL_SIZES = {"box": 3, "cylinder": 2, "sphere": 1}
+# Sanity ranges: a value beyond them is a units mistake (or a typo), and would
+# overflow the inertias Drake computes (mass x length^2) long before it meant anything.
+MAX_LENGTH_M = 1e3          # any length or position, in metres
+MAX_MASS_KG = 1e6
+MAX_INERTIA_KG_M2 = 1e9
+# Model instance names Drake gives itself.
+RESERVED_ROBOT_NAMES = ("WorldModelInstance", "DefaultModelInstance")
+# plant_builder names its PlanarJoint "base" and adds the frames "<joint>_parent",
+# "<joint>_child", "base_joint_child" and bodies "link_<joint>": names that would clash.
+RESERVED_JOINT_NAMES = ("base", "base_joint")
+RESERVED_JOINT_SUFFIXES = ("_parent", "_child")
 
 
 class DescriptionError(InputError):
@@ -95,6 +108,14 @@ class Task:
 
 
 @dataclasses.dataclass
+class Actuators:
+    """Optional limits per actuator, in the order of η (e.g. v, φ̇, arm joints):
+    torque_limits in N (forward force) or N·m, velocity_limits in m/s or rad/s."""
+    torque_limits: typing.Optional[typing.List[float]] = None
+    velocity_limits: typing.Optional[typing.List[float]] = None
+
+
+@dataclasses.dataclass
 class RobotDescription:
     """A wheeled mobile manipulator as one constrained DH chain."""
     name: str = ""
@@ -107,8 +128,9 @@ class RobotDescription:
     # Pose of DH frame {0} in the world; translation in length_unit.
     world_from_frame0: Transform = dataclasses.field(default_factory=Transform)
     task: Task = dataclasses.field(default_factory=Task)
+    actuators: Actuators = dataclasses.field(default_factory=Actuators)
     # Where the description came from, for error messages (not a YAML field).
-    source: typing.Optional[str] = None
+    source: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
 
     @property
     def num_positions(self) -> int:
@@ -143,7 +165,8 @@ def parse_angle_expression(text: str) -> float:
         raise ValueError(text)
     try:
         return ev(ast.parse(text.strip(), mode="eval"))
-    except (SyntaxError, ValueError, ZeroDivisionError, TypeError):
+    except (SyntaxError, ValueError, ArithmeticError, TypeError, RecursionError, MemoryError):
+        # ArithmeticError: 1/0, pi**1000 (overflow); RecursionError: '((((...))))'.
         raise ValueError(text) from None
 
 
@@ -161,7 +184,7 @@ def resolve_robot_path(name_or_path: str | Path) -> Path:
     path = Path(text)
     if path.suffix in (".yaml", ".yml") or path.exists() or "/" in text:
         if not path.is_file():
-            raise DescriptionError(text, "", "file does not exist; give a path to a robot "
+            raise DescriptionError(text, "", "file does not exist; expected a path to a robot "
                                    f"description .yaml or a bundled name {bundled_robot_names()}")
         return path
     bundled = bundled_robot_path(text)
@@ -192,7 +215,8 @@ def load_description(name_or_path: str | Path | None = None, *, text: str | None
         try:
             raw = yaml_load_typed(schema=RobotDescription, data=text, allow_yaml_with_no_schema=False)
         except Exception as e:  # Drake's loader: tags it does not know, bad rotations...
-            raise DescriptionError(source, "", f"could not be loaded by Drake's YAML loader: {e}") from None
+            raise DescriptionError(source, "", f"could not be loaded by Drake's YAML loader ({e}); expected "
+                                   "a robot description like models/paper_5dof.yaml") from None
         raw.source = source
         validate(raw)
     return to_si(raw)
@@ -213,54 +237,70 @@ def _angle(d: RobotDescription, value: Angle, field: str) -> float:
     return float(value) * ANGLE_UNITS[d.angle_unit]
 
 
+def _lengths(d: RobotDescription, values, field: str, size: int | None = None, positive=False) -> None:
+    """Finite lengths in the file's length_unit, at most MAX_LENGTH_M in magnitude."""
+    require_finite(values, d.source, field, size=size, positive=positive)
+    require_finite(values, d.source, field, max_abs=MAX_LENGTH_M * LENGTH_UNITS[d.length_unit],
+                   unit=f" {d.length_unit}", hint=f" ({MAX_LENGTH_M:g} m; is length_unit: {d.length_unit} right?)")
+
+
+def _one_of(d: RobotDescription, value, choices, field: str, what: str) -> None:
+    if value not in choices:
+        raise _err(d, field, f"unknown {what} {value!r}; expected one of {list(choices)}")
+
+
 def validate(d: RobotDescription) -> None:
-    """Semantic checks of a freshly loaded description (in its own units)."""
+    """Semantic checks of a freshly loaded description (in its own units).
+
+    Types and unknown fields are checked before (check_structure); here: values,
+    sizes, finiteness and ranges, and the consistency of joints, links and base.
+    """
     src = d.source
     if not d.name:
-        raise _err(d, "name", "missing; give the robot a name")
-    if d.length_unit not in LENGTH_UNITS:
-        raise _err(d, "length_unit", f"unknown unit {d.length_unit!r}; expected one of {list(LENGTH_UNITS)}")
-    if d.angle_unit not in ANGLE_UNITS:
-        raise _err(d, "angle_unit", f"unknown unit {d.angle_unit!r}; expected one of {list(ANGLE_UNITS)}")
-    if d.dh_convention not in DH_CONVENTIONS:
-        raise _err(d, "dh_convention", f"unknown convention {d.dh_convention!r}; expected one of "
-                   f"{list(DH_CONVENTIONS)}")
+        raise _err(d, "name", "missing; expected a name for the robot")
+    if d.name in RESERVED_ROBOT_NAMES:
+        raise _err(d, "name", f"{d.name!r} is a name Drake reserves; expected another name")
+    _one_of(d, d.length_unit, LENGTH_UNITS, "length_unit", "unit")
+    _one_of(d, d.angle_unit, ANGLE_UNITS, "angle_unit", "unit")
+    _one_of(d, d.dh_convention, DH_CONVENTIONS, "dh_convention", "convention")
     if not d.joints:
         raise _err(d, "joints", "missing; expected the DH table, one row per joint")
     names = []
     for i, j in enumerate(d.joints):
         f = f"joints[{i}]"
         if not j.name:
-            raise _err(d, f"{f}.name", "missing; every joint needs a unique name")
+            raise _err(d, f"{f}.name", "missing; expected a unique name for every joint")
         if j.name in names:
-            raise _err(d, f"{f}.name", f"duplicate joint name {j.name!r}")
+            raise _err(d, f"{f}.name", f"duplicate joint name {j.name!r}; expected a unique name for every joint")
+        if (i >= 3 and j.name in RESERVED_JOINT_NAMES) or j.name.endswith(RESERVED_JOINT_SUFFIXES):
+            raise _err(d, f"{f}.name", f"{j.name!r} clashes with the names the plant builder gives its own "
+                       f"joints and frames; expected a name that is not {list(RESERVED_JOINT_NAMES)} and "
+                       f"does not end in {list(RESERVED_JOINT_SUFFIXES)}")
         names.append(j.name)
-        if j.type not in JOINT_TYPES:
-            raise _err(d, f"{f}.type", f"unknown joint type {j.type!r}; expected one of {list(JOINT_TYPES)}")
+        _one_of(d, j.type, JOINT_TYPES, f"{f}.type", "joint type")
         _angle(d, j.alpha, f"{f}.alpha")
         _angle(d, j.theta, f"{f}.theta")
-        require_finite(j.a, src, f"{f}.a")
-        require_finite(j.d, src, f"{f}.d")
+        _lengths(d, j.a, f"{f}.a")
+        _lengths(d, j.d, f"{f}.d")
 
     # Base: the first three DH rows are x, y (prismatic) and heading (revolute).
     b = d.base
-    if b.kind not in BASE_KINDS:
-        raise _err(d, "base.kind", f"unknown constraint kind {b.kind!r}; expected one of {list(BASE_KINDS)}")
+    _one_of(d, b.kind, BASE_KINDS, "base.kind", "constraint kind")
     if len(b.joints) != 3:
-        raise _err(d, "base.joints", f"expected 3 joint names [x, y, heading], got {len(b.joints)}")
+        raise _err(d, "base.joints", f"has {len(b.joints)} joint names; expected 3 [x, y, heading]")
     for i, name in enumerate(b.joints):
         if name not in names:
             raise _err(d, f"base.joints[{i}]", f"unknown joint {name!r}; expected one of {names}")
     if b.joints != names[:3]:
-        raise _err(d, "base.joints", f"the base joints must be the first three DH rows {names[:3]}, "
-                   f"got {b.joints}")
+        raise _err(d, "base.joints", f"is {b.joints}; expected the first three DH rows {names[:3]} "
+                   "(the base joints must be the first three rows)")
     types = [d.joints[i].type for i in range(3)]
     if types != ["prismatic", "prismatic", "revolute"]:
-        raise _err(d, "joints", f"the base rows must be prismatic, prismatic, revolute; got {types}")
+        raise _err(d, "joints", f"the base rows are {types}; expected prismatic, prismatic, revolute")
     for field in ("wheel_radius", "axle_track"):
         value = getattr(b, field)
         if value is not None:
-            require_finite(value, src, f"base.{field}", positive=True)
+            _lengths(d, value, f"base.{field}", positive=True)
 
     seen = set()
     for i, link in enumerate(d.links):
@@ -268,43 +308,70 @@ def validate(d: RobotDescription) -> None:
         if link.joint not in names:
             raise _err(d, f"{f}.joint", f"unknown joint {link.joint!r}; expected one of {names}")
         if link.joint in seen:
-            raise _err(d, f"{f}.joint", f"a second link for joint {link.joint!r}; give one per joint")
+            raise _err(d, f"{f}.joint", f"a second link for joint {link.joint!r}; expected one link per joint")
         seen.add(link.joint)
         if link.mass is None:
             raise _err(d, f"{f}.mass", "missing; expected the link mass in kg")
-        require_finite(link.mass, src, f"{f}.mass", positive=True)
+        require_finite(link.mass, src, f"{f}.mass", positive=True, max_abs=MAX_MASS_KG, unit=" kg")
         if (link.box is None) == (link.inertia is None):
-            raise _err(d, f"{f}", "expected exactly one of 'box' [lx, ly, lz] or 'inertia' "
+            raise _err(d, f"{f}", "has " + ("both" if link.box is not None else "neither") + " 'box' and "
+                       "'inertia'; expected exactly one of 'box' [lx, ly, lz] or 'inertia' "
                        "[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]")
         if link.box is not None:
-            require_finite(link.box, src, f"{f}.box", size=3, positive=True)
+            _lengths(d, link.box, f"{f}.box", size=3, positive=True)
         else:
-            require_finite(link.inertia, src, f"{f}.inertia", size=6)
+            require_finite(link.inertia, src, f"{f}.inertia", size=6, max_abs=MAX_INERTIA_KG_M2, unit=" kg m^2")
             Ixx, Iyy, Izz, Ixy, Ixz, Iyz = link.inertia
             if not RotationalInertia(Ixx, Iyy, Izz, Ixy, Ixz, Iyz).CouldBePhysicallyValid():
-                raise _err(d, f"{f}.inertia", "is not physically valid: the moments must be "
-                           "non-negative, the principal moments must satisfy the triangle "
-                           "inequality (Ixx + Iyy >= Izz, ...)")
-        require_finite(link.center_of_mass, src, f"{f}.center_of_mass", size=3)
+                raise _err(d, f"{f}.inertia", "is not physically valid; expected non-negative moments whose "
+                           "principal moments satisfy the triangle inequality (Ixx + Iyy >= Izz, ...)")
+        _lengths(d, link.center_of_mass, f"{f}.center_of_mass", size=3)
         for k, vis in enumerate(link.visuals):
             vf = f"{f}.visuals[{k}]"
-            if vis.shape not in VISUAL_SIZES:
-                raise _err(d, f"{vf}.shape", f"unknown shape {vis.shape!r}; expected one of {list(VISUAL_SIZES)}")
-            require_finite(vis.size, src, f"{vf}.size", size=VISUAL_SIZES[vis.shape], positive=True)
-            require_finite(vis.position, src, f"{vf}.position", size=3)
+            _one_of(d, vis.shape, VISUAL_SIZES, f"{vf}.shape", "shape")
+            _lengths(d, vis.size, f"{vf}.size", size=VISUAL_SIZES[vis.shape], positive=True)
+            _lengths(d, vis.position, f"{vf}.position", size=3)
             require_finite(vis.rpy_deg, src, f"{vf}.rpy_deg", size=3)
-            require_finite(vis.color, src, f"{vf}.color", size=4, nonnegative=True)
-            if max(vis.color) > 1:
-                raise _err(d, f"{vf}.color", "expected RGBA values in [0, 1]")
+            require_finite(vis.color, src, f"{vf}.color", size=4, nonnegative=True, max_abs=1.0,
+                           hint=" (RGBA values are in [0, 1])")
     # Every body from the heading on needs mass, or the reduced mass matrix is singular.
     for name in names[2:]:
         if name not in seen:
-            raise _err(d, "links", f"joint {name!r} has no link; add one with its mass and box or inertia")
+            raise _err(d, "links", f"joint {name!r} has no link; expected one with its mass and box or inertia")
 
-    if d.task.kind not in TASK_KINDS:
-        raise _err(d, "task.kind", f"unknown task {d.task.kind!r}; expected one of {list(TASK_KINDS)}")
-    require_finite(d.task.end_effector_offset, src, "task.end_effector_offset", size=3)
-    require_finite(list(d.world_from_frame0.translation), src, "world_from_frame0.translation", size=3)
+    num_actuators = len(names) - (1 if b.kind == "differential_drive" else 0)
+    for field in ("torque_limits", "velocity_limits"):
+        value = getattr(d.actuators, field)
+        if value is not None:
+            require_finite(value, src, f"actuators.{field}", size=num_actuators, positive=True,
+                           hint=f" (one per actuator, n - k = {num_actuators} for a {b.kind} base)"
+                           if len(value) != num_actuators else "")
+
+    _one_of(d, d.task.kind, TASK_KINDS, "task.kind", "task")
+    _lengths(d, d.task.end_effector_offset, "task.end_effector_offset", size=3)
+    _validate_world_from_frame0(d)
+
+
+def _validate_world_from_frame0(d: RobotDescription) -> None:
+    """A fixed, finite pose: Drake's schema also allows random ones (!Uniform ...)."""
+    X = d.world_from_frame0
+    if X.base_frame not in (None, "", "world"):
+        raise _err(d, "world_from_frame0.base_frame", f"is {X.base_frame!r}; expected no base_frame "
+                   "(frame {0} is posed in the world)")
+    if not X.IsDeterministic():
+        raise _err(d, "world_from_frame0", "is random (!Uniform, !Gaussian, ...); expected a fixed pose "
+                   "such as {translation: [0, 0, 0], rotation: !Rpy {deg: [0, 90, 0]}}")
+    try:
+        pose = X.GetDeterministicValue()
+    except Exception as e:   # e.g. NaN angles ("NaN is detected during Symbolic computation")
+        raise _err(d, "world_from_frame0.rotation", f"cannot be evaluated ({e}); expected finite angles "
+                   "such as !Rpy {deg: [0, 90, 0]}") from None
+    _lengths(d, list(pose.translation()), "world_from_frame0.translation", size=3)
+    R = pose.rotation().matrix()
+    if not (np.all(np.isfinite(R)) and np.allclose(R.T @ R, np.eye(3), atol=1e-9)
+            and abs(np.linalg.det(R) - 1.0) < 1e-9):
+        raise _err(d, "world_from_frame0.rotation", "is not a rotation (an !AngleAxis axis of zero length?); "
+                   "expected e.g. !Rpy {deg: [0, 90, 0]} or !AngleAxis {angle_deg: 90, axis: [0, 1, 0]}")
 
 
 def to_si(d: RobotDescription) -> RobotDescription:
@@ -328,7 +395,8 @@ def to_si(d: RobotDescription) -> RobotDescription:
         d.base, wheel_radius=None if d.base.wheel_radius is None else d.base.wheel_radius / s,
         axle_track=None if d.base.axle_track is None else d.base.axle_track / s)
     X = copy.deepcopy(d.world_from_frame0)   # a Drake config struct, not a dataclass
-    X.translation = [float(x) / s for x in d.world_from_frame0.translation]
+    # (via the value: the translation may be written as a tagged !DeterministicVector)
+    X.translation = [float(x) / s for x in d.world_from_frame0.GetDeterministicValue().translation()]
     task = dataclasses.replace(d.task, end_effector_offset=scale(d.task.end_effector_offset))
     return dataclasses.replace(d, length_unit="m", angle_unit="rad", joints=joints, links=links,
                                base=base, world_from_frame0=X, task=task)

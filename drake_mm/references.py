@@ -74,10 +74,11 @@ class TaskReferenceSource(LeafSystem):
         self._rows = trajectory.rows()
         self._breaks = list(trajectory.get_segment_times())
         count = trajectory.get_number_of_segments()
-        self._segments = []
-        for k in range(count):
-            piece = trajectory.slice(k, 1)
-            self._segments.append((piece, piece.derivative(1), piece.derivative(2)))
+        # Per segment, one matrix K with (r_d, ṙ_d, r̈_d) = K · (1, τ, τ², ...) in local time τ:
+        # a single matrix-vector product per evaluation instead of three trajectory calls.
+        self._segments = [self._segment_matrix(trajectory, k) for k in range(count)]
+        self._degree = self._segments[0].shape[1] - 1 if count else 0
+        self._exponents = np.arange(self._degree + 1)
         self._hold = (trajectory.value(trajectory.start_time())[:, 0], trajectory.value(trajectory.end_time())[:, 0])
         # Segment index -1 holds the start (before start_time), `count` holds the goal.
         self._segment = self.DeclareDiscreteState([self.segment_at(0.0)])
@@ -86,6 +87,21 @@ class TaskReferenceSource(LeafSystem):
         for t in self._breaks:
             if t > 0.0:
                 self.DeclarePeriodicDiscreteUpdateEvent(period_sec=1e12, offset_sec=float(t), update=self._switch)
+
+    @staticmethod
+    def _segment_matrix(trajectory, k):
+        rows = trajectory.rows()
+        coefficients = [np.asarray(trajectory.getPolynomial(k, i, 0).GetCoefficients(), float) for i in range(rows)]
+        degree = max(2, max(len(c) for c in coefficients) - 1)
+        C = np.zeros((rows, degree + 1))
+        for i, c in enumerate(coefficients):
+            C[i, :len(c)] = c
+        powers = np.arange(degree + 1, dtype=float)
+        C1 = np.zeros_like(C)
+        C1[:, :-1] = C[:, 1:] * powers[1:]        # d/dτ Σ c_j τ^j = Σ j c_j τ^(j−1)
+        C2 = np.zeros_like(C)
+        C2[:, :-1] = C1[:, 1:] * powers[1:]
+        return np.vstack([C, C1, C2])
 
     def segment_at(self, t: float) -> int:
         """The segment a step starting at t lies in (right-continuous)."""
@@ -98,12 +114,16 @@ class TaskReferenceSource(LeafSystem):
 
     def evaluate(self, t: float, segment: int | None = None):
         """(r_d, ṙ_d, r̈_d) at time t, on `segment` (default: the one t lies in)."""
-        k = self.segment_at(t) if segment is None else segment
+        out = self._stacked(t, self.segment_at(t) if segment is None else segment)
+        rows = self._rows
+        return out[:rows], out[rows:2 * rows], out[2 * rows:]
+
+    def _stacked(self, t: float, k: int):
         if k < 0 or k >= len(self._segments):
-            zero = np.zeros(self._rows)
-            return self._hold[0 if k < 0 else 1], zero, zero
-        return tuple(p.value(t)[:, 0] for p in self._segments[k])
+            return np.concatenate([self._hold[0 if k < 0 else 1], np.zeros(2 * self._rows)])
+        # Segments are evaluated on their own polynomial, also at their end time (see class doc).
+        return self._segments[k] @ ((t - self._breaks[k]) ** self._exponents)
 
     def _calc(self, context, output):
         k = int(context.get_discrete_state(self._segment).get_value()[0])
-        output.SetFromVector(np.concatenate(self.evaluate(context.get_time(), k)))
+        output.SetFromVector(self._stacked(context.get_time(), k))

@@ -7,11 +7,14 @@ live in `diagrams/<name>.yaml`.
 
 import copy
 import dataclasses
+import math
 import typing
+import warnings
 from pathlib import Path
 
+import numpy as np
 from pydrake.common.yaml import yaml_load_typed
-from pydrake.systems.analysis import SimulatorConfig
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_mm.controllers import NULL_SPACE_OBJECTIVES, ControllerConfig
 from drake_mm.schema_check import InputError, check_structure, raising_as, read_untyped, require_finite
@@ -19,10 +22,21 @@ from drake_mm.schema_check import InputError, check_structure, raising_as, read_
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 FORMULATIONS = ("projection", "reduced")
 REFERENCE_KINDS = ("line", "quintic", "waypoints")
+# Ranges (s): a shorter reference segment makes Drake's PiecewisePolynomial abort (breaks
+# closer than ~2e-16 s) or the quintic's 1/T^5 overflow; a shorter positive log period
+# makes the simulator stop at every sample, forever.
+MIN_SEGMENT_DURATION = 1e-6
+MIN_LOG_PERIOD = 1e-6
+# For the goal warning: an average speed a wheeled base plausibly reaches (m/s).
+PLAUSIBLE_BASE_SPEED = 2.0
 
 
 class ScenarioError(InputError):
     """A malformed scenario; the message names file, field and fix."""
+
+
+class ScenarioWarning(UserWarning):
+    """A scenario that is valid but very likely not what was meant (e.g. an unreachable goal)."""
 
 
 @dataclasses.dataclass
@@ -64,8 +78,8 @@ class Scenario:
     # An error-controlled step below this (s) stops the run as failed instead of
     # grinding on: near a singularity the integrator would otherwise shrink forever.
     min_step_size: float = 1e-8
-    # Where the scenario came from, for error messages and relative robot paths.
-    source: typing.Optional[str] = None
+    # Where the scenario came from, for error messages and relative robot paths (not a YAML field).
+    source: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
 
 
 def bundled_scenario_names() -> list[str]:
@@ -77,7 +91,7 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
     path = Path(text)
     if path.suffix in (".yaml", ".yml") or "/" in text or path.exists():
         if not path.is_file():
-            raise ScenarioError(text, "", "file does not exist; give a scenario .yaml or a bundled "
+            raise ScenarioError(text, "", "file does not exist; expected a scenario .yaml or a bundled "
                                 f"name {bundled_scenario_names()}")
         return path
     bundled = DIAGRAMS_DIR / f"{text}.yaml"
@@ -95,24 +109,27 @@ def _merge(text: str, source: str, defaults: Scenario) -> Scenario:
     try:
         return yaml_load_typed(schema=Scenario, data=text, defaults=defaults, allow_yaml_with_no_schema=False)
     except Exception as e:   # Drake's loader, e.g. an unknown SimulatorConfig field
-        raise ScenarioError(source, "", f"could not be loaded by Drake's YAML loader: {e}".replace("\n", " ")) from None
+        raise ScenarioError(source, "", f"could not be loaded by Drake's YAML loader ({e}); expected a "
+                            "scenario like diagrams/paper_5dof.yaml") from None
 
 
 def load_scenario(name_or_path: str | Path | None = None, scenario_text: str = "") -> Scenario:
     """Loads a scenario file (or the defaults), then merges `scenario_text` on top.
 
     Each pass is validated against its robot, so an error names the part that
-    introduced it: the file, or "--scenario_text".
+    introduced it: the file, or "--scenario_text". A goal that looks out of reach
+    is a ScenarioWarning (once, after both passes), not an error.
 
     Raises:
         ScenarioError (or DescriptionError for its robot) naming the file and the field.
     """
     scenario = Scenario()
+    warn_source = None   # the pass that last set what the reach warning looks at
     with raising_as(ScenarioError):
         if name_or_path is not None:
             path = resolve_scenario_path(name_or_path)
             scenario = _merge(path.read_text(), str(path), scenario)
-            scenario.source = str(path)
+            scenario.source = warn_source = str(path)
             _resolve_robot_relative_to(scenario, path)
             validate_scenario(scenario)
         if scenario_text:
@@ -120,8 +137,16 @@ def load_scenario(name_or_path: str | Path | None = None, scenario_text: str = "
             scenario = _merge(scenario_text, "--scenario_text", scenario)
             scenario.source = "--scenario_text"
             validate_scenario(scenario)
+            data = read_untyped(scenario_text, "--scenario_text")
+            if warn_source is None or (isinstance(data, dict) and set(data) & _REACH_FIELDS):
+                warn_source = "--scenario_text"
             scenario.source = file_source
+        warn_if_goal_looks_unreachable(scenario, warn_source)
     return scenario
+
+
+# The fields warn_if_goal_looks_unreachable reads.
+_REACH_FIELDS = {"robot", "initial_positions", "reference"}
 
 
 def _resolve_robot_relative_to(scenario: Scenario, path: Path) -> None:
@@ -134,11 +159,10 @@ def _resolve_robot_relative_to(scenario: Scenario, path: Path) -> None:
 
 
 def validate_scenario(scenario: Scenario) -> None:
-    """Checks ranges, and sizes against the robot (n positions, m actuators, p = 3 task coordinates)."""
+    """Checks types, sizes against the robot (n positions, m = n − k actuators, p = 3 task
+    coordinates), finiteness and ranges. (load_scenario also warns about unreachable goals.)"""
     from drake_mm.constraints import make_base_constraint
-    from drake_mm.description import load_description
-
-    from drake_mm.description import DescriptionError, resolve_robot_path
+    from drake_mm.description import DescriptionError, load_description, resolve_robot_path
 
     try:
         resolve_robot_path(scenario.robot)
@@ -158,54 +182,138 @@ def _validate(scenario: Scenario, n: int, m: int, p: int) -> None:
     def err(field, problem):
         return ScenarioError(src, field, problem)
 
-    if scenario.formulation not in FORMULATIONS:
-        raise err("formulation", f"unknown formulation {scenario.formulation!r}; expected one of {list(FORMULATIONS)}")
-    for field, size in (("initial_positions", n), ("initial_velocities", m)):
+    def one_of(value, choices, field, what):
+        if value not in choices:
+            raise err(field, f"unknown {what} {value!r}; expected one of {list(choices)}")
+
+    one_of(scenario.formulation, FORMULATIONS, "formulation", "formulation")
+    for field, size, what in (("initial_positions", n, "q0, one per DH row"),
+                              ("initial_velocities", m, "η0, one per actuator (n − k)")):
         value = getattr(scenario, field)
         if value is not None:
-            require_finite(value, src, field, size=size)
-    require_finite(scenario.duration, src, "duration", positive=True)
+            require_finite(value, src, field, size=size, hint=f" ({what})")
+    require_finite(scenario.duration, src, "duration", positive=True, hint=" (the end time of the run, s)")
     require_finite(scenario.log_period, src, "log_period", nonnegative=True)
-    require_finite(scenario.min_step_size, src, "min_step_size", nonnegative=True)
-    require_finite(scenario.constraint_stabilization, src, "constraint_stabilization", nonnegative=True)
+    if 0 < scenario.log_period < MIN_LOG_PERIOD:
+        raise err("log_period", f"is {scenario.log_period:g} s; expected 0 (log every step) or at least "
+                  f"{MIN_LOG_PERIOD:g} s")
+    require_finite(scenario.min_step_size, src, "min_step_size", nonnegative=True, hint=" (0 disables it)")
+    require_finite(scenario.constraint_stabilization, src, "constraint_stabilization", nonnegative=True,
+                   hint=" (γ in 1/s; 0 disables the drift correction)")
+
     ref = scenario.reference
-    if ref.kind not in REFERENCE_KINDS:
-        raise err("reference.kind", f"unknown reference {ref.kind!r}; expected one of {list(REFERENCE_KINDS)}")
+    one_of(ref.kind, REFERENCE_KINDS, "reference.kind", "reference")
     if ref.start is not None:
-        require_finite(ref.start, src, "reference.start", size=p)
+        require_finite(ref.start, src, "reference.start", size=p, hint=" (task coordinates)")
     require_finite(ref.start_time, src, "reference.start_time", nonnegative=True)
     if ref.kind in ("line", "quintic"):
         if ref.goal is None:
             raise err("reference.goal", f"missing; expected {p} task coordinates")
-        require_finite(ref.goal, src, "reference.goal", size=p)
+        require_finite(ref.goal, src, "reference.goal", size=p, hint=" (task coordinates)")
         require_finite(ref.duration, src, "reference.duration", positive=True)
+        durations, field = [ref.duration], "reference.duration"
     else:
         if not ref.points:
-            raise err("reference.points", "missing; expected a list of waypoints")
+            raise err("reference.points", "missing; expected a list of waypoints after the start")
         for i, point in enumerate(ref.points):
-            require_finite(point, src, f"reference.points[{i}]", size=p)
-        require_finite(ref.durations, src, "reference.durations", size=len(ref.points), positive=True)
-        if ref.interpolation not in ("line", "quintic"):
-            raise err("reference.interpolation", "expected 'line' or 'quintic'")
+            require_finite(point, src, f"reference.points[{i}]", size=p, hint=" (task coordinates)")
+        require_finite(ref.durations, src, "reference.durations", size=len(ref.points), positive=True,
+                       hint=" (one per segment, as many as points)")
+        one_of(ref.interpolation, ("line", "quintic"), "reference.interpolation", "interpolation")
+        durations, field = ref.durations, "reference.durations"
+    # The trajectory's breaks: Drake needs them increasing and apart; a quintic divides by T^5.
+    breaks = ref.start_time + np.concatenate([[0.0], np.cumsum(durations)])
+    for i, gap in enumerate(np.diff(breaks)):
+        name = field if field == "reference.duration" else f"{field}[{i}]"
+        if not (math.isfinite(breaks[i + 1]) and gap >= MIN_SEGMENT_DURATION):
+            raise err(name, f"is {durations[i]:g} s, which after reference.start_time = {ref.start_time:g} s "
+                      f"leaves a segment of {gap:g} s; expected segments of at least {MIN_SEGMENT_DURATION:g} s "
+                      "ending at a finite time")
+
     c = scenario.controller
-    require_finite(c.K0, src, "controller.K0", size=p, positive=True)
-    require_finite(c.K1, src, "controller.K1", size=p, positive=True)
+    hurwitz = (" (ë + K1 ė + K0 e = 0 is stable iff s² + K1_i s + K0_i is Hurwitz for every i, which for "
+               "diagonal gains is exactly K0_i > 0 and K1_i > 0)")
+    for name, gains in (("K0", c.K0), ("K1", c.K1)):
+        require_finite(gains, src, f"controller.{name}", size=p, hint=" (one per task coordinate)")
+        require_finite(gains, src, f"controller.{name}", positive=True, hint=hurwitz)
     require_finite(c.damped_least_squares.threshold, src, "controller.damped_least_squares.threshold",
-                   nonnegative=True)
+                   nonnegative=True, hint=" (0 disables the damping)")
     require_finite(c.damped_least_squares.max_damping, src, "controller.damped_least_squares.max_damping",
                    nonnegative=True)
     ns = c.null_space
-    if ns.objective not in NULL_SPACE_OBJECTIVES:
-        raise err("controller.null_space.objective", f"unknown objective {ns.objective!r}; expected one of "
-                  f"{list(NULL_SPACE_OBJECTIVES)}")
+    one_of(ns.objective, NULL_SPACE_OBJECTIVES, "controller.null_space.objective", "objective")
     require_finite(ns.gain, src, "controller.null_space.gain", nonnegative=True)
     require_finite(ns.damping, src, "controller.null_space.damping", nonnegative=True)
     if ns.preferred_arm_positions is not None:
         require_finite(ns.preferred_arm_positions, src, "controller.null_space.preferred_arm_positions",
-                       size=n - 3)
+                       size=n - 3, hint=" (the arm joints q[3:], n − 3)")
+
     cfg = scenario.simulator_config
+    schemes = GetIntegrationSchemes()
+    one_of(cfg.integration_scheme, schemes, "simulator_config.integration_scheme", "integration scheme")
     require_finite(cfg.accuracy, src, "simulator_config.accuracy", positive=True)
     require_finite(cfg.max_step_size, src, "simulator_config.max_step_size", positive=True)
+    require_finite(cfg.start_time, src, "simulator_config.start_time")
+    if not cfg.start_time < scenario.duration:
+        raise err("simulator_config.start_time", f"is {cfg.start_time:g} s; expected less than duration = "
+                  f"{scenario.duration:g} s (the run's end time)")
+    require_finite(cfg.target_realtime_rate, src, "simulator_config.target_realtime_rate", nonnegative=True,
+                   hint=" (0 runs as fast as possible)")
+    if scenario.min_step_size > cfg.max_step_size:
+        raise err("min_step_size", f"is {scenario.min_step_size:g} s; expected at most "
+                  f"simulator_config.max_step_size = {cfg.max_step_size:g} s (or 0 to disable it)")
+
+
+def warn_if_goal_looks_unreachable(scenario: Scenario, source: str | None = None) -> None:
+    """Warns (ScenarioWarning, never fails) about goals the robot very likely cannot track.
+
+    A mobile manipulator's workspace is unbounded in x-y (the base drives), so
+    the checks are about time and height, with generous bounds:
+    - x-y: the end effector moves at most (base travel) + (arm swing); we warn
+      when the goal is farther from the start than PLAUSIBLE_BASE_SPEED (2 m/s,
+      a fast indoor base) times the segment's duration plus twice the arm's reach.
+    - z, for a 'position' task with only revolute arm joints: the base keeps
+      frame {3} at a fixed height, and the arm cannot reach farther than the sum
+      of its |a_i| + |d_i| and the end-effector offset from it.
+    The start is reference.start, or the pose f(q0) the run starts from.
+    `source` names the file (or --scenario_text) in the message.
+    """
+    from drake_mm.description import load_description
+    from drake_mm.model import Robot
+
+    ref = scenario.reference
+    src = source or scenario.source or "<scenario>"
+    description = load_description(scenario.robot)
+    robot = Robot(description)
+    q0 = np.zeros(robot.num_positions) if scenario.initial_positions is None else np.asarray(
+        scenario.initial_positions, float)
+    start = robot.task_pose(q0) if ref.start is None else np.asarray(ref.start, float)
+    arm = description.joints[3:]
+    reach = sum(abs(j.a) + abs(j.d) for j in arm) + float(np.linalg.norm(description.task.end_effector_offset))
+    if ref.kind == "waypoints":
+        targets = [(f"reference.points[{i}]", np.asarray(p, float), T, f"reference.durations[{i}]")
+                   for i, (p, T) in enumerate(zip(ref.points, ref.durations))]
+    else:
+        targets = [("reference.goal", np.asarray(ref.goal, float), ref.duration, "reference.duration")]
+    base_height = None
+    if description.task.kind == "position" and all(j.type == "revolute" for j in arm):
+        X_W3 = robot.handles.base_body.EvalPoseInWorld(robot.plant.CreateDefaultContext())
+        base_height = float(X_W3.translation()[2])
+    previous = start
+    for field, target, T, duration_field in targets:
+        distance = float(np.linalg.norm(target[:2] - previous[:2]))
+        limit = PLAUSIBLE_BASE_SPEED * T + 2 * reach
+        if distance > limit:
+            where = "the start" if previous is start else "the previous waypoint"
+            warnings.warn(f"{src}: {field}: is {distance:.3g} m from {where} in x-y, more than a "
+                          f"base at {PLAUSIBLE_BASE_SPEED:g} m/s plus the arm's swing covers in {duration_field} "
+                          f"= {T:g} s; expected at most {limit:.3g} m, or a longer duration", ScenarioWarning,
+                          stacklevel=3)
+        if base_height is not None and abs(target[2] - base_height) > reach + 1e-9:
+            warnings.warn(f"{src}: {field}: z = {target[2]:g} m is out of the arm's reach; expected z within "
+                          f"{base_height:g} ± {reach:.3g} m (the base keeps the arm at a fixed height)",
+                          ScenarioWarning, stacklevel=3)
+        previous = target
 
 
 def with_overrides(scenario: Scenario, **fields) -> Scenario:
@@ -213,5 +321,6 @@ def with_overrides(scenario: Scenario, **fields) -> Scenario:
     return dataclasses.replace(copy.deepcopy(scenario), **fields)
 
 
-__all__ = ["Scenario", "ReferenceConfig", "ScenarioError", "load_scenario", "validate_scenario",
+__all__ = ["Scenario", "ReferenceConfig", "ScenarioError", "ScenarioWarning", "load_scenario", "validate_scenario",
+           "warn_if_goal_looks_unreachable",
            "with_overrides"]

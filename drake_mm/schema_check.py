@@ -3,7 +3,11 @@
 Drake's typed loader (`yaml_load_typed`) does the real loading, but its errors
 on malformed input rarely name the field ("AssertionError: name"). We walk the
 untyped YAML first so that every structural mistake is reported as
-`<file>: <field.path>: <problem>`.
+`<file>: <field.path>: <problem>; expected <what would be right>`, on one line.
+
+The walk knows our dataclasses, List/Optional/Union, float/int/str/bool, and
+Drake's own config structs (anything with pydrake's `__fields__`, e.g.
+SimulatorConfig and schema.Transform), including their `!Tag` variants.
 """
 
 from __future__ import annotations
@@ -11,21 +15,31 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
+import re
 import typing
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 
+def one_line(text) -> str:
+    """The text with every line break (\\n, \\r, \\u2028, ...) turned into a space."""
+    return " ".join(str(text).splitlines())
+
+
 class InputError(ValueError):
-    """A malformed robot description or scenario: names the file and the field."""
+    """A malformed robot description or scenario: names the file and the field.
+
+    The message is always one line: "<source>: <field>: <problem>".
+    """
 
     def __init__(self, source: str | Path | None, field: str, problem: str):
-        self.source = str(source) if source is not None else "<data>"
-        self.field = field
-        self.problem = problem
-        where = f"{self.source}: {field}" if field else self.source
-        super().__init__(f"{where}: {problem}")
+        self.source = one_line(source) if source is not None else "<data>"
+        self.field = one_line(field)
+        self.problem = one_line(problem)
+        where = f"{self.source}: {self.field}" if self.field else self.source
+        super().__init__(f"{where}: {self.problem}")
 
 
 @contextlib.contextmanager
@@ -39,18 +53,66 @@ def raising_as(error_type):
         raise error_type(e.source, e.field, e.problem) from None
 
 
+class _Mapping(dict):
+    """A YAML mapping that remembers its type tag and any key given twice."""
+    yaml_tag: str | None = None
+    duplicates: tuple = ()
+
+
+class _Sequence(list):
+    yaml_tag: str | None = None
+
+
+class _Scalar(str):
+    yaml_tag: str | None = None
+
+
 class _TagTolerantLoader(yaml.SafeLoader):
-    """Reads Drake's tags (`!Rpy`, `!UniformDiscrete`, ...) as plain data."""
+    """Reads Drake's tags (`!Rpy`, `!UniformDiscrete`, ...) as data that keeps its tag,
+    finds keys given twice, and reads 1e3 as a number (YAML 1.2, as Drake does)."""
+
+    def duplicate_keys(self, node) -> tuple:
+        seen, duplicates = set(), []
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue   # `<<: *anchor` overrides are the point of a merge
+            key = self.construct_object(key_node, deep=True)
+            try:
+                if key in seen:
+                    duplicates.append((key, key_node.start_mark.line + 1))
+                seen.add(key)
+            except TypeError:   # unhashable: construct_mapping reports it
+                pass
+        return tuple(duplicates)
+
+
+# PyYAML (YAML 1.1) reads `1e3` and `1e-9` as strings; Drake (YAML 1.2) as numbers.
+_TagTolerantLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
+
+
+def _construct_map(loader, node):
+    data = _Mapping()
+    yield data
+    duplicates = loader.duplicate_keys(node)
+    data.update(loader.construct_mapping(node, deep=True))
+    data.duplicates = duplicates
 
 
 def _construct_tagged(loader, tag_suffix, node):
     if isinstance(node, yaml.MappingNode):
-        return loader.construct_mapping(node, deep=True)
-    if isinstance(node, yaml.SequenceNode):
-        return loader.construct_sequence(node, deep=True)
-    return loader.construct_scalar(node)
+        data = _Mapping(loader.construct_mapping(node, deep=True))
+        data.duplicates = loader.duplicate_keys(node)
+    elif isinstance(node, yaml.SequenceNode):
+        data = _Sequence(loader.construct_sequence(node, deep=True))
+    else:
+        data = _Scalar(loader.construct_scalar(node))
+    data.yaml_tag = tag_suffix
+    return data
 
 
+_TagTolerantLoader.add_constructor("tag:yaml.org,2002:map", _construct_map)
 _TagTolerantLoader.add_multi_constructor("!", _construct_tagged)
 
 
@@ -59,7 +121,9 @@ def read_untyped(text: str, source) -> typing.Any:
     try:
         return yaml.load(text, Loader=_TagTolerantLoader)
     except yaml.YAMLError as e:
-        raise InputError(source, "", f"is not valid YAML ({e})".replace("\n", " ")) from None
+        raise InputError(source, "", f"is not valid YAML ({e}); expected a YAML mapping of fields") from None
+    except RecursionError:
+        raise InputError(source, "", "is nested too deeply; expected a YAML mapping of fields") from None
 
 
 def _is_number(x) -> bool:
@@ -68,78 +132,157 @@ def _is_number(x) -> bool:
 
 def _describe(x) -> str:
     text = repr(x)
+    if isinstance(x, (_Mapping, _Sequence, _Scalar)):
+        text = repr(type(x).__mro__[1](x))
     return text if len(text) < 60 else text[:57] + "..."
 
 
-def check_structure(data, schema, source, path: str = "") -> None:
+def _key_text(key) -> str:
+    text = str(key)
+    return text if re.fullmatch(r"[A-Za-z0-9_]+", text) else repr(key)
+
+
+def _is_drake_struct(schema) -> bool:
+    """A pydrake config struct (SimulatorConfig, schema.Transform, Rotation.Rpy, ...)."""
+    return (isinstance(schema, type) and schema.__module__.startswith("pydrake")
+            and isinstance(getattr(schema, "__fields__", None), tuple))
+
+
+def _tag_of(cls) -> str:
+    # 'DeterministicVector𝓣3𝓤' is written !DeterministicVector in YAML.
+    return cls.__name__.split("𝓣")[0]
+
+
+def _vector_size(cls) -> int | None:
+    match = re.search(r"𝓣(\d+)𝓤", cls.__name__)
+    return int(match.group(1)) if match else None
+
+
+def _fields_of(schema) -> dict:
+    """{name: type} of the fields a YAML file may set."""
+    if dataclasses.is_dataclass(schema):
+        hints = typing.get_type_hints(schema)
+        return {f.name: hints[f.name] for f in dataclasses.fields(schema) if f.metadata.get("yaml", True)}
+    return {f.name: f.type for f in schema.__fields__}
+
+
+def check_structure(data, schema, source, path: str = "", vector_size: int | None = None,
+                    tag_checked: bool = False) -> None:
     """Raises InputError at the first place where `data` does not fit `schema`.
 
-    Handles dataclasses, List[T], Optional[T], Union[float, str], float, int,
-    str and bool. Other types (Drake's own config structs) are left to Drake.
+    Args:
+        vector_size: the size of an np.ndarray field, from Drake's 'Vector𝓣3𝓤' class names.
+        tag_checked: the data's tag already chose this schema (a variant alternative).
     """
     origin = typing.get_origin(schema)
     args = typing.get_args(schema)
     where = path or "(top level)"
-    if dataclasses.is_dataclass(schema) and getattr(schema, "__module__", "").startswith("drake_mm"):
+    is_variant = origin is typing.Union and any(_is_drake_struct(a) for a in args)
+    tag = None if tag_checked else getattr(data, "yaml_tag", None)
+    if tag is not None and not is_variant:
+        raise InputError(source, where, f"has an unexpected tag !{tag}; expected a plain value "
+                         "(tags choose between Drake's variants, e.g. rotation: !Rpy)")
+    ours = dataclasses.is_dataclass(schema) and getattr(schema, "__module__", "").startswith("drake_mm")
+    if ours or _is_drake_struct(schema):
         if data is None and path == "":
             raise InputError(source, "", "is empty; expected a mapping of fields")
+        fields = _fields_of(schema)
         if not isinstance(data, dict):
-            raise InputError(source, where, f"expected a mapping with fields "
-                             f"{[f.name for f in dataclasses.fields(schema)]}, got {_describe(data)}")
-        hints = typing.get_type_hints(schema)
-        known = {f.name for f in dataclasses.fields(schema)}
+            raise InputError(source, where, f"is {_describe(data)}; expected a mapping with fields "
+                             f"{list(fields)}")
+        for key, line in getattr(data, "duplicates", ()):
+            sub = f"{path}.{_key_text(key)}" if path else _key_text(key)
+            raise InputError(source, sub, f"is given twice (again on line {line}); expected each field once")
+        size = _vector_size(schema)
         for key, value in data.items():
-            sub = f"{path}.{key}" if path else str(key)
-            if key not in known:
-                raise InputError(source, sub, f"unknown field; expected one of {sorted(known)}")
-            check_structure(value, hints[key], source, sub)
+            sub = f"{path}.{_key_text(key)}" if path else _key_text(key)
+            if key not in fields:
+                raise InputError(source, sub, f"unknown field; expected one of {sorted(fields)}")
+            check_structure(value, fields[key], source, sub, size)
         return
     if origin is typing.Union:
         if data is None and type(None) in args:
             return
         non_none = [a for a in args if a is not type(None)]
+        if is_variant:
+            _check_variant(data, non_none, tag, source, path, vector_size)
+            return
         if set(non_none) == {float, str}:
             if not (_is_number(data) or isinstance(data, str)):
-                raise InputError(source, where, f"expected a number or an expression such as "
-                                 f"'pi/2', got {_describe(data)}")
+                raise InputError(source, where, f"is {_describe(data)}; expected a number or an "
+                                 "expression such as 'pi/2'")
             return
         if len(non_none) == 1:
             check_structure(data, non_none[0], source, path)
         return
     if origin in (list, typing.List):
         if not isinstance(data, list):
-            raise InputError(source, where, f"expected a list, got {_describe(data)}")
+            raise InputError(source, where, f"is {_describe(data)}; expected a list")
         for i, item in enumerate(data):
             check_structure(item, args[0], source, f"{path}[{i}]")
         return
+    if schema is np.ndarray:
+        if not isinstance(data, list) or not all(_is_number(x) for x in data):
+            raise InputError(source, where, f"is {_describe(data)}; expected a list of "
+                             f"{vector_size or 'some'} numbers")
+        if vector_size is not None and len(data) != vector_size:
+            raise InputError(source, where, f"has {len(data)} values; expected {vector_size} values")
+        return
     if schema is float:
         if not _is_number(data):
-            raise InputError(source, where, f"expected a number, got {_describe(data)}")
+            raise InputError(source, where, f"is {_describe(data)}; expected a number")
         return
     if schema is int:
         if not isinstance(data, int) or isinstance(data, bool):
-            raise InputError(source, where, f"expected an integer, got {_describe(data)}")
+            raise InputError(source, where, f"is {_describe(data)}; expected an integer")
         return
     if schema is str:
         if not isinstance(data, str):
-            raise InputError(source, where, f"expected a string, got {_describe(data)}")
+            raise InputError(source, where, f"is {_describe(data)}; expected a string")
         return
     if schema is bool:
         if not isinstance(data, bool):
-            raise InputError(source, where, f"expected true or false, got {_describe(data)}")
+            raise InputError(source, where, f"is {_describe(data)}; expected true or false")
+
+
+def _check_variant(data, choices, tag, source, path, vector_size) -> None:
+    """Drake's std::variant fields: a `!Tag` picks the alternative, no tag the first one."""
+    where = path or "(top level)"
+    tagged = {_tag_of(c): c for c in choices if _is_drake_struct(c) and not c.__name__.startswith("_")}
+    names = [f"!{t}" for t in tagged]
+    if tag is not None:
+        if tag not in tagged:
+            raise InputError(source, where, f"has an unknown tag !{tag}; expected one of {names}")
+        check_structure(data, tagged[tag], source, path, _vector_size(tagged[tag]) or vector_size,
+                        tag_checked=True)
+        return
+    first = choices[0]
+    size = next((_vector_size(c) for c in choices if _vector_size(c)), vector_size)
+    if _is_drake_struct(first) and isinstance(data, dict) and not set(data) <= set(_fields_of(first)):
+        raise InputError(source, where, f"has no type tag; expected one of {names} before the mapping, "
+                         "e.g. !Rpy {deg: [0, 90, 0]}")
+    check_structure(data, first, source, path, size)
 
 
 def require_finite(values, source, field: str, size: int | None = None, positive=False,
-                   nonnegative=False) -> None:
-    """Checks a number or a list of numbers for size, finiteness and sign."""
+                   nonnegative=False, max_abs: float | None = None, unit: str = "", hint: str = "") -> None:
+    """Checks a number or a list of numbers for size, finiteness, sign and magnitude.
+
+    Args:
+        max_abs: the largest magnitude accepted (in `unit`, named in the message).
+        hint: appended to sign and magnitude messages (why the range is what it is).
+    """
     seq = values if isinstance(values, (list, tuple)) else [values]
     if size is not None and len(seq) != size:
-        raise InputError(source, field, f"expected {size} values, got {len(seq)}")
+        raise InputError(source, field, f"has {len(seq)} values; expected {size} values{hint}")
     for i, x in enumerate(seq):
         name = f"{field}[{i}]" if isinstance(values, (list, tuple)) else field
-        if x is None or not math.isfinite(float(x)):
-            raise InputError(source, name, f"expected a finite number, got {x}")
+        if not _is_number(x) or not math.isfinite(float(x)):
+            raise InputError(source, name, f"is {_describe(x)}; expected a finite number")
         if positive and not x > 0:
-            raise InputError(source, name, f"expected a positive number, got {x}")
+            raise InputError(source, name, f"is {x!r}; expected a positive number{hint}")
         if nonnegative and not x >= 0:
-            raise InputError(source, name, f"expected a non-negative number, got {x}")
+            raise InputError(source, name, f"is {x!r}; expected a non-negative number{hint}")
+        if max_abs is not None and abs(x) > max_abs:
+            raise InputError(source, name, f"is {x!r}{unit}; expected at most {max_abs:g}{unit} "
+                             f"in magnitude{hint}")

@@ -42,7 +42,7 @@ def _collect_log(station: Station, context) -> dict:
     r = np.array([robot.task_pose(qi) for qi in q]).reshape(size, p)
     r_des = ref[:size, :p]
     error = np.array([robot.task_error(rd, ri) for rd, ri in zip(r_des, r)]).reshape(size, p)
-    residual = np.array([robot.constraint_residual(qi, vi) for qi, vi in zip(q, v)]).reshape(size, -1)
+    residual = np.array([robot.constraint_residual(qi, vi) for qi, vi in zip(q, v)]).reshape(size, robot.num_constraints)
     return {"t": t, "q": q, "v": v, "eta": est[:size, n:].reshape(size, m), "r": r, "r_des": r_des,
             "task_error": error, "tau": tau[:size].reshape(size, m), "constraint_residual": residual}
 
@@ -63,9 +63,85 @@ def _make_monitor(station: Station, progress: bool):
     return monitor
 
 
+def _advance(simulator, duration):
+    """Initializes and runs the simulator.
+
+    Returns:
+        (status, reason, wall seconds of AdvanceTo) instead of an exception, so
+        that whatever was computed is kept and written.
+    """
+    start = None
+    status, reason = "ok", ""
+    try:
+        simulator.Initialize()
+        start = time.perf_counter()
+        simulator.AdvanceTo(duration)
+    except KeyboardInterrupt:
+        status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
+    except np.linalg.LinAlgError as e:
+        status, reason = "failed", f"a mass matrix became singular ({e})"
+    except Exception as e:   # the integrator gave up, a system raised, a value became non-finite
+        text = str(e).strip()
+        status, reason = "failed", (text.splitlines()[0] if text else type(e).__name__)
+    return status, reason, 0.0 if start is None else time.perf_counter() - start
+
+
+def saturation_time(t, tau, limits) -> float:
+    """Seconds during which any actuator sat at its torque limit (left-sample rule)."""
+    if limits is None or len(t) < 2:
+        return 0.0
+    saturated = np.any(np.abs(tau[:-1]) >= np.asarray(limits) * (1 - 1e-9), axis=1)
+    return float(np.sum(np.diff(t)[saturated]))
+
+
+def _finite_or_none(x):
+    return float(x) if math.isfinite(x) else None   # JSON has no NaN
+
+
+def summarize(station: Station, log: dict, status: str, reason: str, sim_time: float, wall: float,
+              integrator) -> dict:
+    scenario, robot = station.scenario, station.robot
+    error = log["task_error"]
+    have = len(error) > 0
+    final = error[-1] if have else np.full(robot.terms.task_size, math.nan)
+    limits = robot.description.actuators.torque_limits
+    return {
+        "status": status, "reason": reason,
+        "failure_time_s": _finite_or_none(sim_time) if status != "ok" else None,
+        "robot": robot.name, "formulation": scenario.formulation,
+        "integration_scheme": scenario.simulator_config.integration_scheme,
+        "accuracy": scenario.simulator_config.accuracy,
+        "task_names": robot.task_names,
+        "final_task_error": [_finite_or_none(x) for x in final],
+        "final_task_error_norm": _finite_or_none(np.linalg.norm(final)),
+        "peak_task_error_norm": _finite_or_none(np.max(np.linalg.norm(error, axis=1))) if have else None,
+        "max_constraint_residual": _finite_or_none(np.max(np.abs(log["constraint_residual"]))) if have else None,
+        "saturation_time_s": saturation_time(log["t"], log["tau"], limits),
+        "sim_time_s": float(sim_time), "wall_time_s": wall,
+        "realtime_factor": float(sim_time / wall) if wall > 0 else None,
+        "steps": int(integrator.get_num_steps_taken()),
+        "derivative_evaluations": int(integrator.get_num_derivative_evaluations()),
+        "log_samples": int(len(log["t"])),
+    }
+
+
+def write_outputs(out: Path, station: Station, result: "RunResult", meshcat) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    s, log, robot = result.summary, result.log, station.robot
+    results.write_log(out, log)
+    results.plot_posture_error(out, log["t"], log["task_error"], robot.task_names, robot.task_units,
+                               f"Posture error, {robot.name} ({station.scenario.formulation}, {s['status']})")
+    if meshcat is not None:
+        results.write_replay(out, meshcat)
+    results.write_summary(out, s)
+
+
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, meshcat=None,
                  progress: bool = False) -> RunResult:
     """Builds, simulates and (with `out_dir`) writes summary.json, log.npz, the plot and replay.html.
+
+    A run that fails or is interrupted is summarized and written all the same,
+    with `status` "failed" or "interrupted", the reason and the time.
 
     Returns:
         RunResult with the summary dict and the log arrays.
@@ -82,47 +158,14 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, meshcat=
     simulator.set_monitor(_make_monitor(station, progress))
     if station.visualizer is not None:
         station.visualizer.StartRecording()
-    status, reason = "ok", ""
-    simulator.Initialize()
-    start = time.perf_counter()
-    try:
-        simulator.AdvanceTo(scenario.duration)
-    except KeyboardInterrupt:
-        status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
-    except RuntimeError as e:
-        status, reason = "failed", str(e).strip().splitlines()[0] if str(e).strip() else repr(e)
-    wall = time.perf_counter() - start
+    with np.errstate(all="ignore"):   # a diverging run reports its reason; no numpy warnings on the way
+        status, reason, wall = _advance(simulator, scenario.duration)
     log = _collect_log(station, context)
-    sim_time = context.get_time()
-    error = log["task_error"]
-    norms = np.linalg.norm(error, axis=1) if len(error) else np.array([math.nan])
-    final = error[-1] if len(error) else np.full(station.robot.terms.task_size, math.nan)
-    summary = {
-        "status": status, "reason": reason,
-        "robot": station.robot.name, "formulation": scenario.formulation,
-        "integration_scheme": scenario.simulator_config.integration_scheme, "accuracy": scenario.simulator_config.accuracy,
-        "task_names": station.robot.task_names,
-        "final_task_error": [float(x) for x in final],
-        "final_task_error_norm": float(np.linalg.norm(final)),
-        "peak_task_error_norm": float(np.max(norms)),
-        "max_constraint_residual": float(np.max(np.abs(log["constraint_residual"]))) if len(error) else math.nan,
-        "sim_time_s": float(sim_time), "wall_time_s": wall,
-        "realtime_factor": float(sim_time / wall) if wall > 0 else math.inf,
-        "steps": int(integrator.get_num_steps_taken()),
-        "derivative_evaluations": int(integrator.get_num_derivative_evaluations()),
-        "log_samples": int(len(log["t"])),
-    }
+    summary = summarize(station, log, status, reason, context.get_time(), wall, integrator)
     if station.visualizer is not None:
         station.visualizer.StopRecording()
         station.visualizer.PublishRecording()
-    out = None
-    if out_dir is not None:
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        results.write_log(out, log)
-        results.plot_posture_error(out, log["t"], error, station.robot.task_names, station.robot.task_units,
-                                   f"Posture error, {station.robot.name} ({scenario.formulation}, {status})")
-        if meshcat is not None:
-            results.write_replay(out, meshcat)
-        results.write_summary(out, summary)
-    return RunResult(summary=summary, log=log, out_dir=out)
+    result = RunResult(summary=summary, log=log, out_dir=None if out_dir is None else Path(out_dir))
+    if result.out_dir is not None:
+        write_outputs(result.out_dir, station, result, meshcat)
+    return result

@@ -103,8 +103,10 @@ def build_station(scenario: Scenario, meshcat=None) -> Station:
     systems.update(evaluator=evaluator)
 
     source = builder.AddSystem(references.TaskReferenceSource(trajectory))
-    rac = builder.AddSystem(ResolvedAccelerationController(plant, terms, scenario.controller, q0))
-    idc = builder.AddSystem(InverseDynamicsController(plant, terms))
+    limits = description.actuators
+    rac = builder.AddSystem(ResolvedAccelerationController(plant, terms, scenario.controller, q0,
+                                                           velocity_limits=limits.velocity_limits))
+    idc = builder.AddSystem(InverseDynamicsController(plant, terms, torque_limits=limits.torque_limits))
     builder.Connect(source.get_output_port(), rac.GetInputPort("task_reference"))
     for controller in (rac, idc):
         builder.Connect(state_port, controller.GetInputPort("estimated_state"))

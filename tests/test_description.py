@@ -53,6 +53,38 @@ BAD = [
     ("list instead of mapping", "task:\n  kind", "task: [1]\nunused:\n  kind", "task", "expected a mapping"),
     ("bad visual shape", "shape: sphere", "shape: cone", "links[2].visuals[1].shape", "expected one of"),
     ("crooked floor", "deg: [0, 90, 0]", "deg: [0, 80, 0]", "world_from_frame0", "floor"),
+    # added with "validation with clear errors"
+    ("random pose", "rotation: !Rpy {deg: [0, 90, 0]}", "rotation: !Uniform {}", "world_from_frame0",
+     "expected a fixed pose"),
+    ("NaN rotation", "deg: [0, 90, 0]", "deg: [.nan, 90, 0]", "world_from_frame0.rotation", "finite angles"),
+    ("zero rotation axis", "rotation: !Rpy {deg: [0, 90, 0]}", "rotation: !AngleAxis {angle_deg: 90, axis: [0, 0, 0]}",
+     "world_from_frame0.rotation", "is not a rotation"),
+    ("rotation without tag", "rotation: !Rpy {deg: [0, 90, 0]}", "rotation: {deg: [0, 90, 0]}",
+     "world_from_frame0.rotation", "has no type tag; expected one of ['!Identity', '!Rpy'"),
+    ("unknown rotation tag", "!Rpy {deg", "!Euler {deg", "world_from_frame0.rotation", "unknown tag !Euler"),
+    ("short rpy", "deg: [0, 90, 0]", "deg: [0, 90]", "world_from_frame0.rotation.deg", "expected 3 values"),
+    ("translation size", "translation: [0, 0, 0]", "translation: [0, 0]", "world_from_frame0.translation",
+     "expected 3 values"),
+    ("base frame", "translation: [0, 0, 0]", "translation: [0, 0, 0]\n  base_frame: table",
+     "world_from_frame0.base_frame", "expected no base_frame"),
+    ("tag on a plain field", "mass: 9.0", "mass: !Rpy 9.0", "links[0].mass", "unexpected tag !Rpy"),
+    ("duplicate key", "    mass: 9.0\n", "    mass: 9.0\n    mass: 8.0\n", "links[0].mass", "given twice"),
+    ("overflowing angle", "alpha: -pi/2", "alpha: pi**1000", "joints[0].alpha", "cannot read angle"),
+    ("huge length", "a: 168", "a: 1.0e+300", "joints[4].a", "expected at most 1e+06 mm"),
+    ("huge mass", "mass: 9.0", "mass: 1.0e+300", "links[0].mass", "expected at most 1e+06 kg"),
+    ("inertia overflow", "box: [150, 50, 50]", "inertia: [1.0e+300, 1.0e+300, 1.0e+300, 0, 0, 0]",
+     "links[1].inertia[0]", "expected at most 1e+09 kg m^2"),
+    ("color range", "color: [0.9, 0.6, 0.1, 1.0]", "color: [0.9, 0.6, 1.5, 1.0]", "links[2].visuals[1].color[2]",
+     "expected at most 1"),
+    ("visual size", "size: [20]", "size: [20, 3]", "links[2].visuals[1].size", "expected 1 values"),
+    ("joint name clash", "name: theta5,", "name: base,", "joints[4].name", "clashes"),
+    ("joint name suffix", "name: theta4,", "name: theta4_child,", "joints[3].name", "clashes"),
+    ("reserved robot name", "name: paper_5dof", "name: WorldModelInstance", "name", "reserves"),
+    ("velocity limits size", "axle_track: 381", "axle_track: 381\nactuators: {velocity_limits: [1, 2, 3]}",
+     "actuators.velocity_limits", "expected 4 values (one per actuator, n - k = 4"),
+    ("torque limit sign", "axle_track: 381", "axle_track: 381\nactuators: {torque_limits: [1, 2, 0, 3]}",
+     "actuators.torque_limits[2]", "positive"),
+    ("source is not a field", "name: paper_5dof", "name: paper_5dof\nsource: elsewhere", "source", "unknown field"),
 ]
 
 
@@ -108,3 +140,27 @@ def test_degrees_and_metres_give_the_same_robot(tmp_path):
         for f in ("alpha", "a", "theta", "d"):
             assert getattr(ja, f) == pytest.approx(getattr(jb, f), abs=1e-15)
     assert a.links[0].center_of_mass == pytest.approx(b.links[0].center_of_mass, abs=1e-15)
+
+
+def test_yaml_1_2_exponents_are_numbers(tmp_path):
+    path = tmp_path / "robot.yaml"
+    path.write_text(_mutated("mass: 9.0", "mass: 9e0"))
+    assert load_description(path).links[0].mass == 9.0
+
+
+def test_tagged_deterministic_translation_is_accepted(tmp_path):
+    path = tmp_path / "robot.yaml"
+    path.write_text(_mutated("translation: [0, 0, 0]", "translation: !DeterministicVector {value: [0, 0, 1000]}"))
+    assert list(load_description(path).world_from_frame0.translation) == [0.0, 0.0, 1.0]
+
+
+def test_every_message_is_one_line_with_an_expected_value(tmp_path):
+    path = tmp_path / "robot.yaml"
+    for what, old, new, field, words in BAD:
+        path.write_text(_mutated(old, new))
+        with pytest.raises(DescriptionError) as info:
+            _load_and_build(path)
+        message = str(info.value)
+        assert "\n" not in message, message
+        if what != "crooked floor":   # plant_builder's message (not a loader's) names the fix differently
+            assert "; expected" in message, message

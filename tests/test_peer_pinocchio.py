@@ -3,15 +3,14 @@
 import numpy as np
 import pytest
 
-pin = pytest.importorskip("pinocchio")
-pytest.importorskip("scipy")
+import pinocchio as pin   # the `bench` extra; setup.sh and CI install it
 
-import drake_mm  # noqa: E402
-from drake_mm.description import load_description  # noqa: E402
-from drake_mm.peer_pinocchio import PinocchioClosedLoop, build_pinocchio_model  # noqa: E402
-from drake_mm.scenario import load_scenario, with_overrides  # noqa: E402
-from drake_mm.simulate import run_scenario  # noqa: E402
-from drake_mm.station import build_station  # noqa: E402
+import drake_mm
+from drake_mm.description import load_description
+from drake_mm.peer_pinocchio import PinocchioClosedLoop, build_pinocchio_model
+from drake_mm.scenario import load_scenario, with_overrides
+from drake_mm.simulate import run_scenario
+from drake_mm.station import build_station
 
 
 def _random_states(count, seed=7):

@@ -1,8 +1,12 @@
 """Scenario files: loading, Drake-style overrides, and malformed input named by field."""
 
+import subprocess
+import sys
+import warnings
+
 import pytest
 
-from drake_mm.scenario import ScenarioError, load_scenario
+from drake_mm.scenario import ScenarioError, ScenarioWarning, load_scenario
 
 
 def test_bundled_paper_scenario():
@@ -40,6 +44,42 @@ BAD = [
     ("{durration: 3}", "durration", "unknown field"),
     ("{log_period: fast}", "log_period", "expected a number"),
     ("{robot: nowhere.yaml}", "robot", "does not exist"),
+    # added with "validation with clear errors"
+    ("{controller: {K1: [8, -1, 8]}}", "controller.K1[1]", "Hurwitz"),
+    ("{controller: {K0: [16, 16]}}", "controller.K0", "expected 3 values"),
+    ("{simulator_config: {integration_scheme: runge_kutta7}}", "simulator_config.integration_scheme",
+     "expected one of ['bogacki_shampine3'"),
+    ("{simulator_config: {accuracy: 0}}", "simulator_config.accuracy", "expected a positive number"),
+    ("{simulator_config: {max_step_size: -0.1}}", "simulator_config.max_step_size", "expected a positive number"),
+    ("{simulator_config: {start_time: .inf}}", "simulator_config.start_time", "expected a finite number"),
+    ("{simulator_config: {start_time: 20}}", "simulator_config.start_time", "expected less than duration"),
+    ("{simulator_config: {target_realtime_rate: -1}}", "simulator_config.target_realtime_rate", "non-negative"),
+    ("{simulator_config: {accuracy: fine}}", "simulator_config.accuracy", "expected a number"),
+    ("{simulator_config: {use_error_control: 1}}", "simulator_config.use_error_control", "expected true or false"),
+    ("{simulator_config: {integrator: rk5}}", "simulator_config.integrator", "unknown field"),
+    ("{min_step_size: 0.5}", "min_step_size", "expected at most simulator_config.max_step_size"),
+    ("{min_step_size: -1.0e-8}", "min_step_size", "non-negative"),
+    ("{log_period: 1.0e-300}", "log_period", "expected 0 (log every step) or at least 1e-06 s"),
+    ("{constraint_stabilization: .nan}", "constraint_stabilization", "finite"),
+    ("{reference: {start_time: -1}}", "reference.start_time", "non-negative"),
+    ("{reference: {duration: 1.0e-60}}", "reference.duration", "at least 1e-06 s"),
+    ("{reference: {start_time: 1.0e+20, duration: 1}}", "reference.duration", "leaves a segment of 0 s"),
+    ("{reference: {kind: waypoints, points: [[1, 0, 0], [2, 0, 0]], durations: [1]}}", "reference.durations",
+     "expected 2 values"),
+    ("{reference: {kind: waypoints, points: [[1, 0, 0]], durations: [0]}}", "reference.durations[0]", "positive"),
+    ("{reference: {kind: waypoints, points: [[1, 0, 0]], durations: [1], interpolation: cubic}}",
+     "reference.interpolation", "expected one of ['line', 'quintic']"),
+    ("{reference: {kind: waypoints}}", "reference.points", "missing"),
+    ("{controller: {null_space: {gain: -1}}}", "controller.null_space.gain", "non-negative"),
+    ("{controller: {null_space: {damping: .inf}}}", "controller.null_space.damping", "finite"),
+    ("{controller: {null_space: {preferred_arm_positions: [0.1]}}}",
+     "controller.null_space.preferred_arm_positions", "expected 2 values"),
+    ("{controller: {damped_least_squares: {threshold: -0.1}}}", "controller.damped_least_squares.threshold",
+     "non-negative"),
+    ("{duration: 3, duration: 4}", "duration", "given twice"),
+    ("{source: elsewhere}", "source", "unknown field"),
+    ("{reference: !Rpy {goal: [1, 0, 0]}}", "reference", "unexpected tag !Rpy"),
+    ('{controller: {K0: [16, 16, 16]}, "bad\\nkey": 1}', "'bad\\nkey'", "unknown field"),
 ]
 
 
@@ -61,7 +101,7 @@ def test_missing_scenario_file():
 def test_error_in_the_file_names_the_file(tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text("robot: paper_5dof\nduration: 0\n")
-    with pytest.raises(ScenarioError, match=f"^{path}: duration: expected a positive number"):
+    with pytest.raises(ScenarioError, match=f"^{path}: duration: is 0.0; expected a positive number"):
         load_scenario(path)
 
 
@@ -72,3 +112,67 @@ def test_robot_path_is_relative_to_the_scenario_file(tmp_path):
     (tmp_path / "run.yaml").write_text("robot: robots/mine.yaml\nreference: {goal: [1, 0, 0]}\n")
     s = load_scenario(tmp_path / "run.yaml")
     assert s.robot == str(tmp_path / "robots" / "mine.yaml")
+
+
+def test_yaml_1_2_exponents_are_numbers():
+    s = load_scenario("paper_5dof", "{min_step_size: 1e-9, simulator_config: {accuracy: 1e-6}}")
+    assert s.min_step_size == 1e-9 and s.simulator_config.accuracy == 1e-6
+
+
+def test_every_integration_scheme_drake_knows_is_accepted():
+    from pydrake.systems.analysis import GetIntegrationSchemes
+    for scheme in GetIntegrationSchemes():
+        assert load_scenario("paper_5dof", f"{{simulator_config: {{integration_scheme: {scheme}}}}}"
+                             ).simulator_config.integration_scheme == scheme
+
+
+def test_messages_are_one_line_with_an_expected_value():
+    for text, field, _ in BAD:
+        with pytest.raises(ScenarioError) as info:
+            load_scenario("paper_5dof", text)
+        message = str(info.value)
+        assert "\n" not in message and "; expected" in message, message
+
+
+@pytest.mark.parametrize("text,field", [
+    ("{reference: {goal: [100, 0, 0], duration: 5}}", "reference.goal"),
+    ("{reference: {kind: waypoints, points: [[0.5, 0, 0], [90, 0, 0]], durations: [2, 3]}}", "reference.points[1]"),
+])
+def test_a_goal_out_of_reach_in_time_is_a_warning_naming_the_field(text, field):
+    with pytest.warns(ScenarioWarning, match=f"^--scenario_text: {field.replace('[', '.').replace(']', '.')}: "
+                      r"is .* m from the (start|previous waypoint) in x-y.*2 m/s.*expected at most"):
+        load_scenario("paper_5dof", text)
+
+
+def test_a_reachable_goal_gives_no_warning():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ScenarioWarning)
+        load_scenario("paper_5dof")
+        load_scenario("paper_5dof", "{reference: {goal: [10, 0, 0], duration: 5}}")   # 2 m/s x 5 s + the arm
+
+
+def test_a_position_goal_above_the_arm_is_a_warning(tmp_path):
+    from drake_mm.description import bundled_robot_path
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(bundled_robot_path("paper_5dof").read_text().replace("kind: planar_posture", "kind: position"))
+    text = f"{{robot: {robot}, reference: {{goal: [1.0, 0.5, 0.237]}}}}"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ScenarioWarning)
+        load_scenario("paper_5dof", text)   # the arm's plane: reachable
+    with pytest.warns(ScenarioWarning, match=r"reference.goal: z = 2 m is out of the arm's reach; expected z "
+                      r"within 0.237 ± 0.318 m"):
+        load_scenario("paper_5dof", text.replace("0.237]", "2.0]"))
+
+
+def test_cli_bad_scenario_file_exits_2_with_one_line_naming_file_and_field(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("robot: paper_5dof\nreference: {goal: [1, 0, 0]}\ncontroller:\n  K0: [16, 0, 16]\n")
+    out = tmp_path / "out"
+    run = subprocess.run([sys.executable, "-m", "drake_mm.cli", "simulate", str(path), "--no-meshcat", "--no-replay",
+                          "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2, run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1, run.stderr
+    assert f"{path}: controller.K0[1]: is 0.0; expected a positive number" in lines[0]
+    assert "Hurwitz" in lines[0]
+    assert not out.exists()

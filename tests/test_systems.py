@@ -234,3 +234,16 @@ def test_rac_damped_least_squares_near_singularity(paper_robot, plant_and_terms)
     B_sharp, _, lam2 = rac.damped_inverse(B)
     assert lam2 == 0.0
     np.testing.assert_allclose(B_sharp, np.linalg.pinv(B), atol=1e-12)
+
+
+@pytest.mark.parametrize("p", [1, 2, 3, 4])
+def test_small_cholesky_matches_numpy(p, rng):
+    from drake_mm.controllers import cholesky_small, cholesky_solve_small
+    A = rng.standard_normal((p, p + 2))
+    G, b = A @ A.T, rng.standard_normal(p)
+    L, det = cholesky_small(G)
+    np.testing.assert_allclose(np.array(L) @ np.array(L).T, G, atol=1e-13)
+    assert det == pytest.approx(np.linalg.det(G), rel=1e-12)
+    np.testing.assert_allclose(cholesky_solve_small(L, b.tolist()), np.linalg.solve(G, b), atol=1e-12)
+    G[0, 0] = -1.0   # not positive definite
+    assert cholesky_small(G) is None

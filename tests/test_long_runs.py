@@ -1,0 +1,52 @@
+"""600 s runs: the constraint holds, the logs are decimated, memory stays bounded."""
+
+import numpy as np
+
+from drake_mm.scenario import load_scenario
+from drake_mm.simulate import run_scenario
+
+Q0 = np.array([0.0, 0.0, 0.0, 0.3, 0.6])
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("VmRSS")) / 1024
+
+
+def _check_long_run(result, rss_before):
+    s, log = result.summary, result.log
+    assert s["status"] == "ok", s["reason"]
+    assert s["sim_time_s"] == 600.0
+    assert s["max_constraint_residual"] <= 1e-8
+    assert len(log["t"]) == 601                      # decimated by log_period = 1 s, not one row per step
+    assert s["steps"] > 5 * len(log["t"])
+    growth = _rss_mb() - rss_before
+    print(f"600 s run: {s['steps']} steps, wall {s['wall_time_s']:.1f} s, RSS growth {growth:.1f} MB, "
+          f"max |A^T qdot| {s['max_constraint_residual']:.2e}")
+    assert growth < 50.0                             # bounded: nothing grows with the number of steps
+
+
+def test_holding_a_pose_for_600_s(paper_robot):
+    rss = _rss_mb()
+    goal = paper_robot.task_pose(Q0) + np.array([0.05, 0.02, 0.0])
+    result = run_scenario(load_scenario("paper_5dof", f"{{duration: 600.0, log_period: 1.0, "
+                                                      f"initial_velocities: [0.1, 0.2, -0.1, 0.0], "
+                                                      f"reference: {{goal: {goal.tolist()}, duration: 1.0}}}}"))
+    _check_long_run(result, rss)
+    assert result.summary["final_task_error_norm"] < 1e-9
+
+
+def test_cycling_through_waypoints_for_600_s(paper_robot):
+    """Fifteen laps of a square with turns; accuracy 1e-8 keeps it to ~20k steps."""
+    rss = _rss_mb()
+    r0 = paper_robot.task_pose(Q0)
+    square = [r0 + np.array(d) for d in ([0.4, 0, 0], [0.4, 0.4, 0.5], [0, 0.4, 0], [0, 0, 0])]
+    points = [p.tolist() for _ in range(15) for p in square]
+    result = run_scenario(load_scenario("paper_5dof", f"{{duration: 600.0, log_period: 1.0, "
+                                                      f"simulator_config: {{accuracy: 1e-8}}, "
+                                                      f"reference: {{kind: waypoints, points: {points}, "
+                                                      f"durations: {[10.0] * 60}}}}}"))
+    _check_long_run(result, rss)
+    # It really moved: fifteen laps of 1.6 m at the end effector.
+    r = result.log["r"]
+    assert np.sum(np.linalg.norm(np.diff(r[:, :2], axis=0), axis=1)) > 20.0
