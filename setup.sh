@@ -27,5 +27,5 @@ if [ ! -x .venv/bin/python ] || ! good .venv/bin/python; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e '.[test,bench]'   # bench: the Pinocchio peer, tested too
+.venv/bin/python -m pip install --quiet -e '.[test,bench,dask]'   # bench: the Pinocchio peer; dask: sweeps; both tested
 echo "setup.sh: ready (.venv/bin/drake-mm, .venv/bin/python -m pytest)"

@@ -1,8 +1,11 @@
 """Wheel constraints of the base: A(q) (eq. 3, 12), S(q) (eq. 2, 13) and their rates.
 
 The base occupies q[0:3] = (x, y, φ) (validated by `description`). Every
-function works for float, AutoDiffXd and symbolic Expression arrays, so the
-closed-form models (`closed_form`) use the same code as the simulation.
+built-in kind (differential_drive, omnidirectional, car_like) works for float,
+AutoDiffXd and symbolic Expression arrays, so the closed-form models
+(`closed_form`) use the same code as the simulation. `CustomConstraint` takes
+a user's A(q) (a Python callable, float only) and derives S and the rates
+numerically.
 """
 
 import math
@@ -76,6 +79,30 @@ class DifferentialDrive:
         return eta
 
 
+    # --- wheels ---------------------------------------------------------------
+    @staticmethod
+    def wheel_speeds(eta, wheel_radius: float, axle_track: float):
+        """(ω_left, ω_right) in rad/s from η = (v, φ̇, ...):
+        ω_L = (v − φ̇ b/2)/r, ω_R = (v + φ̇ b/2)/r (wheels at ±b/2 across the axle midpoint)."""
+        v, w = eta[0], eta[1]
+        half = 0.5 * axle_track
+        return (v - w * half) / wheel_radius, (v + w * half) / wheel_radius
+
+    @staticmethod
+    def wheel_torques(tau, wheel_radius: float, axle_track: float):
+        """(τ_left, τ_right) in N·m from the base actuation τ = (F, T_φ, ...).
+
+        F is the force along the heading (N, the actuation of v) and T_φ the
+        torque about world up (N·m, of φ̇). Power balance F v + T_φ φ̇ = τ_L ω_L + τ_R ω_R
+        with the wheel speeds above gives F = (τ_L + τ_R)/r and T_φ = b (τ_R − τ_L)/(2 r):
+        τ_R = r F/2 + r T_φ/b, τ_L = r F/2 − r T_φ/b.
+        """
+        F, T = tau[0], tau[1]
+        common = 0.5 * wheel_radius * F
+        differential = wheel_radius * T / axle_track
+        return common - differential, common + differential
+
+
 class Omnidirectional:
     """A base with no wheel constraint (k = 0): S = I, η = q̇."""
     kind = "omnidirectional"
@@ -109,9 +136,182 @@ class Omnidirectional:
         return np.array(qdot, copy=True)
 
 
-_KINDS = {cls.kind: cls for cls in (DifferentialDrive, Omnidirectional)}
+class CarLike:
+    """Bicycle (Ackermann) base: rear axle midpoint (x, y), heading φ, steering angle δ = q[3].
+
+    Two no-lateral-slip constraints (k = 2), rear and front wheel (wheelbase L):
+        sin φ ẋ − cos φ ẏ = 0
+        sin(φ+δ) ẋ − cos(φ+δ) ẏ − L cos δ φ̇ = 0
+    η = (v, δ̇, q̇_arm): the rear-axle forward speed, the steering rate and the arm's
+    rates, q̇ = S η with S_v = (cos φ, sin φ, tan δ / L, 0, ...) and S_δ̇ = e_δ.
+    S is singular at δ = ±π/2 (tan δ): keep |δ| well below π/2 (a real car's
+    steering stops at about 35°). SᵀS ≠ I (|S_v|² = 1 + tan²δ/L²).
+    """
+    kind = "car_like"
+    num_constraints = 2
+    orthonormal_columns = False
+
+    def __init__(self, num_positions: int, position_names: list[str], wheelbase: float):
+        if num_positions < 4:
+            raise ValueError("a car-like base needs q = (x, y, φ, δ, ...): at least 4 positions")
+        if not wheelbase > 0:
+            raise ValueError(f"wheelbase: expected a positive length, got {wheelbase!r}")
+        self.n = num_positions
+        self.wheelbase = float(wheelbase)
+        self.velocity_names = ["v", f"{position_names[3]}_dot"] + [f"{p}_dot" for p in position_names[4:]]
+
+    @property
+    def num_actuators(self) -> int:
+        return self.n - 2
+
+    def constraint_matrix(self, q):
+        """A(q), n×2: columns rear and front wheel."""
+        A = _zeros((self.n, 2), q)
+        phi, delta = q[2], q[3]
+        A[0, 0] = np.sin(phi)
+        A[1, 0] = -np.cos(phi)
+        A[0, 1] = np.sin(phi + delta)
+        A[1, 1] = -np.cos(phi + delta)
+        A[2, 1] = -self.wheelbase * np.cos(delta)
+        return A
+
+    def configuration_kinematics(self, q):
+        """S(q), n×(n−2): q̇ = S η."""
+        S = _zeros((self.n, self.n - 2), q)
+        S[0, 0] = np.cos(q[2])
+        S[1, 0] = np.sin(q[2])
+        S[2, 0] = np.tan(q[3]) / self.wheelbase
+        for i in range(3, self.n):
+            S[i, i - 2] = 1
+        return S
+
+    def configuration_kinematics_rate(self, q, eta):
+        """Ṡ(q, q̇) η with q̇ = S η: φ̇ = v tan δ / L turns S_v, δ̇ changes its tan δ / L."""
+        out = _zeros(self.n, q)
+        v, delta_dot = eta[0], eta[1]
+        phi_dot = v * np.tan(q[3]) / self.wheelbase
+        out[0] = -np.sin(q[2]) * phi_dot * v
+        out[1] = np.cos(q[2]) * phi_dot * v
+        out[2] = v * delta_dot / (self.wheelbase * np.cos(q[3]) ** 2)
+        return out
+
+    def constraint_rate_term(self, q, qdot):
+        """Ȧ(q, q̇)ᵀ q̇ for both constraints."""
+        phi, delta = q[2], q[3]
+        rear = qdot[2] * (np.cos(phi) * qdot[0] + np.sin(phi) * qdot[1])
+        front = ((qdot[2] + qdot[3]) * (np.cos(phi + delta) * qdot[0] + np.sin(phi + delta) * qdot[1])
+                 + self.wheelbase * np.sin(delta) * qdot[3] * qdot[2])
+        return np.array([rear, front])
+
+    def actuator_velocities(self, q, qdot):
+        """η = S⁺ q̇ (least squares; exact when Aᵀq̇ = 0). Only S_v is not a unit vector,
+        and it is orthogonal to the other columns, so v = S_vᵀ q̇ / |S_v|²."""
+        eta = np.array(qdot[2:], dtype=float if q.dtype != object else object)
+        t = np.tan(q[3]) / self.wheelbase
+        eta[0] = (np.cos(q[2]) * qdot[0] + np.sin(q[2]) * qdot[1] + t * qdot[2]) / (1 + t * t)
+        return eta
+
+
+class CustomConstraint:
+    """A user-supplied constraint matrix A(q) (n×k, a Python callable on float arrays).
+
+    S(q) is the orthonormal basis of the null space of Aᵀ closest to a reference
+    basis E (Löwdin / polar orthonormalization of the projection P(q) E, with
+    P = I − A(AᵀA)⁻¹Aᵀ):  S = P E (Eᵀ P E)^(−1/2).  It is smooth in q wherever
+    Eᵀ P E is nonsingular, has a fixed sign and column order (the columns follow
+    E's), and S = E where E already spans the null space. E is
+    `reference_basis`: None (the SVD basis of null(Aᵀ) at `reference_q`,
+    default q = 0), a constant n×(n−k) array, or a callable q -> n×(n−k)
+    (needed when the null space turns through 90° from any fixed E, e.g. a
+    unicycle's forward direction over a full turn of the heading). A near-singular
+    Eᵀ P E (σ_min < 1e-6) raises instead of returning a jumping basis.
+
+    Ṡη and Ȧᵀq̇ are central finite differences along q̇ (step h = 1e-5 / max(1, |q̇|)):
+    truncation error O(h² |q̇|³ ∂³S) and rounding O(1e-16/h), about 1e-9 relative.
+    Float only: no AutoDiffXd or symbolic (closed-form models, the manipulability
+    null-space objective). Use with `Robot(description, constraint=...)` or
+    `ModelTerms(..., constraint=...)`.
+    """
+    kind = "custom"
+    orthonormal_columns = True
+    FD_STEP = 1e-5
+    MIN_SINGULAR_VALUE = 1e-6
+
+    def __init__(self, A_fn, num_positions: int, velocity_names=None, reference_basis=None,
+                 reference_q=None):
+        self.n = int(num_positions)
+        self._A_fn = A_fn
+        q_ref = np.zeros(self.n) if reference_q is None else np.asarray(reference_q, float)
+        A0 = self.constraint_matrix(q_ref)
+        self.num_constraints = A0.shape[1]
+        m = self.n - self.num_constraints
+        if reference_basis is None:
+            _, _, Vt = np.linalg.svd(A0.T) if self.num_constraints else (None, None, np.eye(self.n))
+            reference_basis = Vt[self.num_constraints:].T.copy()
+        if callable(reference_basis):
+            self._E = reference_basis
+        else:
+            E = np.asarray(reference_basis, float)
+            if E.shape != (self.n, m):
+                raise ValueError(f"reference_basis: expected shape {(self.n, m)}, got {E.shape}")
+            self._E = lambda q: E
+        self.velocity_names = (list(velocity_names) if velocity_names is not None
+                               else [f"eta_{i + 1}" for i in range(m)])
+        if len(self.velocity_names) != m:
+            raise ValueError(f"velocity_names: expected {m} names (n − k), got {len(self.velocity_names)}")
+
+    @property
+    def num_actuators(self) -> int:
+        return self.n - self.num_constraints
+
+    def constraint_matrix(self, q):
+        A = np.asarray(self._A_fn(np.asarray(q, dtype=float)), dtype=float)
+        if A.ndim == 1:
+            A = A.reshape(self.n, -1)
+        if A.shape[0] != self.n or not np.all(np.isfinite(A)):
+            raise ValueError(f"A_fn(q): expected a finite {self.n}×k array, got shape {A.shape}")
+        return A
+
+    def configuration_kinematics(self, q):
+        q = np.asarray(q, dtype=float)
+        A = self.constraint_matrix(q)
+        E = np.asarray(self._E(q), dtype=float)
+        if A.shape[1]:
+            # P E = E − A (AᵀA)⁻¹ Aᵀ E, through least squares (A of full column rank)
+            PE = E - A @ np.linalg.lstsq(A, E, rcond=None)[0]
+        else:
+            PE = E
+        G = E.T @ PE   # = (PE)ᵀ(PE), symmetric positive semi-definite
+        w, V = np.linalg.eigh(0.5 * (G + G.T))
+        if w[0] < self.MIN_SINGULAR_VALUE ** 2:
+            raise ValueError(f"CustomConstraint: the reference basis is (nearly) orthogonal to the null space of "
+                             f"A(q)ᵀ at q = {q} (σ_min² = {w[0]:.3g}); pass a reference_basis that follows it")
+        return PE @ (V @ np.diag(w ** -0.5) @ V.T)
+
+    def _step(self, qdot):
+        return self.FD_STEP / max(1.0, float(np.max(np.abs(qdot))))
+
+    def configuration_kinematics_rate(self, q, eta):
+        q = np.asarray(q, dtype=float)
+        qdot = self.configuration_kinematics(q) @ eta
+        h = self._step(qdot)
+        return (self.configuration_kinematics(q + h * qdot) - self.configuration_kinematics(q - h * qdot)) @ eta / (2 * h)
+
+    def constraint_rate_term(self, q, qdot):
+        q, qdot = np.asarray(q, dtype=float), np.asarray(qdot, dtype=float)
+        h = self._step(qdot)
+        return (self.constraint_matrix(q + h * qdot) - self.constraint_matrix(q - h * qdot)).T @ qdot / (2 * h)
+
+    def actuator_velocities(self, q, qdot):
+        """η = Sᵀ q̇ (least squares, S orthonormal)."""
+        return self.configuration_kinematics(q).T @ np.asarray(qdot, dtype=float)
+
+
+_KINDS = {cls.kind: cls for cls in (DifferentialDrive, Omnidirectional, CarLike)}
 
 
 def make_base_constraint(description: RobotDescription):
     names = [j.name for j in description.joints]
+    if description.base.kind == "car_like":
+        return CarLike(len(names), names, description.base.wheelbase)
     return _KINDS[description.base.kind](len(names), names)

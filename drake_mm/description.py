@@ -31,8 +31,10 @@ LENGTH_UNITS = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 JOINT_TYPES = ("revolute", "prismatic")
 DH_CONVENTIONS = ("standard", "modified")
-# Base kinds that `constraints` implements; car-like is reserved for later work.
-BASE_KINDS = ("differential_drive", "omnidirectional")
+# Base kinds that `constraints` implements (a user's own A(q): constraints.CustomConstraint, Python only).
+BASE_KINDS = ("differential_drive", "omnidirectional", "car_like")
+# Number of wheel constraints k of each kind (n − k actuators).
+BASE_CONSTRAINTS = {"differential_drive": 1, "omnidirectional": 0, "car_like": 2}
 TASK_KINDS = ("planar_posture", "position")
 VISUAL_SIZES = {"box": 3, "cylinder": 2, "sphere": 1}
 # Sanity ranges: a value beyond them is a units mistake (or a typo), and would
@@ -94,9 +96,15 @@ class Link:
 class Base:
     """Which DH rows are the base, and the wheels' constraint (eq. 12)."""
     joints: typing.List[str] = dataclasses.field(default_factory=list)  # [x, y, heading]
-    kind: str = "differential_drive"   # differential_drive | omnidirectional
-    wheel_radius: typing.Optional[float] = None   # length_unit; informative for now
-    axle_track: typing.Optional[float] = None     # length_unit; informative for now
+    kind: str = "differential_drive"   # differential_drive | omnidirectional | car_like
+    wheel_radius: typing.Optional[float] = None   # length_unit; Robot.wheel_speeds / wheel_torques
+    axle_track: typing.Optional[float] = None     # length_unit; Robot.wheel_speeds / wheel_torques
+    # car_like only: the steering joint δ (the DH row right after the heading, a
+    # revolute with alpha = a = 0 on a branch: its frame is the front-axle frame
+    # {3}·Tx(wheelbase), the arm's next row still hangs on frame {3}) and the
+    # wheelbase L (rear axle midpoint, the x, y of the base, to the front axle).
+    steering_joint: typing.Optional[str] = None
+    wheelbase: typing.Optional[float] = None      # length_unit
 
 
 @dataclasses.dataclass
@@ -297,10 +305,25 @@ def validate(d: RobotDescription) -> None:
     types = [d.joints[i].type for i in range(3)]
     if types != ["prismatic", "prismatic", "revolute"]:
         raise _err(d, "joints", f"the base rows are {types}; expected prismatic, prismatic, revolute")
-    for field in ("wheel_radius", "axle_track"):
+    for field in ("wheel_radius", "axle_track", "wheelbase"):
         value = getattr(b, field)
         if value is not None:
             _lengths(d, value, f"base.{field}", positive=True)
+    if b.kind == "car_like":
+        if b.steering_joint is None or b.wheelbase is None:
+            raise _err(d, "base", "a car_like base needs 'steering_joint' (the DH row right after the "
+                       "heading) and 'wheelbase' (rear to front axle)")
+        if len(names) < 4 or b.steering_joint != names[3]:
+            raise _err(d, "base.steering_joint", f"is {b.steering_joint!r}; expected the fourth DH row "
+                       f"{names[3] if len(names) > 3 else '(missing)'!r}: the steering row follows the heading")
+        row = d.joints[3]
+        if row.type != "revolute" or _angle(d, row.alpha, "") != 0.0 or row.a != 0.0:
+            raise _err(d, "joints[3]", "the steering row must be revolute with alpha: 0 and a: 0 (it turns "
+                       "about the vertical axis through the front axle; theta and d are free)")
+    else:
+        for field in ("steering_joint", "wheelbase"):
+            if getattr(b, field) is not None:
+                raise _err(d, f"base.{field}", f"is only for a car_like base, not {b.kind}; remove it")
 
     seen = set()
     for i, link in enumerate(d.links):
@@ -339,7 +362,7 @@ def validate(d: RobotDescription) -> None:
         if name not in seen:
             raise _err(d, "links", f"joint {name!r} has no link; expected one with its mass and box or inertia")
 
-    num_actuators = len(names) - (1 if b.kind == "differential_drive" else 0)
+    num_actuators = len(names) - BASE_CONSTRAINTS[b.kind]
     for field in ("torque_limits", "velocity_limits"):
         value = getattr(d.actuators, field)
         if value is not None:
@@ -393,7 +416,8 @@ def to_si(d: RobotDescription) -> RobotDescription:
                                          visuals=visuals))
     base = dataclasses.replace(
         d.base, wheel_radius=None if d.base.wheel_radius is None else d.base.wheel_radius / s,
-        axle_track=None if d.base.axle_track is None else d.base.axle_track / s)
+        axle_track=None if d.base.axle_track is None else d.base.axle_track / s,
+        wheelbase=None if d.base.wheelbase is None else d.base.wheelbase / s)
     X = copy.deepcopy(d.world_from_frame0)   # a Drake config struct, not a dataclass
     # (via the value: the translation may be written as a tagged !DeterministicVector)
     X.translation = [float(x) / s for x in d.world_from_frame0.GetDeterministicValue().translation()]

@@ -23,9 +23,9 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
 
-from drake_mm.constraints import make_base_constraint
+from drake_mm.constraints import DifferentialDrive, make_base_constraint
 from drake_mm.description import DescriptionError, RobotDescription, load_description
-from drake_mm.plant_builder import RobotHandles, add_robot, position_indices
+from drake_mm.plant_builder import RobotHandles, add_robot, position_indices, steering_index
 
 _kV = JacobianWrtVariable.kV
 
@@ -48,17 +48,21 @@ class ModelTerms:
 
     The plant may be any scalar type (float, AutoDiffXd, Expression); its
     positions and velocities are in the description's order (checked at build).
+    `constraint` overrides the description's base kind with an explicit
+    constraint object (e.g. `constraints.CustomConstraint`, float plants only).
     """
 
-    def __init__(self, plant, handles: RobotHandles, description: RobotDescription):
+    def __init__(self, plant, handles: RobotHandles, description: RobotDescription, constraint=None):
         self.plant = plant
         self.handles = handles
         self.description = description
         self.task_kind = description.task.kind
         self.world = plant.world_frame()
         self.ee = plant.GetFrameByName("end_effector", handles.model_instance)
-        self.constraint = make_base_constraint(description)
+        self.constraint = make_base_constraint(description) if constraint is None else constraint
         self.n = description.num_positions
+        if self.constraint.n != self.n:
+            raise ValueError(f"constraint: built for {self.constraint.n} positions, the robot has {self.n}")
         self._zero_acceleration = np.zeros(plant.num_velocities())
         self._origin = np.zeros(3)   # the end-effector point in its frame
         self._no_forces = MultibodyForces_[_scalar_of(plant)](plant)
@@ -71,8 +75,9 @@ class ModelTerms:
         ctx = plant.CreateDefaultContext()
         signs = np.zeros(self.n)
         signs[2] = 1.0   # the heading turns about the floor normal (plant_builder checks it)
+        steer = steering_index(self.description)   # a branch: steering does not turn the end effector
         for i, joint in enumerate(handles.joints[-(self.n - 3):] if self.n > 3 else [], start=3):
-            if joint.type_name() == "revolute":
+            if joint.type_name() == "revolute" and i != steer:
                 axis = joint.frame_on_parent().CalcPoseInWorld(ctx).rotation().col(2)
                 if abs(abs(axis[2]) - 1.0) > 1e-9:
                     raise DescriptionError(self.description.source, f"joints[{i}]",
@@ -204,7 +209,11 @@ class Robot:
     SceneGraph used only for these computations.
     """
 
-    def __init__(self, description: RobotDescription, plant_kind: str = "planar"):
+    def __init__(self, description: RobotDescription, plant_kind: str = "planar", constraint=None):
+        """Args:
+            constraint: an explicit constraint object (A, S, Ṡη, ...) instead of the one
+                of `description.base.kind`, e.g. `constraints.CustomConstraint(A_fn, n)`.
+        """
         self.description = description
         self.plant_kind = plant_kind
         plant = MultibodyPlant(time_step=0.0)
@@ -213,7 +222,7 @@ class Robot:
         if not np.array_equal(position_indices(self.handles), np.arange(plant.num_positions())):
             raise AssertionError("plant position order differs from the description's")
         self.plant = plant
-        self.terms = ModelTerms(plant, self.handles, description)
+        self.terms = ModelTerms(plant, self.handles, description, constraint)
         self.constraint = self.terms.constraint
         self._context = plant.CreateDefaultContext()
 
@@ -312,6 +321,30 @@ class Robot:
     def constraint_residual(self, q, qdot) -> np.ndarray:
         """Aᵀq̇: zero for motions the wheels allow."""
         return self.constraint_matrix(q).T @ _as_vector(qdot, self.num_positions, "qdot", "")
+
+    # --- wheels (differential drive) ------------------------------------------
+    def _wheel_geometry(self):
+        base = self.description.base
+        if not isinstance(self.constraint, DifferentialDrive):
+            raise ValueError(f"wheel speeds and torques are defined for a differential_drive base; "
+                             f"this robot's constraint is {self.constraint.kind}")
+        missing = [f for f in ("wheel_radius", "axle_track") if getattr(base, f) is None]
+        if missing:
+            raise DescriptionError(self.description.source, "base", f"has no {' or '.join(missing)}; expected "
+                                   "both (in length_unit) to convert between η and the wheels")
+        return base.wheel_radius, base.axle_track
+
+    def wheel_speeds(self, eta) -> np.ndarray:
+        """(ω_left, ω_right) in rad/s from η = (v, φ̇, ...)."""
+        r, b = self._wheel_geometry()
+        return np.array(DifferentialDrive.wheel_speeds(self._eta(eta), r, b))
+
+    def wheel_torques(self, tau) -> np.ndarray:
+        """(τ_left, τ_right) in N·m from τ = (F along the heading, T about up, ...);
+        F v + T φ̇ = τ_L ω_L + τ_R ω_R."""
+        r, b = self._wheel_geometry()
+        tau = _as_vector(tau, self.num_actuators, "tau", ", ".join(self.velocity_names))
+        return np.array(DifferentialDrive.wheel_torques(tau, r, b))
 
     # --- dynamics -------------------------------------------------------------
     def mass_matrix(self, q) -> np.ndarray:

@@ -7,6 +7,12 @@
 
 Both put DH frame {i} at the body frame of body i and use the description's
 joint order for q, so q and v mean the same in both. For these joints q̇ = v.
+
+A car_like base's steering row (row 4, `base.steering_joint`) is a branch, not
+a link of the chain: its parent frame is the front-axle frame {3}·Tx(wheelbase)
+on the heading body, its body carries the steered wheel's inertia, and the
+next DH row hangs on frame {3} again. The heading frame's x axis must be the
+driving direction (at q = 0, world x), which `steering_parent_offset` checks.
 """
 
 import dataclasses
@@ -131,6 +137,21 @@ def planar_base_frames(description: RobotDescription):
     return X_WF, X_M3
 
 
+def steering_index(description: RobotDescription) -> int | None:
+    """Index of the car_like steering row in q (3), or None for other bases."""
+    return 3 if description.base.kind == "car_like" else None
+
+
+def steering_parent_offset(description: RobotDescription) -> RigidTransform:
+    """X_{3,F}: the front-axle frame F in the heading frame {3}; F's z is the steering axis."""
+    X_W3 = literal_chain_pose(description, np.zeros(description.num_positions), upto=3)[-1]
+    R = X_W3.rotation().matrix()
+    if np.linalg.norm(R[:, 0] - [1.0, 0.0, 0.0]) > 1e-9 or np.linalg.norm(R[:, 2] - [0.0, 0.0, 1.0]) > 1e-9:
+        raise DescriptionError(description.source, "joints[0:3]", "a car_like base needs the heading frame "
+                               "{3} with x along the driving direction (world x at q = 0) and z up")
+    return RigidTransform([description.base.wheelbase, 0.0, 0.0])
+
+
 def add_robot(plant: MultibodyPlant, description: RobotDescription, kind: str = "planar",
               model_instance_name: str | None = None) -> RobotHandles:
     """Adds the robot to an unfinalized plant; registers visuals if the plant has a SceneGraph.
@@ -144,14 +165,25 @@ def add_robot(plant: MultibodyPlant, description: RobotDescription, kind: str = 
     d = description
     instance = plant.AddModelInstance(model_instance_name or d.name)
     rows = d.joints
+    steer = steering_index(d)
     bodies, joints = [], []
+
+    def add_arm_row(i, row, parent):
+        """Adds row i; returns the parent frame of the next row."""
+        body = _add_body(plant, d, row.name, instance)
+        if i == steer:   # a branch at the front axle; the chain goes on from frame {3}
+            front = plant.AddFrame(FixedOffsetFrame("front_axle", parent, steering_parent_offset(d)))
+            joints.append(_add_dh_joint(plant, d.dh_convention, row, front, body))
+            bodies.append(body)
+            return parent
+        joints.append(_add_dh_joint(plant, d.dh_convention, row, parent, body))
+        bodies.append(body)
+        return body.body_frame()
+
     if kind == "dh":
         parent = plant.AddFrame(FixedOffsetFrame("frame0", plant.world_frame(), world_from_frame0(d)))
-        for row in rows:
-            body = _add_body(plant, d, row.name, instance)
-            joints.append(_add_dh_joint(plant, d.dh_convention, row, parent, body))
-            bodies.append(body)
-            parent = body.body_frame()
+        for i, row in enumerate(rows):
+            parent = add_arm_row(i, row, parent)
     else:
         X_WF, X_M3 = planar_base_frames(d)
         base = _add_body(plant, d, rows[2].name, instance)
@@ -160,12 +192,9 @@ def add_robot(plant: MultibodyPlant, description: RobotDescription, kind: str = 
         joints.append(plant.AddJoint(PlanarJoint("base", frame_F, frame_M)))
         bodies = [None, None, base]
         parent = base.body_frame()
-        for row in rows[3:]:
-            body = _add_body(plant, d, row.name, instance)
-            joints.append(_add_dh_joint(plant, d.dh_convention, row, parent, body))
-            bodies.append(body)
-            parent = body.body_frame()
-    ee = plant.AddFrame(FixedOffsetFrame("end_effector", bodies[-1].body_frame(),
+        for i, row in enumerate(rows[3:], start=3):
+            parent = add_arm_row(i, row, parent)
+    ee = plant.AddFrame(FixedOffsetFrame("end_effector", parent,
                                          RigidTransform(d.task.end_effector_offset)))
     return RobotHandles(plant=plant, kind=kind, model_instance=instance, bodies=bodies,
                         joints=joints, end_effector_frame=ee, base_body=bodies[2])
@@ -179,12 +208,22 @@ def position_indices(handles: RobotHandles) -> np.ndarray:
     return np.asarray(idx, dtype=int)
 
 
-def literal_chain_pose(description: RobotDescription, q) -> list[RigidTransform]:
-    """X_W{i} for i = 0..n by multiplying DH matrices (an independent reference)."""
+def literal_chain_pose(description: RobotDescription, q, upto: int | None = None) -> list[RigidTransform]:
+    """X_W{i} for i = 0..n by multiplying DH matrices (an independent reference).
+
+    A car_like steering row is a branch: its pose is listed (frame {3}·Tx(L)·row),
+    but the next row multiplies on frame {3}, so the last pose is still the chain's end
+    whenever an arm row follows the steering row.
+    """
     X = world_from_frame0(description)
     poses = [X]
-    for row, qi in zip(description.joints, q):
+    steer = steering_index(description)
+    rows = description.joints if upto is None else description.joints[:upto]
+    for i, (row, qi) in enumerate(zip(rows, q)):
         X_PJ, X_JC = joint_frames(description.dh_convention, row.alpha, row.a, row.theta, row.d)
+        if i == steer:
+            poses.append(X @ steering_parent_offset(description) @ X_PJ @ joint_motion(row.type, qi) @ X_JC)
+            continue
         X = X @ X_PJ @ joint_motion(row.type, qi) @ X_JC
         poses.append(X)
     return poses

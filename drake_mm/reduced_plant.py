@@ -53,16 +53,12 @@ class ReducedOrderPlant(LeafSystem):
         """(M, m, SᵀS) at the current state, from the shared `model_values` when connected."""
         if self._shared.HasValue(context):
             values = self._shared.Eval(context).values
-            S = values.S
-            M, m = values.reduced()
         else:
             q, eta = self._split(context)
-            pc = self._plant_context.Eval(context)
-            S = self._constraint.configuration_kinematics(q)
-            D = self._terms.mass_matrix(pc)
-            M = S.T @ D @ S
-            m = S.T @ (D @ self._constraint.configuration_kinematics_rate(q, eta) + self._terms.bias(pc))
-        return M, m, S.T @ S
+            qdot = self._constraint.configuration_kinematics(q) @ eta
+            values = self._terms.evaluate(self._plant_context.Eval(context), q, qdot, eta)
+        M, m = values.reduced()
+        return M, m, values.S.T @ values.S
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         q, eta = self._split(context)

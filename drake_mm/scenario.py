@@ -17,6 +17,7 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_mm.controllers import NULL_SPACE_OBJECTIVES, ControllerConfig
+from drake_mm.mismatch import ModelMismatch, per_item
 from drake_mm.schema_check import InputError, check_structure, raising_as, read_untyped, require_finite
 
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
@@ -78,12 +79,33 @@ class Scenario:
     # An error-controlled step below this (s) stops the run as failed instead of
     # grinding on: near a singularity the integrator would otherwise shrink forever.
     min_step_size: float = 1e-8
+    # The simulated robot differs from the controller's (drake_mm/mismatch.py); empty: none.
+    model_mismatch: ModelMismatch = dataclasses.field(default_factory=ModelMismatch)
     # Where the scenario came from, for error messages and relative robot paths (not a YAML field).
     source: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
 
 
+_DESCRIPTIONS: dict = {}   # (resolved path, file text) -> RobotDescription, per process
+
+
+def cached_description(name_or_path):
+    """load_description, parsed once per process and file content (a copy each call).
+
+    A sweep worker validates and builds hundreds of scenarios of one robot; parsing
+    and validating its YAML each time would cost ~20 ms per use.
+    """
+    from drake_mm.description import load_description, resolve_robot_path
+    path = resolve_robot_path(name_or_path)
+    key = (str(path.resolve()), path.read_text())
+    if key not in _DESCRIPTIONS:
+        if len(_DESCRIPTIONS) > 64:
+            _DESCRIPTIONS.clear()
+        _DESCRIPTIONS[key] = load_description(name_or_path)
+    return copy.deepcopy(_DESCRIPTIONS[key])
+
+
 def bundled_scenario_names() -> list[str]:
-    return sorted(p.stem for p in DIAGRAMS_DIR.glob("*.yaml"))
+    return sorted(p.stem for p in DIAGRAMS_DIR.glob("*.yaml") if not p.stem.startswith("sweep_"))   # sweep files
 
 
 def resolve_scenario_path(name_or_path: str | Path) -> Path:
@@ -151,29 +173,82 @@ _REACH_FIELDS = {"robot", "initial_positions", "reference"}
 
 def _resolve_robot_relative_to(scenario: Scenario, path: Path) -> None:
     """A robot path in a scenario file is relative to that file, as a user would expect."""
-    robot = scenario.robot
-    if ("/" in robot or robot.endswith((".yaml", ".yml"))) and not Path(robot).is_absolute():
-        candidate = path.parent / robot
-        if candidate.is_file():
-            scenario.robot = str(candidate)
+    for holder in (scenario, scenario.model_mismatch):
+        robot = holder.robot
+        if robot is None:
+            continue
+        if ("/" in robot or robot.endswith((".yaml", ".yml"))) and not Path(robot).is_absolute():
+            candidate = path.parent / robot
+            if candidate.is_file():
+                holder.robot = str(candidate)
 
 
 def validate_scenario(scenario: Scenario) -> None:
     """Checks types, sizes against the robot (n positions, m = n − k actuators, p = 3 task
     coordinates), finiteness and ranges. (load_scenario also warns about unreachable goals.)"""
     from drake_mm.constraints import make_base_constraint
-    from drake_mm.description import DescriptionError, load_description, resolve_robot_path
+    from drake_mm.description import DescriptionError, resolve_robot_path
 
     try:
         resolve_robot_path(scenario.robot)
     except DescriptionError as e:
         raise ScenarioError(scenario.source or "<scenario>", "robot", f"{scenario.robot!r} {e.problem}") from None
-    description = load_description(scenario.robot)
+    description = cached_description(scenario.robot)
     n = description.num_positions
     m = make_base_constraint(description).num_actuators
     p = 3
     with raising_as(ScenarioError):
         _validate(scenario, n, m, p)
+        _validate_mismatch(scenario, description)
+
+
+def _validate_mismatch(scenario: Scenario, nominal) -> None:
+    """model_mismatch: sizes (one per link / DH row, or a single value), positive scales,
+    an explicit robot with the same joints and base, and a valid perturbed description."""
+    from drake_mm.description import DescriptionError, resolve_robot_path, validate
+    from drake_mm.mismatch import perturbed_description
+
+    mm = scenario.model_mismatch
+    if not mm.active:
+        return
+    src = scenario.source or "<scenario>"
+    base = nominal
+    if mm.robot is not None:
+        try:
+            resolve_robot_path(mm.robot)
+            base = cached_description(mm.robot)
+        except DescriptionError as e:
+            raise ScenarioError(src, "model_mismatch.robot", f"{mm.robot!r}: {e}") from None
+        ours = [(j.name, j.type) for j in nominal.joints]
+        theirs = [(j.name, j.type) for j in base.joints]
+        if theirs != ours or base.base.kind != nominal.base.kind:
+            raise ScenarioError(src, "model_mismatch.robot", f"{mm.robot!r} has joints {theirs} and base "
+                                f"{base.base.kind!r}; expected the controller's robot's joints {ours} and base "
+                                f"{nominal.base.kind!r} (only its parameters may differ)")
+    L, n = len(base.links), len(base.joints)
+    links_hint = f" (one per link, {L}: {[link.joint for link in base.links]}, or a single value)"
+    for field in ("mass_scale", "inertia_scale"):
+        value = getattr(mm, field)
+        if value is not None:
+            require_finite(value, src, f"model_mismatch.{field}", size=len(value) if len(value) in (1, L) else L,
+                           positive=True, hint=links_hint)
+    if mm.length_scale is not None:
+        value = mm.length_scale
+        require_finite(value, src, "model_mismatch.length_scale", size=len(value) if len(value) in (1, n) else n,
+                       positive=True, hint=f" (one per DH row, {n}, or a single value; scales a and d)")
+    if mm.center_of_mass_offset is not None:
+        offsets = mm.center_of_mass_offset
+        if len(offsets) not in (1, L):
+            raise ScenarioError(src, "model_mismatch.center_of_mass_offset", f"has {len(offsets)} entries; "
+                                f"expected one [dx, dy, dz] (m) per link, {L}: {[k.joint for k in base.links]}, "
+                                "or a single one for all")
+        for i, offset in enumerate(per_item(offsets, L)):
+            require_finite(offset, src, f"model_mismatch.center_of_mass_offset[{i}]", size=3,
+                           hint=" ([dx, dy, dz] in metres, in the link's DH frame)")
+    try:
+        validate(perturbed_description(nominal, mm, load=lambda _: base))
+    except InputError as e:   # validate's checks raise plain InputErrors
+        raise ScenarioError(src, "model_mismatch", f"gives an invalid plant robot: {e.field}: {e.problem}") from None
 
 
 def _validate(scenario: Scenario, n: int, m: int, p: int) -> None:
@@ -278,12 +353,11 @@ def warn_if_goal_looks_unreachable(scenario: Scenario, source: str | None = None
     The start is reference.start, or the pose f(q0) the run starts from.
     `source` names the file (or --scenario_text) in the message.
     """
-    from drake_mm.description import load_description
     from drake_mm.model import Robot
 
     ref = scenario.reference
     src = source or scenario.source or "<scenario>"
-    description = load_description(scenario.robot)
+    description = cached_description(scenario.robot)
     robot = Robot(description)
     q0 = np.zeros(robot.num_positions) if scenario.initial_positions is None else np.asarray(
         scenario.initial_positions, float)
@@ -316,6 +390,18 @@ def warn_if_goal_looks_unreachable(scenario: Scenario, source: str | None = None
         previous = target
 
 
+def merge_scenario_text(scenario: Scenario, text: str, source: str = "--scenario_text") -> Scenario:
+    """A copy of a loaded scenario with `text` merged on top and validated (as load_scenario's
+    second pass, without re-reading the file). Warnings are load_scenario's business."""
+    with raising_as(ScenarioError):
+        file_source = scenario.source
+        merged = _merge(text, source, copy.deepcopy(scenario))
+        merged.source = source
+        validate_scenario(merged)
+        merged.source = file_source
+    return merged
+
+
 def with_overrides(scenario: Scenario, **fields) -> Scenario:
     """A copy with top-level fields replaced; the original is never mutated."""
     return dataclasses.replace(copy.deepcopy(scenario), **fields)
@@ -323,4 +409,4 @@ def with_overrides(scenario: Scenario, **fields) -> Scenario:
 
 __all__ = ["Scenario", "ReferenceConfig", "ScenarioError", "ScenarioWarning", "load_scenario", "validate_scenario",
            "warn_if_goal_looks_unreachable",
-           "with_overrides"]
+           "with_overrides", "merge_scenario_text", "cached_description"]

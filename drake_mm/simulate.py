@@ -15,6 +15,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
 from drake_mm import results
+from drake_mm.constraints import DifferentialDrive
 from drake_mm.scenario import Scenario
 from drake_mm.station import Station, build_station, set_initial_state
 
@@ -43,8 +44,16 @@ def _collect_log(station: Station, context) -> dict:
     r_des = ref[:size, :p]
     error = np.array([robot.task_error(rd, ri) for rd, ri in zip(r_des, r)]).reshape(size, p)
     residual = np.array([robot.constraint_residual(qi, vi) for qi, vi in zip(q, v)]).reshape(size, robot.num_constraints)
-    return {"t": t, "q": q, "v": v, "eta": est[:size, n:].reshape(size, m), "r": r, "r_des": r_des,
-            "task_error": error, "tau": tau[:size].reshape(size, m), "constraint_residual": residual}
+    log = {"t": t, "q": q, "v": v, "eta": est[:size, n:].reshape(size, m), "r": r, "r_des": r_des,
+           "task_error": error, "tau": tau[:size].reshape(size, m), "constraint_residual": residual}
+    base = robot.description.base
+    if base.kind == "differential_drive" and base.wheel_radius and base.axle_track:
+        # (left, right) wheel rates and torques from the unicycle's (v, φ̇) and (F, T_φ).
+        # Column-wise through the formulas (no input checks: a failed run's last row may be non-finite).
+        r, b = base.wheel_radius, base.axle_track
+        log["wheel_speeds"] = np.column_stack(DifferentialDrive.wheel_speeds(log["eta"].T, r, b)).reshape(size, 2)
+        log["wheel_torques"] = np.column_stack(DifferentialDrive.wheel_torques(log["tau"].T, r, b)).reshape(size, 2)
+    return log
 
 
 def _make_monitor(station: Station, progress: bool):
@@ -115,13 +124,16 @@ def summarize(station: Station, log: dict, status: str, reason: str, sim_time: f
         "final_task_error": [_finite_or_none(x) for x in final],
         "final_task_error_norm": _finite_or_none(np.linalg.norm(final)),
         "peak_task_error_norm": _finite_or_none(np.max(np.linalg.norm(error, axis=1))) if have else None,
-        "max_constraint_residual": _finite_or_none(np.max(np.abs(log["constraint_residual"]))) if have else None,
+        # k = 0 (omnidirectional): no constraint, residual 0 by definition.
+        "max_constraint_residual": _finite_or_none(np.max(np.abs(log["constraint_residual"]), initial=0.0))
+        if have else None,
         "saturation_time_s": saturation_time(log["t"], log["tau"], limits),
         "sim_time_s": float(sim_time), "wall_time_s": wall,
         "realtime_factor": float(sim_time / wall) if wall > 0 else None,
         "steps": int(integrator.get_num_steps_taken()),
         "derivative_evaluations": int(integrator.get_num_derivative_evaluations()),
         "log_samples": int(len(log["t"])),
+        **station.mismatch,   # model_mismatch (bool), model_mismatch_fields
     }
 
 

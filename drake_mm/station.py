@@ -5,6 +5,11 @@ projection:  TrajectorySource ─► RAC ─► InverseDynamics ─► Constrain
                                   └───────────┴── (q, η) estimator ◄─┴──── plant state ◄─┘
 reduced:     the same controllers around a ReducedOrderPlant (eq. 8), whose q drives
              MultibodyPositionToGeometryPose so SceneGraph/Meshcat show it the same way.
+
+With scenario.model_mismatch active, the simulated plant (and the projection or
+the reduced plant, which are physics) is built from the perturbed description;
+the ModelEvaluator and the controllers use a standalone controller plant of the
+nominal one, fed with the simulated state.
 """
 
 import dataclasses
@@ -18,29 +23,34 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from drake_mm import references
 from drake_mm.controllers import InverseDynamicsController, ResolvedAccelerationController
-from drake_mm.description import load_description
 from drake_mm.model import ModelTerms, Robot
 from drake_mm.plant_builder import add_robot
+from drake_mm.mismatch import describe, perturbed_description
 from drake_mm.model_evaluator import ModelEvaluator
 from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
-from drake_mm.scenario import Scenario, validate_scenario
+from drake_mm.scenario import Scenario, cached_description, validate_scenario
 
 
 @dataclasses.dataclass
 class Station:
     """The built diagram and the handles a runner needs."""
     scenario: Scenario
-    robot: Robot                 # the model API (own plant), for post-processing
+    robot: Robot                 # the model API (own plant) of the simulated robot, for post-processing
     diagram: object
-    plant: MultibodyPlant        # the plant the systems use (in the diagram for "projection")
-    terms: ModelTerms
+    plant: MultibodyPlant        # the simulated plant (in the diagram for "projection")
+    terms: ModelTerms            # of `plant`
     reference: object            # PiecewisePolynomial r_d(t)
     q0: np.ndarray
     eta0: np.ndarray
     loggers: dict
     systems: dict
     visualizer: object = None
+    # With model mismatch: the controller's model (else the same objects as robot, plant, terms).
+    controller_robot: Robot = None
+    controller_plant: MultibodyPlant = None
+    controller_terms: ModelTerms = None
+    mismatch: dict = dataclasses.field(default_factory=lambda: describe(None))   # for the summary
 
 
 def make_reference(scenario: Scenario, r0: np.ndarray):
@@ -55,10 +65,13 @@ def make_reference(scenario: Scenario, r0: np.ndarray):
 
 def build_station(scenario: Scenario, meshcat=None) -> Station:
     """Builds the closed-loop diagram for `scenario`; `meshcat` adds a visualizer."""
-    description = load_description(scenario.robot)
+    description = cached_description(scenario.robot)
     robot = Robot(description)
     n, m, p = robot.num_positions, robot.num_actuators, robot.terms.task_size
     validate_scenario(scenario)
+    mismatch = scenario.model_mismatch.active
+    true_description = perturbed_description(description, scenario.model_mismatch) if mismatch else description
+    controller_robot = robot
     q0 = np.zeros(n) if scenario.initial_positions is None else np.asarray(scenario.initial_positions, float)
     eta0 = np.zeros(m) if scenario.initial_velocities is None else np.asarray(scenario.initial_velocities, float)
     trajectory = make_reference(scenario, robot.task_pose(q0))
@@ -67,14 +80,16 @@ def build_station(scenario: Scenario, meshcat=None) -> Station:
     systems = {}
     if scenario.formulation == "projection":
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-        handles = add_robot(plant, description)
+        handles = add_robot(plant, true_description)
         plant.Finalize()
-        terms = ModelTerms(plant, handles, description)
-        evaluator = builder.AddSystem(ModelEvaluator(plant, terms, "plant"))
+        terms = ModelTerms(plant, handles, true_description)
+        controller_plant, controller_terms = (_controller_model(description) if mismatch else (plant, terms))
+        evaluator = builder.AddSystem(ModelEvaluator(controller_plant, controller_terms, "plant"))
         projection = builder.AddSystem(ConstraintProjection(plant, terms, scenario.constraint_stabilization))
         builder.Connect(plant.get_state_output_port(), evaluator.GetInputPort("state"))
         builder.Connect(plant.get_state_output_port(), projection.GetInputPort("state"))
-        builder.Connect(evaluator.GetOutputPort("model_values"), projection.GetInputPort("model_values"))
+        if not mismatch:   # else the projection computes the true model from its own state port
+            builder.Connect(evaluator.GetOutputPort("model_values"), projection.GetInputPort("model_values"))
         builder.Connect(projection.GetOutputPort("generalized_force"),
                         plant.get_applied_generalized_force_input_port())
         plant_state_port = plant.get_state_output_port()
@@ -84,14 +99,16 @@ def build_station(scenario: Scenario, meshcat=None) -> Station:
         scene_graph = builder.AddSystem(SceneGraph())
         plant = MultibodyPlant(time_step=0.0)   # not in the diagram: a model and a geometry source
         plant.RegisterAsSourceForSceneGraph(scene_graph)
-        handles = add_robot(plant, description)
+        handles = add_robot(plant, true_description)
         plant.Finalize()
-        terms = ModelTerms(plant, handles, description)
-        evaluator = builder.AddSystem(ModelEvaluator(plant, terms, "reduced"))
+        terms = ModelTerms(plant, handles, true_description)
+        controller_plant, controller_terms = (_controller_model(description) if mismatch else (plant, terms))
+        evaluator = builder.AddSystem(ModelEvaluator(controller_plant, controller_terms, "reduced"))
         reduced = builder.AddSystem(ReducedOrderPlant(plant, terms))
         to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant))
         builder.Connect(reduced.GetOutputPort("state"), evaluator.GetInputPort("state"))
-        builder.Connect(evaluator.GetOutputPort("model_values"), reduced.GetInputPort("model_values"))
+        if not mismatch:   # else the reduced plant computes the true model from its own state
+            builder.Connect(evaluator.GetOutputPort("model_values"), reduced.GetInputPort("model_values"))
         builder.Connect(reduced.GetOutputPort("positions"), to_pose.get_input_port())
         builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
         plant_state_port = reduced.GetOutputPort("plant_state")
@@ -104,9 +121,10 @@ def build_station(scenario: Scenario, meshcat=None) -> Station:
 
     source = builder.AddSystem(references.TaskReferenceSource(trajectory))
     limits = description.actuators
-    rac = builder.AddSystem(ResolvedAccelerationController(plant, terms, scenario.controller, q0,
-                                                           velocity_limits=limits.velocity_limits))
-    idc = builder.AddSystem(InverseDynamicsController(plant, terms, torque_limits=limits.torque_limits))
+    rac = builder.AddSystem(ResolvedAccelerationController(controller_plant, controller_terms, scenario.controller,
+                                                           q0, velocity_limits=limits.velocity_limits))
+    idc = builder.AddSystem(InverseDynamicsController(controller_plant, controller_terms,
+                                                      torque_limits=limits.torque_limits))
     builder.Connect(source.get_output_port(), rac.GetInputPort("task_reference"))
     for controller in (rac, idc):
         builder.Connect(state_port, controller.GetInputPort("estimated_state"))
@@ -128,9 +146,20 @@ def build_station(scenario: Scenario, meshcat=None) -> Station:
             builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
     diagram = builder.Build()
     diagram.set_name(f"drake_mm_{description.name}_{scenario.formulation}")
+    if mismatch:   # post-processing (task error, residual) measures the true robot
+        robot = Robot(true_description)
     return Station(scenario=scenario, robot=robot, diagram=diagram, plant=plant, terms=terms,
                    reference=trajectory, q0=q0, eta0=eta0, loggers=loggers, systems=systems,
-                   visualizer=visualizer)
+                   visualizer=visualizer, controller_robot=controller_robot, controller_plant=controller_plant,
+                   controller_terms=controller_terms, mismatch=describe(scenario.model_mismatch))
+
+
+def _controller_model(description):
+    """A standalone plant (not in the diagram) and its terms: the controller's nominal model."""
+    plant = MultibodyPlant(time_step=0.0)
+    handles = add_robot(plant, description)
+    plant.Finalize()
+    return plant, ModelTerms(plant, handles, description)
 
 
 def set_initial_state(station: Station, context) -> None:

@@ -23,6 +23,7 @@ def test_simulate_writes_all_four_files(tmp_path):
     log = np.load(out / "log.npz")
     for key, width in (("q", 5), ("v", 5), ("eta", 4), ("r", 3), ("r_des", 3), ("tau", 4), ("constraint_residual", 1)):
         assert log[key].shape == (len(log["t"]), width), key
+    assert log["wheel_speeds"].shape == log["wheel_torques"].shape == (len(log["t"]), 2)
     assert log["t"][-1] == 0.5 and len(log["t"]) == summary["steps"] + 1   # log_period 0: every step
     assert (out / "posture_error.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     html = (out / "replay.html").read_text()

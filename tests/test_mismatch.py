@@ -1,0 +1,115 @@
+"""Model mismatch: the plant simulates a perturbed robot, the controller keeps the nominal one."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from drake_mm.description import load_description
+from drake_mm.mismatch import ModelMismatch, perturbed_description
+from drake_mm.scenario import ScenarioError, load_scenario
+from drake_mm.simulate import run_scenario
+from drake_mm.station import build_station
+
+SHORT = "{duration: 1.0, formulation: %s%s}"
+
+
+def _run(formulation="projection", extra=""):
+    return run_scenario(load_scenario("paper_5dof", SHORT % (formulation, extra)))
+
+
+@pytest.mark.parametrize("formulation", ["projection", "reduced"])
+def test_mismatch_off_reproduces_the_plain_scenario_exactly(formulation):
+    plain = _run(formulation)
+    empty = _run(formulation, ", model_mismatch: {}")
+    for key, value in plain.log.items():
+        assert np.array_equal(value, empty.log[key]), key
+    assert plain.summary["model_mismatch"] is False and plain.summary["model_mismatch_fields"] == ""
+    timing = ("wall_time_s", "realtime_factor")
+    assert {k: v for k, v in plain.summary.items() if k not in timing} == \
+           {k: v for k, v in empty.summary.items() if k not in timing}
+    # A trivial mismatch builds two plants, but they are the same robot.
+    unit = _run(formulation, ", model_mismatch: {mass_scale: [1.0], length_scale: [1.0]}")
+    assert unit.summary["model_mismatch"] is True
+    np.testing.assert_allclose(unit.log["task_error"], plain.log["task_error"], rtol=0, atol=1e-12)
+
+
+def test_heavier_true_base_gives_larger_error_in_both_formulations():
+    nominal = _run().summary["peak_task_error_norm"]
+    peaks = {}
+    for formulation in ("projection", "reduced"):
+        s = _run(formulation, ", model_mismatch: {mass_scale: [2.0, 1.0, 1.0]}").summary
+        assert s["status"] == "ok" and s["model_mismatch"] is True and s["model_mismatch_fields"] == "mass_scale"
+        peaks[formulation] = s["peak_task_error_norm"]
+        assert s["peak_task_error_norm"] > 3 * nominal
+        assert s["max_constraint_residual"] < 1e-6   # the projection keeps the TRUE constraint
+    # Both formulations simulate the same (true) physics.
+    assert peaks["projection"] == pytest.approx(peaks["reduced"], rel=1e-4)
+    lighter = _run("projection", ", model_mismatch: {mass_scale: [0.5, 1.0, 1.0]}").summary
+    assert lighter["peak_task_error_norm"] > 2 * nominal
+
+
+def test_station_wiring_under_mismatch():
+    scenario = load_scenario("paper_5dof", SHORT % ("projection", ", model_mismatch: {mass_scale: [2.0]}"))
+    station = build_station(scenario)
+    assert station.controller_plant is not station.plant
+    assert station.controller_terms.description.links[0].mass == pytest.approx(9.0)
+    assert station.terms.description.links[0].mass == pytest.approx(18.0)
+    projection = station.systems["projection"]
+    context = station.diagram.CreateDefaultContext()
+    # The projection is physics: it computes the true model itself, not the controller's shared values.
+    assert not projection.GetInputPort("model_values").HasValue(projection.GetMyContextFromRoot(context))
+    evaluator = station.systems["evaluator"]
+    assert evaluator.GetInputPort("state").HasValue(evaluator.GetMyContextFromRoot(context))
+    plain = build_station(load_scenario("paper_5dof", SHORT % ("reduced", "")))
+    assert plain.controller_plant is plain.plant and plain.mismatch["model_mismatch"] is False
+
+
+def test_perturbed_description_is_pure_and_scales_what_it_says():
+    nominal = load_description("paper_5dof")
+    before = copy.deepcopy(nominal)
+    mm = ModelMismatch(mass_scale=[2.0, 1.0, 1.5], inertia_scale=[1.0, 3.0, 1.0],
+                       center_of_mass_offset=[[0.01, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.02, 0.0]],
+                       length_scale=[1.0, 1.0, 1.0, 1.1, 0.9])
+    d = perturbed_description(nominal, mm)
+    assert repr(nominal) == repr(before)   # never mutates its input
+    base, l4, l5 = d.links
+    assert base.mass == pytest.approx(18.0) and base.box == nominal.links[0].box   # still a box
+    assert base.center_of_mass == pytest.approx([0.01, 0.0, -0.1185])
+    assert l4.box is None and l4.mass == pytest.approx(0.1)
+    lx, ly, lz = nominal.links[1].box
+    assert l4.inertia[0] == pytest.approx(3.0 * 0.1 * (ly ** 2 + lz ** 2) / 12)
+    assert l5.mass == pytest.approx(0.15) and l5.center_of_mass == pytest.approx([-0.084, 0.02, 0.0])
+    assert [j.a for j in d.joints][3:] == pytest.approx([0.165, 0.1512])
+    assert d.joints[2].d == pytest.approx(0.237)
+    assert perturbed_description(nominal, None) is not nominal
+
+
+@pytest.mark.parametrize("text, field", [
+    ("{model_mismatch: {mass_scale: [1.0, 2.0]}}", "model_mismatch.mass_scale"),
+    ("{model_mismatch: {inertia_scale: [0.0]}}", "model_mismatch.inertia_scale[0]"),
+    ("{model_mismatch: {length_scale: [1, 1, 1]}}", "model_mismatch.length_scale"),
+    ("{model_mismatch: {center_of_mass_offset: [[0, 0]]}}", "model_mismatch.center_of_mass_offset[0]"),
+    ("{model_mismatch: {center_of_mass_offset: [[0, 0, 0], [0, 0, 0]]}}", "model_mismatch.center_of_mass_offset"),
+    ("{model_mismatch: {robot: no_such_robot}}", "model_mismatch.robot"),
+    ("{model_mismatch: {center_of_mass_offset: [[5000.0, 0, 0]]}}", "model_mismatch"),
+])
+def test_bad_mismatch_names_the_field(text, field):
+    with pytest.raises(ScenarioError) as e:
+        load_scenario("paper_5dof", text)
+    assert e.value.field == field and "expected" in str(e.value)
+
+
+def test_explicit_plant_robot(tmp_path):
+    from drake_mm.description import bundled_robot_path
+    path = tmp_path / "heavy.yaml"
+    path.write_text(bundled_robot_path("paper_5dof").read_text().replace("mass: 9.0", "mass: 18.0"))
+    explicit = _run("projection", f", model_mismatch: {{robot: {path}}}").summary
+    scaled = _run("projection", ", model_mismatch: {mass_scale: [2.0, 1.0, 1.0]}").summary
+    assert explicit["model_mismatch_fields"] == "robot"
+    assert explicit["peak_task_error_norm"] == pytest.approx(scaled["peak_task_error_norm"], rel=1e-9)
+    other = tmp_path / "other.yaml"
+    other.write_text(bundled_robot_path("paper_5dof").read_text().replace("kind: differential_drive",
+                                                                          "kind: omnidirectional"))
+    with pytest.raises(ScenarioError, match="only its parameters may differ"):
+        load_scenario("paper_5dof", f"{{model_mismatch: {{robot: {other}}}}}")

@@ -1,0 +1,133 @@
+"""Sweeps: grids and seeded samples, local pool and Dask, failed rows, resume."""
+
+import json
+
+import numpy as np
+import pytest
+
+from drake_mm import sweep
+from drake_mm.cli import main as cli_main
+from drake_mm.sweep import SweepError, build_override, expand, load_sweep, run_sweep
+
+GRID = """
+scenario: paper_5dof
+scenario_text: "{duration: 0.5}"
+grid:
+  controller.K0: [[4.0, 4.0, 4.0], [16.0, 16.0, 16.0]]
+  model_mismatch.mass_scale[0]: [1.0, 2.0]
+"""
+TIMING = ("run_wall_s", "wall_time_s")
+
+
+def _spec(tmp_path, text, name="sweep.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return load_sweep(path)
+
+
+def _same_table(a, b):
+    assert sorted(a) == sorted(b)
+    for key in a:
+        if key not in TIMING:
+            assert a[key].tolist() == b[key].tolist() if a[key].dtype.kind != "f" else \
+                np.array_equal(a[key], b[key], equal_nan=True), key
+
+
+def test_grid_table_has_one_row_per_combination(tmp_path):
+    spec = _spec(tmp_path, GRID)
+    out = tmp_path / "out"
+    assert cli_main(["sweep", str(tmp_path / "sweep.yaml"), "--out", str(out)]) == 0
+    table = sweep.load_table(out)
+    assert len(table["run_id"]) == 4 and len(set(table["run_id"])) == 4
+    assert list(table["controller.K0"]) == ["[4.0, 4.0, 4.0]"] * 2 + ["[16.0, 16.0, 16.0]"] * 2
+    assert table["model_mismatch.mass_scale[0]"].tolist() == [1.0, 2.0, 1.0, 2.0]
+    assert list(table["status"]) == ["ok"] * 4
+    peak = table["peak_task_error_norm"]
+    assert peak[1] > peak[0] and peak[3] > peak[2]     # a heavier true base tracks worse
+    assert peak[2] < peak[0]                          # stiffer gains track better
+    npz = np.load(out / "results.npz")
+    assert np.array_equal(npz["peak_task_error_norm"], peak)
+    for png in ("heatmap.png", "error_vs_controller_K0.png", "error_vs_model_mismatch_mass_scale_0_.png"):
+        assert (out / png).stat().st_size > 1000
+    assert json.loads((out / "sweep.json").read_text())["scenario"] == "paper_5dof"
+    assert len(spec.parameters) == 2
+
+
+def test_overrides_and_seeded_samples(tmp_path):
+    spec = _spec(tmp_path, """
+scenario: paper_5dof
+seed: 3
+samples: 3
+grid: {model_mismatch.mass_scale: [1.5]}
+random:
+  initial_positions[4]: {uniform: [0.3, 0.9]}
+  controller.K0[1]: {normal: [16.0, 1.0]}
+""")
+    runs = expand(spec)
+    assert len(runs) == 3 and runs == expand(load_sweep(tmp_path / "sweep.yaml"))   # reproducible
+    assert all(0.3 <= r.values["initial_positions[4]"] <= 0.9 for r in runs)
+    scenario = sweep.scenario_for(runs[0])
+    assert scenario.model_mismatch.mass_scale == [1.5]             # a scalar for a list field: one for all
+    assert scenario.initial_positions[:4] == [0.0, 0.0, 0.0, 0.3]  # the rest from the base scenario
+    assert scenario.initial_positions[4] == runs[0].values["initial_positions[4]"]
+    assert scenario.controller.K0[0] == 16.0 and scenario.controller.K0[1] == runs[0].values["controller.K0[1]"]
+    base = sweep._base_scenario("paper_5dof", "")
+    assert build_override(base, {"model_mismatch.inertia_scale[2]": 2.0}) == \
+        {"model_mismatch": {"inertia_scale": [1.0, 1.0, 2.0]}}
+    with pytest.raises(SweepError, match="grid.reference"):
+        load_sweep("x", text="{scenario: paper_5dof, grid: {reference: 1.0}}")
+    with pytest.raises(SweepError, match="uniform"):
+        load_sweep("x", text="{scenario: paper_5dof, random: {duration: {beta: [1, 2]}}}")
+
+
+def test_dask_local_cluster_gives_the_same_table_as_the_local_pool(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    spec = _spec(tmp_path, GRID)
+    pool = run_sweep(spec, tmp_path / "pool", workers=2, plots=False, quiet=True)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None,
+                                  protocol="tcp", host="127.0.0.1") as cluster:   # real loopback TCP
+        dask_table = run_sweep(spec, tmp_path / "dask", dask_address=cluster.scheduler_address, plots=False,
+                               quiet=True)
+    assert len(pool["run_id"]) == 4
+    _same_table(pool, dask_table)
+
+
+def test_a_failing_run_is_a_row_and_the_sweep_goes_on(tmp_path):
+    spec = _spec(tmp_path, """
+scenario: paper_5dof
+scenario_text: "{duration: 1.0, reference: {goal: [0.248, 0.676, 0.9], duration: 1.0},
+                 controller: {null_space: {objective: none}}}"
+grid:
+  controller.damped_least_squares.threshold: [0.0, 0.05]
+  controller.K1[0]: [8.0, -1.0]
+""")
+    table = run_sweep(spec, tmp_path / "out", plots=True, quiet=True)
+    status = dict(zip(zip(table["controller.damped_least_squares.threshold"], table["controller.K1[0]"]),
+                      zip(table["status"], table["reason"])))
+    assert status[(0.0, 8.0)][0] == "failed" and "step" in status[(0.0, 8.0)][1]
+    assert status[(0.05, 8.0)] == ("ok", "")
+    for threshold in (0.0, 0.05):
+        state, reason = status[(threshold, -1.0)]
+        assert state == "invalid" and "controller.K1[0]" in reason
+    failed = table["status"] == "failed"
+    assert 0 < table["failure_time_s"][failed][0] < 1.0
+
+
+def test_resume_runs_only_the_missing_rows(tmp_path, monkeypatch):
+    spec = _spec(tmp_path, GRID)
+    out = tmp_path / "out"
+    first = run_sweep(spec, out, plots=False, quiet=True, limit=2)   # "interrupted" after two runs
+    assert len(first["run_id"]) == 2
+    with open(out / "results.csv", "a") as f:
+        f.write("deadbeef0000,3,0,0,[16.0")                        # a row torn by the interruption
+    calls = []
+    real = sweep.run_one
+    monkeypatch.setattr(sweep, "run_one", lambda run: calls.append(run.run_id) or real(run))
+    table = run_sweep(spec, out, plots=False, quiet=True)
+    assert len(calls) == 2 and not set(calls) & set(first["run_id"])
+    assert sorted(table["run_id"]) == sorted(r.run_id for r in expand(spec))
+    fresh = run_sweep(spec, tmp_path / "fresh", plots=False, quiet=True)
+    _same_table(table, fresh)
+    calls.clear()
+    run_sweep(spec, out, plots=False, quiet=True)
+    assert calls == []
