@@ -19,7 +19,6 @@ import copy
 import dataclasses
 import typing
 
-import numpy as np
 from pydrake.multibody.tree import UnitInertia
 
 

@@ -9,7 +9,6 @@ robot shows in Meshcat like the MultibodyPlant does.
 """
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from drake_mm.model import ModelTerms

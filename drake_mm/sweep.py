@@ -22,7 +22,6 @@ written as results.npz (columns; and results.parquet if pyarrow is installed)
 and plotted.
 """
 
-import argparse
 import copy
 import csv
 import dataclasses
@@ -344,10 +343,6 @@ def _worker_init():
     warnings.simplefilter("ignore")
 
 
-def _warm(run: RunSpec) -> None:
-    _base_scenario(run.scenario, run.scenario_text)
-
-
 # ---------------------------------------------------------------- the table
 
 def columns_for(spec: SweepSpec) -> list[str]:
@@ -441,9 +436,9 @@ def write_columnar(out_dir) -> list[Path]:
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
-    except ImportError:
+    except ImportError:   # the `dask` extra brings pyarrow; without it the .npz is the columnar table
         return written
-    pq.write_table(pa.table({k: list(v) for k, v in table.items()}), out_dir / "results.parquet")
+    pq.write_table(pa.table({k: v.tolist() for k, v in table.items()}), out_dir / "results.parquet")
     return written + [out_dir / "results.parquet"]
 
 
@@ -561,13 +556,15 @@ def _execute(runs, workers: int, dask_address, on_row, client=None):
 
 
 def run_sweep(spec: SweepSpec, out_dir, workers: int = 1, dask_address: str | None = None, client=None,
-              plots: bool = True, quiet: bool = False, stream=sys.stderr, limit: int | None = None) -> dict:
+              plots: bool = True, quiet: bool = False, stream=sys.stderr, limit: int | None = None,
+              finish_times: list | None = None) -> dict:
     """Runs every run not yet in <out_dir>/results.csv; returns the table (columns).
 
     Args:
         workers: >1 runs on a local process pool (forkserver/spawn); 1 runs in this process.
         dask_address / client: run on an existing Dask distributed scheduler instead.
         limit: run at most this many of the missing runs (for tests of resuming).
+        finish_times: if given, receives time.perf_counter() as each run completes (for `bench`).
     """
     out_dir = Path(out_dir)
     runs = expand(spec)
@@ -580,6 +577,8 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int = 1, dask_address: str | No
     def on_row(row):
         table.append(row)
         progress.update(row)
+        if finish_times is not None:
+            finish_times.append(time.perf_counter())
     try:
         _execute(todo, workers, dask_address, on_row, client)
     finally:
@@ -609,17 +608,27 @@ def bench(spec: SweepSpec, out_root, runs: int | None = None, stream=sys.stderr)
         if (out / "results.csv").exists():
             (out / "results.csv").unlink()
         start = time.perf_counter()
+        finished = []
         if how == "dask":
             from distributed import Client, LocalCluster
             with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                               host="127.0.0.1") as cluster, Client(cluster) as client:
-                table = run_sweep(spec, out, client=client, plots=False, quiet=True, limit=runs)
+                table = run_sweep(spec, out, client=client, plots=False, quiet=True, limit=runs,
+                                  finish_times=finished)
         else:
-            table = run_sweep(spec, out, plots=False, quiet=True, limit=runs, **how)
+            table = run_sweep(spec, out, plots=False, quiet=True, limit=runs, finish_times=finished, **how)
         elapsed = time.perf_counter() - start
         n = len(table.get("run_id", []))
-        result[name] = {"runs": n, "seconds": round(elapsed, 2), "runs_per_s": round(n / elapsed, 3)}
-        print(f"bench: {name}: {n} runs in {elapsed:.2f} s = {n / elapsed:.2f} runs/s", file=stream, flush=True)
+        # Steady state: from the first completed run to the last, so pool/cluster start-up and
+        # per-worker imports (done once) do not count against the rate.
+        steady = (len(finished) - 1) / (finished[-1] - finished[0]) if len(finished) > 2 else float("nan")
+        result[name] = {"runs": n, "seconds": round(elapsed, 2), "runs_per_s": round(n / elapsed, 3),
+                        "steady_runs_per_s": round(steady, 3)}
+        print(f"bench: {name}: {n} runs in {elapsed:.2f} s = {n / elapsed:.2f} runs/s "
+              f"(steady state {steady:.2f} runs/s)", file=stream, flush=True)
+    one = result[cases[0][0]]["steady_runs_per_s"]
+    result["scaling_vs_1_worker"] = {name: round(result[name]["steady_runs_per_s"] / one, 3) for name, _ in cases[1:]}
+    print(f"bench: steady-state scaling vs 1 worker: {result['scaling_vs_1_worker']}", file=stream, flush=True)
     (out_root / "sweep_bench.json").write_text(json.dumps(result, indent=2))
     return result
 

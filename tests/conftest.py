@@ -1,7 +1,15 @@
 import numpy as np
 import pytest
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 import drake_mm
+from drake_mm.model import ModelTerms
+from drake_mm.plant_builder import add_robot
+from drake_mm.projection import ConstraintProjection
+from drake_mm.reduced_plant import ReducedOrderPlant
 
 
 @pytest.fixture(scope="session")
@@ -24,3 +32,40 @@ def random_state(rng, robot):
     q[:2] = rng.uniform(-2, 2, 2)
     eta = rng.uniform(-1, 1, robot.num_actuators)
     return q, eta
+
+
+def coast(description, q0, eta0, formulation, duration=2.0, constraint=None):
+    """τ = 0 from a moving start in a small diagram at accuracy 1e-10; returns (t, q, q̇) logged every step."""
+    builder = DiagramBuilder()
+    if formulation == "projection":
+        plant, _ = AddMultibodyPlantSceneGraph(builder, 0.0)
+    else:
+        plant = MultibodyPlant(0.0)
+    handles = add_robot(plant, description)
+    plant.Finalize()
+    terms = ModelTerms(plant, handles, description, constraint)
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(terms.constraint.num_actuators)))
+    if formulation == "projection":
+        proj = builder.AddSystem(ConstraintProjection(plant, terms, stabilization=20.0))
+        builder.Connect(plant.get_state_output_port(), proj.GetInputPort("state"))
+        builder.Connect(zero.get_output_port(), proj.GetInputPort("actuation"))
+        builder.Connect(proj.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
+        logger = LogVectorOutput(plant.get_state_output_port(), builder, 0.0)
+    else:
+        reduced = builder.AddSystem(ReducedOrderPlant(plant, terms))
+        builder.Connect(zero.get_output_port(), reduced.GetInputPort("actuation"))
+        logger = LogVectorOutput(reduced.GetOutputPort("plant_state"), builder, 0.0)
+    sim = Simulator(builder.Build())
+    ctx = sim.get_mutable_context()
+    if formulation == "projection":
+        pc = plant.GetMyMutableContextFromRoot(ctx)
+        plant.SetPositions(pc, q0)
+        plant.SetVelocities(pc, terms.constraint.configuration_kinematics(q0) @ eta0)
+    else:
+        reduced.set_initial_state(reduced.GetMyMutableContextFromRoot(ctx), q0, eta0)
+    sim.get_mutable_integrator().set_target_accuracy(1e-10)
+    sim.AdvanceTo(duration)
+    log = logger.FindLog(ctx)
+    x = log.data().T
+    n = description.num_positions
+    return log.sample_times(), x[:, :n], x[:, n:]

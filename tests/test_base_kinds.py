@@ -3,20 +3,16 @@ omnidirectional (k = 0), car-like (k = 2, steering joint), a user's A(q) (Custom
 and the differential drive's wheel speeds and torques."""
 
 import numpy as np
+from conftest import coast
 import pytest
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.symbolic import Expression, Variable, Evaluate
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 import drake_mm
 from drake_mm.constraints import CarLike, CustomConstraint, DifferentialDrive
 from drake_mm.description import DescriptionError, bundled_robot_path, load_description
-from drake_mm.model import ModelTerms, Robot
-from drake_mm.plant_builder import add_robot, literal_chain_pose
-from drake_mm.projection import ConstraintProjection
-from drake_mm.reduced_plant import ReducedOrderPlant
+from drake_mm.model import Robot
+from drake_mm.plant_builder import literal_chain_pose
 from drake_mm.scenario import load_scenario
 from drake_mm.simulate import run_scenario
 
@@ -79,40 +75,9 @@ def _check_model_against_finite_differences(robot, rng, steer=None):
         np.testing.assert_allclose(robot.reduced_bias(q, eta), m, atol=1e-8)
 
 
-def _coast(description, q0, eta0, formulation, duration=2.0, constraint=None):
-    """τ = 0 from a moving start in a small diagram; returns (q, q̇) logged."""
-    builder = DiagramBuilder()
-    if formulation == "projection":
-        plant, _ = AddMultibodyPlantSceneGraph(builder, 0.0)
-    else:
-        plant = MultibodyPlant(0.0)
-    handles = add_robot(plant, description)
-    plant.Finalize()
-    terms = ModelTerms(plant, handles, description, constraint)
-    zero = builder.AddSystem(ConstantVectorSource(np.zeros(terms.constraint.num_actuators)))
-    if formulation == "projection":
-        proj = builder.AddSystem(ConstraintProjection(plant, terms, stabilization=20.0))
-        builder.Connect(plant.get_state_output_port(), proj.GetInputPort("state"))
-        builder.Connect(zero.get_output_port(), proj.GetInputPort("actuation"))
-        builder.Connect(proj.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
-        logger = LogVectorOutput(plant.get_state_output_port(), builder, 0.0)
-    else:
-        reduced = builder.AddSystem(ReducedOrderPlant(plant, terms))
-        builder.Connect(zero.get_output_port(), reduced.GetInputPort("actuation"))
-        logger = LogVectorOutput(reduced.GetOutputPort("plant_state"), builder, 0.0)
-    sim = Simulator(builder.Build())
-    ctx = sim.get_mutable_context()
-    if formulation == "projection":
-        pc = plant.GetMyMutableContextFromRoot(ctx)
-        plant.SetPositions(pc, q0)
-        plant.SetVelocities(pc, terms.constraint.configuration_kinematics(q0) @ eta0)
-    else:
-        reduced.set_initial_state(reduced.GetMyMutableContextFromRoot(ctx), q0, eta0)
-    sim.get_mutable_integrator().set_target_accuracy(1e-10)
-    sim.AdvanceTo(duration)
-    x = logger.FindLog(ctx).data().T
-    n = description.num_positions
-    return x[:, :n], x[:, n:]
+def _coast(*args, **kwargs):
+    """(q, q̇) of conftest.coast."""
+    return coast(*args, **kwargs)[1:]
 
 
 def _assert_energy_conserved(robot, q, qdot, constraint=None):

@@ -3,15 +3,8 @@ the analytic error dynamics of eq. 10, and two formulations that must agree."""
 
 import numpy as np
 import pytest
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from conftest import coast
 
-from drake_mm.model import ModelTerms
-from drake_mm.plant_builder import add_robot
-from drake_mm.projection import ConstraintProjection
-from drake_mm.reduced_plant import ReducedOrderPlant
 from drake_mm.scenario import load_scenario
 from drake_mm.simulate import run_scenario
 
@@ -19,48 +12,9 @@ Q0 = np.array([0.1, -0.2, 0.4, 0.3, 0.6])
 ETA0 = np.array([0.4, -0.6, 0.8, -0.5])
 
 
-def _coast(paper_robot, formulation, duration=3.0):
-    """τ = 0 from a moving start; returns (t, q, q̇) logged every step."""
-    builder = DiagramBuilder()
-    zero = builder.AddSystem(ConstantVectorSource(np.zeros(4)))
-    if formulation == "projection":
-        plant, _ = AddMultibodyPlantSceneGraph(builder, 0.0)
-        handles = add_robot(plant, paper_robot.description)
-        plant.Finalize()
-        terms = ModelTerms(plant, handles, paper_robot.description)
-        proj = builder.AddSystem(ConstraintProjection(plant, terms, stabilization=20.0))
-        builder.Connect(plant.get_state_output_port(), proj.GetInputPort("state"))
-        builder.Connect(zero.get_output_port(), proj.GetInputPort("actuation"))
-        builder.Connect(proj.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
-        logger = LogVectorOutput(plant.get_state_output_port(), builder, 0.0)
-    else:
-        plant = MultibodyPlant(0.0)
-        handles = add_robot(plant, paper_robot.description)
-        plant.Finalize()
-        terms = ModelTerms(plant, handles, paper_robot.description)
-        reduced = builder.AddSystem(ReducedOrderPlant(plant, terms))
-        builder.Connect(zero.get_output_port(), reduced.GetInputPort("actuation"))
-        logger = LogVectorOutput(reduced.GetOutputPort("plant_state"), builder, 0.0)
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    ctx = sim.get_mutable_context()
-    if formulation == "projection":
-        pc = plant.GetMyMutableContextFromRoot(ctx)
-        plant.SetPositions(pc, Q0)
-        plant.SetVelocities(pc, paper_robot.configuration_kinematics(Q0) @ ETA0)
-    else:
-        reduced.set_initial_state(reduced.GetMyMutableContextFromRoot(ctx), Q0, ETA0)
-    integrator = sim.get_mutable_integrator()
-    integrator.set_target_accuracy(1e-10)
-    sim.AdvanceTo(duration)
-    log = logger.FindLog(ctx)
-    x = log.data().T
-    return log.sample_times(), x[:, :5], x[:, 5:]
-
-
 @pytest.mark.parametrize("formulation", ["projection", "reduced"])
 def test_constraint_forces_do_no_work(paper_robot, formulation):
-    t, q, qdot = _coast(paper_robot, formulation)
+    t, q, qdot = coast(paper_robot.description, Q0, ETA0, formulation, duration=3.0)
     energy = np.array([paper_robot.kinetic_energy(qi, vi) for qi, vi in zip(q, qdot)])
     residual = np.array([paper_robot.constraint_residual(qi, vi)[0] for qi, vi in zip(q, qdot)])
     assert t[-1] == pytest.approx(3.0)

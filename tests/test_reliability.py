@@ -1,7 +1,6 @@
 """Runs that go wrong still deliver; actuator limits saturate cleanly; Ctrl-C is a clean stop."""
 
 import json
-import os
 import signal
 import subprocess
 import sys

@@ -47,6 +47,9 @@ def test_grid_table_has_one_row_per_combination(tmp_path):
     assert peak[2] < peak[0]                          # stiffer gains track better
     npz = np.load(out / "results.npz")
     assert np.array_equal(npz["peak_task_error_norm"], peak)
+    import pyarrow.parquet as pq   # the `dask` extra installs pyarrow
+    parquet = pq.read_table(out / "results.parquet").to_pydict()
+    assert parquet["peak_task_error_norm"] == peak.tolist() and parquet["run_id"] == table["run_id"].tolist()
     for png in ("heatmap.png", "error_vs_controller_K0.png", "error_vs_model_mismatch_mass_scale_0_.png"):
         assert (out / png).stat().st_size > 1000
     assert json.loads((out / "sweep.json").read_text())["scenario"] == "paper_5dof"
