@@ -4,6 +4,7 @@ Examples:
   drake-mm model paper_5dof            # DH table, A(q), S(q), B(q), M(q) in closed form
   drake-mm model paper_5dof --json     # the same, for machines
   drake-mm sweep diagrams/sweep_gains.yaml --workers 2   # grid / Monte Carlo, see drake_mm/sweep.py
+  drake-mm teleop paper_5dof           # move the task-space target from Meshcat sliders
 """
 
 import argparse
@@ -40,6 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
     cli_simulate.add_commands(sub)
     from drake_mm import sweep   # noqa: E402
     sweep.add_command(sub)
+    from drake_mm import teleop   # noqa: E402
+    teleop.add_command(sub)
     p = sub.add_parser("bench", help="benchmark the closed loop against the plant and a Pinocchio peer",
                        add_help=False)
     p.add_argument("rest", nargs=argparse.REMAINDER)

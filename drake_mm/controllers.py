@@ -3,7 +3,13 @@
 Inner loop (eq. 9):  τ = (SᵀS)⁻¹ (m(q, η) + M(q) a)  cancels eq. 8, so η̇ = a.
 Outer loop (eq. 10-11): choose a with B a = r̈_d + K1 ė + K0 e − Ḃη, which
 makes the task error e = r_d − r obey ë + K1 ė + K0 e = 0 while B has full
-row rank. (The paper prints ṙ_d inside eq. 11; differentiating ṙ = Bη gives
+row rank. For a 'pose' task (p = 6) e's orientation part is log(R_d R_eᵀ) and
+ė, ë use ω_d − ω, α_d − α (the reference's RPY rates converted to world
+angular velocity and acceleration): exact for the position rows; for the
+rotation rows d/dt log(R_d R_eᵀ) = ω_d − ω holds to first order in the error
+(the SO(3) log's Jacobian is I + O(|e|)), the classical resolved-acceleration
+orientation law (Luh, Walker & Paul 1980), which still converges from large
+errors (< π) but not along exactly the linear error dynamics. (The paper prints ṙ_d inside eq. 11; differentiating ṙ = Bη gives
 r̈ = B η̇ + Ḃη, so it is r̈_d.) Ḃη is exact here; the paper estimates it.
 
 Redundancy (the paper robot has 4 actuators for a 3-D task, and φ̇, θ̇4 move
@@ -112,6 +118,10 @@ class ResolvedAccelerationController(LeafSystem):
         self._model = ModelValuesInput(self, plant, terms)
         self._zero_positions = np.zeros(n)
         self._planar = terms.task_kind == "planar_posture"
+        self._generic = terms.task_kind not in ("planar_posture", "position")
+        if self._K0.size != p or self._K1.size != p:
+            raise ValueError(f"controller gains: expected K0 and K1 of size {p} (the task coordinates "
+                             f"{terms.task_names()}), got {self._K0.size} and {self._K1.size}")
         self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
         if self._null.objective == "manipulability":
             # Exact ∇w through AutoDiff of the same plant, kept in its own cache entry.
@@ -177,11 +187,18 @@ class ResolvedAccelerationController(LeafSystem):
         v = self._model.eval(context)
         ref = self._reference.Eval(context)
         p = self._p
-        e = ref[:p] - v.r
-        if self._planar:
-            e[2] = (e[2] + math.pi) % (2 * math.pi) - math.pi   # r̃ with the yaw wrapped
-        edot = ref[p:2 * p] - v.B @ v.eta
-        w = ref[2 * p:] + self._K1 * edot + self._K0 * e - v.Bdot_eta
+        if self._generic:
+            # A pose: e = (p_d − p, log(R_d R_eᵀ)); ṙ_d, r̈_d turned into (v_d, ω_d), (a_d, α_d).
+            e = self._terms.task_error(ref[:p], v.r)
+            rdot_d, rddot_d = self._terms.task_reference_rates(ref[:p], ref[p:2 * p], ref[2 * p:])
+        else:
+            # planar_posture / position fast path (same as terms.task_error, inline for speed).
+            e = ref[:p] - v.r
+            if self._planar:
+                e[2] = (e[2] + math.pi) % (2 * math.pi) - math.pi   # r̃ with the yaw wrapped
+            rdot_d, rddot_d = ref[p:2 * p], ref[2 * p:]
+        edot = rdot_d - v.B @ v.eta
+        w = rddot_d + self._K1 * edot + self._K0 * e - v.Bdot_eta
         z = -self._null.damping * v.eta
         if self._null.objective != "none":
             z = z + self._null.gain * self.null_space_gradient(context, v)
@@ -204,7 +221,7 @@ class ResolvedAccelerationController(LeafSystem):
 def cholesky_small(G):
     """(L as nested lists, det G) of a small SPD matrix, or None if it is not positive definite.
 
-    For the p×p Gram matrix BBᵀ (p = 3 here) plain Python floats beat LAPACK:
+    For the p×p Gram matrix BBᵀ (p = 3 or 6 here) plain Python floats beat LAPACK:
     np.linalg.solve spends ~5 µs in argument checks alone.
     """
     g = G.tolist()

@@ -35,7 +35,7 @@ DH_CONVENTIONS = ("standard", "modified")
 BASE_KINDS = ("differential_drive", "omnidirectional", "car_like")
 # Number of wheel constraints k of each kind (n − k actuators).
 BASE_CONSTRAINTS = {"differential_drive": 1, "omnidirectional": 0, "car_like": 2}
-TASK_KINDS = ("planar_posture", "position")
+TASK_KINDS = ("planar_posture", "position", "pose")
 VISUAL_SIZES = {"box": 3, "cylinder": 2, "sphere": 1}
 # Sanity ranges: a value beyond them is a units mistake (or a typo), and would
 # overflow the inertias Drake computes (mass x length^2) long before it meant anything.
@@ -110,7 +110,9 @@ class Base:
 @dataclasses.dataclass
 class Task:
     """Task coordinates r = f(q) (eq. 4)."""
-    kind: str = "planar_posture"   # planar_posture (x_e, y_e, psi_e) | position (x_e, y_e, z_e)
+    # planar_posture (x_e, y_e, psi_e) | position (x_e, y_e, z_e) | pose (x_e, y_e, z_e, roll, pitch, yaw):
+    # a pose's orientation is Drake's roll-pitch-yaw of the end-effector frame, R = Rz(yaw) Ry(pitch) Rx(roll).
+    kind: str = "planar_posture"
     end_effector_offset: typing.List[float] = dataclasses.field(
         default_factory=lambda: [0.0, 0.0, 0.0])   # point E in the last DH frame, length_unit
 

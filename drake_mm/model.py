@@ -19,7 +19,7 @@ import math
 from pathlib import Path
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RollPitchYaw, RollPitchYaw_, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
 
@@ -36,6 +36,37 @@ def _scalar_of(plant):
     from pydrake.symbolic import Expression
     name = type(plant).__name__
     return AutoDiffXd if "AutoDiff" in name else Expression if "Expression" in name else float
+
+
+def rpy_rate_matrix(rpy):
+    """E(rpy) with ω_W = E ṙpy for Drake's roll-pitch-yaw R = Rz(y) Ry(p) Rx(r)."""
+    _, p, y = rpy
+    cp, sp, cy, sy = math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
+
+
+def rpy_rate_matrix_dot(rpy, rpy_dot):
+    """Ė(rpy, ṙpy), so that α_W = E r̈py + Ė ṙpy."""
+    _, p, y = rpy
+    _, pd, yd = rpy_dot
+    cp, sp, cy, sy = math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([[-sy * yd * cp - cy * sp * pd, -cy * yd, 0.0],
+                     [cy * yd * cp - sy * sp * pd, -sy * yd, 0.0],
+                     [-cp * pd, 0.0, 0.0]])
+
+
+def rotation_log(R) -> np.ndarray:
+    """axis·angle of a rotation (matrix or RotationMatrix), angle in [0, π]: the SO(3) log map."""
+    R = R if isinstance(R, RotationMatrix) else RotationMatrix(np.asarray(R, float))
+    aa = R.ToAngleAxis()
+    return aa.axis() * aa.angle()
+
+
+def orientation_error(rpy_desired, rpy) -> np.ndarray:
+    """log(R_d R_eᵀ) in world: the rotation, as axis·angle, that takes R_e to R_d."""
+    R_d = RollPitchYaw(np.asarray(rpy_desired, float)).ToRotationMatrix()
+    R_e = RollPitchYaw(np.asarray(rpy, float)).ToRotationMatrix()
+    return rotation_log(R_d @ R_e.inverse())
 
 
 def wrap_angle(x):
@@ -68,6 +99,11 @@ class ModelTerms:
         self._no_forces = MultibodyForces_[_scalar_of(plant)](plant)
         if self.task_kind == "planar_posture":
             self.yaw_offset, self.yaw_signs = self._planar_yaw_model(handles)
+        # g(q) ≡ 0 when the base rows are horizontal translations and a vertical turn and every
+        # arm joint is a revolute about world up (planar_posture checks the axes): no body's
+        # height changes, so the bias needs no gravity pass (the paper robot's fast path).
+        self._gravity_free = (self.task_kind == "planar_posture"
+                              and all(j.type == "revolute" for j in description.joints[3:]))
 
     def _planar_yaw_model(self, handles):
         """ψ = ψ0 + Σ s_i q_i: exact and unwrapped when every revolute axis is vertical."""
@@ -92,32 +128,63 @@ class ModelTerms:
 
     @property
     def task_size(self) -> int:
-        return 3
+        """p: 3 (planar_posture, position) or 6 (pose)."""
+        return 6 if self.task_kind == "pose" else 3
 
     def task_names(self) -> list[str]:
+        if self.task_kind == "pose":
+            return ["x_e", "y_e", "z_e", "roll_e", "pitch_e", "yaw_e"]
         return ["x_e", "y_e", "psi_e"] if self.task_kind == "planar_posture" else ["x_e", "y_e", "z_e"]
 
     def task_units(self) -> list[str]:
+        if self.task_kind == "pose":
+            return ["m", "m", "m", "rad", "rad", "rad"]
         return ["m", "m", "rad"] if self.task_kind == "planar_posture" else ["m", "m", "m"]
 
     def task_error(self, r_desired, r):
-        """r̃ = r_d − r (eq. 10), with the yaw difference wrapped to [-π, π)."""
+        """r̃ = r_d − r (eq. 10): the yaw difference wrapped to [-π, π) (planar_posture);
+        for a pose, (p_d − p, log(R_d R_eᵀ)) with R from the roll-pitch-yaw entries, the
+        orientation error an axis·angle in world (its norm is the rotation angle, ≤ π)."""
         e = np.asarray(r_desired, dtype=float) - np.asarray(r, dtype=float)
         if self.task_kind == "planar_posture":
             e[2] = (e[2] + math.pi) % (2 * math.pi) - math.pi
+        elif self.task_kind == "pose":
+            e[3:] = orientation_error(np.asarray(r_desired, float)[3:], np.asarray(r, float)[3:])
         return e
+
+    def task_reference_rates(self, r_desired, rdot_desired, rddot_desired):
+        """(ṙ_d, r̈_d) in the coordinates of J q̇ (= B η): unchanged for planar_posture and
+        position; for a pose the RPY rates become the world angular velocity ω_d = E ṙpy_d
+        and acceleration α_d = E r̈py_d + Ė ṙpy_d (the position rows are unchanged)."""
+        if self.task_kind != "pose":
+            return rdot_desired, rddot_desired
+        rpy, rpy_dot = r_desired[3:], rdot_desired[3:]
+        E = rpy_rate_matrix(rpy)
+        v = np.concatenate([rdot_desired[:3], E @ rpy_dot])
+        a = np.concatenate([rddot_desired[:3], E @ rddot_desired[3:] + rpy_rate_matrix_dot(rpy, rpy_dot) @ rpy_dot])
+        return v, a
 
     # --- kinematics (eq. 4-6) -------------------------------------------------
     def end_effector_pose(self, context) -> RigidTransform:
         return self.ee.CalcPoseInWorld(context)
 
     def task_pose(self, context, q):
+        if self.task_kind == "pose":
+            X = self.ee.CalcPoseInWorld(context)
+            rpy = RollPitchYaw_[_scalar_of(self.plant)](X.rotation()).vector()
+            return np.concatenate([X.translation(), rpy])
         r = self.ee.CalcPoseInWorld(context).translation().copy()
         if self.task_kind == "planar_posture":
             r[2] = self.yaw_offset + self.yaw_signs @ q   # z_e is replaced by ψ_e
         return r
 
     def task_jacobian(self, context):
+        """p×n: (J_v; J_ω) of the end effector in world for a pose (so J q̇ = (v, ω), not ∂r/∂q
+        of the RPY entries), ∂r/∂q otherwise."""
+        if self.task_kind == "pose":
+            Js = self.plant.CalcJacobianSpatialVelocity(context, _kV, self.ee, self._origin,
+                                                        self.world, self.world)
+            return np.vstack([Js[3:], Js[:3]])   # Drake stacks (ω; v)
         Jv = self.plant.CalcJacobianTranslationalVelocity(context, _kV, self.ee, self._origin,
                                                           self.world, self.world)
         if self.task_kind == "planar_posture":
@@ -128,7 +195,12 @@ class ModelTerms:
         return Jv
 
     def task_jacobian_rate_term(self, context):
-        """J̇ q̇ for the velocities set in `context` (the yaw row of J is constant)."""
+        """J̇ q̇ for the velocities set in `context` (the yaw row of J is constant); for a pose,
+        the spatial bias acceleration (translational; rotational) of the end effector in world."""
+        if self.task_kind == "pose":
+            A = self.plant.CalcBiasSpatialAcceleration(context, _kV, self.ee, self._origin,
+                                                       self.world, self.world)
+            return np.concatenate([A.translational(), A.rotational()])
         a = self.plant.CalcBiasTranslationalAcceleration(context, _kV, self.ee, self._origin,
                                                          self.world, self.world)
         rate = a[:, 0].copy()
@@ -142,7 +214,10 @@ class ModelTerms:
 
     def bias(self, context):
         """h = C(q, q̇) q̇ + g(q) in one recursive Newton-Euler pass (inverse dynamics at q̈ = 0)."""
-        return self.plant.CalcInverseDynamics(context, self._zero_acceleration, self._no_forces)
+        h = self.plant.CalcInverseDynamics(context, self._zero_acceleration, self._no_forces)
+        # CalcInverseDynamics sees only the forces passed in: gravity (a force element) is added
+        # here, unless it provably does no work (every body keeps its height: see __init__).
+        return h if self._gravity_free else h - self.plant.CalcGravityGeneralizedForces(context)
 
     def coriolis(self, context):
         """C(q, q̇) q̇ for the velocities set in `context`."""
@@ -280,12 +355,13 @@ class Robot:
         return self.terms.end_effector_pose(self._context)
 
     def task_pose(self, q) -> np.ndarray:
-        """r = f(q) (eq. 4); for a planar posture (x_e, y_e, ψ_e), ψ_e unwrapped."""
+        """r = f(q) (eq. 4); for a planar posture (x_e, y_e, ψ_e), ψ_e unwrapped; for a pose
+        (x, y, z, roll, pitch, yaw) of the end-effector frame, Drake's RPY in (−π, π]."""
         q = self._set(q)
         return self.terms.task_pose(self._context, q)
 
     def task_jacobian(self, q) -> np.ndarray:
-        """J = ∂f/∂q (eq. 5), p×n."""
+        """J = ∂f/∂q (eq. 5), p×n; for a pose (J_v; J_ω), so J q̇ = (v, ω) of the end effector in world."""
         self._set(q)
         return self.terms.task_jacobian(self._context)
 

@@ -42,7 +42,15 @@ class ScenarioWarning(UserWarning):
 
 @dataclasses.dataclass
 class ReferenceConfig:
-    """r_d(t) in task space. The default kind is the paper's line."""
+    """r_d(t) in task space. The default kind is the paper's line.
+
+    For a 'pose' task each point is (x, y, z, roll, pitch, yaw) (m, rad; Drake's
+    R = Rz(yaw) Ry(pitch) Rx(roll)), and lines and quintics interpolate these six
+    numbers, i.e. the orientation moves along the RPY straight line, not the
+    SO(3) geodesic; give goal angles close to the start's (no 2π jumps) for the
+    short way round. The controller's orientation error is nevertheless exact
+    for any rotation: log(R_d R_eᵀ), its norm the rotation angle.
+    """
     kind: str = "line"          # line | quintic | waypoints
     start: typing.Optional[typing.List[float]] = None   # default: the initial pose f(q0)
     goal: typing.Optional[typing.List[float]] = None    # line and quintic
@@ -183,9 +191,14 @@ def _resolve_robot_relative_to(scenario: Scenario, path: Path) -> None:
                 holder.robot = str(candidate)
 
 
+def task_size_of(description) -> int:
+    """p, the number of task coordinates: 6 for a 'pose' task (x, y, z, roll, pitch, yaw), else 3."""
+    return 6 if description.task.kind == "pose" else 3
+
+
 def validate_scenario(scenario: Scenario) -> None:
-    """Checks types, sizes against the robot (n positions, m = n − k actuators, p = 3 task
-    coordinates), finiteness and ranges. (load_scenario also warns about unreachable goals.)"""
+    """Checks types, sizes against the robot (n positions, m = n − k actuators, p task
+    coordinates: 3, or 6 for a 'pose' task), finiteness and ranges. (load_scenario also warns about unreachable goals.)"""
     from drake_mm.constraints import make_base_constraint
     from drake_mm.description import DescriptionError, resolve_robot_path
 
@@ -196,7 +209,7 @@ def validate_scenario(scenario: Scenario) -> None:
     description = cached_description(scenario.robot)
     n = description.num_positions
     m = make_base_constraint(description).num_actuators
-    p = 3
+    p = task_size_of(description)
     with raising_as(ScenarioError):
         _validate(scenario, n, m, p)
         _validate_mismatch(scenario, description)
@@ -347,7 +360,7 @@ def warn_if_goal_looks_unreachable(scenario: Scenario, source: str | None = None
     - x-y: the end effector moves at most (base travel) + (arm swing); we warn
       when the goal is farther from the start than PLAUSIBLE_BASE_SPEED (2 m/s,
       a fast indoor base) times the segment's duration plus twice the arm's reach.
-    - z, for a 'position' task with only revolute arm joints: the base keeps
+    - z, for a 'position' or 'pose' task with only revolute arm joints: the base keeps
       frame {3} at a fixed height, and the arm cannot reach farther than the sum
       of its |a_i| + |d_i| and the end-effector offset from it.
     The start is reference.start, or the pose f(q0) the run starts from.
@@ -370,7 +383,7 @@ def warn_if_goal_looks_unreachable(scenario: Scenario, source: str | None = None
     else:
         targets = [("reference.goal", np.asarray(ref.goal, float), ref.duration, "reference.duration")]
     base_height = None
-    if description.task.kind == "position" and all(j.type == "revolute" for j in arm):
+    if description.task.kind in ("position", "pose") and all(j.type == "revolute" for j in arm):
         X_W3 = robot.handles.base_body.EvalPoseInWorld(robot.plant.CreateDefaultContext())
         base_height = float(X_W3.translation()[2])
     previous = start

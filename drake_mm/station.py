@@ -63,11 +63,21 @@ def make_reference(scenario: Scenario, r0: np.ndarray):
     return references.waypoints([start] + list(ref.points), ref.durations, ref.interpolation, ref.start_time)
 
 
-def build_station(scenario: Scenario, meshcat=None) -> Station:
-    """Builds the closed-loop diagram for `scenario`; `meshcat` adds a visualizer."""
+def build_station(scenario: Scenario, meshcat=None, controller_factory=None, reference_factory=None) -> Station:
+    """Builds the closed-loop diagram for `scenario`; `meshcat` adds a visualizer.
+
+    Args:
+        controller_factory: optional `f(plant, terms, scenario, q0, velocity_limits)` returning the
+            outer-loop LeafSystem used instead of the ResolvedAccelerationController; it needs the
+            same ports (`estimated_state`, `model_values`, `task_reference`, `desired_acceleration`),
+            e.g. task_priority.PriorityResolvedAccelerationController.
+        reference_factory: optional `f(robot, q0, trajectory)` returning the system whose
+            `task_reference` output (r_d, ṙ_d, r̈_d) drives the controller instead of the
+            TaskReferenceSource of the scenario's reference (e.g. teleop.TeleopReference).
+    """
     description = cached_description(scenario.robot)
     robot = Robot(description)
-    n, m, p = robot.num_positions, robot.num_actuators, robot.terms.task_size
+    n, m = robot.num_positions, robot.num_actuators
     validate_scenario(scenario)
     mismatch = scenario.model_mismatch.active
     true_description = perturbed_description(description, scenario.model_mismatch) if mismatch else description
@@ -119,13 +129,19 @@ def build_station(scenario: Scenario, meshcat=None) -> Station:
     model_values = evaluator.GetOutputPort("model_values")
     systems.update(evaluator=evaluator)
 
-    source = builder.AddSystem(references.TaskReferenceSource(trajectory))
+    source = builder.AddSystem(references.TaskReferenceSource(trajectory) if reference_factory is None
+                               else reference_factory(controller_robot, q0, trajectory))
     limits = description.actuators
-    rac = builder.AddSystem(ResolvedAccelerationController(controller_plant, controller_terms, scenario.controller,
-                                                           q0, velocity_limits=limits.velocity_limits))
+    if controller_factory is None:
+        rac = builder.AddSystem(ResolvedAccelerationController(controller_plant, controller_terms,
+                                                               scenario.controller, q0,
+                                                               velocity_limits=limits.velocity_limits))
+    else:
+        rac = builder.AddSystem(controller_factory(controller_plant, controller_terms, scenario, q0,
+                                                   limits.velocity_limits))
     idc = builder.AddSystem(InverseDynamicsController(controller_plant, controller_terms,
                                                       torque_limits=limits.torque_limits))
-    builder.Connect(source.get_output_port(), rac.GetInputPort("task_reference"))
+    builder.Connect(source.GetOutputPort("task_reference"), rac.GetInputPort("task_reference"))
     for controller in (rac, idc):
         builder.Connect(state_port, controller.GetInputPort("estimated_state"))
         builder.Connect(model_values, controller.GetInputPort("model_values"))
@@ -138,7 +154,7 @@ def build_station(scenario: Scenario, meshcat=None) -> Station:
         "plant_state": LogVectorOutput(plant_state_port, builder, period),
         "estimated_state": LogVectorOutput(state_port, builder, period),
         "tau": LogVectorOutput(idc.GetOutputPort("actuation"), builder, period),
-        "reference": LogVectorOutput(source.get_output_port(), builder, period),
+        "reference": LogVectorOutput(source.GetOutputPort("task_reference"), builder, period),
     }
     visualizer = None
     if meshcat is not None:

@@ -1,0 +1,205 @@
+"""Task priority at acceleration level (the paper's future work, issue "Beyond the paper" item 4).
+
+A strict hierarchy of tasks T_1 > T_2 > ... > T_K, each a few rows of the robot's
+task vector r (e.g. the end-effector position (x_e, y_e), then the orientation ψ_e)
+or a few configuration coordinates q_j (the base heading q[2], an arm posture).
+Task i has a Jacobian B_i (rows of B = JS, or rows of S for q_j since q̇ = Sη), a bias
+Ḃ_iη (rows of Ḃη, or of Ṡη) and the commanded task acceleration
+
+    w_i = r̈_d,i + K1_i ė_i + K0_i e_i − Ḃ_i η.
+
+Each is resolved in the null space of those above (the recursive formulation):
+
+    a_1 = B_1# w_1,                  N_1 = I − B_1⁺ B_1,
+    a_k = a_{k−1} + (B_k N_{k−1})# (w_k − B_k a_{k−1}),
+    N_k = N_{k−1} − (B_k N_{k−1})⁺ (B_k N_{k−1}),
+    a   = a_K + N_K z,   z = −(null-space damping) η.
+
+`#` is the damped least-squares inverse of the RAC (same threshold/λ_max rule, per task,
+on the smallest singular value of B_k N_{k−1}: algorithmic singularities, where a lower
+task conflicts with the ones above, are damped). The projectors N_k use the undamped,
+rank-thresholded pseudo-inverse, so they stay exact orthogonal projectors; since the range
+of every (B_k N_{k−1})# lies in the range of N_{k−1}, a lower task never changes B_i a for
+any i < k, damped or not. While B_1 has full row rank, task 1's error therefore obeys
+ë_1 + K1_1 ė_1 + K0_1 e_1 = 0 whatever the lower tasks ask (tests/test_task_priority.py).
+(Velocity limits, when given, clip a afterwards and can break this, as in the RAC.)
+
+Ports: `estimated_state` (q, η), `model_values` (the shared ModelValues, optional),
+`task_reference` (r_d, ṙ_d, r̈_d) of the whole robot task vector r (size 3p, the RAC's
+port; present when some task selects rows of r), one `<name>_reference` (3 × its size)
+per configuration task (optional: unconnected, the task holds its `target` at rest), and
+the output `desired_acceleration` a.
+"""
+
+import dataclasses
+import math
+import typing
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from drake_mm.controllers import DampedLeastSquaresConfig
+from drake_mm.model import ModelTerms
+from drake_mm.model_evaluator import ModelValuesInput
+
+TASK_SOURCES = ("task", "configuration")
+RANK_TOLERANCE = 1e-9   # singular values below this × max(1, σ_max) count as zero in the projectors
+
+
+@dataclasses.dataclass
+class PriorityTask:
+    """One level of the hierarchy.
+
+    source "task": `indices` are rows of the robot's task vector r (errors as the robot's
+    task_error, so ψ_e is wrapped). source "configuration": `indices` are coordinates of q;
+    `wrap` wraps their errors to [-π, π) (headings, revolute joints); `target` is the
+    constant q value held when the task's reference port is not connected.
+    """
+    name: str
+    indices: typing.List[int]
+    source: str = "task"
+    K0: typing.Optional[typing.List[float]] = None   # default 16 per row
+    K1: typing.Optional[typing.List[float]] = None   # default 8 per row
+    wrap: bool = False
+    target: typing.Optional[typing.List[float]] = None
+
+    def size(self) -> int:
+        return len(self.indices)
+
+
+def paper_hierarchy(K0=16.0, K1=8.0) -> typing.List[PriorityTask]:
+    """The planar-posture example: position (x_e, y_e) first, then the orientation ψ_e."""
+    return [PriorityTask("position", [0, 1], K0=[K0] * 2, K1=[K1] * 2),
+            PriorityTask("orientation", [2], K0=[K0], K1=[K1])]
+
+
+def heading_task(target: float = 0.0, K0=16.0, K1=8.0, heading_index: int = 2) -> PriorityTask:
+    """A task on the base heading q[2] (wrapped)."""
+    return PriorityTask("heading", [heading_index], source="configuration", K0=[K0], K1=[K1], wrap=True,
+                        target=[target])
+
+
+class PriorityResolvedAccelerationController(LeafSystem):
+    """Strict task priority (see the module doc); same ports as ResolvedAccelerationController."""
+
+    def __init__(self, plant, terms: ModelTerms, tasks: typing.Sequence[PriorityTask],
+                 damped_least_squares: DampedLeastSquaresConfig | None = None,
+                 null_space_damping: float = 10.0, velocity_limits=None):
+        super().__init__()
+        if not tasks:
+            raise ValueError("tasks: expected at least one task")
+        self._terms = terms
+        n, m, p = terms.n, terms.constraint.num_actuators, terms.task_size
+        self._n, self._m, self._p = n, m, p
+        self._dls = damped_least_squares or DampedLeastSquaresConfig()
+        self._null_damping = float(null_space_damping)
+        self._velocity_limits = None if velocity_limits is None else np.asarray(velocity_limits, float)
+        self._tasks = []
+        self._model = ModelValuesInput(self, plant, terms)
+        names = set()
+        for task in tasks:
+            if task.source not in TASK_SOURCES:
+                raise ValueError(f"task {task.name!r}: source must be one of {TASK_SOURCES}, got {task.source!r}")
+            if task.name in names:
+                raise ValueError(f"task {task.name!r}: duplicate name")
+            names.add(task.name)
+            idx = np.asarray(task.indices, int)
+            bound = p if task.source == "task" else n
+            if idx.size == 0 or idx.min() < 0 or idx.max() >= bound or len(set(idx.tolist())) != idx.size:
+                raise ValueError(f"task {task.name!r}: indices must be distinct, in 0..{bound - 1}")
+            k = idx.size
+            K0 = np.full(k, 16.0) if task.K0 is None else np.broadcast_to(np.asarray(task.K0, float), (k,)).copy()
+            K1 = np.full(k, 8.0) if task.K1 is None else np.broadcast_to(np.asarray(task.K1, float), (k,)).copy()
+            port = None
+            if task.source == "configuration":
+                port = self.DeclareVectorInputPort(name=f"{task.name}_reference", size=3 * k)
+            target = np.zeros(k) if task.target is None else np.asarray(task.target, float)
+            self._tasks.append((task, idx, K0, K1, port, target))
+        self._reference = None
+        if any(t.source == "task" for t in tasks):
+            self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
+        self.DeclareVectorOutputPort("desired_acceleration", m, self._calc)
+
+    @property
+    def tasks(self):
+        return [t[0] for t in self._tasks]
+
+    # --- the pieces, public so the tests can check the hierarchy -----------------
+    def task_terms(self, context, values=None):
+        """Per task: (B_i, Ḃ_iη, w_i) at this context."""
+        v = self._model.eval(context) if values is None else values
+        out = []
+        ref = None if self._reference is None else self._reference.Eval(context)
+        p = self._p
+        Bfull_eta = None
+        for task, idx, K0, K1, port, target in self._tasks:
+            if task.source == "task":
+                if Bfull_eta is None:
+                    Bfull_eta = v.B @ v.eta
+                e = self._terms.task_error(ref[:p], v.r)[idx]
+                edot = ref[p:2 * p][idx] - Bfull_eta[idx]
+                acc = ref[2 * p:][idx]
+                Bi, bias = v.B[idx], v.Bdot_eta[idx]
+            else:
+                k = idx.size
+                if port.HasValue(context):
+                    r = port.Eval(context)
+                    r_d, rdot_d, acc = r[:k], r[k:2 * k], r[2 * k:]
+                else:
+                    r_d, rdot_d, acc = target, np.zeros(k), np.zeros(k)
+                Bi, bias = v.S[idx], v.Sdot_eta[idx]
+                e = r_d - v.q[idx]
+                if task.wrap:
+                    e = (e + math.pi) % (2 * math.pi) - math.pi
+                edot = rdot_d - Bi @ v.eta
+            out.append((Bi, bias, acc + K1 * edot + K0 * e - bias))
+        return out
+
+    def _lambda2(self, s, rows) -> float:
+        threshold = self._dls.threshold
+        if threshold <= 0.0:
+            return 0.0
+        sigma_min = 0.0 if len(s) < rows else float(s[-1])
+        if sigma_min >= threshold:
+            return 0.0
+        return self._dls.max_damping ** 2 * (1.0 - (sigma_min / threshold) ** 2)
+
+    def resolve(self, terms):
+        """(a without the null-space term, N_K, [λ²_k]) from `task_terms` output."""
+        m = self._m
+        a = np.zeros(m)
+        N = np.eye(m)
+        damping = []
+        for Bi, _, w in terms:
+            C = Bi @ N
+            U, s, Vt = np.linalg.svd(C, full_matrices=False)
+            lam2 = self._lambda2(s, C.shape[0])
+            damping.append(lam2)
+            rank = int(np.sum(s > RANK_TOLERANCE * max(1.0, s[0] if len(s) else 0.0)))
+            if rank == 0:
+                continue
+            U, s, Vt = U[:, :rank], s[:rank], Vt[:rank]
+            a = a + Vt.T @ ((s / (s ** 2 + lam2)) * (U.T @ (w - Bi @ a)))
+            N = N - Vt.T @ Vt
+        return a, N, damping
+
+    def _calc(self, context, output):
+        v = self._model.eval(context)
+        a, N, _ = self.resolve(self.task_terms(context, v))
+        a = a + N @ (-self._null_damping * v.eta)
+        if self._velocity_limits is not None:
+            T = 0.05   # as ResolvedAccelerationController.VELOCITY_LIMIT_TIME_CONSTANT
+            a = np.clip(a, (-self._velocity_limits - v.eta) / T, (self._velocity_limits - v.eta) / T)
+        output.SetFromVector(a)
+
+
+def priority_controller_factory(tasks, null_space_damping=None, use_velocity_limits=True):
+    """A `controller_factory` for station.build_station: the hierarchy `tasks` with the
+    scenario's damped least-squares settings and null-space damping."""
+    def factory(plant, terms, scenario, q0, velocity_limits):
+        c = scenario.controller
+        damping = c.null_space.damping if null_space_damping is None else null_space_damping
+        return PriorityResolvedAccelerationController(
+            plant, terms, tasks, c.damped_least_squares, damping,
+            velocity_limits if use_velocity_limits else None)
+    return factory

@@ -1,0 +1,267 @@
+"""`drake-mm teleop ROBOT`: move the task-space target live, from Meshcat sliders or a gamepad.
+
+The closed loop is the scenario's (station.build_station: inverse dynamics + RAC, projection
+or reduced), with the reference source replaced by `TeleopReference`:
+
+* every 1/`update_rate` s (discrete update) it reads one Meshcat slider per row of the task
+  vector r (x_e, y_e, psi_e for the paper robot; the slider range is r(q0) ± 1.5 m, ± π rad)
+  and, if Meshcat sees a gamepad (`Meshcat.GetGamepad().index is not None`), integrates the
+  sticks as rates into the same target, writing it back to the sliders;
+* r_d follows the target through a critically damped second-order filter
+  r̈_d = ω²(target − r_d) − 2ω ṙ_d (continuous state (r_d, ṙ_d), ω = `filter_omega`, default
+  4 rad/s), so (r_d, ṙ_d, r̈_d) is smooth and consistent and the RAC's error dynamics hold;
+  `filter_omega = 0` passes the target straight through with ṙ_d = r̈_d = 0 (a step).
+
+Gamepad mapping (standard layout): left stick x → row 0 (x_e) at +`GAMEPAD_SPEED[0]`/s to the
+right, left stick up → row 1 (y_e), right stick x → row 2 (psi_e or z_e), right stick up →
+row 3 (if the task has one); dead zone 0.15; button 0 (A / cross) resets the target to r(q0).
+A green sphere in Meshcat marks the target position; the "Stop teleop" button ends the run.
+"""
+
+import dataclasses
+import json
+import math
+import sys
+import time
+
+import numpy as np
+from pydrake.geometry import Rgba, Sphere
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+GAMEPAD_DEAD_ZONE = 0.15
+GAMEPAD_SPEED = (0.3, 0.3, 1.0, 0.3, 1.0, 1.0)   # per task row, units/s at full stick
+STOP_BUTTON = "Stop teleop"
+TARGET_PATH = "/drake_mm/teleop_target"
+
+
+def slider_name(name: str, unit: str) -> str:
+    return f"target {name} [{unit}]"
+
+
+def gamepad_target(target, axes, buttons, r0, period, lo, hi) -> np.ndarray:
+    """The target after one update period of gamepad input.
+
+    Button 0 resets to r0; otherwise stick axis i moves task row i at GAMEPAD_SPEED[i]
+    (sticks report up as −1, hence the signs) outside a dead zone; the result is clipped
+    to the sliders' range [lo, hi].
+    """
+    target = np.array(target, dtype=float)
+    buttons = list(buttons)
+    if buttons and buttons[0] > 0.5:
+        target = np.array(r0, dtype=float)
+    else:
+        axes = np.asarray(axes, float)
+        signs = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+        for row in range(min(len(target), len(axes))):
+            value = axes[row] * signs[row]
+            if abs(value) > GAMEPAD_DEAD_ZONE:
+                target[row] += value * GAMEPAD_SPEED[row] * period
+    return np.clip(target, lo, hi)
+
+
+class TeleopReference(LeafSystem):
+    """Output `task_reference` (r_d, ṙ_d, r̈_d) from Meshcat sliders / a gamepad (see module doc)."""
+
+    def __init__(self, meshcat, names, units, r0, filter_omega: float = 4.0, update_rate: float = 50.0,
+                 marker_height: float | None = None, position_rows: int = 2):
+        super().__init__()
+        self._meshcat = meshcat
+        self._r0 = np.asarray(r0, float).copy()
+        p = self._p = len(self._r0)
+        self._omega = float(filter_omega)
+        self._period = 1.0 / update_rate
+        self.slider_names = [slider_name(n, u) for n, u in zip(names, units)]
+        self._lo = np.array([r - (math.pi if u == "rad" else 1.5) for r, u in zip(self._r0, units)])
+        self._hi = np.array([r + (math.pi if u == "rad" else 1.5) for r, u in zip(self._r0, units)])
+        for name, value, lo, hi in zip(self.slider_names, self._r0, self._lo, self._hi):
+            meshcat.AddSlider(name, float(lo), float(hi), 1e-4, float(value))
+        meshcat.AddButton(STOP_BUTTON)
+        self._marker_height, self._position_rows = marker_height, position_rows
+        meshcat.SetObject(TARGET_PATH, Sphere(0.03), Rgba(0.1, 0.8, 0.2, 0.6))
+        self._show_marker(self._r0)
+        self._target = self.DeclareDiscreteState(self._r0)
+        self.DeclareContinuousState(BasicVector(np.concatenate([self._r0, np.zeros(p)])))
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+        self.DeclareVectorOutputPort("task_reference", 3 * p, self._calc,
+                                     {self.xc_ticket(), self.xd_ticket()})
+
+    @property
+    def meshcat(self):
+        return self._meshcat
+
+    def stop_requested(self) -> bool:
+        return self._meshcat.GetButtonClicks(STOP_BUTTON) > 0
+
+    def _show_marker(self, target):
+        xyz = np.zeros(3)
+        k = min(self._position_rows, 3)
+        xyz[:k] = target[:k]
+        if k < 3:
+            xyz[2] = self._marker_height or 0.0
+        self._meshcat.SetTransform(TARGET_PATH, RigidTransform(xyz))
+
+    def read_target(self, previous=None) -> np.ndarray:
+        """The target from the sliders, moved by the gamepad's sticks if one is connected."""
+        target = np.array([self._meshcat.GetSliderValue(n) for n in self.slider_names])
+        pad = self._meshcat.GetGamepad()
+        if pad.index is not None:
+            target = gamepad_target(target, pad.axes, pad.button_values, self._r0, self._period, self._lo, self._hi)
+            for name, value in zip(self.slider_names, target):
+                self._meshcat.SetSliderValue(name, float(value))
+        return target
+
+    def _update(self, context, discrete_state):
+        target = self.read_target()
+        discrete_state.set_value(self._target, target)
+        self._show_marker(target)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        x = context.get_continuous_state_vector().CopyToVector()
+        p = self._p
+        derivatives.get_mutable_vector().SetFromVector(np.concatenate([x[p:], self._acceleration(context, x)]))
+
+    def _acceleration(self, context, x):
+        p, w = self._p, self._omega
+        if w <= 0.0:
+            return np.zeros(p)
+        target = context.get_discrete_state(self._target).get_value()
+        return w * w * (target - x[:p]) - 2.0 * w * x[p:]
+
+    def _calc(self, context, output):
+        x = context.get_continuous_state_vector().CopyToVector()
+        p = self._p
+        if self._omega <= 0.0:
+            target = context.get_discrete_state(self._target).get_value()
+            output.SetFromVector(np.concatenate([target, np.zeros(2 * p)]))
+            return
+        output.SetFromVector(np.concatenate([x, self._acceleration(context, x)]))
+
+
+@dataclasses.dataclass
+class TeleopResult:
+    status: str        # ok | interrupted | stopped (the Meshcat button) | failed
+    reason: str
+    sim_time: float
+    wall_time: float
+    target: np.ndarray  # the last target read from the sliders / gamepad
+    log: dict           # simulate._collect_log: t, q, r, r_des (filtered), task_error, ...
+
+    def summary(self) -> dict:
+        r = self.log["r"]
+        final_error = (self.target - r[-1]) if len(r) else np.full(len(self.target), math.nan)
+        return {"status": self.status, "reason": self.reason, "sim_time_s": self.sim_time,
+                "wall_time_s": self.wall_time, "target": self.target.tolist(),
+                "final_pose": r[-1].tolist() if len(r) else None,
+                "final_target_error_norm": float(np.linalg.norm(final_error))}
+
+
+class Teleop:
+    """The teleoperated closed loop: build it (sliders appear in `meshcat`), set sliders, `run`."""
+
+    def __init__(self, scenario, meshcat, filter_omega: float = 4.0, update_rate: float = 50.0,
+                 log_period: float = 0.02):
+        from drake_mm.station import build_station
+        scenario = dataclasses.replace(scenario, log_period=log_period)   # bounded logs for long sessions
+        self.meshcat = meshcat
+        holder = {}
+
+        def factory(robot, q0, trajectory):
+            r0 = robot.task_pose(q0)
+            names, units = robot.task_names, robot.task_units
+            height = float(robot.end_effector_pose(q0).translation()[2])
+            position_rows = 3 if len(names) > 2 and names[2] == "z_e" else 2
+            holder["source"] = TeleopReference(meshcat, names, units, r0, filter_omega, update_rate,
+                                               marker_height=height, position_rows=position_rows)
+            return holder["source"]
+
+        self.station = build_station(scenario, meshcat, reference_factory=factory)
+        self.reference: TeleopReference = holder["source"]
+        self.slider_names = self.reference.slider_names
+
+    def run(self, duration: float | None = None, realtime_rate: float = 1.0, chunk: float = 0.1,
+            callback=None) -> TeleopResult:
+        """Runs until `duration` s of simulated time (None: until Ctrl-C or the Stop button).
+
+        Args:
+            callback: called as callback(t) on this thread every `chunk` s of simulated time
+                (Meshcat may only be used from the thread that made it); returning False stops.
+        """
+        from drake_mm.simulate import _collect_log
+        from drake_mm.station import set_initial_state
+        station = self.station
+        simulator = Simulator(station.diagram)
+        ApplySimulatorConfig(station.scenario.simulator_config, simulator)
+        simulator.set_target_realtime_rate(realtime_rate)
+        context = simulator.get_mutable_context()
+        set_initial_state(station, context)
+        clicks = self.meshcat.GetButtonClicks(STOP_BUTTON)
+        status, reason = "ok", ""
+        start = time.perf_counter()
+        end = math.inf if duration is None else float(duration)
+        try:
+            simulator.Initialize()
+            while context.get_time() < end:
+                simulator.AdvanceTo(min(context.get_time() + chunk, end))
+                if self.meshcat.GetButtonClicks(STOP_BUTTON) > clicks:
+                    status, reason = "stopped", f"the {STOP_BUTTON!r} button"
+                    break
+                if callback is not None and callback(context.get_time()) is False:
+                    status, reason = "stopped", "by the callback"
+                    break
+        except KeyboardInterrupt:
+            status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
+        except Exception as e:   # the integrator gave up (e.g. a singular target), a value became non-finite
+            text = str(e).strip()
+            status, reason = "failed", (text.splitlines()[0] if text else type(e).__name__)
+        wall = time.perf_counter() - start
+        ref_context = self.reference.GetMyContextFromRoot(context)
+        target = ref_context.get_discrete_state(self.reference._target).get_value().copy()
+        return TeleopResult(status, reason, context.get_time(), wall, target, _collect_log(station, context))
+
+
+def load_teleop_scenario(robot: str, scenario_text: str = ""):
+    """The bundled scenario of that name if there is one (its q0, gains, formulation), else the
+    defaults with `robot: ROBOT`; then `scenario_text` merged on top."""
+    from drake_mm.scenario import DIAGRAMS_DIR, load_scenario
+    if (DIAGRAMS_DIR / f"{robot}.yaml").is_file() and "/" not in robot:
+        return load_scenario(robot, scenario_text)
+    text = json.dumps({"robot": robot})
+    scenario = load_scenario(None, text)
+    if scenario_text:
+        from drake_mm.scenario import merge_scenario_text
+        scenario = merge_scenario_text(scenario, scenario_text)
+    return scenario
+
+
+def cmd_teleop(args) -> int:
+    from drake_mm.cli_simulate import _make_meshcat
+    scenario = load_teleop_scenario(args.robot, args.scenario_text or "")
+    meshcat = _make_meshcat(args, live=True)
+    teleop = Teleop(scenario, meshcat, filter_omega=args.filter_omega)
+    print(f"drake-mm: teleop: open {meshcat.web_url()} and move the sliders {teleop.slider_names} "
+          f"(or a gamepad); Ctrl-C or the {STOP_BUTTON!r} button stops", file=sys.stderr, flush=True)
+    result = teleop.run(args.duration, args.realtime_rate)
+    print(json.dumps(result.summary(), indent=2))
+    return 1 if result.status == "failed" else 0
+
+
+def add_command(sub) -> None:
+    p = sub.add_parser("teleop", help="move the task-space target live from Meshcat sliders or a gamepad",
+                       description=__doc__.split("\n\n")[0])
+    p.add_argument("robot", help="bundled robot/scenario name (paper_5dof) or a robot description .yaml")
+    p.add_argument("--scenario_text", default="", help="YAML merged over the scenario, e.g. '{formulation: reduced}'")
+    p.add_argument("--duration", type=float, default=None, metavar="T",
+                   help="stop after T s of simulated time (default: run until Ctrl-C)")
+    p.add_argument("--realtime-rate", type=float, default=1.0, metavar="R",
+                   help="Simulator target_realtime_rate (default 1.0; 0: as fast as possible)")
+    p.add_argument("--filter-omega", type=float, default=4.0, metavar="W",
+                   help="ω (rad/s) of the critically damped filter from the slider target to r_d "
+                        "(default 4; 0: no filter, r_d jumps to the target)")
+    p.add_argument("--meshcat-port", type=int, default=None, metavar="N",
+                   help="http port (busy: the next free one; 0: any free port)")
+    p.add_argument("--meshcat-host", default="localhost", metavar="HOST",
+                   help="interface to listen on (default localhost; '*' opens it to the network, with a warning)")
+    p.add_argument("--meshcat-open", action="store_true", help="listen on all interfaces (prints a warning)")
+    p.set_defaults(func=cmd_teleop)

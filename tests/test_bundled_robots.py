@@ -1,0 +1,160 @@
+"""Bundled robots beyond the paper (models/*.yaml with a scenario in diagrams/): for each,
+the model against finite differences, AᵀS = 0, energy conservation with τ = 0 and the
+bundled closed-loop scenario converging.
+
+Energy: the PUMA arms move vertically, so gravity does work; the conserved quantity is
+kinetic + potential energy, with the potential from the same plant
+(MultibodyPlant.CalcPotentialEnergy; Drake's default gravity stays on)."""
+
+import numpy as np
+import pytest
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+import drake_mm
+from drake_mm.model import ModelTerms, rotation_log
+from drake_mm.plant_builder import add_robot
+from drake_mm.projection import ConstraintProjection
+from drake_mm.reduced_plant import ReducedOrderPlant
+from drake_mm.scenario import load_scenario
+from drake_mm.simulate import run_scenario
+
+# name -> (steering index or None, a start state q0 for the energy test, its task kind)
+ROBOTS = {
+    "puma560_diffdrive": (None, [0.1, -0.2, 0.4, 0.3, 0.8, -1.2, 0.5, 0.9, -0.3], "pose"),
+    "puma560_omni": (None, [0.1, -0.2, 0.4, 0.3, 0.8, -1.2, 0.5, 0.9, -0.3], "pose"),
+    "car_like_6dof": (3, [0.1, -0.2, 0.4, 0.3, 0.3, 0.6], "planar_posture"),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(ROBOTS))
+def robot(request):
+    return drake_mm.load_robot(request.param)
+
+
+def _random_q(rng, n, steer):
+    q = rng.uniform(-np.pi, np.pi, n)
+    q[:2] = rng.uniform(-2, 2, 2)
+    if steer is not None:
+        q[steer] = rng.uniform(-1.0, 1.0)   # away from tan δ's pole
+    return q
+
+
+def _along(fun, q, dq, h=1e-6):
+    return (fun(q + h * dq) - fun(q - h * dq)) / (2 * h)
+
+
+def _task_derivative(robot, q, dq, h=1e-6):
+    """d/ds of the task along q + s dq in J's coordinates (a pose: velocity and angular velocity)."""
+    if robot.description.task.kind != "pose":
+        return _along(robot.task_pose, q, dq, h)
+    a, b = robot.end_effector_pose(q + h * dq), robot.end_effector_pose(q - h * dq)
+    return np.concatenate([(a.translation() - b.translation()) / (2 * h),
+                           rotation_log(a.rotation() @ b.rotation().inverse()) / (2 * h)])
+
+
+def test_description_and_sizes(robot):
+    steer, q0, kind = ROBOTS[robot.name]
+    assert robot.description.task.kind == kind
+    assert robot.terms.task_size == (6 if kind == "pose" else 3)
+    assert robot.num_positions == len(q0)
+
+
+def test_model_against_finite_differences(robot, rng):
+    steer = ROBOTS[robot.name][0]
+    n = robot.num_positions
+    for _ in range(6):
+        q = _random_q(rng, n, steer)
+        eta = rng.uniform(-1, 1, robot.num_actuators)
+        S, A = robot.configuration_kinematics(q), robot.constraint_matrix(q)
+        np.testing.assert_allclose(A.T @ S, 0.0, atol=1e-15)
+        qdot = S @ eta
+        J = robot.task_jacobian(q)
+        J_fd = np.stack([_task_derivative(robot, q, e) for e in np.eye(n)], axis=-1)
+        np.testing.assert_allclose(J, J_fd, atol=1e-8)
+        dB = _along(robot.posture_kinematics, q, qdot)
+        np.testing.assert_allclose(robot.posture_kinematics_bias(q, eta), dB @ eta, atol=1e-7)
+        # m = Sᵀ(D Ṡη + C q̇ + g), and g = ∂V/∂q (the plant's potential energy)
+        Sdot_eta = _along(robot.configuration_kinematics, q, qdot) @ eta
+        m = S.T @ (robot.mass_matrix(q) @ Sdot_eta + robot.coriolis(q, qdot) + robot.gravity(q))
+        np.testing.assert_allclose(robot.reduced_bias(q, eta), m, atol=1e-7)
+        np.testing.assert_allclose(robot.gravity(q), [_along(lambda x: _potential(robot, x), q, e) for e in np.eye(n)],
+                                   atol=1e-6)
+
+
+def _potential(robot, q):
+    robot._set(q)
+    return robot.plant.CalcPotentialEnergy(robot._context)
+
+
+def _coast(description, q0, eta0, formulation, duration):
+    """τ = 0 from a moving start; returns (q, q̇) logged."""
+    builder = DiagramBuilder()
+    if formulation == "projection":
+        plant, _ = AddMultibodyPlantSceneGraph(builder, 0.0)
+    else:
+        plant = MultibodyPlant(0.0)
+    handles = add_robot(plant, description)
+    plant.Finalize()
+    terms = ModelTerms(plant, handles, description)
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(terms.constraint.num_actuators)))
+    if formulation == "projection":
+        proj = builder.AddSystem(ConstraintProjection(plant, terms, stabilization=20.0))
+        builder.Connect(plant.get_state_output_port(), proj.GetInputPort("state"))
+        builder.Connect(zero.get_output_port(), proj.GetInputPort("actuation"))
+        builder.Connect(proj.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
+        logger = LogVectorOutput(plant.get_state_output_port(), builder, 0.0)
+    else:
+        reduced = builder.AddSystem(ReducedOrderPlant(plant, terms))
+        builder.Connect(zero.get_output_port(), reduced.GetInputPort("actuation"))
+        logger = LogVectorOutput(reduced.GetOutputPort("plant_state"), builder, 0.0)
+    sim = Simulator(builder.Build())
+    ctx = sim.get_mutable_context()
+    if formulation == "projection":
+        pc = plant.GetMyMutableContextFromRoot(ctx)
+        plant.SetPositions(pc, q0)
+        plant.SetVelocities(pc, terms.constraint.configuration_kinematics(q0) @ eta0)
+    else:
+        reduced.set_initial_state(reduced.GetMyMutableContextFromRoot(ctx), q0, eta0)
+    sim.get_mutable_integrator().set_target_accuracy(1e-10)
+    sim.AdvanceTo(duration)
+    x = logger.FindLog(ctx).data().T
+    n = description.num_positions
+    return x[:, :n], x[:, n:]
+
+
+@pytest.mark.parametrize("formulation", ["projection", "reduced"])
+def test_energy_is_conserved_with_zero_torque(robot, formulation):
+    steer, q0, kind = ROBOTS[robot.name]
+    q0 = np.asarray(q0)
+    eta0 = np.linspace(0.6, -0.5, robot.num_actuators)
+    # The PUMA swings fast under gravity (many steps): a shorter coast still moves every joint.
+    q, qdot = _coast(robot.description, q0, eta0, formulation, duration=0.3 if kind == "pose" else 1.0)
+    kinetic = np.array([robot.kinetic_energy(a, b) for a, b in zip(q, qdot)])
+    potential = np.array([_potential(robot, a) for a in q])
+    energy = kinetic + potential
+    scale = max(np.ptp(kinetic), kinetic[0])
+    assert scale > 0.1
+    assert np.max(np.abs(energy - energy[0])) <= 1e-6 * scale
+    if kind == "pose":
+        assert np.ptp(potential) > 1.0   # the arm really fell: gravity did work
+    if robot.num_constraints:
+        residual = np.array([robot.constraint_residual(a, b) for a, b in zip(q, qdot)])
+        assert np.max(np.abs(residual)) <= 1e-8
+
+
+DURATIONS = {"puma560_diffdrive": 7.0, "puma560_omni": 7.0, "car_like_6dof": 10.0}
+
+
+def test_bundled_scenario_converges(robot):
+    scenario = load_scenario(robot.name, f"{{duration: {DURATIONS[robot.name]}}}")
+    assert scenario.robot == robot.name
+    result = run_scenario(scenario)
+    s = result.summary
+    assert s["status"] == "ok", s["reason"]
+    assert s["final_task_error_norm"] < 1e-6
+    assert s["max_constraint_residual"] < 1e-8
+    goal = np.asarray(scenario.reference.goal)
+    np.testing.assert_allclose(robot.task_error(goal, result.log["r"][-1]), 0.0, atol=1e-6)

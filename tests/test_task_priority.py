@@ -1,0 +1,155 @@
+"""Task priority (drake_mm/task_priority.py): a lower task never disturbs a higher one."""
+
+import numpy as np
+import pytest
+from conftest import random_state
+from pydrake.multibody.plant import MultibodyPlant
+
+from drake_mm.model import ModelTerms, wrap_angle
+from drake_mm.plant_builder import add_robot
+from drake_mm.scenario import load_scenario
+from drake_mm.simulate import run_scenario
+from drake_mm.station import build_station
+from drake_mm.task_priority import (PriorityResolvedAccelerationController, PriorityTask, heading_task,
+                                    paper_hierarchy, priority_controller_factory)
+
+
+@pytest.fixture(scope="module")
+def plant_and_terms(paper_robot):
+    plant = MultibodyPlant(time_step=0.0)
+    handles = add_robot(plant, paper_robot.description)
+    plant.Finalize()
+    return plant, ModelTerms(plant, handles, paper_robot.description)
+
+
+def _state(rng, robot):
+    q, eta = random_state(rng, robot)
+    q[3] = rng.uniform(-1.0, 1.0)   # away from cos θ4 = 0
+    q[4] = rng.uniform(0.3, 1.2)    # arm bent: B full rank
+    return q, eta
+
+
+def _commanded(robot, q, eta, ref, K0, K1):
+    """The task acceleration r̈ = Ba + Ḃη the law must produce: r̈_d + K1 ė + K0 e (every row of r),
+    computed from the Robot API."""
+    r, B = robot.task_pose(q), robot.posture_kinematics(q)
+    e = ref[:3] - r
+    e[2] = wrap_angle(e[2])
+    return ref[6:] + K1 * (ref[3:6] - B @ eta) + K0 * e
+
+
+def _output(controller, ctx, q, eta, ref, heading=None):
+    controller.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, eta]))
+    controller.GetInputPort("task_reference").FixValue(ctx, ref)
+    if heading is not None:
+        controller.GetInputPort("heading_reference").FixValue(ctx, heading)
+    return controller.GetOutputPort("desired_acceleration").Eval(ctx)
+
+
+def test_a_lower_task_never_disturbs_a_higher_one(paper_robot, plant_and_terms, rng):
+    plant, terms = plant_and_terms
+    # Position (x_e, y_e) > orientation ψ_e > base heading: 4 rows on 4 actuators, then a
+    # 2-row arm posture that cannot also be met (conflict, damped).
+    tasks = paper_hierarchy() + [heading_task(0.0),
+                                 PriorityTask("arm", [3, 4], source="configuration", target=[0.0, 0.0])]
+    controller = PriorityResolvedAccelerationController(plant, terms, tasks)
+    ctx = controller.CreateDefaultContext()
+    K = np.full(3, 16.0), np.full(3, 8.0)
+    for _ in range(5):
+        q, eta = _state(rng, paper_robot)
+        ref = rng.uniform(-1, 1, 9)
+        B, bias = paper_robot.posture_kinematics(q), paper_robot.posture_kinematics_bias(q, eta)
+        w = _commanded(paper_robot, q, eta, ref, *K)
+        a = _output(controller, ctx, q, eta, ref, heading=rng.uniform(-1, 1, 3))
+        assert np.allclose(B[:2] @ a + bias[:2], w[:2], atol=1e-10)
+        for _ in range(3):   # task 2 (and 3) asked for something wildly different
+            wild = ref.copy()
+            wild[[2, 5, 8]] = rng.uniform(-50, 50, 3)
+            a2 = _output(controller, ctx, q, eta, wild, heading=rng.uniform(-50, 50, 3))
+            assert np.allclose(B[:2] @ a2, B[:2] @ a, atol=1e-10)
+            assert np.allclose(B[:2] @ a2 + bias[:2], w[:2], atol=1e-10)
+            assert not np.allclose(a2, a)   # the lower tasks did act
+
+
+def test_compatible_tasks_are_all_met(paper_robot, plant_and_terms, rng):
+    plant, terms = plant_and_terms
+    controller = PriorityResolvedAccelerationController(plant, terms, paper_hierarchy() + [heading_task()])
+    ctx = controller.CreateDefaultContext()
+    S = paper_robot.configuration_kinematics
+    for _ in range(5):
+        q, eta = _state(rng, paper_robot)
+        ref, heading = rng.uniform(-1, 1, 9), rng.uniform(-1, 1, 3)
+        a = _output(controller, ctx, q, eta, ref, heading=heading)
+        w = _commanded(paper_robot, q, eta, ref, np.full(3, 16.0), np.full(3, 8.0))
+        B, bias = paper_robot.posture_kinematics(q), paper_robot.posture_kinematics_bias(q, eta)
+        assert np.allclose(B @ a + bias, w, atol=1e-8)
+        # heading: q̈_2 = (S a + Ṡη)_2, and S's heading row is constant here (φ̇ = η_1)
+        e = wrap_angle(heading[0] - q[2])
+        assert np.isclose(S(q)[2] @ a, heading[2] + 8.0 * (heading[1] - S(q)[2] @ eta) + 16.0 * e, atol=1e-8)
+
+
+def test_single_task_is_the_rac(paper_robot, plant_and_terms, rng):
+    """One task on all of r with the same gains: the RAC law's task part (B a + Ḃη = w)."""
+    plant, terms = plant_and_terms
+    controller = PriorityResolvedAccelerationController(plant, terms, [PriorityTask("r", [0, 1, 2])])
+    ctx = controller.CreateDefaultContext()
+    q, eta = _state(rng, paper_robot)
+    ref = rng.uniform(-1, 1, 9)
+    a = _output(controller, ctx, q, eta, ref)
+    B, bias = paper_robot.posture_kinematics(q), paper_robot.posture_kinematics_bias(q, eta)
+    assert np.allclose(B @ a + bias, _commanded(paper_robot, q, eta, ref, np.full(3, 16.0), np.full(3, 8.0)))
+
+
+def test_bad_tasks_are_rejected(plant_and_terms):
+    plant, terms = plant_and_terms
+    with pytest.raises(ValueError, match="indices"):
+        PriorityResolvedAccelerationController(plant, terms, [PriorityTask("x", [3])])
+    with pytest.raises(ValueError, match="source"):
+        PriorityResolvedAccelerationController(plant, terms, [PriorityTask("x", [0], source="joint")])
+
+
+def test_closed_loop_top_task_follows_its_error_dynamics_under_conflict(paper_robot):
+    """Task 1 = all of r = (x_e, y_e, ψ_e), held at a goal off the start; task 2 = an arm
+    posture far from the one task 1 needs (3 + 2 rows on 4 actuators: they conflict).
+    With η0 = 0, e(t) = e0 (1 + 4t) e^{−4t} (K0 = 16, K1 = 8, critically damped)."""
+    q0 = [0.0, 0.0, 0.0, 0.3, 0.6]
+    r0 = paper_robot.task_pose(np.array(q0))
+    goal = (r0 + np.array([0.15, -0.1, 0.3])).tolist()
+    scenario = load_scenario("paper_5dof", "{formulation: reduced, duration: 2.0, log_period: 0.05, "
+                                           f"initial_positions: {q0}, reference: "
+                                           f"{{start: {goal}, goal: {goal}, duration: 1.0}}}}")
+    tasks = [PriorityTask("r", [0, 1, 2], K0=[16.0] * 3, K1=[8.0] * 3),
+             PriorityTask("arm", [3, 4], source="configuration", target=[1.2, -0.5], K0=[16.0] * 2, K1=[8.0] * 2)]
+    station = build_station(scenario, controller_factory=priority_controller_factory(tasks))
+    assert isinstance(station.systems["rac"], PriorityResolvedAccelerationController)
+    result = _run(station)
+    t, error = result["t"], result["task_error"]
+    e0 = np.array(goal) - r0
+    analytic = np.outer((1 + 4 * t) * np.exp(-4 * t), e0)
+    assert np.max(np.abs(error - analytic)) < 1e-6
+    q_final = result["q"][-1]
+    assert np.linalg.norm(q_final[3:] - [1.2, -0.5]) > 0.1   # task 2 could not be met (it conflicts) ...
+    assert np.linalg.norm(result["q"][0][3:] - [1.2, -0.5]) > np.linalg.norm(q_final[3:] - [1.2, -0.5])  # ... but moved towards it
+
+
+def _run(station):
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+    from drake_mm.simulate import _collect_log
+    from drake_mm.station import set_initial_state
+    simulator = Simulator(station.diagram)
+    ApplySimulatorConfig(station.scenario.simulator_config, simulator)
+    context = simulator.get_mutable_context()
+    set_initial_state(station, context)
+    simulator.AdvanceTo(station.scenario.duration)
+    return _collect_log(station, context)
+
+
+def test_default_station_is_unchanged():
+    """Without the hooks build_station still uses the RAC and the scenario's reference."""
+    from drake_mm.controllers import ResolvedAccelerationController
+    from drake_mm.references import TaskReferenceSource
+    station = build_station(load_scenario("paper_5dof", "{formulation: reduced, duration: 0.1}"))
+    assert isinstance(station.systems["rac"], ResolvedAccelerationController)
+    assert isinstance(station.systems["reference"], TaskReferenceSource)
+    assert run_scenario(station.scenario).summary["status"] == "ok"

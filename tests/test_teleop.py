@@ -1,0 +1,102 @@
+"""`drake-mm teleop`: the task-space target from Meshcat sliders, headless on a localhost Meshcat."""
+
+import json
+import numpy as np
+import pytest
+
+from drake_mm import cli
+from drake_mm.meshcat_setup import start_meshcat
+from drake_mm.teleop import gamepad_target, STOP_BUTTON, Teleop, TeleopReference, load_teleop_scenario
+
+
+@pytest.fixture(scope="module")
+def meshcat():
+    return start_meshcat(host="localhost", port=0, quiet=True)
+
+
+def _clear(meshcat):
+    meshcat.DeleteAddedControls()
+
+
+def test_sliders_move_the_end_effector_to_the_target(meshcat):
+    _clear(meshcat)
+    teleop = Teleop(load_teleop_scenario("paper_5dof", "{formulation: reduced}"), meshcat)
+    station = teleop.station
+    r0 = station.robot.task_pose(station.q0)
+    assert teleop.slider_names == ["target x_e [m]", "target y_e [m]", "target psi_e [rad]"]
+    assert np.allclose([meshcat.GetSliderValue(n) for n in teleop.slider_names], r0, atol=1e-3)
+    goal = r0 + np.array([0.1, -0.08, 0.25])
+    for name, value in zip(teleop.slider_names, goal):
+        meshcat.SetSliderValue(name, float(value))
+    result = teleop.run(duration=3.0, realtime_rate=0.0)
+    assert result.status == "ok" and result.sim_time == pytest.approx(3.0)
+    assert np.allclose(result.target, goal, atol=1e-3)   # the slider step rounds to 1e-4
+    t, r = result.log["t"], result.log["r"]
+    error = np.linalg.norm(r - result.target, axis=1)
+    assert error[0] > 0.2
+    at = lambda s: error[np.searchsorted(t, s)]   # noqa: E731
+    assert at(0.5) < error[0] and at(1.0) < at(0.5) and at(2.0) < at(1.0)   # decreasing
+    assert error[-1] < 2e-3
+    # r_d is the filtered target: smooth, starting at r0 and at rest
+    assert np.allclose(result.log["r_des"][0], r0)
+
+
+def test_a_slider_moved_while_running_in_real_time(meshcat):
+    """Paced at real time (1.0): the run takes its duration in wall time, and follows a slider set mid-run."""
+    _clear(meshcat)
+    teleop = Teleop(load_teleop_scenario("paper_5dof", "{formulation: reduced}"), meshcat)
+    name = teleop.slider_names[0]
+    x0 = meshcat.GetSliderValue(name)
+
+    def move_slider(t):   # Meshcat is used from its own thread only: between simulation chunks
+        if t >= 0.3:
+            meshcat.SetSliderValue(name, x0 + 0.05)
+    result = teleop.run(duration=1.5, realtime_rate=1.0, chunk=0.1, callback=move_slider)
+    assert result.status == "ok"
+    assert result.wall_time >= 1.3   # paced (it computes ~10× faster than real time)
+    assert result.target[0] == pytest.approx(x0 + 0.05, abs=1e-3)
+    t, r = result.log["t"], result.log["r"]
+    assert abs(r[np.searchsorted(t, 0.25), 0] - x0) < 1e-3   # not moved before the slider was
+    assert r[-1, 0] - x0 > 0.03                               # moved most of the way by 1.5 s
+
+
+def test_an_endless_run_stops_cleanly(meshcat):
+    """duration None runs until stopped (Ctrl-C, the Meshcat button or, here, the callback)."""
+    _clear(meshcat)
+    teleop = Teleop(load_teleop_scenario("paper_5dof", "{formulation: reduced}"), meshcat)
+    assert STOP_BUTTON in meshcat.GetButtonNames()
+    result = teleop.run(duration=None, realtime_rate=0.0, callback=lambda t: t < 0.5)
+    assert result.status == "stopped" and result.sim_time == pytest.approx(0.5, abs=0.11)
+
+
+def test_unfiltered_reference_is_the_target(meshcat):
+    _clear(meshcat)
+    teleop = Teleop(load_teleop_scenario("paper_5dof", "{formulation: reduced}"), meshcat, filter_omega=0.0)
+    source: TeleopReference = teleop.reference
+    name = teleop.slider_names[1]
+    meshcat.SetSliderValue(name, meshcat.GetSliderValue(name) + 0.02)
+    result = teleop.run(duration=0.1, realtime_rate=0.0)
+    ref = result.log["r_des"][-1]
+    assert ref[1] == pytest.approx(result.target[1]) and source is teleop.reference
+
+
+def test_cli_teleop_runs_headless_and_exits(meshcat, capsys):
+    _clear(meshcat)
+    code = cli.main(["teleop", "paper_5dof", "--duration", "0.3", "--realtime-rate", "0",
+                     "--meshcat-port", "0", "--scenario_text", "{formulation: reduced}"])
+    out, err = capsys.readouterr()
+    assert code == 0
+    assert "http://localhost:" in err
+    summary = json.loads(out)
+    assert summary["status"] == "ok" and summary["final_target_error_norm"] < 2e-3   # sliders untouched
+
+
+def test_gamepad_sticks_move_the_target():
+    """The gamepad mapping as a function (a real gamepad cannot be attached headless)."""
+    r0, lo, hi = [0.2, 0.1, 0.5], [-1.0] * 3, [1.0] * 3
+    axes = [1.0, -1.0, 0.05, 0.0]   # left stick right and up; right stick inside the dead zone
+    step = 0.3 / 50.0               # GAMEPAD_SPEED at full stick, one 50 Hz update period
+    target = gamepad_target(r0, axes, [0.0], r0, 1 / 50.0, lo, hi)
+    assert np.allclose(target, [0.2 + step, 0.1 + step, 0.5])
+    assert np.allclose(gamepad_target(target, axes, [1.0], r0, 1 / 50.0, lo, hi), r0)   # button 0: reset
+    assert np.allclose(gamepad_target([0.99, 0, 0], axes, [0.0], r0, 1.0, lo, hi), [1.0, 0.3, 0])  # clipped
