@@ -29,6 +29,7 @@ from drake_mm.mismatch import describe, perturbed_description
 from drake_mm.model_evaluator import ModelEvaluator
 from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
+from drake_mm.wheel_visualizer import WheelVisualizer
 from drake_mm.scenario import Scenario, cached_description, validate_scenario
 
 
@@ -160,6 +161,11 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
     if meshcat is not None:
         visualizer = MeshcatVisualizer.AddToBuilder(
             builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
+        base = true_description.base
+        if base.kind == "differential_drive" and base.wheel_radius and base.axle_track:
+            wheels = builder.AddSystem(WheelVisualizer(plant, terms, meshcat, base.wheel_radius, base.axle_track))
+            builder.Connect(state_port, wheels.GetInputPort("estimated_state"))
+            systems.update(wheels=wheels)
     diagram = builder.Build()
     diagram.set_name(f"drake_mm_{description.name}_{scenario.formulation}")
     if mismatch:   # post-processing (task error, residual) measures the true robot

@@ -64,8 +64,9 @@ links:
 base:
   joints: [d1, d2, theta3]            # x, y, heading of the floor "manipulator"
   kind: differential_drive            # eq. 12: no lateral slip at the axle midpoint
-  wheel_radius: 97.5
-  axle_track: 381
+  wheel_radius: 97.5                  # 195 mm wheels (Pioneer 3-DX datasheet)
+  axle_track: 381                     # an assumption: the paper gives none; only wheel speeds and
+                                      # torques (log.npz) use it, never the unicycle model
 
 world_from_frame0:
   translation: [0, 0, 0]
