@@ -88,7 +88,20 @@ class ClosedFormModel:
         q = np.array([Expression(v) for v in self.q])
         plant.SetPositions(context, q)
         with np.errstate(invalid="ignore"):   # numpy flags object-array products spuriously
-            self._build(terms, context, q)
+            try:
+                self._build(terms, context, q)
+            except RuntimeError as e:
+                if "Division by zero" not in str(e):
+                    raise
+                from pydrake.multibody.tree import BodyIndex
+                bodies = [robot.plant.get_body(BodyIndex(i)) for i in range(1, robot.plant.num_bodies())]
+                massless = [b.name() for b in bodies if b.default_mass() == 0.0]
+                from drake_mm.description import DescriptionError
+                field = "arm_model.file" if robot.description.arm_model is not None else "links"
+                raise DescriptionError(robot.description.source, field, f"has massless bodies {massless}: "
+                                       "the symbolic (closed-form) model cannot be evaluated with them (Drake "
+                                       "divides by the mass); give them a mass, or use the numeric model "
+                                       "(drake_mm.model.Robot)") from None
 
     def _build(self, terms, context, q):
         trig = _TrigPolynomial()
@@ -134,6 +147,10 @@ def format_report(robot: Robot, model: ClosedFormModel) -> str:
     for row in dh_table_rows(robot):
         lines.append(f"  {row['i']:>2} {row['name']:<10} {row['type']:<10} {row['alpha']:>12.6g} "
                      f"{row['a']:>8.6g} {row['theta']:>20} {row['d']:>16}")
+    arm = robot.description.arm_model
+    if arm is not None:
+        lines.append(f"  then the arm file {arm.file} on frame {{{arm.mount_joint}}}: joints "
+                     + ", ".join(f"{name} ({kind})" for name, kind in arm.joints))
     lines += ["", f"q   = ({', '.join(robot.position_names)})",
               f"eta = ({', '.join(robot.velocity_names)})", f"r   = ({', '.join(robot.task_names)})"]
     for name, title in (("A", "A(q), constraint matrix (eq. 12): A(q)^T qdot = 0"),

@@ -311,7 +311,7 @@ _KINDS = {cls.kind: cls for cls in (DifferentialDrive, Omnidirectional, CarLike)
 
 
 def make_base_constraint(description: RobotDescription):
-    names = [j.name for j in description.joints]
+    names = description.position_names   # the DH rows, then an arm file's joints
     if description.base.kind == "car_like":
         return CarLike(len(names), names, description.base.wheelbase)
     return _KINDS[description.base.kind](len(names), names)

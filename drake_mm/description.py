@@ -126,6 +126,26 @@ class Actuators:
 
 
 @dataclasses.dataclass
+class ArmModel:
+    """An arm given as a URDF or SDFormat file, welded to a DH row's body.
+
+    `file` is 'package://drake_mm/<file>' (models/package.xml) or a path relative
+    to the description file (for descriptions given as text, to the current
+    directory). Its joints (each 1-dof revolute or prismatic) follow the DH rows in q.
+    """
+    file: str = ""
+    mount_joint: str = ""           # the DH row whose body (frame {i}) carries the arm, e.g. the heading
+    # Pose of the arm file's root link in frame {mount_joint}; translation in length_unit.
+    mount_pose: Transform = dataclasses.field(default_factory=Transform)
+    end_effector_frame: str = ""    # a frame (link) of the arm file; task.end_effector_offset is in it
+    # Filled by the loader (not YAML fields): the resolved file, its joints in plant order
+    # as (name, type), and an upper bound of the distance from the mount to the end effector (m).
+    path: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
+    joints: typing.List[typing.Tuple[str, str]] = dataclasses.field(default_factory=list, metadata={"yaml": False})
+    reach: float = dataclasses.field(default=0.0, metadata={"yaml": False})
+
+
+@dataclasses.dataclass
 class RobotDescription:
     """A wheeled mobile manipulator as one constrained DH chain."""
     name: str = ""
@@ -139,12 +159,25 @@ class RobotDescription:
     world_from_frame0: Transform = dataclasses.field(default_factory=Transform)
     task: Task = dataclasses.field(default_factory=Task)
     actuators: Actuators = dataclasses.field(default_factory=Actuators)
+    # Optional arm from a URDF/SDFormat file; then `joints` are the DH rows before it (at least the base's).
+    arm_model: typing.Optional[ArmModel] = None
     # Where the description came from, for error messages (not a YAML field).
     source: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
 
     @property
     def num_positions(self) -> int:
-        return len(self.joints)
+        return len(self.joints) + (len(self.arm_model.joints) if self.arm_model is not None else 0)
+
+    @property
+    def position_names(self) -> list[str]:
+        """q's names: the DH rows, then the arm file's joints."""
+        return [name for name, _ in self.position_joints]
+
+    @property
+    def position_joints(self) -> list[tuple[str, str]]:
+        """(name, type) of every position: the DH rows, then the arm file's joints."""
+        rows = [(j.name, j.type) for j in self.joints]
+        return rows + (list(self.arm_model.joints) if self.arm_model is not None else [])
 
     def link_for(self, joint_name: str) -> Link | None:
         return next((link for link in self.links if link.joint == joint_name), None)
@@ -364,7 +397,9 @@ def validate(d: RobotDescription) -> None:
         if name not in seen:
             raise _err(d, "links", f"joint {name!r} has no link; expected one with its mass and box or inertia")
 
-    num_actuators = len(names) - BASE_CONSTRAINTS[b.kind]
+    if d.arm_model is not None:
+        _validate_arm_model(d, names)
+    num_actuators = d.num_positions - BASE_CONSTRAINTS[b.kind]
     for field in ("torque_limits", "velocity_limits"):
         value = getattr(d.actuators, field)
         if value is not None:
@@ -375,6 +410,122 @@ def validate(d: RobotDescription) -> None:
     _one_of(d, d.task.kind, TASK_KINDS, "task.kind", "task")
     _lengths(d, d.task.end_effector_offset, "task.end_effector_offset", size=3)
     _validate_world_from_frame0(d)
+
+
+PACKAGE_NAME = "drake_mm"
+
+
+def configure_parser(parser):
+    """Registers models/package.xml, so 'package://drake_mm/<file>' resolves; returns the parser."""
+    if not parser.package_map().Contains(PACKAGE_NAME):
+        parser.package_map().AddPackageXml(str(MODELS_DIR / "package.xml"))
+    return parser
+
+
+def _resolve_arm_file(d: RobotDescription) -> Path:
+    text = d.arm_model.file
+    if not text:
+        raise _err(d, "arm_model.file", "missing; expected a URDF or SDFormat file, "
+                   "'package://drake_mm/<file>' or a path relative to the description file")
+    if text.startswith("package://"):
+        from pydrake.multibody.parsing import PackageMap
+        package_map = PackageMap()
+        package_map.AddPackageXml(str(MODELS_DIR / "package.xml"))
+        try:
+            path = Path(package_map.ResolveUrl(text))
+        except Exception as e:
+            raise _err(d, "arm_model.file", f"{text!r} cannot be resolved ({e}); expected "
+                       "'package://drake_mm/<file>' with <file> under models/") from None
+    else:
+        path = Path(text)
+        if not path.is_absolute() and d.source and Path(d.source).is_file():
+            path = Path(d.source).resolve().parent / path
+    if not path.is_file():
+        raise _err(d, "arm_model.file", f"{text!r}: file {str(path)!r} does not exist; expected a URDF or "
+                   "SDFormat file ('package://drake_mm/<file>' or a path relative to the description file)")
+    if path.suffix.lower() not in (".urdf", ".sdf", ".xml"):
+        raise _err(d, "arm_model.file", f"{text!r} is not a .urdf or .sdf file")
+    return path
+
+
+def _validate_arm_model(d: RobotDescription, names: list[str]) -> None:
+    """Resolves and parses the arm file into a scratch plant (no diagram systems) and fills
+    arm_model.path, .joints (plant order) and .reach."""
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    arm = d.arm_model
+    if arm.mount_joint not in names[2:]:
+        raise _err(d, "arm_model.mount_joint", f"is {arm.mount_joint!r}; expected a DH row carrying a body, "
+                   f"one of {names[2:]} (e.g. the heading {names[2]!r} for frame {{3}})")
+    _validate_fixed_pose(d, arm.mount_pose, "arm_model.mount_pose")
+    path = _resolve_arm_file(d)
+    field, where = "arm_model.file", f"{arm.file!r}"
+    plant = MultibodyPlant(time_step=0.0)
+    try:
+        instances = configure_parser(Parser(plant)).AddModels(str(path))
+    except Exception as e:
+        raise _err(d, field, f"{where} could not be parsed by Drake ({one_line_error(e)}); expected a valid "
+                   "URDF or SDFormat file") from None
+    bodies = [plant.get_body(i) for m in instances for i in plant.GetBodyIndices(m)]
+    joints = [plant.get_joint(i) for m in instances for i in plant.GetJointIndices(m)]
+    world = plant.world_body().index()
+    for joint in joints:
+        if joint.parent_body().index() == world:
+            raise _err(d, field, f"{where}: joint {joint.name()!r} attaches to the world; expected an arm "
+                       "whose root link is free (the description welds it to the mount)")
+        if joint.num_positions() != 0 and (joint.type_name() not in JOINT_TYPES or joint.num_positions() != 1):
+            raise _err(d, field, f"{where}: joint {joint.name()!r} is a {joint.type_name()} joint with "
+                       f"{joint.num_positions()} positions; expected 1-dof revolute or prismatic joints "
+                       "(or fixed ones)")
+    children = {joint.child_body().index() for joint in joints}
+    roots = [b for b in bodies if b.index() not in children]
+    if len(roots) != 1:
+        raise _err(d, field, f"{where} has {len(roots)} root links {[b.name() for b in roots]}; expected "
+                   "one tree with a single root link (a floating joint, or a link without a parent joint, "
+                   "leaves a free body, which the arm must not have)")
+    frames = [plant.get_frame(i) for m in instances for i in plant.GetFrameIndices(m)]
+    ee = [f for f in frames if f.name() == arm.end_effector_frame]
+    if len(ee) != 1:
+        known = sorted({f.name() for f in frames if not f.name().startswith("__")})
+        raise _err(d, "arm_model.end_effector_frame", f"is {arm.end_effector_frame!r}, " +
+                   ("not a frame" if not ee else "ambiguous (several frames)") + f" of {where}; "
+                   f"expected one of {known}")
+    moving = [j for j in joints if j.num_positions() == 1]
+    for joint in moving:
+        if joint.name() in names:
+            raise _err(d, field, f"{where}: joint {joint.name()!r} has the name of a DH row; expected "
+                       "unique joint names")
+    plant.WeldFrames(plant.world_frame(), roots[0].body_frame())
+    plant.Finalize()
+    s = LENGTH_UNITS[d.length_unit]
+    offsets = [j.frame_on_parent().GetFixedPoseInBodyFrame() for j in joints] + \
+              [j.frame_on_child().GetFixedPoseInBodyFrame() for j in joints] + [ee[0].GetFixedPoseInBodyFrame()]
+    arm.path = str(path)
+    arm.joints = [(j.name(), j.type_name()) for j in sorted(moving, key=lambda j: j.position_start())]
+    arm.reach = (float(np.linalg.norm(arm.mount_pose.GetDeterministicValue().translation())) / s
+                 + sum(float(np.linalg.norm(X.translation())) for X in offsets))
+
+
+def one_line_error(e: Exception) -> str:
+    return " ".join(str(e).split())[:300]
+
+
+def _validate_fixed_pose(d: RobotDescription, X, field: str) -> None:
+    if X.base_frame not in (None, ""):
+        raise _err(d, f"{field}.base_frame", f"is {X.base_frame!r}; expected no base_frame")
+    if not X.IsDeterministic():
+        raise _err(d, field, "is random (!Uniform, !Gaussian, ...); expected a fixed pose "
+                   "such as {translation: [0, 0, 0], rotation: !Rpy {deg: [0, 0, 0]}}")
+    try:
+        pose = X.GetDeterministicValue()
+    except Exception as e:
+        raise _err(d, f"{field}.rotation", f"cannot be evaluated ({e}); expected finite angles") from None
+    _lengths(d, list(pose.translation()), f"{field}.translation", size=3)
+    R = pose.rotation().matrix()
+    if not (np.all(np.isfinite(R)) and np.allclose(R.T @ R, np.eye(3), atol=1e-9)
+            and abs(np.linalg.det(R) - 1.0) < 1e-9):
+        raise _err(d, f"{field}.rotation", "is not a rotation; expected e.g. !Rpy {deg: [0, 0, 90]}")
 
 
 def _validate_world_from_frame0(d: RobotDescription) -> None:
@@ -424,5 +575,10 @@ def to_si(d: RobotDescription) -> RobotDescription:
     # (via the value: the translation may be written as a tagged !DeterministicVector)
     X.translation = [float(x) / s for x in d.world_from_frame0.GetDeterministicValue().translation()]
     task = dataclasses.replace(d.task, end_effector_offset=scale(d.task.end_effector_offset))
+    arm = d.arm_model
+    if arm is not None:
+        X_mount = copy.deepcopy(arm.mount_pose)
+        X_mount.translation = [float(x) / s for x in arm.mount_pose.GetDeterministicValue().translation()]
+        arm = dataclasses.replace(arm, mount_pose=X_mount, joints=list(arm.joints))
     return dataclasses.replace(d, length_unit="m", angle_unit="rad", joints=joints, links=links,
-                               base=base, world_from_frame0=X, task=task)
+                               base=base, world_from_frame0=X, task=task, arm_model=arm)

@@ -103,7 +103,7 @@ class ModelTerms:
         # arm joint is a revolute about world up (planar_posture checks the axes): no body's
         # height changes, so the bias needs no gravity pass (the paper robot's fast path).
         self._gravity_free = (self.task_kind == "planar_posture"
-                              and all(j.type == "revolute" for j in description.joints[3:]))
+                              and all(t == "revolute" for _, t in description.position_joints[3:]))
 
     def _planar_yaw_model(self, handles):
         """ψ = ψ0 + Σ s_i q_i: exact and unwrapped when every revolute axis is vertical."""
@@ -116,7 +116,9 @@ class ModelTerms:
             if joint.type_name() == "revolute" and i != steer:
                 axis = joint.frame_on_parent().CalcPoseInWorld(ctx).rotation().col(2)
                 if abs(abs(axis[2]) - 1.0) > 1e-9:
-                    raise DescriptionError(self.description.source, f"joints[{i}]",
+                    rows = len(self.description.joints)
+                    field = f"joints[{i}]" if i < rows else f"arm_model.file (joint {joint.name()!r})"
+                    raise DescriptionError(self.description.source, field,
                                            "task 'planar_posture' needs every revolute joint to turn "
                                            "about world up; use task kind 'position' for a 3D arm")
                 signs[i] = np.sign(axis[2])
@@ -308,7 +310,7 @@ class Robot:
 
     @property
     def position_names(self) -> list[str]:
-        return [j.name for j in self.description.joints]
+        return self.description.position_names
 
     @property
     def velocity_names(self) -> list[str]:

@@ -31,7 +31,7 @@ from pydrake.multibody.tree import (
     UnitInertia,
 )
 
-from drake_mm.description import DescriptionError, RobotDescription
+from drake_mm.description import DescriptionError, RobotDescription, configure_parser  # noqa: F401 (re-export)
 from drake_mm.dh import joint_frames, joint_motion, snap_rotation
 
 PLANT_KINDS = ("planar", "dh")
@@ -194,10 +194,35 @@ def add_robot(plant: MultibodyPlant, description: RobotDescription, kind: str = 
         parent = base.body_frame()
         for i, row in enumerate(rows[3:], start=3):
             parent = add_arm_row(i, row, parent)
+    if d.arm_model is not None:
+        parent = _add_arm_model(plant, d, bodies, joints, instance)
     ee = plant.AddFrame(FixedOffsetFrame("end_effector", parent,
-                                         RigidTransform(d.task.end_effector_offset)))
+                                         RigidTransform(d.task.end_effector_offset), instance))
     return RobotHandles(plant=plant, kind=kind, model_instance=instance, bodies=bodies,
                         joints=joints, end_effector_frame=ee, base_body=bodies[2])
+
+
+def _add_arm_model(plant, d: RobotDescription, bodies, joints, instance):
+    """Parses the arm file (its own model instance, '<robot>::<file's model>'), welds its root
+    link to the mount body at X_mount, appends its joints in description order and returns
+    its end-effector frame."""
+    from pydrake.multibody.parsing import Parser
+    arm = d.arm_model
+    names = [j.name for j in d.joints]
+    mount = bodies[names.index(arm.mount_joint)]
+    parser = configure_parser(Parser(plant, plant.GetModelInstanceName(instance)))
+    instances = parser.AddModels(arm.path)
+    arm_bodies = [plant.get_body(i) for m in instances for i in plant.GetBodyIndices(m)]
+    children = {plant.get_joint(i).child_body().index() for m in instances for i in plant.GetJointIndices(m)}
+    (root,) = [b for b in arm_bodies if b.index() not in children]   # description.validate checked it
+    X = arm.mount_pose.GetDeterministicValue()
+    plant.WeldFrames(mount.body_frame(), root.body_frame(), RigidTransform(snap_rotation(X.rotation()),
+                                                                          X.translation()))
+    by_name = {plant.get_joint(i).name(): plant.get_joint(i) for m in instances for i in plant.GetJointIndices(m)}
+    joints.extend(by_name[name] for name, _ in arm.joints)
+    (ee,) = [plant.get_frame(i) for m in instances for i in plant.GetFrameIndices(m)
+             if plant.get_frame(i).name() == arm.end_effector_frame]
+    return ee
 
 
 def position_indices(handles: RobotHandles) -> np.ndarray:

@@ -232,8 +232,8 @@ def _validate_mismatch(scenario: Scenario, nominal) -> None:
             base = cached_description(mm.robot)
         except DescriptionError as e:
             raise ScenarioError(src, "model_mismatch.robot", f"{mm.robot!r}: {e}") from None
-        ours = [(j.name, j.type) for j in nominal.joints]
-        theirs = [(j.name, j.type) for j in base.joints]
+        ours = nominal.position_joints
+        theirs = base.position_joints
         if theirs != ours or base.base.kind != nominal.base.kind:
             raise ScenarioError(src, "model_mismatch.robot", f"{mm.robot!r} has joints {theirs} and base "
                                 f"{base.base.kind!r}; expected the controller's robot's joints {ours} and base "
@@ -377,13 +377,16 @@ def warn_if_goal_looks_unreachable(scenario: Scenario, source: str | None = None
     start = robot.task_pose(q0) if ref.start is None else np.asarray(ref.start, float)
     arm = description.joints[3:]
     reach = sum(abs(j.a) + abs(j.d) for j in arm) + float(np.linalg.norm(description.task.end_effector_offset))
+    if description.arm_model is not None:   # the file's joint offsets and the mount (an upper bound)
+        reach += description.arm_model.reach
     if ref.kind == "waypoints":
         targets = [(f"reference.points[{i}]", np.asarray(p, float), T, f"reference.durations[{i}]")
                    for i, (p, T) in enumerate(zip(ref.points, ref.durations))]
     else:
         targets = [("reference.goal", np.asarray(ref.goal, float), ref.duration, "reference.duration")]
     base_height = None
-    if description.task.kind in ("position", "pose") and all(j.type == "revolute" for j in arm):
+    if description.task.kind in ("position", "pose") and all(
+            t == "revolute" for _, t in description.position_joints[3:]):
         X_W3 = robot.handles.base_body.EvalPoseInWorld(robot.plant.CreateDefaultContext())
         base_height = float(X_W3.translation()[2])
     previous = start

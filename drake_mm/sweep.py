@@ -338,7 +338,7 @@ def run_one(run: RunSpec) -> dict:
 
 
 def _worker_init():
-    """Once per pool worker: import and build what every run shares (Drake, the base scenario)."""
+    """Once per worker: import Drake and drake_mm (robot descriptions are then cached per process)."""
     import drake_mm.simulate  # noqa: F401
     warnings.simplefilter("ignore")
 
@@ -538,6 +538,7 @@ def _execute(runs, workers: int, dask_address, on_row, client=None):
         own = client is None
         client = Client(dask_address) if own else client
         try:
+            client.run(_worker_init)   # imports once per worker, before any run is timed
             futures = client.map(run_one, runs, pure=False, key=[f"drake_mm-run-{r.run_id}" for r in runs])
             for future in as_completed(futures):
                 on_row(future.result())

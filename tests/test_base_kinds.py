@@ -2,6 +2,8 @@
 omnidirectional (k = 0), car-like (k = 2, steering joint), a user's A(q) (CustomConstraint),
 and the differential drive's wheel speeds and torques."""
 
+import re
+
 import numpy as np
 from conftest import coast
 import pytest
@@ -326,6 +328,6 @@ def test_wheel_speeds_and_torques(paper_robot, rng):
 def test_wheel_helpers_need_a_differential_drive_with_wheels(omni_robot):
     with pytest.raises(ValueError, match="differential_drive"):
         omni_robot.wheel_speeds(np.zeros(5))
-    desc = load_description(text=PAPER.replace("  wheel_radius: 97.5\n", ""))
+    desc = load_description(text=re.sub(r"^  wheel_radius:.*\n", "", PAPER, flags=re.M))
     with pytest.raises(DescriptionError, match="wheel_radius"):
         Robot(desc).wheel_torques(np.zeros(4))
