@@ -242,13 +242,12 @@ def format_table(r: dict) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None) -> int:
-    import argparse
-    parser = argparse.ArgumentParser(prog="drake-mm bench", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(parser) -> None:
     parser.add_argument("--json", default="out/benchmark.json", help="where to write the results")
     parser.add_argument("--quick", action="store_true", help="fewer calls and links (a smoke run)")
-    args = parser.parse_args(argv)
+
+
+def run_from_args(args) -> int:
     results = run_benchmark(quick=args.quick)
     print(format_table(results))
     path = Path(args.json)
@@ -258,3 +257,18 @@ def main(argv=None) -> int:
     return 0
 
 
+def add_command(sub) -> None:
+    """Registers `drake-mm bench`."""
+    import argparse
+    p = sub.add_parser("bench", help="benchmark the closed loop against the plant and a Pinocchio peer",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_arguments(p)
+    p.set_defaults(func=run_from_args)
+
+
+def main(argv=None) -> int:
+    import argparse
+    parser = argparse.ArgumentParser(prog="drake-mm bench", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_arguments(parser)
+    return run_from_args(parser.parse_args(argv))

@@ -43,10 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_command(sub)
     from drake_mm import teleop   # noqa: E402
     teleop.add_command(sub)
-    p = sub.add_parser("bench", help="benchmark the closed loop against the plant and a Pinocchio peer",
-                       add_help=False)
-    p.add_argument("rest", nargs=argparse.REMAINDER)
-    p.set_defaults(func=lambda args: __import__("drake_mm.benchmark", fromlist=["main"]).main(args.rest))
+    from drake_mm import benchmark   # noqa: E402
+    benchmark.add_command(sub)
     return parser
 
 
