@@ -22,6 +22,15 @@ def paper_robot_dh():
     return drake_mm.load_robot("paper_5dof", plant="dh")
 
 
+@pytest.fixture(scope="session")
+def plant_and_terms(paper_robot):
+    """A standalone MultibodyPlant of the paper robot and its ModelTerms, for LeafSystem tests."""
+    plant = MultibodyPlant(time_step=0.0)
+    handles = add_robot(plant, paper_robot.description)
+    plant.Finalize()
+    return plant, ModelTerms(plant, handles, paper_robot.description)
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261213)

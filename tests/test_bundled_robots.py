@@ -8,16 +8,10 @@ kinetic + potential energy, with the potential from the same plant
 
 import numpy as np
 import pytest
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from conftest import coast
 
 import drake_mm
-from drake_mm.model import ModelTerms, rotation_log
-from drake_mm.plant_builder import add_robot
-from drake_mm.projection import ConstraintProjection
-from drake_mm.reduced_plant import ReducedOrderPlant
+from drake_mm.model import rotation_log
 from drake_mm.scenario import load_scenario
 from drake_mm.simulate import run_scenario
 
@@ -89,49 +83,13 @@ def _potential(robot, q):
     return robot.plant.CalcPotentialEnergy(robot._context)
 
 
-def _coast(description, q0, eta0, formulation, duration):
-    """τ = 0 from a moving start; returns (q, q̇) logged."""
-    builder = DiagramBuilder()
-    if formulation == "projection":
-        plant, _ = AddMultibodyPlantSceneGraph(builder, 0.0)
-    else:
-        plant = MultibodyPlant(0.0)
-    handles = add_robot(plant, description)
-    plant.Finalize()
-    terms = ModelTerms(plant, handles, description)
-    zero = builder.AddSystem(ConstantVectorSource(np.zeros(terms.constraint.num_actuators)))
-    if formulation == "projection":
-        proj = builder.AddSystem(ConstraintProjection(plant, terms, stabilization=20.0))
-        builder.Connect(plant.get_state_output_port(), proj.GetInputPort("state"))
-        builder.Connect(zero.get_output_port(), proj.GetInputPort("actuation"))
-        builder.Connect(proj.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
-        logger = LogVectorOutput(plant.get_state_output_port(), builder, 0.0)
-    else:
-        reduced = builder.AddSystem(ReducedOrderPlant(plant, terms))
-        builder.Connect(zero.get_output_port(), reduced.GetInputPort("actuation"))
-        logger = LogVectorOutput(reduced.GetOutputPort("plant_state"), builder, 0.0)
-    sim = Simulator(builder.Build())
-    ctx = sim.get_mutable_context()
-    if formulation == "projection":
-        pc = plant.GetMyMutableContextFromRoot(ctx)
-        plant.SetPositions(pc, q0)
-        plant.SetVelocities(pc, terms.constraint.configuration_kinematics(q0) @ eta0)
-    else:
-        reduced.set_initial_state(reduced.GetMyMutableContextFromRoot(ctx), q0, eta0)
-    sim.get_mutable_integrator().set_target_accuracy(1e-10)
-    sim.AdvanceTo(duration)
-    x = logger.FindLog(ctx).data().T
-    n = description.num_positions
-    return x[:, :n], x[:, n:]
-
-
 @pytest.mark.parametrize("formulation", ["projection", "reduced"])
 def test_energy_is_conserved_with_zero_torque(robot, formulation):
     steer, q0, kind = ROBOTS[robot.name]
     q0 = np.asarray(q0)
     eta0 = np.linspace(0.6, -0.5, robot.num_actuators)
     # The PUMA swings fast under gravity (many steps): a shorter coast still moves every joint.
-    q, qdot = _coast(robot.description, q0, eta0, formulation, duration=0.3 if kind == "pose" else 1.0)
+    _, q, qdot = coast(robot.description, q0, eta0, formulation, duration=0.3 if kind == "pose" else 1.0)
     kinetic = np.array([robot.kinetic_energy(a, b) for a, b in zip(q, qdot)])
     potential = np.array([_potential(robot, a) for a in q])
     energy = kinetic + potential

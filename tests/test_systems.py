@@ -4,22 +4,11 @@ import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
 from conftest import random_state
-from pydrake.multibody.plant import MultibodyPlant
 
 from drake_mm.controllers import ControllerConfig, InverseDynamicsController, ResolvedAccelerationController
-from drake_mm.model import ModelTerms
-from drake_mm.plant_builder import add_robot
 from drake_mm.model_evaluator import ModelEvaluator
 from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
-
-
-@pytest.fixture(scope="module")
-def plant_and_terms(paper_robot):
-    plant = MultibodyPlant(time_step=0.0)
-    handles = add_robot(plant, paper_robot.description)
-    plant.Finalize()
-    return plant, ModelTerms(plant, handles, paper_robot.description)
 
 
 def _fd_rate(fun, q, qdot, h=1e-6):

@@ -3,23 +3,13 @@
 import numpy as np
 import pytest
 from conftest import random_state
-from pydrake.multibody.plant import MultibodyPlant
 
-from drake_mm.model import ModelTerms, wrap_angle
-from drake_mm.plant_builder import add_robot
+from drake_mm.model import wrap_angle
 from drake_mm.scenario import load_scenario
 from drake_mm.simulate import run_scenario
 from drake_mm.station import build_station
 from drake_mm.task_priority import (PriorityResolvedAccelerationController, PriorityTask, heading_task,
                                     paper_hierarchy, priority_controller_factory)
-
-
-@pytest.fixture(scope="module")
-def plant_and_terms(paper_robot):
-    plant = MultibodyPlant(time_step=0.0)
-    handles = add_robot(plant, paper_robot.description)
-    plant.Finalize()
-    return plant, ModelTerms(plant, handles, paper_robot.description)
 
 
 def _state(rng, robot):
