@@ -450,7 +450,11 @@ class Robot:
         return S.T @ self.mass_matrix(q) @ S
 
     def reduced_bias(self, q, eta) -> np.ndarray:
-        """m(q, η) = Sᵀ(D Ṡη + C(q, Sη) Sη + g(q)) (eq. 8)."""
+        """m(q, η) = Sᵀ(D Ṡη + C(q, Sη) Sη + g(q)) (eq. 8).
+
+        Computed through CalcBiasTerm and the gravity forces, not through
+        `ModelTerms.bias` (one inverse-dynamics pass) that the systems use, so
+        the tests cross-check the two."""
         q, eta = self._q(q), self._eta(eta)
         S = self.constraint.configuration_kinematics(q)
         self._set(q, S @ eta)
