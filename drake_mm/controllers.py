@@ -51,6 +51,30 @@ class NullSpaceConfig:
     preferred_arm_positions: typing.Optional[typing.List[float]] = None
 
 
+TASK_SOURCES = ("task", "configuration")
+
+
+@dataclasses.dataclass
+class PriorityTask:
+    """One level of the hierarchy.
+
+    source "task": `indices` are rows of the robot's task vector r (errors as the robot's
+    task_error, so ψ_e is wrapped). source "configuration": `indices` are coordinates of q;
+    `wrap` wraps their errors to [-π, π) (headings, revolute joints); `target` is the
+    constant q value held when the task's reference port is not connected.
+    """
+    name: str = ""
+    indices: typing.List[int] = dataclasses.field(default_factory=list)
+    source: str = "task"
+    K0: typing.Optional[typing.List[float]] = None   # default 16 per row
+    K1: typing.Optional[typing.List[float]] = None   # default 8 per row
+    wrap: bool = False
+    target: typing.Optional[typing.List[float]] = None
+
+    def size(self) -> int:
+        return len(self.indices)
+
+
 @dataclasses.dataclass
 class ControllerConfig:
     """Gains of ë + K1 ė + K0 e = 0 (eq. 10) as diagonals, and redundancy resolution."""
@@ -59,6 +83,8 @@ class ControllerConfig:
     damped_least_squares: DampedLeastSquaresConfig = dataclasses.field(
         default_factory=DampedLeastSquaresConfig)
     null_space: NullSpaceConfig = dataclasses.field(default_factory=NullSpaceConfig)
+    # A strict hierarchy of tasks (drake_mm/task_priority.py), highest first; empty: the RAC above.
+    priority: typing.List[PriorityTask] = dataclasses.field(default_factory=list)
 
 
 class InverseDynamicsController(LeafSystem):

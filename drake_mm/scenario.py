@@ -264,6 +264,33 @@ def _validate_mismatch(scenario: Scenario, nominal) -> None:
         raise ScenarioError(src, "model_mismatch", f"gives an invalid plant robot: {e.field}: {e.problem}") from None
 
 
+def _validate_priority(tasks, src, n: int, p: int) -> None:
+    """controller.priority: named levels over rows of r (source task) or coordinates of q."""
+    from drake_mm.controllers import TASK_SOURCES
+
+    names = set()
+    for i, task in enumerate(tasks):
+        f = f"controller.priority[{i}]"
+        if not task.name or task.name in names:
+            raise ScenarioError(src, f"{f}.name", f"expected a unique, non-empty name, got {task.name!r}")
+        names.add(task.name)
+        if task.source not in TASK_SOURCES:
+            raise ScenarioError(src, f"{f}.source", f"unknown source {task.source!r}; expected one of "
+                                f"{list(TASK_SOURCES)}")
+        bound = p if task.source == "task" else n
+        what = "rows of the task vector r" if task.source == "task" else "coordinates of q"
+        if (not task.indices or len(set(task.indices)) != len(task.indices)
+                or min(task.indices) < 0 or max(task.indices) >= bound):
+            raise ScenarioError(src, f"{f}.indices", f"expected distinct {what} in 0..{bound - 1}, "
+                                f"got {task.indices}")
+        k = len(task.indices)
+        for gains in ("K0", "K1"):
+            if getattr(task, gains) is not None:
+                require_finite(getattr(task, gains), src, f"{f}.{gains}", size=k, positive=True)
+        if task.target is not None:
+            require_finite(task.target, src, f"{f}.target", size=k)
+
+
 def _validate(scenario: Scenario, n: int, m: int, p: int) -> None:
     src = scenario.source or "<scenario>"
 
@@ -335,6 +362,7 @@ def _validate(scenario: Scenario, n: int, m: int, p: int) -> None:
     if ns.preferred_arm_positions is not None:
         require_finite(ns.preferred_arm_positions, src, "controller.null_space.preferred_arm_positions",
                        size=n - 3, hint=" (the arm joints q[3:], n − 3)")
+    _validate_priority(c.priority, src, n, p)
 
     cfg = scenario.simulator_config
     schemes = GetIntegrationSchemes()

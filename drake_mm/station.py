@@ -29,6 +29,7 @@ from drake_mm.mismatch import describe, perturbed_description
 from drake_mm.model_evaluator import ModelEvaluator
 from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
+from drake_mm.task_priority import priority_controller_factory
 from drake_mm.wheel_visualizer import WheelVisualizer
 from drake_mm.scenario import Scenario, cached_description, validate_scenario
 
@@ -133,6 +134,8 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
     source = builder.AddSystem(references.TaskReferenceSource(trajectory) if reference_factory is None
                                else reference_factory(controller_robot, q0, trajectory))
     limits = description.actuators
+    if controller_factory is None and scenario.controller.priority:
+        controller_factory = priority_controller_factory(scenario.controller.priority)
     if controller_factory is None:
         rac = builder.AddSystem(ResolvedAccelerationController(controller_plant, controller_terms,
                                                                scenario.controller, q0,

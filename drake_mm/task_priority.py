@@ -38,33 +38,11 @@ import typing
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from drake_mm.controllers import DampedLeastSquaresConfig
+from drake_mm.controllers import TASK_SOURCES, DampedLeastSquaresConfig, PriorityTask  # noqa: F401 (re-exported)
 from drake_mm.model import ModelTerms
 from drake_mm.model_evaluator import ModelValuesInput
 
-TASK_SOURCES = ("task", "configuration")
 RANK_TOLERANCE = 1e-9   # singular values below this × max(1, σ_max) count as zero in the projectors
-
-
-@dataclasses.dataclass
-class PriorityTask:
-    """One level of the hierarchy.
-
-    source "task": `indices` are rows of the robot's task vector r (errors as the robot's
-    task_error, so ψ_e is wrapped). source "configuration": `indices` are coordinates of q;
-    `wrap` wraps their errors to [-π, π) (headings, revolute joints); `target` is the
-    constant q value held when the task's reference port is not connected.
-    """
-    name: str
-    indices: typing.List[int]
-    source: str = "task"
-    K0: typing.Optional[typing.List[float]] = None   # default 16 per row
-    K1: typing.Optional[typing.List[float]] = None   # default 8 per row
-    wrap: bool = False
-    target: typing.Optional[typing.List[float]] = None
-
-    def size(self) -> int:
-        return len(self.indices)
 
 
 def paper_hierarchy(K0=16.0, K1=8.0) -> typing.List[PriorityTask]:

@@ -143,3 +143,32 @@ def test_default_station_is_unchanged():
     assert isinstance(station.systems["rac"], ResolvedAccelerationController)
     assert isinstance(station.systems["reference"], TaskReferenceSource)
     assert run_scenario(station.scenario).summary["status"] == "ok"
+
+
+def test_priority_from_the_scenario_file_equals_the_python_api():
+    """`controller.priority` in YAML builds the same hierarchy as priority_controller_factory."""
+    tasks_yaml = ("priority: [{name: position, indices: [0, 1]}, "
+                  "{name: heading, indices: [2], source: configuration, wrap: true, target: [0.5]}]")
+    from_yaml = run_scenario(load_scenario("paper_5dof", f"{{duration: 2.0, controller: {{{tasks_yaml}}}}}"))
+    tasks = [PriorityTask("position", [0, 1]),
+             PriorityTask("heading", [2], source="configuration", wrap=True, target=[0.5])]
+    station = build_station(load_scenario("paper_5dof", "{duration: 2.0}"),
+                            controller_factory=priority_controller_factory(tasks))
+    assert isinstance(build_station(load_scenario("paper_5dof", f"{{controller: {{{tasks_yaml}}}}}"))
+                      .systems["rac"], PriorityResolvedAccelerationController)
+    from_api = _run(station)
+    np.testing.assert_array_equal(from_yaml.log["q"][-1], from_api["q"][-1])
+    assert from_yaml.summary["status"] == "ok"
+
+
+@pytest.mark.parametrize("task,field,words", [
+    ("{name: a, indices: [0, 5]}", "controller.priority[0].indices", "0..2"),
+    ("{name: a, indices: [3], source: joints}", "controller.priority[0].source", "expected one of"),
+    ("{name: a, indices: [0], K0: [1, 2]}", "controller.priority[0].K0", "expected 1 values"),
+    ("{name: '', indices: [0]}", "controller.priority[0].name", "unique"),
+])
+def test_bad_priority_fields_are_named(task, field, words):
+    from drake_mm.scenario import ScenarioError
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("paper_5dof", f"{{controller: {{priority: [{task}]}}}}")
+    assert field in str(info.value) and words in str(info.value), str(info.value)
