@@ -31,7 +31,6 @@ per configuration task (optional: unconnected, the task holds its `target` at re
 the output `desired_acceleration` a.
 """
 
-import dataclasses
 import math
 import typing
 
