@@ -182,10 +182,6 @@ class RobotDescription:
     def link_for(self, joint_name: str) -> Link | None:
         return next((link for link in self.links if link.joint == joint_name), None)
 
-    def base_joint_indices(self) -> list[int]:
-        names = [j.name for j in self.joints]
-        return [names.index(b) for b in self.base.joints]
-
 
 _OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
         ast.Div: operator.truediv, ast.Pow: operator.pow, ast.USub: operator.neg,

@@ -237,7 +237,11 @@ class ModelTerms:
         J = self.task_jacobian(context)
         return ModelValues(q=q, qdot=qdot, eta=eta, S=S, Sdot_eta=Sdot_eta, D=self.mass_matrix(context),
                            h=self.bias(context), r=self.task_pose(context, q), J=J, B=J @ S,
-                           Bdot_eta=self.task_jacobian_rate_term(context) + J @ Sdot_eta)
+                           Bdot_eta=self.posture_kinematics_bias(context, J, Sdot_eta))
+
+    def posture_kinematics_bias(self, context, J, Sdot_eta):
+        """Ḃη = J̇ q̇ + J Ṡ η, for the velocities q̇ = S η set in `context`."""
+        return self.task_jacobian_rate_term(context) + J @ Sdot_eta
 
 
 @dataclasses.dataclass
@@ -388,9 +392,8 @@ class Robot:
         q, eta = self._q(q), self._eta(eta)
         S = self.constraint.configuration_kinematics(q)
         self._set(q, S @ eta)
-        J = self.terms.task_jacobian(self._context)
-        return (self.terms.task_jacobian_rate_term(self._context)
-                + J @ self.constraint.configuration_kinematics_rate(q, eta))
+        return self.terms.posture_kinematics_bias(self._context, self.terms.task_jacobian(self._context),
+                                                  self.constraint.configuration_kinematics_rate(q, eta))
 
     def actuator_velocities(self, q, qdot) -> np.ndarray:
         """η from q̇ (exact when the constraint holds)."""

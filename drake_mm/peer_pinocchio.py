@@ -259,13 +259,3 @@ class PinocchioClosedLoop:
         return {"final_task_error": final, "final_task_error_norm": float(np.linalg.norm(final)),
                 "peak_task_error_norm": float(norms.max()), "wall_time_s": wall,
                 "nfev": int(sol.nfev), "t": sol.t, "x": sol.y.T}
-
-    def rhs_time_us(self, x, repeats, t=1.0) -> float:
-        """Median wall time of one rhs(t, x) call, in microseconds."""
-        x = np.asarray(x, float)
-        times = []
-        for _ in range(repeats):
-            start = time.perf_counter()
-            self.rhs(t, x)
-            times.append(time.perf_counter() - start)
-        return float(np.median(times) * 1e6)

@@ -32,7 +32,7 @@ from pydrake.multibody.tree import (
 )
 
 from drake_mm.description import DescriptionError, RobotDescription, configure_parser  # noqa: F401 (re-export)
-from drake_mm.dh import joint_frames, joint_motion, snap_rotation
+from drake_mm.dh import dh_transform, joint_frames, snap_rotation
 
 PLANT_KINDS = ("planar", "dh")
 
@@ -245,10 +245,10 @@ def literal_chain_pose(description: RobotDescription, q, upto: int | None = None
     steer = steering_index(description)
     rows = description.joints if upto is None else description.joints[:upto]
     for i, (row, qi) in enumerate(zip(rows, q)):
-        X_PJ, X_JC = joint_frames(description.dh_convention, row.alpha, row.a, row.theta, row.d)
+        X_row = dh_transform(description.dh_convention, row.type, row.alpha, row.a, row.theta, row.d, qi)
         if i == steer:
-            poses.append(X @ steering_parent_offset(description) @ X_PJ @ joint_motion(row.type, qi) @ X_JC)
+            poses.append(X @ steering_parent_offset(description) @ X_row)
             continue
-        X = X @ X_PJ @ joint_motion(row.type, qi) @ X_JC
+        X = X @ X_row
         poses.append(X)
     return poses

@@ -91,9 +91,6 @@ class TeleopReference(LeafSystem):
     def meshcat(self):
         return self._meshcat
 
-    def stop_requested(self) -> bool:
-        return self._meshcat.GetButtonClicks(STOP_BUTTON) > 0
-
     def _show_marker(self, target):
         xyz = np.zeros(3)
         k = min(self._position_rows, 3)
