@@ -23,3 +23,7 @@ controller:
   null_space: {objective: posture, gain: 25.0, damping: 10.0}
 formulation: projection
 log_period: 0.0
+# The PUMA's 6-D pose task drifts more per step than the paper robot: at the default
+# runge_kutta3 @ 1e-6 the projection formulation's step-end |Aᵀq̇| is 5e-8; 2e-7 keeps
+# it ≤ 1e-8 (measured: 1e-6 → 5.2e-8, 3e-7 → 1.0e-8, 1e-7 → 1.6e-9).
+simulator_config: {accuracy: 2.0e-7}

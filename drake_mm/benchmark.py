@@ -32,6 +32,47 @@ from drake_mm.station import build_station, set_initial_state
 
 TOLERANCES = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
 
+# What the scenario default must meet on the paper example, in both formulations (issue 10).
+DEFAULT_TARGETS = {"final_task_error_norm": 1e-6, "max_constraint_residual": 1e-8, "peak_error_vs_analytic": 2e-6}
+DEFAULT_CANDIDATES = [(scheme, accuracy) for scheme in ("runge_kutta3", "runge_kutta5")
+                      for accuracy in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)]
+
+
+def analytic_peak_error(scenario) -> float:
+    """Peak |r̃| of the paper example: on the line r̃ = ė0 t e^{−4t} (K0 = 16, K1 = 8, η0 = 0), peak |ė0|/(4e)."""
+    from drake_mm.model import Robot
+    from drake_mm.scenario import cached_description
+    ref = scenario.reference
+    r0 = Robot(cached_description(scenario.robot)).task_pose(np.asarray(scenario.initial_positions, float))
+    return float(np.linalg.norm((np.asarray(ref.goal) - r0) / ref.duration) / (4 * np.e))
+
+
+def accuracy_table(formulations=("projection", "reduced"), candidates=None) -> dict:
+    """Cost and accuracy of each (scheme, accuracy) on the paper example, and the cheapest that
+    meets DEFAULT_TARGETS in every formulation (by the larger evaluation count of the two)."""
+    rows = []
+    analytic = analytic_peak_error(load_scenario("paper_5dof"))
+    for scheme, accuracy in candidates or DEFAULT_CANDIDATES:
+        for formulation in formulations:
+            s = run_scenario(load_scenario("paper_5dof", f"{{formulation: {formulation}, simulator_config: "
+                                                         f"{{integration_scheme: {scheme}, accuracy: {accuracy}}}}}")).summary
+            measured = {"final_task_error_norm": s["final_task_error_norm"],
+                        "max_constraint_residual": s["max_constraint_residual"],
+                        "peak_error_vs_analytic": abs(s["peak_task_error_norm"] - analytic)}
+            rows.append({"scheme": scheme, "accuracy": accuracy, "formulation": formulation, **measured,
+                         "derivative_evaluations": s["derivative_evaluations"], "wall_time_s": s["wall_time_s"],
+                         "meets": s["status"] == "ok" and all(measured[k] <= v for k, v in DEFAULT_TARGETS.items())})
+    best = None
+    for scheme, accuracy in candidates or DEFAULT_CANDIDATES:
+        pair = [r for r in rows if r["scheme"] == scheme and r["accuracy"] == accuracy]
+        if all(r["meets"] for r in pair):
+            cost = max(r["derivative_evaluations"] for r in pair)
+            if best is None or cost < best[2]:
+                best = (scheme, accuracy, cost)
+    return {"rows": rows, "analytic_peak_error": analytic, "targets": DEFAULT_TARGETS,
+            "cheapest_meeting_targets": None if best is None else {"integration_scheme": best[0],
+                                                                   "accuracy": best[1], "evaluations": best[2]}}
+
 
 def _plant_floor(description):
     """A callable evaluating the plant's own time derivatives at a fresh state each call."""
@@ -200,6 +241,31 @@ def run_benchmark(quick: bool = False) -> dict:
                            "final_task_error_norm": out["final_task_error_norm"],
                            "wall_time_ratio_drake_mm_over_peer": s["wall_time_s"] / out["wall_time_s"]}
 
+    # 4b. The paper example at the scenario's defaults, both formulations, against the peer at rtol 1e-6.
+    defaults = {}
+    for formulation in ("projection", "reduced"):
+        walls, summary = [], None
+        for _ in range(3):   # median of 3: a shared machine
+            start = time.perf_counter()
+            summary = run_scenario(load_scenario("paper_5dof", f"{{formulation: {formulation}}}")).summary
+            walls.append((summary["wall_time_s"], time.perf_counter() - start))
+        defaults[formulation] = {"wall_time_s": statistics.median(w for w, _ in walls),
+                                 "run_scenario_s": statistics.median(w for _, w in walls),
+                                 **{k: summary[k] for k in ("integration_scheme", "accuracy", "steps",
+                                                            "derivative_evaluations", "final_task_error_norm",
+                                                            "peak_task_error_norm", "max_constraint_residual")}}
+    if "skipped" not in results["peer"]:
+        peer_walls = [peer.run(rtol=1e-6, atol=1e-6)["wall_time_s"] for _ in range(3)]
+        peer_wall = statistics.median(peer_walls)
+        results["peer"]["rtol_1e-6_wall_time_s"] = peer_wall
+        for formulation, d in defaults.items():
+            d["wall_time_ratio_over_peer_rtol_1e-6"] = d["wall_time_s"] / peer_wall
+    for d in defaults.values():
+        d["runs_per_second_one_worker"] = 1.0 / d["run_scenario_s"]   # build + simulate + summarize
+    results["scenario_defaults"] = defaults
+    if not quick:
+        results["accuracy_table"] = accuracy_table()
+
     # 5. Scaling with the number of arm links.
     results["scaling"] = _scaling([2, 4, 8] if quick else [2, 4, 8, 16], max(calls // 2, 50))
     two, last = results["scaling"][0], results["scaling"][-1]
@@ -232,6 +298,28 @@ def format_table(r: dict) -> str:
                      f"{peer['rhs_evaluations']} rhs, {peer['rhs_us']:.1f} us/rhs ({peer['rhs_ratio_to_plant']:.1f} x floor), "
                      f"state error {peer['final_state_error']:.1e}")
         lines.append(f"    wall time drake_mm / peer = {peer['wall_time_ratio_drake_mm_over_peer']:.2f}")
+    lines += ["", "  paper example at the scenario defaults (median of 3; peer RK45 at rtol = atol = 1e-6):"]
+    for formulation, d in r["scenario_defaults"].items():
+        ratio = d.get("wall_time_ratio_over_peer_rtol_1e-6")
+        lines.append(f"    {formulation:10s} {d['integration_scheme']} @ {d['accuracy']:g}: wall {d['wall_time_s']:.3f} s, "
+                     f"{d['derivative_evaluations']} evaluations, final task error {d['final_task_error_norm']:.1e}, "
+                     f"max |A^T qdot| {d['max_constraint_residual']:.1e}"
+                     + ("" if ratio is None else f", {ratio:.2f} x the peer's wall")
+                     + f"; {d['runs_per_second_one_worker']:.2f} runs/s per worker")
+    if "accuracy_table" in r:
+        a = r["accuracy_table"]
+        lines += ["", f"  accuracy vs cost (targets: final error <= 1e-6, max |A^T qdot| <= 1e-8, "
+                      f"|peak - analytic {a['analytic_peak_error']:.6f}| <= 2e-6):",
+                  "    scheme        accuracy  formulation  evals   wall s   final err  max res   peak diff  meets"]
+        for row in a["rows"]:
+            lines.append(f"    {row['scheme']:13s} {row['accuracy']:8.0e}  {row['formulation']:11s} "
+                         f"{row['derivative_evaluations']:6d} {row['wall_time_s']:8.3f}   {row['final_task_error_norm']:.1e}"
+                         f"   {row['max_constraint_residual']:.1e}   {row['peak_error_vs_analytic']:.1e}   "
+                         f"{'yes' if row['meets'] else 'no'}")
+        best = a["cheapest_meeting_targets"]
+        chosen = "none" if best is None else \
+            f"{best['integration_scheme']} @ {best['accuracy']:g} ({best['evaluations']} evaluations)"
+        lines.append(f"    cheapest meeting the targets in both formulations: {chosen}")
     lines += ["", "  scaling (differential drive + planar arm):", "    links  dof   plant us   diagram us   ratio"]
     for row in r["scaling"]:
         lines.append(f"    {row['links']:5d} {row['dof']:4d} {row['plant_us']:10.1f} {row['diagram_us']:12.1f} {row['ratio']:7.1f}")

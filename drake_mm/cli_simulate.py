@@ -24,16 +24,25 @@ def cmd_simulate(args) -> int:
 
     scenario = load_scenario(args.scenario, args.scenario_text or "")   # validated: fail before Meshcat starts
     out_dir = Path(args.out) if args.out else Path("out") / Path(str(args.scenario)).stem
-    meshcat = None if args.no_replay and args.no_meshcat else _make_meshcat(args, live=not args.no_meshcat)
-    result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=True)
+    # Asking for a Meshcat port or host is asking for the live viewer.
+    wants_live = args.live or args.meshcat_port is not None or args.meshcat_host != "localhost" or args.meshcat_open
+    live = wants_live and not args.no_meshcat
+    meshcat = _make_meshcat(args, live=True) if live else None if args.no_replay else _make_meshcat(args, live=False)
+    # A live viewer is paced at real time unless told otherwise; pacing never changes the numbers.
+    rate = args.realtime_rate if args.realtime_rate is not None else (1.0 if live else None)
+    result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=True, live=live, realtime_rate=rate)
     s = result.summary
     print(json.dumps({k: s[k] for k in ("status", "reason", "final_task_error_norm", "max_constraint_residual",
                                         "sim_time_s", "wall_time_s", "realtime_factor", "steps",
                                         "derivative_evaluations")}, indent=2))
     print(f"drake-mm: results in {out_dir}/ (summary.json, log.npz, posture_error.png"
           f"{', replay.html' if meshcat is not None else ''})", file=sys.stderr)
-    if meshcat is not None and args.wait and not args.no_meshcat:
-        print(f"drake-mm: serving {meshcat.web_url()} until Ctrl-C", file=sys.stderr)
+    if meshcat is not None:
+        print(f"drake-mm: open {(out_dir / 'replay.html').resolve().as_uri()} in a browser to play the run "
+              f"(offline, self-contained)", file=sys.stderr)
+    if live and args.wait:
+        print(f"drake-mm: serving {meshcat.web_url()} (the run's animation is loaded) until Ctrl-C",
+              file=sys.stderr, flush=True)
         try:
             import time
             while True:
@@ -51,11 +60,19 @@ def add_commands(sub) -> None:
     p.add_argument("--scenario_text", default="",
                    help="YAML merged over the scenario, e.g. '{duration: 2.0, formulation: reduced}'")
     p.add_argument("--out", help="output directory (default: out/<scenario>)")
+    p.add_argument("--live", action="store_true",
+                   help="watch the run in a live Meshcat viewer (prints its URL), paced at real time unless "
+                        "--realtime-rate says otherwise; the numbers are the same as without it")
+    p.add_argument("--realtime-rate", type=float, default=None, metavar="R",
+                   help="pace the run at R × real time (Drake's target_realtime_rate; 0: as fast as possible; "
+                        "default: 1 with --live, else the scenario's simulator_config)")
+    p.add_argument("--wait", action="store_true",
+                   help="with --live: keep the viewer serving after the run (its animation player replays it) "
+                        "until Ctrl-C")
     p.add_argument("--no-meshcat", action="store_true",
-                   help="no live viewer (replay.html is still recorded through a localhost Meshcat)")
-    p.add_argument("--no-replay", action="store_true", help="with --no-meshcat: skip Meshcat and replay.html")
-    p.add_argument("--wait", action="store_true", help="keep the live Meshcat serving after the run")
-    g = p.add_argument_group("live Meshcat (ignored with --no-meshcat)")
+                   help="no live viewer (the default; overrides --live); replay.html is still written")
+    p.add_argument("--no-replay", action="store_true", help="skip replay.html (no Meshcat at all without --live)")
+    g = p.add_argument_group("live Meshcat (any of these implies --live)")
     g.add_argument("--meshcat-port", type=int, default=None, metavar="N",
                    help="http port; if N is busy the next free one (up to N+99) is used and named on stderr; "
                         "0: any free port (default: the first free port from 7000)")

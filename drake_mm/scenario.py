@@ -62,10 +62,11 @@ class ReferenceConfig:
 
 
 def _default_simulator_config() -> SimulatorConfig:
-    # Measured on the paper example (see README, Performance): runge_kutta5 at 1e-9
-    # keeps the projection's max |Aᵀq̇| near 1.5e-9 and the final task error at its
-    # physical floor (2e-9) in 3.2k evaluations; runge_kutta3 needs 7k for the same.
-    return SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-9, max_step_size=0.1,
+    # The cheapest setting that meets, on the paper example and in both formulations, final
+    # task error ≤ 1e-6, max |Aᵀq̇| ≤ 1e-8 at every step end and a peak error within 2e-6
+    # of the analytic one (`drake-mm bench` prints the table it comes from; README,
+    # Performance): runge_kutta3 at 1e-6, ~1.6k evaluations for the 10 s run.
+    return SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-6, max_step_size=0.1,
                            use_error_control=True, target_realtime_rate=0.0)
 
 
@@ -80,9 +81,13 @@ class Scenario:
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
     formulation: str = "projection"   # projection (MultibodyPlant + ConstraintProjection) | reduced (eq. 8)
     constraint_stabilization: float = 20.0   # γ (1/s) of the projection's drift correction
+    # projection formulation: after each step whose drift |Aᵀq̇| exceeds 1e-10, put q̇ back on
+    # Aᵀq̇ = 0 (mass-weighted projector), so the residual does not depend on the accuracy.
+    velocity_projection: bool = True
     simulator_config: SimulatorConfig = dataclasses.field(default_factory=_default_simulator_config)
-    # s between log samples; 0 logs every integrator step. A positive period also makes
-    # the integrator stop at every sample, which costs steps when it is short.
+    # s between the saved log's samples; 0 saves every integrator step. The run itself is
+    # logged per step either way (a positive period resamples afterwards: it never changes
+    # the steps, the summary or the numbers at the steps).
     log_period: float = 0.0
     # An error-controlled step below this (s) stops the run as failed instead of
     # grinding on: near a singularity the integrator would otherwise shrink forever.

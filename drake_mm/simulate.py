@@ -15,7 +15,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
 from drake_mm import results
-from drake_mm.constraints import DifferentialDrive
+from drake_mm.run_log import StepRecorder, peak_error_norm, resample
 from drake_mm.scenario import Scenario
 from drake_mm.station import Station, build_station, set_initial_state
 
@@ -27,49 +27,79 @@ class RunResult:
     out_dir: Path | None
 
 
-def _collect_log(station: Station, context) -> dict:
-    """Logged samples as arrays, plus r, the error and Aᵀq̇ computed from q (exactly)."""
-    robot = station.robot
-    n, m, p = robot.num_positions, robot.num_actuators, robot.terms.task_size
-    logs = {k: lg.FindLog(context) for k, lg in station.loggers.items()}
-    t = logs["estimated_state"].sample_times()
-    plant_state = logs["plant_state"].data().T
-    est = logs["estimated_state"].data().T
-    tau = logs["tau"].data().T
-    ref = logs["reference"].data().T
-    size = min(len(t), len(plant_state), len(est), len(tau), len(ref))
-    t = t[:size]
-    q, v = plant_state[:size, :n], plant_state[:size, n:]
-    r = np.array([robot.task_pose(qi) for qi in q]).reshape(size, p)
-    r_des = ref[:size, :p]
-    error = np.array([robot.task_error(rd, ri) for rd, ri in zip(r_des, r)]).reshape(size, p)
-    residual = np.array([robot.constraint_residual(qi, vi) for qi, vi in zip(q, v)]).reshape(size, robot.num_constraints)
-    log = {"t": t, "q": q, "v": v, "eta": est[:size, n:].reshape(size, m), "r": r, "r_des": r_des,
-           "task_error": error, "tau": tau[:size].reshape(size, m), "constraint_residual": residual}
-    base = robot.description.base
-    if base.kind == "differential_drive" and base.wheel_radius and base.axle_track:
-        # (left, right) wheel rates and torques from the unicycle's (v, φ̇) and (F, T_φ).
-        # Column-wise through the formulas (no input checks: a failed run's last row may be non-finite).
-        r, b = base.wheel_radius, base.axle_track
-        log["wheel_speeds"] = np.column_stack(DifferentialDrive.wheel_speeds(log["eta"].T, r, b)).reshape(size, 2)
-        log["wheel_torques"] = np.column_stack(DifferentialDrive.wheel_torques(log["tau"].T, r, b)).reshape(size, 2)
-    return log
+class RunMonitor:
+    """The simulator's monitor, called after every step (and at Initialize).
 
+    It stops a run whose state turns non-finite, records the step (run_log.StepRecorder),
+    in the projection formulation puts q̇ back on Aᵀq̇ = 0 with the mass-weighted
+    projector when the integrator's drift exceeds PROJECTION_THRESHOLD, draws the live
+    viewer (throttled by wall time) and prints progress. None of it adds an event, so the
+    steps are the integrator's alone.
+    """
 
-def _make_monitor(station: Station, progress: bool):
-    duration = station.scenario.duration
-    state = {"last": time.perf_counter()}
+    # Drift (|Aᵀq̇|, m/s) above which a step's end velocity is projected. Below it the
+    # Baumgarte term keeps the residual small without the extra derivative evaluation a
+    # projected (changed) state costs the next step.
+    PROJECTION_THRESHOLD = 1e-10
 
-    def monitor(context):
+    def __init__(self, station: Station, simulator, progress: bool = False, live: bool = False):
+        self.station, self.simulator = station, simulator
+        self.recorder = StepRecorder(station)
+        self.max_step_residual = 0.0   # max |Aᵀq̇| at step ends, before any projection
+        self.projections = 0
+        self._progress, self._live = progress, live and station.view is not None
+        self._last_print = time.perf_counter()
+        self._project = (station.scenario.formulation == "projection" and station.scenario.velocity_projection
+                         and station.terms.constraint.num_constraints > 0)
+        self._plant_context = None
+
+    def __call__(self, context):
+        if self._plant_context is None:   # the simulator's context, bound on the first call
+            root = self.simulator.get_mutable_context()
+            self.recorder.bind(root)
+            if self.station.scenario.formulation == "projection":
+                self._plant_context = self.station.plant.GetMyMutableContextFromRoot(root)
+            else:
+                self._plant_context = False
         x = context.get_continuous_state_vector().CopyToVector()
         if not np.all(np.isfinite(x)):
-            return EventStatus.Failed(station.diagram, f"the state became non-finite at t = {context.get_time():.6g} s")
+            return EventStatus.Failed(self.station.diagram,
+                                      f"the state became non-finite at t = {context.get_time():.6g} s")
+        if self._plant_context is not False:
+            self._check_constraint()
+        self.recorder.record(context)
+        if self._live:
+            n = self.station.robot.num_positions
+            self.station.view.draw_live(context.get_time(), x[:n], self.recorder.last_eta())
         now = time.perf_counter()
-        if progress and now - state["last"] > 2.0:
-            state["last"] = now
-            print(f"  t = {context.get_time():8.3f} / {duration:g} s", file=sys.stderr, flush=True)
+        if self._progress and now - self._last_print > 2.0:
+            self._last_print = now
+            print(f"  t = {context.get_time():8.3f} / {self.station.scenario.duration:g} s",
+                  file=sys.stderr, flush=True)
         return EventStatus.Succeeded()
-    return monitor
+
+    def _check_constraint(self):
+        plant, ctx, constraint = self.station.plant, self._plant_context, self.station.terms.constraint
+        q, v = plant.GetPositions(ctx), plant.GetVelocities(ctx)
+        A = constraint.constraint_matrix(q)
+        residual = A.T @ v
+        size = float(np.max(np.abs(residual), initial=0.0))
+        self.max_step_residual = max(self.max_step_residual, size)
+        if self._project and size > self.PROJECTION_THRESHOLD:
+            # q̇⁺ = q̇ − D⁻¹A (AᵀD⁻¹A)⁻¹ Aᵀq̇: the consistent velocity closest in kinetic energy.
+            X = np.linalg.solve(plant.CalcMassMatrix(ctx), A)
+            plant.SetVelocities(ctx, v - X @ np.linalg.solve(A.T @ X, residual))
+            self.projections += 1
+
+    def log(self, log_period: float | None = None) -> dict:
+        """The per-step log (log_period 0) or its resampling (run_log.resample)."""
+        station = self.station
+        period = station.scenario.log_period if log_period is None else log_period
+        per_step = self.recorder.arrays()
+        source = station.systems["reference"]
+        # r_d(t) exactly where the source can say it (a TaskReferenceSource); else linear between steps.
+        exact = (lambda t: source.evaluate(t)[0]) if hasattr(source, "evaluate") else None
+        return per_step if period <= 0 else resample(station.robot, per_step, period, exact)
 
 
 def _advance(simulator, duration):
@@ -107,8 +137,15 @@ def _finite_or_none(x):
     return float(x) if math.isfinite(x) else None   # JSON has no NaN
 
 
+def _reference_rate(station: Station):
+    """ṙ_d(t) (right-continuous) of a TaskReferenceSource, else None (e.g. teleop's filter)."""
+    source = station.systems.get("reference")
+    return (lambda t: source.evaluate(t)[1]) if hasattr(source, "evaluate") else None
+
+
 def summarize(station: Station, log: dict, status: str, reason: str, sim_time: float, wall: float,
-              integrator) -> dict:
+              integrator, monitor: "RunMonitor | None" = None, log_samples: int | None = None) -> dict:
+    """The run's numbers, from the per-step `log` (so no output option changes them)."""
     scenario, robot = station.scenario, station.robot
     error = log["task_error"]
     have = len(error) > 0
@@ -123,16 +160,21 @@ def summarize(station: Station, log: dict, status: str, reason: str, sim_time: f
         "task_names": robot.task_names,
         "final_task_error": [_finite_or_none(x) for x in final],
         "final_task_error_norm": _finite_or_none(np.linalg.norm(final)),
-        "peak_task_error_norm": _finite_or_none(np.max(np.linalg.norm(error, axis=1))) if have else None,
-        # k = 0 (omnidirectional): no constraint, residual 0 by definition.
-        "max_constraint_residual": _finite_or_none(np.max(np.abs(log["constraint_residual"]), initial=0.0))
+        # Between the steps too (run_log.peak_error_norm): a peak inside a long step is not missed.
+        "peak_task_error_norm": _finite_or_none(peak_error_norm(robot, log, reference_rate=_reference_rate(station)))
         if have else None,
+        # k = 0 (omnidirectional): no constraint, residual 0 by definition. At every step end, before
+        # the projection formulation's velocity projection (the integrator's own drift).
+        "max_constraint_residual": _finite_or_none(max(np.max(np.abs(log["constraint_residual"]), initial=0.0),
+                                                       0.0 if monitor is None else monitor.max_step_residual))
+        if have else None,
+        "velocity_projections": 0 if monitor is None else monitor.projections,
         "saturation_time_s": saturation_time(log["t"], log["tau"], limits),
         "sim_time_s": float(sim_time), "wall_time_s": wall,
         "realtime_factor": float(sim_time / wall) if wall > 0 else None,
         "steps": int(integrator.get_num_steps_taken()),
         "derivative_evaluations": int(integrator.get_num_derivative_evaluations()),
-        "log_samples": int(len(log["t"])),
+        "log_samples": int(len(log["t"]) if log_samples is None else log_samples),
         **station.mismatch,   # model_mismatch (bool), model_mismatch_fields
     }
 
@@ -148,35 +190,58 @@ def write_outputs(out: Path, station: Station, result: "RunResult", meshcat) -> 
     results.write_summary(out, s)
 
 
+def prepare_simulator(station: Station, progress: bool = False, live: bool = False,
+                      realtime_rate: float | None = None):
+    """A Simulator for the station with the scenario's config, q0/η0 set and a RunMonitor.
+
+    Args:
+        live: draw `station.view` during the run (throttled by wall time; adds no events).
+        realtime_rate: overrides simulator_config.target_realtime_rate (pacing only: the
+            steps and numbers do not change).
+
+    Returns:
+        (simulator, monitor)
+    """
+    scenario = station.scenario
+    simulator = Simulator(station.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    if realtime_rate is not None:
+        simulator.set_target_realtime_rate(realtime_rate)
+    integrator = simulator.get_mutable_integrator()
+    if scenario.min_step_size > 0 and integrator.get_fixed_step_mode() is False:
+        integrator.set_requested_minimum_step_size(scenario.min_step_size)
+        integrator.set_throw_on_minimum_step_size_violation(True)
+    set_initial_state(station, simulator.get_mutable_context())
+    monitor = RunMonitor(station, simulator, progress=progress, live=live)
+    simulator.set_monitor(monitor)
+    return simulator, monitor
+
+
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, meshcat=None,
-                 progress: bool = False) -> RunResult:
+                 progress: bool = False, live: bool = False, realtime_rate: float | None = None) -> RunResult:
     """Builds, simulates and (with `out_dir`) writes summary.json, log.npz, the plot and replay.html.
 
     A run that fails or is interrupted is summarized and written all the same,
     with `status` "failed" or "interrupted", the reason and the time.
 
+    Args:
+        meshcat: records the motion into it after the run (replay.html); with `live`, the
+            robot is also drawn while it runs. Neither changes the simulated numbers.
+
     Returns:
-        RunResult with the summary dict and the log arrays.
+        RunResult with the summary dict and the log arrays (resampled when log_period > 0).
     """
     station = build_station(scenario, meshcat)
-    simulator = Simulator(station.diagram)
-    ApplySimulatorConfig(scenario.simulator_config, simulator)
-    integrator = simulator.get_mutable_integrator()
-    if scenario.min_step_size > 0 and integrator.get_fixed_step_mode() is False:
-        integrator.set_requested_minimum_step_size(scenario.min_step_size)
-        integrator.set_throw_on_minimum_step_size_violation(True)
-    context = simulator.get_mutable_context()
-    set_initial_state(station, context)
-    simulator.set_monitor(_make_monitor(station, progress))
-    if station.visualizer is not None:
-        station.visualizer.StartRecording()
+    simulator, monitor = prepare_simulator(station, progress, live, realtime_rate)
+    context = simulator.get_context()
     with np.errstate(all="ignore"):   # a diverging run reports its reason; no numpy warnings on the way
         status, reason, wall = _advance(simulator, scenario.duration)
-    log = _collect_log(station, context)
-    summary = summarize(station, log, status, reason, context.get_time(), wall, integrator)
-    if station.visualizer is not None:
-        station.visualizer.StopRecording()
-        station.visualizer.PublishRecording()
+    per_step = monitor.log(0.0)
+    log = monitor.log() if scenario.log_period > 0 else per_step
+    summary = summarize(station, per_step, status, reason, context.get_time(), wall,
+                        simulator.get_integrator(), monitor, log_samples=len(log["t"]))
+    if station.view is not None:
+        station.view.record(per_step)
     result = RunResult(summary=summary, log=log, out_dir=None if out_dir is None else Path(out_dir))
     if result.out_dir is not None:
         write_outputs(result.out_dir, station, result, meshcat)

@@ -15,10 +15,9 @@ nominal one, fed with the simulated state.
 import dataclasses
 
 import numpy as np
-from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
+from pydrake.geometry import SceneGraph
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from drake_mm import references
@@ -30,7 +29,7 @@ from drake_mm.model_evaluator import ModelEvaluator
 from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
 from drake_mm.task_priority import priority_controller_factory
-from drake_mm.wheel_visualizer import WheelVisualizer
+from drake_mm.viewer import RobotView
 from drake_mm.scenario import Scenario, cached_description, validate_scenario
 
 
@@ -45,9 +44,9 @@ class Station:
     reference: object            # PiecewisePolynomial r_d(t)
     q0: np.ndarray
     eta0: np.ndarray
-    loggers: dict
+    log_ports: dict              # plant_state, estimated_state, tau, reference (run_log.StepRecorder)
     systems: dict
-    visualizer: object = None
+    view: RobotView = None       # with a Meshcat: draws the robot live and records the replay
     # With model mismatch: the controller's model (else the same objects as robot, plant, terms).
     controller_robot: Robot = None
     controller_plant: MultibodyPlant = None
@@ -66,7 +65,7 @@ def make_reference(scenario: Scenario, r0: np.ndarray):
 
 
 def build_station(scenario: Scenario, meshcat=None, controller_factory=None, reference_factory=None) -> Station:
-    """Builds the closed-loop diagram for `scenario`; `meshcat` adds a visualizer.
+    """Builds the closed-loop diagram for `scenario`; `meshcat` gives it a `view` (viewer.RobotView).
 
     Args:
         controller_factory: optional `f(plant, terms, scenario, q0, velocity_limits)` returning the
@@ -153,29 +152,19 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
     builder.Connect(idc.GetOutputPort("actuation"), actuation_input)
     systems.update(reference=source, rac=rac, idc=idc)
 
-    period = scenario.log_period
-    loggers = {
-        "plant_state": LogVectorOutput(plant_state_port, builder, period),
-        "estimated_state": LogVectorOutput(state_port, builder, period),
-        "tau": LogVectorOutput(idc.GetOutputPort("actuation"), builder, period),
-        "reference": LogVectorOutput(source.GetOutputPort("task_reference"), builder, period),
-    }
-    visualizer = None
-    if meshcat is not None:
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
-        base = true_description.base
-        if base.kind == "differential_drive" and base.wheel_radius and base.axle_track:
-            wheels = builder.AddSystem(WheelVisualizer(plant, terms, meshcat, base.wheel_radius, base.axle_track))
-            builder.Connect(state_port, wheels.GetInputPort("estimated_state"))
-            systems.update(wheels=wheels)
+    # Logged by the runner's monitor once per step (run_log.StepRecorder), not by periodic loggers:
+    # a periodic event would end integrator steps and change the numbers.
+    log_ports = {"plant_state": plant_state_port, "estimated_state": state_port,
+                 "tau": idc.GetOutputPort("actuation"), "reference": source.GetOutputPort("task_reference")}
     diagram = builder.Build()
     diagram.set_name(f"drake_mm_{description.name}_{scenario.formulation}")
     if mismatch:   # post-processing (task error, residual) measures the true robot
         robot = Robot(true_description)
+    # Drawn by a visualization-only diagram of its own (viewer.py): outside this one, it adds no events.
+    view = None if meshcat is None else RobotView(true_description, meshcat, scenario.duration)
     return Station(scenario=scenario, robot=robot, diagram=diagram, plant=plant, terms=terms,
-                   reference=trajectory, q0=q0, eta0=eta0, loggers=loggers, systems=systems,
-                   visualizer=visualizer, controller_robot=controller_robot, controller_plant=controller_plant,
+                   reference=trajectory, q0=q0, eta0=eta0, log_ports=log_ports, systems=systems,
+                   view=view, controller_robot=controller_robot, controller_plant=controller_plant,
                    controller_terms=controller_terms, mismatch=describe(scenario.model_mismatch))
 
 

@@ -27,7 +27,6 @@ import time
 import numpy as np
 from pydrake.geometry import Rgba, Sphere
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 GAMEPAD_DEAD_ZONE = 0.15
@@ -143,7 +142,7 @@ class TeleopResult:
     sim_time: float
     wall_time: float
     target: np.ndarray  # the last target read from the sliders / gamepad
-    log: dict           # simulate._collect_log: t, q, r, r_des (filtered), task_error, ...
+    log: dict           # simulate.RunMonitor.log(): t, q, r, r_des (filtered), task_error, ...
 
     def summary(self) -> dict:
         r = self.log["r"]
@@ -185,14 +184,11 @@ class Teleop:
             callback: called as callback(t) on this thread every `chunk` s of simulated time
                 (Meshcat may only be used from the thread that made it); returning False stops.
         """
-        from drake_mm.simulate import _collect_log
-        from drake_mm.station import set_initial_state
+        from drake_mm.simulate import prepare_simulator
         station = self.station
-        simulator = Simulator(station.diagram)
-        ApplySimulatorConfig(station.scenario.simulator_config, simulator)
-        simulator.set_target_realtime_rate(realtime_rate)
+        # Drawn live from the run's monitor (throttled by wall time): no viewer events in the diagram.
+        simulator, monitor = prepare_simulator(station, live=True, realtime_rate=realtime_rate)
         context = simulator.get_mutable_context()
-        set_initial_state(station, context)
         clicks = self.meshcat.GetButtonClicks(STOP_BUTTON)
         status, reason = "ok", ""
         start = time.perf_counter()
@@ -215,7 +211,7 @@ class Teleop:
         wall = time.perf_counter() - start
         ref_context = self.reference.GetMyContextFromRoot(context)
         target = ref_context.get_discrete_state(self.reference._target).get_value().copy()
-        return TeleopResult(status, reason, context.get_time(), wall, target, _collect_log(station, context))
+        return TeleopResult(status, reason, context.get_time(), wall, target, monitor.log())
 
 
 def load_teleop_scenario(robot: str, scenario_text: str = ""):

@@ -122,16 +122,13 @@ def _omni_scenario(omni_robot, omni_path):
 
 def test_omnidirectional_closed_loop_converges(omni_robot, omni_path):
     """Through the station and Simulator (run_scenario's summary fails for k = 0, see below)."""
-    from pydrake.systems.analysis import ApplySimulatorConfig
-    from drake_mm.simulate import _collect_log
-    from drake_mm.station import build_station, set_initial_state
+    from drake_mm.simulate import prepare_simulator
+    from drake_mm.station import build_station
     scenario = _omni_scenario(omni_robot, omni_path)
     station = build_station(scenario)
-    sim = Simulator(station.diagram)
-    ApplySimulatorConfig(scenario.simulator_config, sim)
-    set_initial_state(station, sim.get_mutable_context())
+    sim, monitor = prepare_simulator(station)
     sim.AdvanceTo(scenario.duration)
-    log = _collect_log(station, sim.get_context())
+    log = monitor.log()
     assert log["eta"].shape[1] == 5 and log["constraint_residual"].shape[1] == 0
     assert np.linalg.norm(log["task_error"][-1]) < 1e-6
     assert np.max(np.linalg.norm(log["task_error"], axis=1)) > 1e-3

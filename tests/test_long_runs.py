@@ -23,7 +23,8 @@ def _check_long_run(result, rss_before):
     growth = _rss_mb() - rss_before
     print(f"600 s run: {s['steps']} steps, wall {s['wall_time_s']:.1f} s, RSS growth {growth:.1f} MB, "
           f"max |A^T qdot| {s['max_constraint_residual']:.2e}")
-    assert growth < 50.0                             # bounded: nothing grows with the number of steps
+    # The run is logged per step (~0.5 kB a step with what is derived from it); nothing else grows.
+    assert growth < 50.0
 
 
 def test_holding_a_pose_for_600_s(paper_robot):
@@ -37,13 +38,15 @@ def test_holding_a_pose_for_600_s(paper_robot):
 
 
 def test_cycling_through_waypoints_for_600_s(paper_robot):
-    """Fifteen laps of a square with turns; accuracy 1e-8 keeps it to ~20k steps."""
+    """Fifteen laps of a square with turns. Turning all the time, the base drifts more per step
+    than in the paper example: runge_kutta3 at 2e-7 (not the default 1e-6, 5.3e-8) keeps the
+    step-end |Aᵀq̇| ≤ 1e-8."""
     rss = _rss_mb()
     r0 = paper_robot.task_pose(Q0)
     square = [r0 + np.array(d) for d in ([0.4, 0, 0], [0.4, 0.4, 0.5], [0, 0.4, 0], [0, 0, 0])]
     points = [p.tolist() for _ in range(15) for p in square]
     result = run_scenario(load_scenario("paper_5dof", f"{{duration: 600.0, log_period: 1.0, "
-                                                      f"simulator_config: {{accuracy: 1e-8}}, "
+                                                      f"simulator_config: {{accuracy: 2.0e-7}}, "
                                                       f"reference: {{kind: waypoints, points: {points}, "
                                                       f"durations: {[10.0] * 60}}}}}"))
     _check_long_run(result, rss)

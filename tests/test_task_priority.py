@@ -123,16 +123,10 @@ def test_closed_loop_top_task_follows_its_error_dynamics_under_conflict(paper_ro
 
 
 def _run(station):
-    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-
-    from drake_mm.simulate import _collect_log
-    from drake_mm.station import set_initial_state
-    simulator = Simulator(station.diagram)
-    ApplySimulatorConfig(station.scenario.simulator_config, simulator)
-    context = simulator.get_mutable_context()
-    set_initial_state(station, context)
+    from drake_mm.simulate import prepare_simulator
+    simulator, monitor = prepare_simulator(station)
     simulator.AdvanceTo(station.scenario.duration)
-    return _collect_log(station, context)
+    return monitor.log()
 
 
 def test_default_station_is_unchanged():

@@ -1,0 +1,199 @@
+"""The log of a run: recorded once per integrator step, never by a periodic event.
+
+A periodic logger (LogVectorOutput with a period) ends integrator steps at its
+sample times, so its period would change the simulated numbers. Instead the
+simulator's monitor, called after every step, records the step's end state
+and outputs (`StepRecorder`); the summary is computed from those per-step
+rows, and a positive `log_period` only resamples what is saved
+(`resample`): q by cubic Hermite with the logged q̇, the other columns
+linearly between steps, r and the error recomputed from the resampled q.
+"""
+
+import math
+
+import numpy as np
+
+from drake_mm.constraints import DifferentialDrive
+
+# log.npz: key → (description, unit); shapes are (samples, columns).
+LOG_FIELDS = {
+    "t": ("time", "s"),
+    "q": ("positions q (DH order)", "m, rad"),
+    "v": ("q̇ = S(q) η", "m/s, rad/s"),
+    "eta": ("actuator velocities η", "m/s, rad/s"),
+    "tau": ("actuation τ", "N, N·m"),
+    "r": ("task posture r = f(q)", "m, rad"),
+    "r_des": ("reference r_d", "m, rad"),
+    "rdot_des": ("reference rate ṙ_d", "m/s, rad/s"),
+    "task_error": ("r̃ = r_d − r", "m, rad"),
+    "constraint_residual": ("Aᵀ(q) q̇ (0 when rolling without slip)", "m/s"),
+    "wheel_speeds": ("(left, right) wheel rates (differential drive)", "rad/s"),
+    "wheel_torques": ("(left, right) wheel torques (differential drive)", "N·m"),
+}
+
+
+def has_wheels(description) -> bool:
+    """A differential drive whose wheel radius and axle track are known (wheel speeds, torques)."""
+    base = description.base
+    return base.kind == "differential_drive" and bool(base.wheel_radius) and bool(base.axle_track)
+
+
+class _Rows:
+    """A growing float table: one row per step, amortized O(1) appends, ~8 bytes per number."""
+
+    def __init__(self, width: int):
+        self._data = np.empty((256, width))
+        self._size = 0
+
+    def append(self, row) -> None:
+        if self._size == len(self._data):
+            self._data = np.concatenate([self._data, np.empty_like(self._data)])
+        self._data[self._size] = row
+        self._size += 1
+
+    def view(self) -> np.ndarray:
+        return self._data[:self._size]
+
+
+class StepRecorder:
+    """Collects (t, q, q̇, η, τ, r_d, ṙ_d, r̈_d) at every step end from the station's output ports."""
+
+    def __init__(self, station):
+        self._station = station
+        self._ports = station.log_ports
+        self._contexts = None
+        robot = station.robot
+        n, m, p = robot.num_positions, robot.num_actuators, robot.terms.task_size
+        self._n, self._m, self._p = n, m, p
+        self._rows = _Rows(1 + 2 * n + m + m + 3 * p)
+
+    def bind(self, root_context) -> None:
+        """Uses this diagram context (the simulator's) from now on."""
+        self._contexts = {k: port.get_system().GetMyContextFromRoot(root_context)
+                          for k, port in self._ports.items()}
+
+    def record(self, root_context) -> None:
+        ports, ctx = self._ports, self._contexts
+        # Every value is evaluated before the row is stored: a row is whole or absent.
+        row = np.concatenate([[root_context.get_time()], ports["plant_state"].Eval(ctx["plant_state"]),
+                              ports["estimated_state"].Eval(ctx["estimated_state"])[self._n:],
+                              ports["tau"].Eval(ctx["tau"]), ports["reference"].Eval(ctx["reference"])])
+        self._rows.append(row)
+
+    def last_eta(self):
+        n = self._n
+        return self._rows.view()[-1, 1 + 2 * n:1 + 2 * n + self._m]
+
+    def __len__(self) -> int:
+        return len(self._rows.view())
+
+    def arrays(self) -> dict:
+        """The per-step log with r, the error, Aᵀq̇ (exact, from q and q̇) and the wheels."""
+        n, m, p = self._n, self._m, self._p
+        rows = self._rows.view()
+        columns = np.cumsum([0, 1, n, n, m, m, p, p])
+        t, q, v, eta, tau, r_des, rdot_des = (rows[:, a:b] for a, b in zip(columns[:-1], columns[1:]))
+        log = {"t": t[:, 0], "q": q, "v": v, "eta": eta, "tau": tau, "r_des": r_des, "rdot_des": rdot_des}
+        return with_derived(self._station.robot, log)
+
+
+def with_derived(robot, log: dict) -> dict:
+    """Adds r, task_error, constraint_residual (and the wheels) computed from q, q̇, η, τ."""
+    q, v, size, p = log["q"], log["v"], len(log["t"]), robot.terms.task_size
+    r = np.array([robot.task_pose(qi) for qi in q]).reshape(size, p)
+    error = np.array([robot.task_error(rd, ri) for rd, ri in zip(log["r_des"], r)]).reshape(size, p)
+    residual = np.array([robot.constraint_residual(qi, vi) for qi, vi in zip(q, v)]).reshape(
+        size, robot.num_constraints)
+    out = {"t": log["t"], "q": q, "v": v, "eta": log["eta"], "r": r, "r_des": log["r_des"],
+           "rdot_des": log["rdot_des"], "task_error": error, "tau": log["tau"], "constraint_residual": residual}
+    description = robot.description
+    if has_wheels(description):
+        # Column-wise through the formulas (no input checks: a failed run's last row may be non-finite).
+        rw, b = description.base.wheel_radius, description.base.axle_track
+        out["wheel_speeds"] = np.column_stack(DifferentialDrive.wheel_speeds(out["eta"].T, rw, b)).reshape(size, 2)
+        out["wheel_torques"] = np.column_stack(DifferentialDrive.wheel_torques(out["tau"].T, rw, b)).reshape(size, 2)
+    return out
+
+
+def sample_times(t0: float, t_end: float, period: float) -> np.ndarray:
+    """t0, t0 + P, ... ≤ t_end, and t_end itself (the final state is always kept)."""
+    count = int(math.floor((t_end - t0) / period + 1e-9)) + 1
+    times = t0 + period * np.arange(count)
+    if t_end - times[-1] > 1e-9 * max(1.0, abs(t_end)):
+        times = np.append(times, t_end)
+    return times
+
+
+def distinct_times(t) -> np.ndarray:
+    """Mask keeping the first of samples at (numerically) the same time, e.g. a step cut
+    short by an event at its end, so interpolation never divides by a zero interval."""
+    t = np.asarray(t)
+    return np.concatenate([[True], np.diff(t) > 1e-12 * np.maximum(1.0, np.abs(t[1:]))])
+
+
+def hermite(t, x, xdot, times) -> np.ndarray:
+    """Cubic Hermite interpolation of the rows x (with derivatives xdot) at `times`."""
+    k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
+    h = (t[k + 1] - t[k])[:, None]
+    s = ((times - t[k]) / h[:, 0])[:, None]
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    return h00 * x[k] + h10 * h * xdot[k] + h01 * x[k + 1] + h11 * h * xdot[k + 1]
+
+
+def resample(robot, log: dict, period: float, reference=None) -> dict:
+    """The per-step `log` at `sample_times(...)`: q by cubic Hermite with q̇ (exact at the steps),
+    v, η, τ linearly, r_d from `reference(t)` when given (exact) else linearly; r, the error and
+    the wheels recomputed; Aᵀq̇ linearly between the steps' exact values."""
+    t = log["t"]
+    if period <= 0 or len(t) < 2:
+        return log
+    keep = distinct_times(t)
+    t, rows = t[keep], {k: v[keep] for k, v in log.items() if k != "t"}
+    if len(t) < 2:
+        return log
+    times = sample_times(t[0], t[-1], period)
+
+    def linear(a):
+        return np.column_stack([np.interp(times, t, a[:, k]) for k in range(a.shape[1])]).reshape(len(times), -1)
+
+    out = {"t": times, "q": hermite(t, rows["q"], rows["v"], times), "v": linear(rows["v"]),
+           "eta": linear(rows["eta"]), "tau": linear(rows["tau"]), "rdot_des": linear(rows["rdot_des"]),
+           "r_des": np.array([reference(s) for s in times]) if reference is not None else linear(rows["r_des"])}
+    out = with_derived(robot, out)
+    out["constraint_residual"] = linear(rows["constraint_residual"])
+    return out
+
+
+def peak_error_norm(robot, log: dict, points_per_step: int = 16, reference_rate=None) -> float:
+    """max_t |r̃(t)| over the continuous trajectory, not only at the step ends.
+
+    Between two steps r̃ is the cubic Hermite through the steps' r̃ and ṙ̃ = ṙ_d − B η
+    (exact at the steps), so a peak that falls inside a long step is found to O(h⁴)
+    instead of being missed. For a pose task (whose rotation error's rate is not
+    ω_d − ω exactly) the step values are used as they are.
+
+    Args:
+        reference_rate: optional ṙ_d(t), right-continuous. A step that starts at a break of the
+            reference (where ṙ_d jumps) starts on the new segment, while the row logged at that
+            instant holds the old one; with this, each step's starting slope is the new one.
+    """
+    t, e = log["t"], log["task_error"]
+    if len(t) == 0:
+        return math.nan
+    at_steps = float(np.max(np.linalg.norm(e, axis=1)))
+    if len(t) < 2 or robot.terms.task_kind == "pose":
+        return at_steps
+    rate = np.array([robot.posture_kinematics(q) @ eta for q, eta in zip(log["q"], log["eta"])])
+    edot = log["rdot_des"] - rate
+    edot_start = edot if reference_rate is None else np.array([reference_rate(s) for s in t]) - rate
+    s = np.linspace(0.0, 1.0, points_per_step + 1)[None, :, None]
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    between = 0.0
+    for a in range(0, len(t) - 1, 4096):   # in blocks: memory stays small for 100k-step runs
+        b = min(a + 4096, len(t) - 1)
+        h = np.diff(t[a:b + 1])[:, None, None]
+        inside = (h00 * e[a:b, None] + h10 * h * edot_start[a:b, None]
+                  + h01 * e[a + 1:b + 1, None] + h11 * h * edot[a + 1:b + 1, None])
+        with np.errstate(invalid="ignore"):
+            between = max(between, float(np.nanmax(np.linalg.norm(inside, axis=2), initial=0.0)))
+    return max(at_steps, float(between))
