@@ -1,11 +1,17 @@
 """drake_mm: wheeled mobile manipulators on Drake.
 
 The whole robot is one stationary chain whose base joints carry nonholonomic
-constraints (Salazar-Silva et al.). Start with `load_robot("paper_5dof")`.
+constraints (Salazar-Silva et al.). Start with `load_robot("paper_5dof")` for the
+model, or `run_scenario(load_scenario("paper_5dof"), "out/run")` for a closed-loop run
+(`build_station` gives the Drake diagram itself).
 """
 
 from drake_mm.description import DescriptionError, RobotDescription, load_description
 from drake_mm.model import Robot, load_robot
+from drake_mm.scenario import Scenario, ScenarioError, load_scenario
 from drake_mm.schema_check import InputError
+from drake_mm.simulate import RunResult, run_scenario
+from drake_mm.station import Station, build_station
 
-__all__ = ["DescriptionError", "InputError", "Robot", "RobotDescription", "load_description", "load_robot"]
+__all__ = ["DescriptionError", "InputError", "Robot", "RobotDescription", "RunResult", "Scenario", "ScenarioError",
+           "Station", "build_station", "load_description", "load_robot", "load_scenario", "run_scenario"]

@@ -25,7 +25,7 @@ def cmd_simulate(args) -> int:
     scenario = load_scenario(args.scenario, args.scenario_text or "")   # validated: fail before Meshcat starts
     out_dir = Path(args.out) if args.out else Path("out") / Path(str(args.scenario)).stem
     meshcat = None if args.no_replay and args.no_meshcat else _make_meshcat(args, live=not args.no_meshcat)
-    result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=True)
+    result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=True, replay=not args.no_replay)
     s = result.summary
     print(json.dumps({k: s[k] for k in ("status", "reason", "final_task_error_norm", "max_constraint_residual",
                                         "sim_time_s", "wall_time_s", "realtime_factor", "steps",

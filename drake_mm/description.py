@@ -22,9 +22,10 @@ from pydrake.common.schema import Transform
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.tree import RotationalInertia
 
+from drake_mm.resources import models_dir, package_xml
 from drake_mm.schema_check import InputError, check_structure, raising_as, read_untyped, require_finite
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+MODELS_DIR = models_dir()   # models/ in a checkout, drake_mm.models when installed
 
 # Divisors to metres: dividing (not multiplying by 0.001) keeps 237 mm exactly 0.237 m.
 LENGTH_UNITS = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
@@ -414,7 +415,7 @@ PACKAGE_NAME = "drake_mm"
 def configure_parser(parser):
     """Registers models/package.xml, so 'package://drake_mm/<file>' resolves; returns the parser."""
     if not parser.package_map().Contains(PACKAGE_NAME):
-        parser.package_map().AddPackageXml(str(MODELS_DIR / "package.xml"))
+        parser.package_map().AddPackageXml(str(package_xml()))
     return parser
 
 
@@ -426,7 +427,7 @@ def _resolve_arm_file(d: RobotDescription) -> Path:
     if text.startswith("package://"):
         from pydrake.multibody.parsing import PackageMap
         package_map = PackageMap()
-        package_map.AddPackageXml(str(MODELS_DIR / "package.xml"))
+        package_map.AddPackageXml(str(package_xml()))
         try:
             path = Path(package_map.ResolveUrl(text))
         except Exception as e:

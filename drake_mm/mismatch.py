@@ -36,10 +36,24 @@ class ModelMismatch:
 
     @property
     def active(self) -> bool:
-        return any(getattr(self, f) is not None for f in self.FIELDS)
+        """Whether the plant's robot differs: a field that is given and changes something
+        (a scale of 1.0 or an offset of zero everywhere leaves the robot as it is)."""
+        return bool(self.perturbed_fields())
 
     def perturbed_fields(self) -> list[str]:
-        return [f for f in self.FIELDS if getattr(self, f) is not None]
+        """The fields that change the robot (an explicit `robot` always counts)."""
+        identity = {"mass_scale": 1.0, "inertia_scale": 1.0, "length_scale": 1.0}
+        changed = []
+        for f in self.FIELDS:
+            value = getattr(self, f)
+            if value is None:
+                continue
+            if f in identity and all(float(x) == identity[f] for x in value):
+                continue
+            if f == "center_of_mass_offset" and all(float(x) == 0.0 for offset in value for x in offset):
+                continue
+            changed.append(f)
+        return changed
 
 
 def per_item(values, count: int):

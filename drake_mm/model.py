@@ -143,6 +143,13 @@ class ModelTerms:
             return ["m", "m", "m", "rad", "rad", "rad"]
         return ["m", "m", "rad"] if self.task_kind == "planar_posture" else ["m", "m", "m"]
 
+    def task_error_names(self) -> list[str]:
+        """Names of r̃'s rows (task_error); for a pose its last three are not RPY differences
+        but the rotation error log(R_d R_eᵀ) as an axis·angle vector in world (units: task_units)."""
+        if self.task_kind == "pose":
+            return ["x_e", "y_e", "z_e", "axis_angle_x", "axis_angle_y", "axis_angle_z"]
+        return self.task_names()
+
     def task_error(self, r_desired, r):
         """r̃ = r_d − r (eq. 10): the yaw difference wrapped to [-π, π) (planar_posture);
         for a pose, (p_d − p, log(R_d R_eᵀ)) with R from the roll-pitch-yaw entries, the
@@ -340,6 +347,11 @@ class Robot:
     @property
     def task_units(self) -> list[str]:
         return self.terms.task_units()
+
+    @property
+    def task_error_names(self) -> list[str]:
+        """The rows of task_error (for a pose: position, then the axis·angle rotation error)."""
+        return self.terms.task_error_names()
 
     # --- state helpers --------------------------------------------------------
     def _q(self, q):

@@ -84,8 +84,11 @@ class TaskReferenceSource(LeafSystem):
         self._segment = self.DeclareDiscreteState([self.segment_at(0.0)])
         self.DeclareVectorOutputPort("task_reference", 3 * self._rows, self._calc,
                                      {self.time_ticket(), self.xd_ticket()})
+        # The default state is right for a run from t = 0 only: a run may start at any
+        # simulator_config.start_time, past breaks whose events (below) then never fire.
+        self.DeclareInitializationDiscreteUpdateEvent(self._switch)
         for t in self._breaks:
-            if t > 0.0:
+            if t >= 0.0:   # one event per break (Drake has no one-shot timed event; the period outlasts any run)
                 self.DeclarePeriodicDiscreteUpdateEvent(period_sec=1e12, offset_sec=float(t), update=self._switch)
 
     @staticmethod

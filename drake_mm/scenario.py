@@ -18,9 +18,10 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_mm.controllers import NULL_SPACE_OBJECTIVES, ControllerConfig
 from drake_mm.mismatch import ModelMismatch, per_item
+from drake_mm.resources import diagrams_dir
 from drake_mm.schema_check import InputError, check_structure, raising_as, read_untyped, require_finite
 
-DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
+DIAGRAMS_DIR = diagrams_dir()   # diagrams/ in a checkout, drake_mm.diagrams when installed
 FORMULATIONS = ("projection", "reduced")
 REFERENCE_KINDS = ("line", "quintic", "waypoints")
 # Ranges (s): a shorter reference segment makes Drake's PiecewisePolynomial abort (breaks
@@ -222,7 +223,7 @@ def _validate_mismatch(scenario: Scenario, nominal) -> None:
     from drake_mm.mismatch import perturbed_description
 
     mm = scenario.model_mismatch
-    if not mm.active:
+    if all(getattr(mm, f) is None for f in mm.FIELDS):   # given fields are checked even if they change nothing
         return
     src = scenario.source or "<scenario>"
     base = nominal

@@ -121,6 +121,7 @@ def summarize(station: Station, log: dict, status: str, reason: str, sim_time: f
         "integration_scheme": scenario.simulator_config.integration_scheme,
         "accuracy": scenario.simulator_config.accuracy,
         "task_names": robot.task_names,
+        "task_error_names": robot.task_error_names,   # final_task_error's rows
         "final_task_error": [_finite_or_none(x) for x in final],
         "final_task_error_norm": _finite_or_none(np.linalg.norm(final)),
         "peak_task_error_norm": _finite_or_none(np.max(np.linalg.norm(error, axis=1))) if have else None,
@@ -141,7 +142,7 @@ def write_outputs(out: Path, station: Station, result: "RunResult", meshcat) -> 
     out.mkdir(parents=True, exist_ok=True)
     s, log, robot = result.summary, result.log, station.robot
     results.write_log(out, log)
-    results.plot_posture_error(out, log["t"], log["task_error"], robot.task_names, robot.task_units,
+    results.plot_posture_error(out, log["t"], log["task_error"], robot.task_error_names, robot.task_units,
                                f"Posture error, {robot.name} ({station.scenario.formulation}, {s['status']})")
     if meshcat is not None:
         results.write_replay(out, meshcat)
@@ -149,15 +150,25 @@ def write_outputs(out: Path, station: Station, result: "RunResult", meshcat) -> 
 
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, meshcat=None,
-                 progress: bool = False) -> RunResult:
+                 progress: bool = False, replay: bool = True) -> RunResult:
     """Builds, simulates and (with `out_dir`) writes summary.json, log.npz, the plot and replay.html.
 
     A run that fails or is interrupted is summarized and written all the same,
     with `status` "failed" or "interrupted", the reason and the time.
 
+    Args:
+        scenario: a loaded Scenario (scenario.load_scenario).
+        out_dir: where the files go; None writes nothing.
+        meshcat: a Meshcat to show the run in (and record replay.html from).
+        replay: with `out_dir` and no `meshcat`, record replay.html through a
+            localhost-only Meshcat on an ephemeral port, as `drake-mm simulate` does.
+
     Returns:
         RunResult with the summary dict and the log arrays.
     """
+    if meshcat is None and replay and out_dir is not None:
+        from drake_mm.meshcat_setup import start_meshcat
+        meshcat = start_meshcat(host="localhost", port=0, quiet=True)
     station = build_station(scenario, meshcat)
     simulator = Simulator(station.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)

@@ -28,10 +28,28 @@ def test_mismatch_off_reproduces_the_plain_scenario_exactly(formulation):
     timing = ("wall_time_s", "realtime_factor")
     assert {k: v for k, v in plain.summary.items() if k not in timing} == \
            {k: v for k, v in empty.summary.items() if k not in timing}
-    # A trivial mismatch builds two plants, but they are the same robot.
-    unit = _run(formulation, ", model_mismatch: {mass_scale: [1.0], length_scale: [1.0]}")
-    assert unit.summary["model_mismatch"] is True
-    np.testing.assert_allclose(unit.log["task_error"], plain.log["task_error"], rtol=0, atol=1e-12)
+    # Unit scales and zero offsets change nothing: no mismatch, the plain run exactly.
+    unit = _run(formulation, ", model_mismatch: {mass_scale: [1.0], length_scale: [1.0], "
+                "center_of_mass_offset: [[0, 0, 0]]}")
+    assert unit.summary["model_mismatch"] is False and unit.summary["model_mismatch_fields"] == ""
+    for key, value in plain.log.items():
+        assert np.array_equal(value, unit.log[key]), key
+
+
+@pytest.mark.parametrize("fields, expected", [
+    ({"mass_scale": [1.0]}, []),
+    ({"mass_scale": [1.0] * 4, "inertia_scale": [1.0]}, []),
+    ({"mass_scale": [1.0, 1.2, 1.0, 1.0]}, ["mass_scale"]),
+    ({"mass_scale": [1.0], "length_scale": [1.0, 1.0, 1.0, 0.9, 1.0]}, ["length_scale"]),
+    ({"center_of_mass_offset": [[0.0, 0.0, 0.0]]}, []),
+    ({"center_of_mass_offset": [[0.0, 0.01, 0.0]]}, ["center_of_mass_offset"]),
+    ({"robot": "paper_5dof", "mass_scale": [1.0]}, ["robot"]),
+])
+def test_only_fields_that_change_the_robot_count_as_mismatch(fields, expected):
+    from drake_mm.mismatch import describe
+    mismatch = ModelMismatch(**fields)
+    assert mismatch.perturbed_fields() == expected and mismatch.active is bool(expected)
+    assert describe(mismatch) == {"model_mismatch": bool(expected), "model_mismatch_fields": ",".join(expected)}
 
 
 def test_heavier_true_base_gives_larger_error_in_both_formulations():

@@ -55,3 +55,38 @@ def test_waypoints_pass_through_every_point(interpolation):
 def test_waypoints_need_one_duration_per_segment():
     with pytest.raises(ValueError, match="durations: expected 2 values"):
         references.waypoints([START, GOAL, START], [1.0])
+
+
+@pytest.mark.parametrize("start_time", [0.5, 1.0, 2.0, 3.5])
+def test_a_run_starting_late_outputs_the_segment_it_starts_in(start_time):
+    """simulator_config.start_time past some breaks: the output is the trajectory's value
+    from the first evaluation on, and stays so across the next break."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import LogVectorOutput
+    traj = references.waypoints([START, GOAL, START + 1.0, GOAL - 1.0], [1.0, 2.0, 1.0])   # breaks 0, 1, 3, 4
+    builder = DiagramBuilder()
+    source = builder.AddSystem(references.TaskReferenceSource(traj))
+    logger = LogVectorOutput(source.get_output_port(), builder, 0.125)
+    simulator = Simulator(builder.Build())
+    simulator.get_mutable_context().SetTime(start_time)
+    simulator.Initialize()
+    simulator.AdvanceTo(4.5)
+    log = logger.FindLog(simulator.get_context())
+    for t, value in zip(log.sample_times(), log.data().T):
+        assert np.allclose(value[:3], traj.value(t)[:, 0], atol=1e-12), t
+        # ṙ_d jumps at the breaks (a sample there may see either side); between them it is the segment's.
+        if t < traj.end_time() and min(abs(t - b) for b in traj.get_segment_times()) > 1e-9:
+            assert np.allclose(value[3:6], traj.derivative(1).value(t)[:, 0], atol=1e-9), t
+
+
+def test_a_scenario_starting_late_tracks_the_segment_it_starts_in():
+    from drake_mm.scenario import load_scenario
+    from drake_mm.simulate import run_scenario
+    text = ("{simulator_config: {start_time: 2.0}, duration: 2.5, reference: {kind: waypoints, "
+            "points: [[0.6, 0.2, 0.3], [1.0, 0.6, 0.6]], durations: [1.0, 2.0]}}")
+    result = run_scenario(load_scenario("paper_5dof", text))
+    station_log = result.log
+    assert station_log["t"][0] == 2.0 and result.summary["status"] == "ok"
+    # At t = 2 the reference is 1/2 of the way along the second segment (1 s into 2 s).
+    assert np.allclose(station_log["r_des"][0], [0.8, 0.4, 0.45], atol=1e-12)

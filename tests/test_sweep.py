@@ -134,3 +134,20 @@ def test_resume_runs_only_the_missing_rows(tmp_path, monkeypatch):
     calls.clear()
     run_sweep(spec, out, plots=False, quiet=True)
     assert calls == []
+
+
+@pytest.mark.parametrize("robot", ["paper_5dof", "car_like_6dof", "puma560_omni"])
+def test_an_index_into_default_velocities_has_one_entry_per_actuator(robot):
+    """η0 has n − k entries: k = 1 (differential drive), 2 (car-like), 0 (omnidirectional)."""
+    from drake_mm.model import load_robot
+    from drake_mm.scenario import load_scenario, merge_scenario_text
+    r0 = load_robot(robot)
+    goal = r0.task_pose(np.zeros(r0.num_positions)).tolist()
+    gains = {"K0": [4.0] * len(goal), "K1": [4.0] * len(goal)}
+    base = load_scenario(None, json.dumps({"robot": robot, "reference": {"goal": goal}, "controller": gains}))
+    assert base.initial_velocities is None
+    override = build_override(base, {"initial_velocities[1]": 0.25})
+    assert len(override["initial_velocities"]) == r0.num_actuators
+    assert override["initial_velocities"][1] == 0.25
+    merged = merge_scenario_text(base, json.dumps(override))   # a valid run, not an invalid row
+    assert merged.initial_velocities[1] == 0.25
