@@ -1,4 +1,4 @@
-"""`drake-mm teleop ROBOT`: move the task-space target live, from Meshcat sliders or a gamepad.
+"""`drake-mm teleop SCENARIO_OR_ROBOT`: move the task-space target live, from Meshcat sliders or a gamepad.
 
 The closed loop is the scenario's (station.build_station: inverse dynamics + RAC, projection
 or reduced), with the reference source replaced by `TeleopReference`:
@@ -23,6 +23,7 @@ import json
 import math
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Rgba, Sphere
@@ -218,18 +219,55 @@ class Teleop:
         return TeleopResult(status, reason, context.get_time(), wall, target, _collect_log(station, context))
 
 
-def load_teleop_scenario(robot: str, scenario_text: str = ""):
-    """The bundled scenario of that name if there is one (its q0, gains, formulation), else the
-    defaults with `robot: ROBOT`; then `scenario_text` merged on top."""
-    from drake_mm.scenario import DIAGRAMS_DIR, load_scenario
-    if (DIAGRAMS_DIR / f"{robot}.yaml").is_file() and "/" not in robot:
-        return load_scenario(robot, scenario_text)
-    text = json.dumps({"robot": robot})
-    scenario = load_scenario(None, text)
-    if scenario_text:
-        from drake_mm.scenario import merge_scenario_text
-        scenario = merge_scenario_text(scenario, scenario_text)
-    return scenario
+def teleop_target_kind(target: str) -> str:
+    """'scenario' or 'robot': what `drake-mm teleop TARGET` names.
+
+    A bundled name is a scenario if there is one of that name (its q0, gains and
+    formulation), else a robot; a file is a robot description if it has a DH table
+    (`joints`), else a scenario.
+
+    Raises:
+        ScenarioError naming TARGET if it is neither.
+    """
+    from drake_mm.description import bundled_robot_names
+    from drake_mm.scenario import ScenarioError, bundled_scenario_names
+    from drake_mm.schema_check import read_untyped
+    text = str(target)
+    path = Path(text)
+    if path.suffix in (".yaml", ".yml") or "/" in text or path.exists():
+        if not path.is_file():
+            raise ScenarioError(text, "", "file does not exist; expected a scenario or robot description .yaml")
+        data = read_untyped(path.read_text(), text)
+        return "robot" if isinstance(data, dict) and "joints" in data else "scenario"
+    if text in bundled_scenario_names():
+        return "scenario"
+    if text in bundled_robot_names():
+        return "robot"
+    raise ScenarioError(text, "", f"is neither a file nor a bundled scenario {bundled_scenario_names()} or robot "
+                        f"{bundled_robot_names()}; expected one of them or a path")
+
+
+def load_teleop_scenario(target: str, scenario_text: str = ""):
+    """The scenario `drake-mm teleop TARGET` runs, with `scenario_text` merged on top.
+
+    TARGET is a scenario (a bundled name or a file, as for `drake-mm simulate`) or a robot
+    (a bundled name or a description file): then the scenario defaults with `robot: TARGET`
+    and gains of the default size per task row. The scenario's reference is not used
+    (the sliders are the reference); for a robot it is a placeholder at r(0).
+    """
+    from drake_mm.model import load_robot
+    from drake_mm.controllers import ControllerConfig
+    from drake_mm.scenario import load_scenario, merge_scenario_text
+    if teleop_target_kind(target) == "scenario":
+        return load_scenario(target, scenario_text)
+    robot = load_robot(target)
+    p = robot.terms.task_size
+    defaults = ControllerConfig()
+    gains = {"K0": [defaults.K0[0]] * p, "K1": [defaults.K1[0]] * p}
+    goal = robot.task_pose(np.zeros(robot.num_positions)).tolist()
+    scenario = load_scenario(None, json.dumps({"robot": str(target), "reference": {"goal": goal},
+                                               "controller": gains}))
+    return merge_scenario_text(scenario, scenario_text) if scenario_text else scenario
 
 
 def cmd_teleop(args) -> int:
@@ -247,7 +285,9 @@ def cmd_teleop(args) -> int:
 def add_command(sub) -> None:
     p = sub.add_parser("teleop", help="move the task-space target live from Meshcat sliders or a gamepad",
                        description=__doc__.split("\n\n")[0])
-    p.add_argument("robot", help="bundled robot/scenario name (paper_5dof) or a robot description .yaml")
+    p.add_argument("robot", metavar="scenario_or_robot",
+                   help="bundled scenario or robot name (paper_5dof), a scenario .yaml (as for simulate; its "
+                        "reference is replaced by the sliders) or a robot description .yaml")
     p.add_argument("--scenario_text", default="", help="YAML merged over the scenario, e.g. '{formulation: reduced}'")
     p.add_argument("--duration", type=float, default=None, metavar="T",
                    help="stop after T s of simulated time (default: run until Ctrl-C)")

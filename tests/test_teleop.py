@@ -100,3 +100,39 @@ def test_gamepad_sticks_move_the_target():
     assert np.allclose(target, [0.2 + step, 0.1 + step, 0.5])
     assert np.allclose(gamepad_target(target, axes, [1.0], r0, 1 / 50.0, lo, hi), r0)   # button 0: reset
     assert np.allclose(gamepad_target([0.99, 0, 0], axes, [0.0], r0, 1.0, lo, hi), [1.0, 0.3, 0])  # clipped
+
+
+@pytest.mark.parametrize("target", ["models/paper_5dof.yaml", "diagrams/paper_5dof.yaml", "paper_5dof_urdf_arm"])
+def test_cli_teleop_takes_robot_and_scenario_files(meshcat, capsys, target):
+    """A robot description file or a scenario file, as `simulate` takes (paths from the repo root)."""
+    from drake_mm.resources import data_dir
+    folder, _, name = target.partition("/")
+    path = str(data_dir(folder) / name) if name else target
+    _clear(meshcat)
+    code = cli.main(["teleop", path, "--duration", "0.3", "--realtime-rate", "0", "--meshcat-port", "0",
+                     "--scenario_text", "{formulation: reduced}"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert json.loads(out)["status"] == "ok"
+
+
+def test_teleop_of_a_pose_robot_file_has_six_sliders_and_gains(meshcat):
+    from drake_mm.resources import models_dir
+    _clear(meshcat)
+    scenario = load_teleop_scenario(str(models_dir() / "puma560_omni.yaml"))
+    assert scenario.controller.K0 == [16.0] * 6 and scenario.controller.K1 == [8.0] * 6
+    teleop = Teleop(scenario, meshcat)
+    assert len(teleop.slider_names) == 6 and teleop.slider_names[3] == "target roll_e [rad]"
+
+
+def test_teleop_target_kinds_and_errors(tmp_path, capsys):
+    from drake_mm.resources import diagrams_dir, models_dir
+    from drake_mm.teleop import teleop_target_kind
+    assert teleop_target_kind("paper_5dof") == "scenario"            # a bundled scenario of that name first
+    assert teleop_target_kind("paper_5dof_urdf_arm") == "robot"
+    assert teleop_target_kind(str(models_dir() / "car_like_6dof.yaml")) == "robot"
+    assert teleop_target_kind(str(diagrams_dir() / "car_like_6dof.yaml")) == "scenario"
+    for bad in (str(tmp_path / "missing.yaml"), "no_such_robot"):
+        assert cli.main(["teleop", bad, "--duration", "0.1"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and bad in err
