@@ -27,5 +27,6 @@ if [ ! -x .venv/bin/python ] || ! good .venv/bin/python; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e '.[test,bench,dask]'   # bench: the Pinocchio peer; dask: sweeps; both tested
+# bench: the Pinocchio peer; dask: sweeps; stock_arms: example-robot-data's UR5; all tested
+.venv/bin/python -m pip install --quiet -e '.[test,bench,dask,stock_arms]'
 echo "setup.sh: ready (.venv/bin/drake-mm, .venv/bin/python -m pytest)"

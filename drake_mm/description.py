@@ -14,6 +14,7 @@ import dataclasses
 import math
 import operator
 import typing
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +54,10 @@ RESERVED_JOINT_SUFFIXES = ("_parent", "_child")
 
 class DescriptionError(InputError):
     """A malformed robot description; the message names file, field and fix."""
+
+
+class ArmFileNote(UserWarning):
+    """What the loader changed in a stock arm file to mount it (also in arm_model.notes)."""
 
 
 Angle = typing.Union[float, str]
@@ -114,8 +119,10 @@ class Task:
     # planar_posture (x_e, y_e, psi_e) | position (x_e, y_e, z_e) | pose (x_e, y_e, z_e, roll, pitch, yaw):
     # a pose's orientation is Drake's roll-pitch-yaw of the end-effector frame, R = Rz(yaw) Ry(pitch) Rx(roll).
     kind: str = "planar_posture"
-    end_effector_offset: typing.List[float] = dataclasses.field(
-        default_factory=lambda: [0.0, 0.0, 0.0])   # point E in the last DH frame, length_unit
+    # The end-effector (tool) frame E in the last DH frame (or arm_model.end_effector_frame):
+    # [x, y, z] in length_unit (E's axes those of the frame), or [x, y, z, roll, pitch, yaw] with
+    # E's rotation R = Rz(yaw) Ry(pitch) Rx(roll) in angle_unit (expressions like pi/2 allowed).
+    end_effector_offset: typing.List[Angle] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
 @dataclasses.dataclass
@@ -124,6 +131,13 @@ class Actuators:
     torque_limits in N (forward force) or N·m, velocity_limits in m/s or rad/s."""
     torque_limits: typing.Optional[typing.List[float]] = None
     velocity_limits: typing.Optional[typing.List[float]] = None
+
+
+@dataclasses.dataclass
+class ArmPackage:
+    """A ROS package for the arm file's package://NAME/... URLs (meshes)."""
+    name: str = ""
+    path: str = ""     # its directory (the one with package.xml); relative to the description file
 
 
 @dataclasses.dataclass
@@ -139,11 +153,19 @@ class ArmModel:
     # Pose of the arm file's root link in frame {mount_joint}; translation in length_unit.
     mount_pose: Transform = dataclasses.field(default_factory=Transform)
     end_effector_frame: str = ""    # a frame (link) of the arm file; task.end_effector_offset is in it
+    # Packages the file's package:// URLs name, besides drake_mm (models/); unnamed ones resolve to
+    # an ancestor directory of the file with the package's name, if there is one.
+    packages: typing.List[ArmPackage] = dataclasses.field(default_factory=list)
     # Filled by the loader (not YAML fields): the resolved file, its joints in plant order
     # as (name, type), and an upper bound of the distance from the mount to the end effector (m).
     path: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
     joints: typing.List[typing.Tuple[str, str]] = dataclasses.field(default_factory=list, metadata={"yaml": False})
     reach: float = dataclasses.field(default=0.0, metadata={"yaml": False})
+    # What the loader changed to mount a stock file (a world joint dropped, mimic joints locked).
+    notes: typing.List[str] = dataclasses.field(default_factory=list, metadata={"yaml": False})
+    # `packages` as (name, absolute directory) pairs.
+    resolved_packages: typing.List[typing.Tuple[str, str]] = dataclasses.field(default_factory=list,
+                                                                              metadata={"yaml": False})
 
 
 @dataclasses.dataclass
@@ -259,7 +281,10 @@ def load_description(name_or_path: str | Path | None = None, *, text: str | None
                                    "a robot description like models/paper_5dof.yaml") from None
         raw.source = source
         validate(raw)
-    return to_si(raw)
+        si = to_si(raw)
+        from drake_mm.plant_builder import check_moving_inertias   # builds a plant: after the cheap checks
+        check_moving_inertias(si)
+    return si
 
 
 def _err(d: RobotDescription, field: str, problem: str) -> DescriptionError:
@@ -405,8 +430,21 @@ def validate(d: RobotDescription) -> None:
                            if len(value) != num_actuators else "")
 
     _one_of(d, d.task.kind, TASK_KINDS, "task.kind", "task")
-    _lengths(d, d.task.end_effector_offset, "task.end_effector_offset", size=3)
+    _validate_tool_frame(d)
     _validate_world_from_frame0(d)
+
+
+def _validate_tool_frame(d: RobotDescription) -> None:
+    offset, field = d.task.end_effector_offset, "task.end_effector_offset"
+    if len(offset) not in (3, 6):
+        raise _err(d, field, f"has {len(offset)} values; expected [x, y, z] or [x, y, z, roll, pitch, yaw] "
+                   f"(a tool frame; lengths in {d.length_unit}, angles in {d.angle_unit})")
+    for i, x in enumerate(offset[:3]):
+        if isinstance(x, str):
+            raise _err(d, f"{field}[{i}]", f"is {x!r}; expected a number in {d.length_unit}")
+    _lengths(d, list(offset[:3]), field)
+    for i, angle in enumerate(offset[3:], start=3):
+        _angle(d, angle, f"{field}[{i}]")
 
 
 PACKAGE_NAME = "drake_mm"
@@ -445,12 +483,32 @@ def _resolve_arm_file(d: RobotDescription) -> Path:
     return path
 
 
+def _arm_packages(d: RobotDescription) -> list[tuple[str, str]]:
+    """arm_model.packages as (name, absolute directory), each checked."""
+    pairs = []
+    for i, package in enumerate(d.arm_model.packages):
+        f = f"arm_model.packages[{i}]"
+        if not package.name or package.name == PACKAGE_NAME:
+            raise _err(d, f"{f}.name", f"is {package.name!r}; expected the name in the file's package://NAME/ "
+                       f"URLs (not {PACKAGE_NAME!r}, which is models/)")
+        directory = Path(package.path)
+        if not directory.is_absolute() and d.source and Path(d.source).is_file():
+            directory = Path(d.source).resolve().parent / directory
+        if not directory.is_dir():
+            raise _err(d, f"{f}.path", f"{package.path!r}: directory {str(directory)!r} does not exist; expected "
+                       "the package's directory (absolute or relative to the description file)")
+        pairs.append((package.name, str(directory)))
+    return pairs
+
+
 def _validate_arm_model(d: RobotDescription, names: list[str]) -> None:
     """Resolves and parses the arm file into a scratch plant (no diagram systems) and fills
     arm_model.path, .joints (plant order) and .reach."""
     from pydrake.multibody.parsing import Parser
-    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import DiagramBuilder
 
+    from drake_mm.arm_file import ArmFileError, add_arm_file
     arm = d.arm_model
     if arm.mount_joint not in names[2:]:
         raise _err(d, "arm_model.mount_joint", f"is {arm.mount_joint!r}; expected a DH row carrying a body, "
@@ -458,29 +516,23 @@ def _validate_arm_model(d: RobotDescription, names: list[str]) -> None:
     _validate_fixed_pose(d, arm.mount_pose, "arm_model.mount_pose")
     path = _resolve_arm_file(d)
     field, where = "arm_model.file", f"{arm.file!r}"
-    plant = MultibodyPlant(time_step=0.0)
+    arm.resolved_packages = _arm_packages(d)
+    # With a SceneGraph, so that the visuals' mesh URLs are resolved here and not in the first run.
+    plant, _ = AddMultibodyPlantSceneGraph(DiagramBuilder(), time_step=0.0)
     try:
-        instances = configure_parser(Parser(plant)).AddModels(str(path))
+        parts = add_arm_file(plant, configure_parser(Parser(plant)), path, arm.resolved_packages)
+    except ArmFileError as e:
+        text = str(e)
+        raise _err(d, field, f"{where}{' ' if text.startswith(('has ', 'could ')) else ': '}{text}") from None
     except Exception as e:
         raise _err(d, field, f"{where} could not be parsed by Drake ({one_line_error(e)}); expected a valid "
                    "URDF or SDFormat file") from None
-    bodies = [plant.get_body(i) for m in instances for i in plant.GetBodyIndices(m)]
-    joints = [plant.get_joint(i) for m in instances for i in plant.GetJointIndices(m)]
-    world = plant.world_body().index()
+    instances, bodies, joints, root = parts.instances, parts.bodies, parts.joints, parts.root
     for joint in joints:
-        if joint.parent_body().index() == world:
-            raise _err(d, field, f"{where}: joint {joint.name()!r} attaches to the world; expected an arm "
-                       "whose root link is free (the description welds it to the mount)")
         if joint.num_positions() != 0 and (joint.type_name() not in JOINT_TYPES or joint.num_positions() != 1):
             raise _err(d, field, f"{where}: joint {joint.name()!r} is a {joint.type_name()} joint with "
                        f"{joint.num_positions()} positions; expected 1-dof revolute or prismatic joints "
                        "(or fixed ones)")
-    children = {joint.child_body().index() for joint in joints}
-    roots = [b for b in bodies if b.index() not in children]
-    if len(roots) != 1:
-        raise _err(d, field, f"{where} has {len(roots)} root links {[b.name() for b in roots]}; expected "
-                   "one tree with a single root link (a floating joint, or a link without a parent joint, "
-                   "leaves a free body, which the arm must not have)")
     frames = [plant.get_frame(i) for m in instances for i in plant.GetFrameIndices(m)]
     ee = [f for f in frames if f.name() == arm.end_effector_frame]
     if len(ee) != 1:
@@ -493,12 +545,16 @@ def _validate_arm_model(d: RobotDescription, names: list[str]) -> None:
         if joint.name() in names:
             raise _err(d, field, f"{where}: joint {joint.name()!r} has the name of a DH row; expected "
                        "unique joint names")
-    plant.WeldFrames(plant.world_frame(), roots[0].body_frame())
+    plant.WeldFrames(plant.world_frame(), root.body_frame())
     plant.Finalize()
     s = LENGTH_UNITS[d.length_unit]
     offsets = [j.frame_on_parent().GetFixedPoseInBodyFrame() for j in joints] + \
               [j.frame_on_child().GetFixedPoseInBodyFrame() for j in joints] + [ee[0].GetFixedPoseInBodyFrame()]
     arm.path = str(path)
+    arm.notes = list(parts.notes)
+    if parts.notes:
+        warnings.warn(f"{d.source}: arm_model.file: {where} mounted with changes: {'; '.join(parts.notes)}",
+                      ArmFileNote, stacklevel=4)
     arm.joints = [(j.name(), j.type_name()) for j in sorted(moving, key=lambda j: j.position_start())]
     arm.reach = (float(np.linalg.norm(arm.mount_pose.GetDeterministicValue().translation())) / s
                  + sum(float(np.linalg.norm(X.translation())) for X in offsets))
@@ -571,11 +627,14 @@ def to_si(d: RobotDescription) -> RobotDescription:
     X = copy.deepcopy(d.world_from_frame0)   # a Drake config struct, not a dataclass
     # (via the value: the translation may be written as a tagged !DeterministicVector)
     X.translation = [float(x) / s for x in d.world_from_frame0.GetDeterministicValue().translation()]
-    task = dataclasses.replace(d.task, end_effector_offset=scale(d.task.end_effector_offset))
+    offset = d.task.end_effector_offset
+    task = dataclasses.replace(d.task, end_effector_offset=scale(offset[:3]) + [
+        _angle(d, angle, "") for angle in offset[3:]])
     arm = d.arm_model
     if arm is not None:
         X_mount = copy.deepcopy(arm.mount_pose)
         X_mount.translation = [float(x) / s for x in arm.mount_pose.GetDeterministicValue().translation()]
-        arm = dataclasses.replace(arm, mount_pose=X_mount, joints=list(arm.joints))
+        arm = dataclasses.replace(arm, mount_pose=X_mount, joints=list(arm.joints), notes=list(arm.notes),
+                                  resolved_packages=list(arm.resolved_packages))
     return dataclasses.replace(d, length_unit="m", angle_unit="rad", joints=joints, links=links,
                                base=base, world_from_frame0=X, task=task, arm_model=arm)

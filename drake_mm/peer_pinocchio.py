@@ -30,7 +30,7 @@ from scipy.integrate import solve_ivp
 from drake_mm.description import load_description
 from drake_mm.dh import joint_frames
 from drake_mm.model import wrap_angle
-from drake_mm.plant_builder import world_from_frame0
+from drake_mm.plant_builder import tool_frame, world_from_frame0
 
 
 def _se3(X) -> pin.SE3:
@@ -75,7 +75,7 @@ def build_pinocchio_model(description):
         joint_frame = model.addJointFrame(joint_id, body_frame)
         body_frame = model.addBodyFrame(f"link_{row.name}", joint_id, X_JC, joint_frame)
         parent_id, X_prev_child = joint_id, X_JC
-    X_E = X_prev_child * pin.SE3(np.eye(3), np.asarray(description.task.end_effector_offset, float))
+    X_E = X_prev_child * _se3(tool_frame(description))
     ee = model.addFrame(pin.Frame("end_effector", parent_id, body_frame, X_E, pin.FrameType.OP_FRAME))
     return model, ee
 

@@ -137,6 +137,15 @@ def planar_base_frames(description: RobotDescription):
     return X_WF, X_M3
 
 
+def tool_frame(description: RobotDescription) -> RigidTransform:
+    """X_LE: the end-effector frame E in the last DH frame (or the arm file's end-effector
+    frame) L, from task.end_effector_offset (SI): a translation, or one with roll-pitch-yaw."""
+    offset = np.asarray(description.task.end_effector_offset, dtype=float)
+    if offset.size == 3:
+        return RigidTransform(offset)
+    return RigidTransform(snap_rotation(RollPitchYaw(offset[3:]).ToRotationMatrix()), offset[:3])
+
+
 def steering_index(description: RobotDescription) -> int | None:
     """Index of the car_like steering row in q (3), or None for other bases."""
     return 3 if description.base.kind == "car_like" else None
@@ -196,8 +205,7 @@ def add_robot(plant: MultibodyPlant, description: RobotDescription, kind: str = 
             parent = add_arm_row(i, row, parent)
     if d.arm_model is not None:
         parent = _add_arm_model(plant, d, bodies, joints, instance)
-    ee = plant.AddFrame(FixedOffsetFrame("end_effector", parent,
-                                         RigidTransform(d.task.end_effector_offset), instance))
+    ee = plant.AddFrame(FixedOffsetFrame("end_effector", parent, tool_frame(d), instance))
     return RobotHandles(plant=plant, kind=kind, model_instance=instance, bodies=bodies,
                         joints=joints, end_effector_frame=ee, base_body=bodies[2])
 
@@ -207,14 +215,14 @@ def _add_arm_model(plant, d: RobotDescription, bodies, joints, instance):
     link to the mount body at X_mount, appends its joints in description order and returns
     its end-effector frame."""
     from pydrake.multibody.parsing import Parser
+
+    from drake_mm.arm_file import add_arm_file
     arm = d.arm_model
     names = [j.name for j in d.joints]
     mount = bodies[names.index(arm.mount_joint)]
     parser = configure_parser(Parser(plant, plant.GetModelInstanceName(instance)))
-    instances = parser.AddModels(arm.path)
-    arm_bodies = [plant.get_body(i) for m in instances for i in plant.GetBodyIndices(m)]
-    children = {plant.get_joint(i).child_body().index() for m in instances for i in plant.GetJointIndices(m)}
-    (root,) = [b for b in arm_bodies if b.index() not in children]   # description.validate checked it
+    parts = add_arm_file(plant, parser, arm.path, arm.resolved_packages)   # description.validate checked it
+    instances, root = parts.instances, parts.root
     X = arm.mount_pose.GetDeterministicValue()
     plant.WeldFrames(mount.body_frame(), root.body_frame(), RigidTransform(snap_rotation(X.rotation()),
                                                                           X.translation()))
@@ -223,6 +231,74 @@ def _add_arm_model(plant, d: RobotDescription, bodies, joints, instance):
     (ee,) = [plant.get_frame(i) for m in instances for i in plant.GetFrameIndices(m)
              if plant.get_frame(i).name() == arm.end_effector_frame]
     return ee
+
+
+# Below these a joint moves (next to) nothing and the mass matrix is singular or nearly so.
+MIN_MOVED_MASS_KG = 1e-9
+MIN_MOVED_INERTIA_KG_M2 = 1e-12
+
+
+def _welded_group(plant, body) -> list:
+    """`body` and every body welded to it (directly or through other welds)."""
+    welds = [plant.get_joint(i) for i in plant.GetJointIndices() if plant.get_joint(i).num_positions() == 0]
+    group, todo = {body.index()}, [body.index()]
+    while todo:
+        b = todo.pop()
+        for w in welds:
+            for x, y in ((w.parent_body().index(), w.child_body().index()),
+                         (w.child_body().index(), w.parent_body().index())):
+                if x == b and y not in group and y != plant.world_body().index():
+                    group.add(y)
+                    todo.append(y)
+    return sorted(group, key=int)
+
+
+def check_moving_inertias(description: RobotDescription) -> None:
+    """Every joint must move some inertia: a revolute joint's link (with the links welded to it)
+    a moment of inertia about the joint axis, a prismatic one a mass, the base both.
+
+    That is sufficient for a positive definite mass matrix (the articulated inertia about a
+    joint's axis is at least its own link's); a zero mass or inertia would otherwise pass
+    and fail in Drake's mass-matrix factorization during the first steps of a run.
+
+    Raises:
+        DescriptionError naming the link (links[i], or the arm file's link) and the joint.
+    """
+    d = description
+    plant = MultibodyPlant(time_step=0.0)
+    handles = add_robot(plant, d)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    dh_links = {f"link_{link.joint}": i for i, link in enumerate(d.links)}
+    for joint in handles.joints:
+        if joint.num_positions() == 0:
+            continue
+        body = joint.child_body()
+        group = _welded_group(plant, body)
+        M = plant.CalcSpatialInertia(context, joint.frame_on_child(), group)
+        mass = M.get_mass()
+        I = M.CalcRotationalInertia().CopyToFullMatrix3()   # about the joint's origin, on its axis
+        if joint.type_name() == "prismatic":
+            moved, what = mass, "mass"
+            ok = mass > MIN_MOVED_MASS_KG
+        else:
+            axis = np.array([0.0, 0.0, 1.0]) if joint.type_name() == "planar" else joint.revolute_axis()
+            moved, what = float(axis @ I @ axis), "moment of inertia about the joint axis"
+            ok = moved > MIN_MOVED_INERTIA_KG_M2 and (joint.type_name() != "planar" or mass > MIN_MOVED_MASS_KG)
+        if ok:
+            continue
+        name = body.name()
+        if name in dh_links:
+            field, link = f"links[{dh_links[name]}]", f"the link of joint {name[len('link_'):]!r}"
+            fix = "a positive mass and a box or inertia that is not zero about the joint axis"
+        else:
+            field, link = "arm_model.file", f"link {name!r} of {d.arm_model.file!r}"
+            fix = "a positive <mass> and an <inertia> that is not zero about the joint axis in its <inertial>"
+        welded = len(group) - 1
+        moved_by = "the base's planar joint" if joint.type_name() == "planar" else f"joint {joint.name()!r}"
+        raise DescriptionError(d.source, field, f"{link} (moved by {moved_by}"
+                               f"{f', with the {welded} link(s) welded to it' if welded else ''}) has {what} "
+                               f"{moved:.3g} (mass {mass:.3g} kg): the mass matrix would be singular; expected {fix}")
 
 
 def position_indices(handles: RobotHandles) -> np.ndarray:

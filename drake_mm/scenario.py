@@ -405,7 +405,7 @@ def warn_if_goal_looks_unreachable(scenario: Scenario, source: str | None = None
         scenario.initial_positions, float)
     start = robot.task_pose(q0) if ref.start is None else np.asarray(ref.start, float)
     arm = description.joints[3:]
-    reach = sum(abs(j.a) + abs(j.d) for j in arm) + float(np.linalg.norm(description.task.end_effector_offset))
+    reach = sum(abs(j.a) + abs(j.d) for j in arm) + float(np.linalg.norm(description.task.end_effector_offset[:3]))
     if description.arm_model is not None:   # the file's joint offsets and the mount (an upper bound)
         reach += description.arm_model.reach
     if ref.kind == "waypoints":

@@ -122,15 +122,15 @@ FLOATING = URDF_TEXT.replace('<joint name="theta5" type="continuous">', '<joint 
 PLANAR = URDF_TEXT.replace('<joint name="theta5" type="continuous">', '<joint name="theta5" type="planar">')
 TWO_ROOTS = URDF_TEXT.replace('<link name="shoulder_mount"/>', '<link name="shoulder_mount"/><link name="loose"/>')
 TO_WORLD = URDF_TEXT.replace('<link name="shoulder_mount"/>', '<link name="world"/><link name="shoulder_mount"/>'
-                             '<joint name="fix" type="fixed"><parent link="world"/><child link="shoulder_mount"/>'
-                             '</joint>')
+                             '<joint name="spin" type="continuous"><parent link="world"/>'
+                             '<child link="shoulder_mount"/><axis xyz="0 0 1"/></joint>')
 CLASH = URDF_TEXT.replace('"theta5"', '"theta3"')
 BAD = [
     ("missing file", None, {}, "arm_model.file", "does not exist"),
     ("floating joint", FLOATING, {}, "arm_model.file", "floating"),
     ("planar joint", PLANAR, {}, "arm_model.file", "1-dof"),
     ("two roots", TWO_ROOTS, {}, "arm_model.file", "root links"),
-    ("welded to world", TO_WORLD, {}, "arm_model.file", "world"),
+    ("moving joint to the world", TO_WORLD, {}, "arm_model.file", "world"),
     ("name clash", CLASH, {}, "arm_model.file", "theta3"),
     ("not xml", "this is not a robot", {}, "arm_model.file", "parsed"),
     ("unknown frame", URDF_TEXT, {"end_effector_frame": "gripper"}, "arm_model.end_effector_frame", "link2"),

@@ -1,0 +1,194 @@
+"""Arm files as they come: a URDF or SDFormat arm parsed into a plant, made mountable.
+
+Stock robot files are written to stand alone, and drake_mm welds them to a base, so
+`add_arm_file` adapts them while parsing (Drake cannot edit a finalized plant) and
+says what it did in `ArmParts.notes`:
+
+* a fixed joint from the `world` link (`world_joint` in example-robot-data's ur5_robot.urdf)
+  is dropped: the description's `arm_model.mount_pose` places the root link instead.
+  A moving joint to the world (a floating base) is an error.
+* `package://NAME/...` URLs (meshes) of a package that neither models/package.xml nor
+  `arm_model.packages` names resolve to the file's nearest ancestor directory called NAME
+  (the layout of an installed ROS share/NAME directory, e.g. example-robot-data's).
+* a URDF's `<collision>` geometry is left out: drake_mm simulates no contact, and Drake
+  cannot register some collision meshes (.stl, .dae) at all. Relative mesh file names
+  are made absolute, as the file is parsed from text.
+* a `<mimic>` joint (gripper fingers) is locked at offset + multiplier · (its leader's
+  locked or zero position): Drake honours `<mimic>` with a coupler constraint only in a
+  discrete-time SAP plant, and drake_mm's plants are continuous, where it would be a
+  free joint. The leader stays a joint of q.
+"""
+
+import dataclasses
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform
+
+
+class ArmFileError(ValueError):
+    """An arm file drake_mm cannot mount; the message says what and what is expected."""
+
+
+@dataclasses.dataclass
+class ArmParts:
+    """What `add_arm_file` left in the plant."""
+    instances: list
+    bodies: list
+    joints: list            # the remaining joints (moving and fixed), in plant order
+    root: object            # the single body without a parent joint
+    notes: list             # one sentence per change made to the file's model
+    locked: dict            # mimic joint name -> locked position (rad or m)
+
+
+def read_mimics(path: Path) -> dict:
+    """{follower: (leader, multiplier, offset)} of a URDF's `<mimic>` joints (URDF defaults 1, 0)."""
+    if Path(path).suffix.lower() != ".urdf":
+        return {}
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as e:
+        raise ArmFileError(f"could not be parsed as XML ({e}); expected a valid URDF file") from None
+    mimics = {}
+    for joint in root.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and joint.get("name"):
+            try:
+                mimics[joint.get("name")] = (mimic.get("joint", ""), float(mimic.get("multiplier", 1.0)),
+                                             float(mimic.get("offset", 0.0)))
+            except ValueError:
+                raise ArmFileError(f"joint {joint.get('name')!r}: <mimic> multiplier/offset are not numbers") from None
+    return mimics
+
+
+def _locked_positions(mimics: dict) -> dict:
+    locked = {}
+
+    def position(name, depth=0):
+        if name not in mimics:
+            return 0.0
+        if depth > len(mimics):
+            raise ArmFileError(f"joint {name!r}: <mimic> joints mimic each other in a loop")
+        leader, multiplier, offset = mimics[name]
+        return offset + multiplier * position(leader, depth + 1)
+    for name in mimics:
+        locked[name] = position(name)
+    return locked
+
+
+def _joint_pose(joint, q: float) -> RigidTransform:
+    """X_FM of a 1-dof revolute or prismatic joint at position q."""
+    if joint.type_name() == "revolute":
+        return RigidTransform(AngleAxis(q, joint.revolute_axis()), [0.0, 0.0, 0.0])
+    return RigidTransform(joint.translation_axis() * q)
+
+
+def register_packages(package_map, path: Path, packages=()) -> list[str]:
+    """Adds `packages` ((name, directory) pairs) and, for other package:// names in the file,
+    the file's nearest ancestor directory of that name; returns notes for the latter."""
+    for name, directory in packages:
+        if not package_map.Contains(name):
+            package_map.Add(name, str(directory))
+    notes = []
+    try:
+        text = Path(path).read_text(errors="replace")
+    except OSError:
+        return notes
+    for name in sorted(set(re.findall(r"package://([^/\"'<>\s]+)/", text))):
+        if package_map.Contains(name):
+            continue
+        ancestor = next((a for a in Path(path).resolve().parents if a.name == name), None)
+        if ancestor is not None:
+            package_map.Add(name, str(ancestor))
+            notes.append(f"package://{name}/ resolved to the file's ancestor directory {str(ancestor)!r}")
+    return notes
+
+
+def _urdf_without_collisions(path: Path) -> tuple[str, int]:
+    """The URDF's text without <collision> elements, relative mesh file names made absolute;
+    and how many collision elements it had."""
+    try:
+        tree = ET.parse(path)
+    except (ET.ParseError, OSError) as e:
+        raise ArmFileError(f"could not be parsed as XML ({e}); expected a valid URDF file") from None
+    root = tree.getroot()
+    dropped = 0
+    for link in root.iter("link"):
+        for collision in link.findall("collision"):
+            link.remove(collision)
+            dropped += 1
+    for mesh in root.iter("mesh"):
+        name = mesh.get("filename", "")
+        if name and "://" not in name and not Path(name).is_absolute():
+            mesh.set("filename", str((Path(path).resolve().parent / name).resolve()))
+    return ET.tostring(root, encoding="unicode"), dropped
+
+
+def add_arm_file(plant, parser, path: str | Path, packages=()) -> ArmParts:
+    """Parses the arm file into `plant` (unfinalized) and adapts it (see the module doc).
+
+    Args:
+        packages: (name, directory) pairs for the file's package:// URLs (arm_model.packages).
+
+    Raises:
+        ArmFileError: a moving joint to the world, a mimic of an unknown or multi-dof joint,
+            or a mimic in an SDFormat file (SDFormat's <mimic> is not read here).
+    """
+    notes = register_packages(parser.package_map(), Path(path), packages)
+    before = set(plant.GetConstraintIds())
+    if Path(path).suffix.lower() == ".urdf":
+        text, dropped = _urdf_without_collisions(Path(path))
+        instances = parser.AddModelsFromString(text, "urdf")
+        if dropped:
+            notes.append(f"{dropped} <collision> element(s) left out (drake_mm simulates no contact)")
+    else:
+        instances = parser.AddModels(str(path))
+    mimics = read_mimics(Path(path))
+    added = [c for c in plant.GetConstraintIds() if c not in before]
+    if added and not mimics:
+        raise ArmFileError(f"has {len(added)} constraint(s) (an SDFormat <mimic>?); expected a URDF for "
+                           "mimic joints (drake_mm locks them) or fixed joints instead")
+    for constraint in added:   # Drake's couplers for <mimic>: replaced by locking below
+        plant.RemoveConstraint(constraint)
+
+    def joints():
+        return [plant.get_joint(i) for m in instances for i in plant.GetJointIndices(m)]
+
+    world = plant.world_body().index()
+    for joint in joints():
+        if joint.parent_body().index() != world:
+            continue
+        if joint.num_positions() != 0:
+            raise ArmFileError(f"joint {joint.name()!r} is a {joint.type_name()} joint to the world (a floating "
+                               "or moving base); expected an arm whose root link is fixed to the world or free")
+        notes.append(f"joint {joint.name()!r} fixes link {joint.child_body().name()!r} to the world: dropped, "
+                     "arm_model.mount_pose places it on the mount instead")
+        plant.RemoveJoint(joint)
+
+    locked = _locked_positions(mimics)
+    by_name = {j.name(): j for j in joints()}
+    for name, (leader, multiplier, offset) in mimics.items():
+        joint, lead = by_name.get(name), by_name.get(leader)
+        if joint is None or lead is None or lead.num_positions() != 1 or joint.num_positions() != 1 \
+                or joint.type_name() not in ("revolute", "prismatic"):
+            raise ArmFileError(f"joint {name!r}: <mimic joint={leader!r}> expected two 1-dof revolute or "
+                               "prismatic joints of the file")
+        q = locked[name]
+        unit = "rad" if joint.type_name() == "revolute" else "m"
+        frame_F, frame_M, X_FM = joint.frame_on_parent(), joint.frame_on_child(), _joint_pose(joint, q)
+        plant.RemoveJoint(joint)
+        plant.WeldFrames(frame_F, frame_M, X_FM)
+        notes.append(f"joint {name!r} mimics {leader!r} (multiplier {multiplier:g}, offset {offset:g}): locked at "
+                     f"{q:.6g} {unit}, since Drake's coupler constraint needs a discrete-time SAP plant and "
+                     f"drake_mm's are continuous; {leader!r} moves alone")
+    bodies = [plant.get_body(i) for m in instances for i in plant.GetBodyIndices(m)]
+    remaining = joints()
+    children = {j.child_body().index() for j in remaining}
+    roots = [b for b in bodies if b.index() not in children]
+    if len(roots) != 1:
+        raise ArmFileError(f"has {len(roots)} root links {[b.name() for b in roots]}; expected one tree with a "
+                           "single root link (a floating joint, or a link without a parent joint, leaves a free "
+                           "body, which the arm must not have)")
+    return ArmParts(instances=instances, bodies=bodies, joints=remaining, root=roots[0], notes=notes, locked=locked)
