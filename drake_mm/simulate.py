@@ -141,7 +141,9 @@ def summarize(station: Station, log: dict, status: str, reason: str, sim_time: f
 def write_outputs(out: Path, station: Station, result: "RunResult", meshcat) -> None:
     out.mkdir(parents=True, exist_ok=True)
     s, log, robot = result.summary, result.log, station.robot
-    results.write_log(out, log)
+    names = {"q_names": robot.position_names, "eta_names": robot.velocity_names,   # the columns, by name
+             "task_names": robot.task_names, "task_error_names": robot.task_error_names}
+    results.write_log(out, {**log, **{k: np.array(v) for k, v in names.items()}})
     results.plot_posture_error(out, log["t"], log["task_error"], robot.task_error_names, robot.task_units,
                                f"Posture error, {robot.name} ({station.scenario.formulation}, {s['status']})")
     if meshcat is not None:

@@ -19,3 +19,71 @@ def test_first_two_commands_are_setup_and_tests():
     assert commands[1].strip() == ".venv/bin/python -m pytest -q"
     ci = (Path(__file__).resolve().parent.parent / ".ci" / "run").read_text()
     assert "bash setup.sh" in ci and ".venv/bin/python -m pytest -q" in ci
+
+
+ROOT = Path(__file__).resolve().parent.parent
+# README commands that take minutes or need a server the test does not have: checked to parse
+# (their files exist, their options are real), not run; so is a teleop without --duration (it
+# runs until Ctrl-C).
+NOT_RUN = {
+    "sweep diagrams/sweep_mismatch.yaml --dask tcp://127.0.0.1:8786": "needs an existing Dask scheduler",
+    "sweep diagrams/sweep_gains.yaml --bench": "a benchmark (minutes)",
+    "sweep diagrams/sweep_bench.yaml --bench": "a benchmark (minutes)",
+    "bench": "a benchmark (minutes)",
+}
+
+
+def _why_not_run(argv) -> str | None:
+    if argv[0] == "teleop" and "--duration" not in argv:
+        return "runs until Ctrl-C"
+    return NOT_RUN.get(" ".join(argv))
+
+
+def _readme_commands():
+    """Every `.venv/bin/drake-mm ...` in the README (code blocks and inline), as argument lists."""
+    import shlex
+    text = re.sub(r"```bash\n(.*?)```", lambda m: m.group(1), README, flags=re.S)
+    found = []
+    for line in re.findall(r"\.venv/bin/drake-mm ([^`\n#]*)", text):
+        line = line.split("&&")[0].strip()
+        if line:
+            found.append(shlex.split(line))
+    return found
+
+
+def test_every_command_is_prefixed_the_same_way():
+    blocks = re.findall(r"```bash\n(.*?)```", README, flags=re.S)
+    for block in blocks:
+        for line in block.strip().splitlines():
+            assert line.startswith((".venv/bin/", "bash setup.sh")), line
+
+
+def test_readme_commands_work_as_written(tmp_path):
+    """Runs each command from a directory where `diagrams/` and `models/` are the checkout's
+    (as in the checkout, without writing out/ into it), with the tree's drake_mm."""
+    import os
+    import subprocess
+    import sys
+    from drake_mm.cli import build_parser
+    commands = _readme_commands()
+    assert any(c[:2] == ["simulate", "paper_5dof"] for c in commands)
+    for folder in ("diagrams", "models"):
+        (tmp_path / folder).symlink_to(ROOT / folder)
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+    ran = 0
+    for argv in commands:
+        key = " ".join(argv)
+        build_parser().parse_args(argv)   # exits (SystemExit) on an option that does not exist
+        for arg in argv:
+            if arg.endswith((".yaml", ".yml")):
+                assert (tmp_path / arg).is_file(), f"{key}: {arg} does not exist"
+        if _why_not_run(argv):
+            continue
+        extra = ["--meshcat-port", "0"] if argv[0] in ("simulate", "teleop") and "--no-meshcat" not in argv else []
+        done = subprocess.run([sys.executable, "-m", "drake_mm.cli", *argv, *extra], cwd=tmp_path, env=env,
+                              capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, f"{key}: exit {done.returncode}: {done.stderr[-2000:]}"
+        ran += 1
+    assert ran >= 5
+    assert (tmp_path / "out" / "paper_5dof" / "summary.json").is_file()
+    assert (tmp_path / "out" / "run" / "replay.html").is_file()
