@@ -13,6 +13,7 @@ import copy
 import dataclasses
 import math
 import operator
+import re
 import typing
 import warnings
 from pathlib import Path
@@ -58,6 +59,9 @@ class DescriptionError(InputError):
 
 class ArmFileNote(UserWarning):
     """What the loader changed in a stock arm file to mount it (also in arm_model.notes)."""
+
+
+_NOTED: set = set()   # (description, arm file) pairs whose ArmFileNote was given
 
 
 Angle = typing.Union[float, str]
@@ -525,8 +529,11 @@ def _validate_arm_model(d: RobotDescription, names: list[str]) -> None:
         text = str(e)
         raise _err(d, field, f"{where}{' ' if text.startswith(('has ', 'could ')) else ': '}{text}") from None
     except Exception as e:
-        raise _err(d, field, f"{where} could not be parsed by Drake ({one_line_error(e)}); expected a valid "
-                   "URDF or SDFormat file") from None
+        text = one_line_error(e).replace("<literal-string>.urdf", path.name)   # URDFs are parsed from text
+        unknown = re.search(r"unknown package '([^']+)'", text)
+        expected = (f"arm_model.packages: [{{name: {unknown.group(1)}, path: <its directory>}}] for its "
+                    "package:// URLs") if unknown else "a valid URDF or SDFormat file"
+        raise _err(d, field, f"{where} could not be parsed by Drake ({text}); expected {expected}") from None
     instances, bodies, joints, root = parts.instances, parts.bodies, parts.joints, parts.root
     for joint in joints:
         if joint.num_positions() != 0 and (joint.type_name() not in JOINT_TYPES or joint.num_positions() != 1):
@@ -552,7 +559,8 @@ def _validate_arm_model(d: RobotDescription, names: list[str]) -> None:
               [j.frame_on_child().GetFixedPoseInBodyFrame() for j in joints] + [ee[0].GetFixedPoseInBodyFrame()]
     arm.path = str(path)
     arm.notes = list(parts.notes)
-    if parts.notes:
+    if parts.notes and (d.source, str(path)) not in _NOTED:   # once per process: loads repeat (cache, Robot)
+        _NOTED.add((d.source, str(path)))
         warnings.warn(f"{d.source}: arm_model.file: {where} mounted with changes: {'; '.join(parts.notes)}",
                       ArmFileNote, stacklevel=4)
     arm.joints = [(j.name(), j.type_name()) for j in sorted(moving, key=lambda j: j.position_start())]

@@ -234,3 +234,34 @@ def test_stock_ur5_mounts_and_matches_its_published_dh(tmp_path):
     result = run_scenario(scenario, tmp_path / "out")
     assert result.summary["status"] == "ok", result.summary["reason"]
     assert result.summary["final_task_error_norm"] < 0.05
+
+
+BOX_OBJ = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n"
+WITH_MESH = URDF_TEXT.replace('<geometry><box size="0.150 0.05 0.05"/></geometry>',
+                              '<geometry><mesh filename="package://my_arm/meshes/box.obj" scale="0.1 0.05 0.05"/>'
+                              '</geometry>')
+
+
+def test_package_urls_resolve_through_arm_model_packages_or_an_ancestor(tmp_path):
+    assert WITH_MESH != URDF_TEXT
+    mesh_dir = tmp_path / "my_arm" / "meshes"
+    mesh_dir.mkdir(parents=True)
+    (mesh_dir / "box.obj").write_text(BOX_OBJ)
+    path = _robot_with_arm(tmp_path, WITH_MESH)
+    with pytest.raises(DescriptionError, match=r"unknown package 'my_arm'.*expected arm_model.packages: "
+                                               r"\[\{name: my_arm"):
+        load_description(path)
+    listed = path.read_text().replace("  end_effector_frame: end_effector",
+                                      "  end_effector_frame: end_effector\n  packages: [{name: my_arm, path: my_arm}]")
+    path.write_text(listed)
+    d = load_description(path)
+    assert d.arm_model.resolved_packages == [("my_arm", str(tmp_path / "my_arm"))] and not d.arm_model.notes
+    # A file inside the package's own directory finds it without being told.
+    inside = tmp_path / "my_arm" / "urdf"
+    inside.mkdir()
+    (inside / "arm.urdf").write_text(WITH_MESH)
+    path.write_text(URDF_ROBOT.read_text().replace("file: package://drake_mm/paper_arm_2link.urdf",
+                                                   "file: my_arm/urdf/arm.urdf"))
+    with pytest.warns(ArmFileNote, match="package://my_arm/ resolved"):
+        d = load_description(path)
+    _same_robot(Robot(d), load_robot("paper_5dof"))
