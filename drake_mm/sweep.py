@@ -219,9 +219,9 @@ def _is_list_type(tp) -> bool:
 
 def _default_list(base, parts):
     """The list an index path changes when the base has none (zeros, unit scales, no offsets)."""
+    from drake_mm.description import BASE_CONSTRAINTS
     from drake_mm.scenario import cached_description
     d = cached_description(base.robot)
-    from drake_mm.description import BASE_CONSTRAINTS
     n = d.num_positions
     m = n - BASE_CONSTRAINTS[d.base.kind]   # n − k actuators: k = 1 differential drive, 2 car-like, 0 omni
     head = ".".join(str(p) for p in parts)
