@@ -30,7 +30,8 @@ def cmd_simulate(args) -> int:
     meshcat = _make_meshcat(args, live=True) if live else None if args.no_replay else _make_meshcat(args, live=False)
     # A live viewer is paced at real time unless told otherwise; pacing never changes the numbers.
     rate = args.realtime_rate if args.realtime_rate is not None else (1.0 if live else None)
-    result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=True, live=live, realtime_rate=rate)
+    result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=True, live=live, realtime_rate=rate,
+                          replay=not args.no_replay)
     s = result.summary
     print(json.dumps({k: s[k] for k in ("status", "reason", "final_task_error_norm", "max_constraint_residual",
                                         "sim_time_s", "wall_time_s", "realtime_factor", "steps",

@@ -18,9 +18,10 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_mm.controllers import NULL_SPACE_OBJECTIVES, ControllerConfig
 from drake_mm.mismatch import ModelMismatch, per_item
+from drake_mm.resources import diagrams_dir
 from drake_mm.schema_check import InputError, check_structure, raising_as, read_untyped, require_finite
 
-DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
+DIAGRAMS_DIR = diagrams_dir()   # diagrams/ in a checkout, drake_mm.diagrams when installed
 FORMULATIONS = ("projection", "reduced")
 REFERENCE_KINDS = ("line", "quintic", "waypoints")
 # Ranges (s): a shorter reference segment makes Drake's PiecewisePolynomial abort (breaks
@@ -227,7 +228,7 @@ def _validate_mismatch(scenario: Scenario, nominal) -> None:
     from drake_mm.mismatch import perturbed_description
 
     mm = scenario.model_mismatch
-    if not mm.active:
+    if all(getattr(mm, f) is None for f in mm.FIELDS):   # given fields are checked even if they change nothing
         return
     src = scenario.source or "<scenario>"
     base = nominal
@@ -409,7 +410,7 @@ def warn_if_goal_looks_unreachable(scenario: Scenario, source: str | None = None
         scenario.initial_positions, float)
     start = robot.task_pose(q0) if ref.start is None else np.asarray(ref.start, float)
     arm = description.joints[3:]
-    reach = sum(abs(j.a) + abs(j.d) for j in arm) + float(np.linalg.norm(description.task.end_effector_offset))
+    reach = sum(abs(j.a) + abs(j.d) for j in arm) + float(np.linalg.norm(description.task.end_effector_offset[:3]))
     if description.arm_model is not None:   # the file's joint offsets and the mount (an upper bound)
         reach += description.arm_model.reach
     if ref.kind == "waypoints":

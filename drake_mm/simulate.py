@@ -158,6 +158,7 @@ def summarize(station: Station, log: dict, status: str, reason: str, sim_time: f
         "integration_scheme": scenario.simulator_config.integration_scheme,
         "accuracy": scenario.simulator_config.accuracy,
         "task_names": robot.task_names,
+        "task_error_names": robot.task_error_names,   # final_task_error's rows
         "final_task_error": [_finite_or_none(x) for x in final],
         "final_task_error_norm": _finite_or_none(np.linalg.norm(final)),
         # Between the steps too (run_log.peak_error_norm): a peak inside a long step is not missed.
@@ -182,8 +183,10 @@ def summarize(station: Station, log: dict, status: str, reason: str, sim_time: f
 def write_outputs(out: Path, station: Station, result: "RunResult", meshcat) -> None:
     out.mkdir(parents=True, exist_ok=True)
     s, log, robot = result.summary, result.log, station.robot
-    results.write_log(out, log)
-    results.plot_posture_error(out, log["t"], log["task_error"], robot.task_names, robot.task_units,
+    names = {"q_names": robot.position_names, "eta_names": robot.velocity_names,   # the columns, by name
+             "task_names": robot.task_names, "task_error_names": robot.task_error_names}
+    results.write_log(out, {**log, **{k: np.array(v) for k, v in names.items()}})
+    results.plot_posture_error(out, log["t"], log["task_error"], robot.task_error_names, robot.task_units,
                                f"Posture error, {robot.name} ({station.scenario.formulation}, {s['status']})")
     if meshcat is not None:
         results.write_replay(out, meshcat)
@@ -218,19 +221,29 @@ def prepare_simulator(station: Station, progress: bool = False, live: bool = Fal
 
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, meshcat=None,
-                 progress: bool = False, live: bool = False, realtime_rate: float | None = None) -> RunResult:
+                 progress: bool = False, live: bool = False, realtime_rate: float | None = None,
+                 replay: bool = True) -> RunResult:
     """Builds, simulates and (with `out_dir`) writes summary.json, log.npz, the plot and replay.html.
 
     A run that fails or is interrupted is summarized and written all the same,
     with `status` "failed" or "interrupted", the reason and the time.
 
     Args:
-        meshcat: records the motion into it after the run (replay.html); with `live`, the
-            robot is also drawn while it runs. Neither changes the simulated numbers.
+        scenario: a loaded Scenario (scenario.load_scenario).
+        out_dir: where the files go; None writes nothing.
+        meshcat: the motion is recorded into it after the run (its animation, and replay.html);
+            with `live`, the robot is also drawn while it runs. Neither changes the numbers.
+        live: draw in `meshcat` during the run (throttled by wall time).
+        realtime_rate: pace the run (Drake's target_realtime_rate); None: the scenario's.
+        replay: write replay.html (with `out_dir`); without `meshcat`, it is recorded through a
+            localhost-only Meshcat on an ephemeral port, as `drake-mm simulate` does.
 
     Returns:
         RunResult with the summary dict and the log arrays (resampled when log_period > 0).
     """
+    if meshcat is None and replay and out_dir is not None:
+        from drake_mm.meshcat_setup import start_meshcat
+        meshcat = start_meshcat(host="localhost", port=0, quiet=True)
     station = build_station(scenario, meshcat)
     simulator, monitor = prepare_simulator(station, progress, live, realtime_rate)
     context = simulator.get_context()
@@ -244,5 +257,5 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, meshcat=
         station.view.record(per_step)
     result = RunResult(summary=summary, log=log, out_dir=None if out_dir is None else Path(out_dir))
     if result.out_dir is not None:
-        write_outputs(result.out_dir, station, result, meshcat)
+        write_outputs(result.out_dir, station, result, meshcat if replay else None)
     return result

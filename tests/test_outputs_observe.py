@@ -46,8 +46,9 @@ def test_replay_and_live_viewer_leave_the_log_identical(tmp_path, scenario):
             assert other[key] == plain[key], key
     assert _arrays(replay_log).keys() == _arrays(plain_log).keys()
     for k, v in _arrays(plain_log).items():
-        assert np.array_equal(_arrays(replay_log)[k], v, equal_nan=True), k
-        assert np.array_equal(_arrays(live_log)[k], v, equal_nan=True), k
+        nan_ok = v.dtype.kind == "f"   # (the name columns are strings)
+        assert np.array_equal(_arrays(replay_log)[k], v, equal_nan=nan_ok), k
+        assert np.array_equal(_arrays(live_log)[k], v, equal_nan=nan_ok), k
 
 
 def test_explicit_euler_run_is_the_same_with_a_replay(tmp_path):
