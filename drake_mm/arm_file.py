@@ -122,7 +122,8 @@ def _urdf_without_collisions(path: Path) -> tuple[str, int]:
     for mesh in root.iter("mesh"):
         name = mesh.get("filename", "")
         if name and "://" not in name and not Path(name).is_absolute():
-            mesh.set("filename", str((Path(path).resolve().parent / name).resolve()))
+            # a file:// URI: Drake refuses bare absolute paths in a URDF parsed from a string
+            mesh.set("filename", (Path(path).resolve().parent / name).resolve().as_uri())
     return ET.tostring(root, encoding="unicode"), dropped
 
 

@@ -336,11 +336,15 @@ def add_arguments(parser) -> None:
 
 
 def run_from_args(args) -> int:
+    from drake_mm import atomic_io
+    path = Path(args.json)
+    if path.is_dir():   # checked before minutes of measuring, not after
+        raise atomic_io.OutputError("--json", str(path), "is a directory; expected a file name such as "
+                                    "out/benchmark.json")
+    atomic_io.check_output_dir(path.parent, "--json")
     results = run_benchmark(quick=args.quick)
     print(format_table(results))
-    path = Path(args.json)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(results, indent=2, default=float) + "\n")
+    atomic_io.write_text(path, json.dumps(results, indent=2, default=float) + "\n")
     print(f"\nwrote {path}")
     return 0
 

@@ -56,13 +56,23 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 def main(argv=None) -> int:
     import warnings
     warnings.showwarning = _one_line_warning
+    from drake_mm import interrupts
     args = build_parser().parse_args(argv)
+    interrupts.install()   # SIGTERM as Ctrl-C; never twice, never while results are written
     try:
         return args.func(args)
     except InputError as e:
         # One line, naming the file and field; no traceback for a user's mistake.
         print(f"drake-mm: error: {e}".replace("\n", " "), file=sys.stderr)
         return 2
+    except KeyboardInterrupt:   # before a run started (a started run writes its results and returns)
+        print(f"drake-mm: {interrupts.reason()}; nothing was written", file=sys.stderr)
+        return 130
+    except OSError as e:   # e.g. the disk filled up while summary.json itself was written
+        print(f"drake-mm: error: {' '.join(str(e).split())}", file=sys.stderr)
+        return 1
+    finally:
+        interrupts.uninstall()
 
 
 if __name__ == "__main__":

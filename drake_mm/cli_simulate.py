@@ -19,6 +19,7 @@ def _make_meshcat(args, live: bool):
 
 
 def cmd_simulate(args) -> int:
+    from drake_mm.atomic_io import OutputDir
     from drake_mm.scenario import load_scenario
     from drake_mm.simulate import run_scenario
 
@@ -27,11 +28,17 @@ def cmd_simulate(args) -> int:
     # Asking for a Meshcat port or host is asking for the live viewer.
     wants_live = args.live or args.meshcat_port is not None or args.meshcat_host != "localhost" or args.meshcat_open
     live = wants_live and not args.no_meshcat
-    meshcat = _make_meshcat(args, live=True) if live else None if args.no_replay else _make_meshcat(args, live=False)
     # A live viewer is paced at real time unless told otherwise; pacing never changes the numbers.
     rate = args.realtime_rate if args.realtime_rate is not None else (1.0 if live else None)
-    result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=True, live=live, realtime_rate=rate,
-                          replay=not args.no_replay)
+    with OutputDir(out_dir) as out:   # writable and ours alone, checked before anything is computed
+        try:
+            meshcat = _make_meshcat(args, live=True) if live else None if args.no_replay else \
+                _make_meshcat(args, live=False)
+        except BaseException:   # e.g. every Meshcat port busy: leave no empty --out behind
+            out.discard()
+            raise
+        result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=True, live=live, realtime_rate=rate,
+                              replay=not args.no_replay)
     s = result.summary
     print(json.dumps({k: s[k] for k in ("status", "reason", "final_task_error_norm", "max_constraint_residual",
                                         "sim_time_s", "wall_time_s", "realtime_factor", "steps",

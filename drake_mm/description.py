@@ -25,7 +25,8 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.tree import RotationalInertia
 
 from drake_mm.resources import models_dir, package_xml
-from drake_mm.schema_check import InputError, check_structure, raising_as, read_untyped, require_finite
+from drake_mm.schema_check import (InputError, check_structure, raising_as, read_input_file, read_untyped,
+                                   require_finite)
 
 MODELS_DIR = models_dir()   # models/ in a checkout, drake_mm.models when installed
 
@@ -148,9 +149,12 @@ class ArmPackage:
 class ArmModel:
     """An arm given as a URDF or SDFormat file, welded to a DH row's body.
 
-    `file` is 'package://drake_mm/<file>' (models/package.xml) or a path relative
-    to the description file (for descriptions given as text, to the current
-    directory). Its joints (each 1-dof revolute or prismatic) follow the DH rows in q.
+    `file` is 'package://<package>/<file>' or a path relative to the description
+    file (for descriptions given as text, to the current directory). It, its meshes
+    and the files they name (an .obj's mtllib, textures) must lie under the
+    description's directory, models/ (package drake_mm) or a package listed in
+    `packages` (drake_mm/file_access.py). Its joints (each 1-dof revolute or
+    prismatic) follow the DH rows in q.
     """
     file: str = ""
     mount_joint: str = ""           # the DH row whose body (frame {i}) carries the arm, e.g. the heading
@@ -158,7 +162,8 @@ class ArmModel:
     mount_pose: Transform = dataclasses.field(default_factory=Transform)
     end_effector_frame: str = ""    # a frame (link) of the arm file; task.end_effector_offset is in it
     # Packages the file's package:// URLs name, besides drake_mm (models/); unnamed ones resolve to
-    # an ancestor directory of the file with the package's name, if there is one.
+    # an ancestor directory of the file with the package's name, if there is one (its files are
+    # then readable only where they also lie under the description's directory).
     packages: typing.List[ArmPackage] = dataclasses.field(default_factory=list)
     # Filled by the loader (not YAML fields): the resolved file, its joints in plant order
     # as (name, type), and an upper bound of the distance from the mount to the end effector (m).
@@ -249,7 +254,7 @@ def resolve_robot_path(name_or_path: str | Path) -> Path:
     text = str(name_or_path)
     path = Path(text)
     if path.suffix in (".yaml", ".yml") or path.exists() or "/" in text:
-        if not path.is_file():
+        if not path.exists():   # a directory, FIFO, ... is named by read_input_file
             raise DescriptionError(text, "", "file does not exist; expected a path to a robot "
                                    f"description .yaml or a bundled name {bundled_robot_names()}")
         return path
@@ -274,7 +279,8 @@ def load_description(name_or_path: str | Path | None = None, *, text: str | None
     if text is None:
         path = resolve_robot_path(name_or_path)
         source = str(path)
-        text = path.read_text()
+        with raising_as(DescriptionError):
+            text = read_input_file(path, "robot description .yaml")
     source = source or "<robot description>"
     with raising_as(DescriptionError):
         check_structure(read_untyped(text, source) or None, RobotDescription, source)
@@ -512,17 +518,20 @@ def _validate_arm_model(d: RobotDescription, names: list[str]) -> None:
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
     from pydrake.systems.framework import DiagramBuilder
 
+    from drake_mm import file_access
     from drake_mm.arm_file import ArmFileError, add_arm_file
     arm = d.arm_model
     if arm.mount_joint not in names[2:]:
         raise _err(d, "arm_model.mount_joint", f"is {arm.mount_joint!r}; expected a DH row carrying a body, "
                    f"one of {names[2:]} (e.g. the heading {names[2]!r} for frame {{3}})")
     _validate_fixed_pose(d, arm.mount_pose, "arm_model.mount_pose")
+    arm.resolved_packages = _arm_packages(d)
     path = _resolve_arm_file(d)
     field, where = "arm_model.file", f"{arm.file!r}"
-    arm.resolved_packages = _arm_packages(d)
+    # What a description may read (drake_mm/file_access.py): the arm file, and below its meshes.
+    path = file_access.check_under_roots(path, d, MODELS_DIR, field, arm.file)
     # With a SceneGraph, so that the visuals' mesh URLs are resolved here and not in the first run.
-    plant, _ = AddMultibodyPlantSceneGraph(DiagramBuilder(), time_step=0.0)
+    plant, scene_graph = AddMultibodyPlantSceneGraph(DiagramBuilder(), time_step=0.0)
     try:
         parts = add_arm_file(plant, configure_parser(Parser(plant)), path, arm.resolved_packages)
     except ArmFileError as e:
@@ -535,6 +544,7 @@ def _validate_arm_model(d: RobotDescription, names: list[str]) -> None:
                     "package:// URLs") if unknown else "a valid URDF or SDFormat file"
         raise _err(d, field, f"{where} could not be parsed by Drake ({text}); expected {expected}") from None
     instances, bodies, joints, root = parts.instances, parts.bodies, parts.joints, parts.root
+    file_access.check_plant_geometry(plant, scene_graph, instances, d, MODELS_DIR, field)
     for joint in joints:
         if joint.num_positions() != 0 and (joint.type_name() not in JOINT_TYPES or joint.num_positions() != 1):
             raise _err(d, field, f"{where}: joint {joint.name()!r} is a {joint.type_name()} joint with "

@@ -1,20 +1,46 @@
-"""What a run leaves behind: summary.json, log.npz, posture_error.png, replay.html."""
+"""What a run leaves behind: summary.json, log.npz, posture_error.png, replay.html.
+
+Each file is written atomically (drake_mm.atomic_io): a temporary name in the
+output directory, then a rename, so a full disk or an interruption never leaves
+half a file, and a symbolic link at the final name is replaced, not followed.
+"""
 
 import json
 from pathlib import Path
 
 import numpy as np
 
+from drake_mm import atomic_io
+
+SUMMARY = "summary.json"
+
+
+def _json_safe(value):
+    """Non-finite numbers as null (JSON has no NaN), numpy scalars as Python ones."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+def summary_json(summary: dict) -> str:
+    """The summary as strict JSON: never a NaN literal, which most JSON readers reject."""
+    return json.dumps(_json_safe(summary), indent=2, sort_keys=True, allow_nan=False) + "\n"
+
 
 def write_summary(out_dir: Path, summary: dict) -> Path:
-    path = out_dir / "summary.json"
-    path.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
-    return path
+    return atomic_io.write_text(Path(out_dir) / SUMMARY, summary_json(summary))
 
 
 def write_log(out_dir: Path, log: dict) -> Path:
-    path = out_dir / "log.npz"
-    np.savez_compressed(path, **log)
+    path = Path(out_dir) / "log.npz"
+    with atomic_io.atomic_path(path) as tmp, open(tmp, "wb") as f:   # a file object: numpy adds no suffix
+        np.savez_compressed(f, **log)
     return path
 
 
@@ -25,21 +51,22 @@ def plot_posture_error(out_dir: Path, t, error, names, units, title: str) -> Pat
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(7, 1.9 * len(names) + 0.6))
-    for k, ax in enumerate(np.atleast_1d(axes)):
-        ax.plot(t, error[:, k] if len(t) else [], color="C0")
-        ax.axhline(0.0, color="0.6", lw=0.8)
-        ax.set_ylabel(f"{names[k]} error [{units[k]}]")
-        ax.grid(True, alpha=0.3)
-    np.atleast_1d(axes)[-1].set_xlabel("t [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    path = out_dir / "posture_error.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        for k, ax in enumerate(np.atleast_1d(axes)):
+            ax.plot(t, error[:, k] if len(t) else [], color="C0")
+            ax.axhline(0.0, color="0.6", lw=0.8)
+            ax.set_ylabel(f"{names[k]} error [{units[k]}]")
+            ax.grid(True, alpha=0.3)
+        np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+        fig.suptitle(title)
+        fig.tight_layout()
+        path = Path(out_dir) / "posture_error.png"
+        with atomic_io.atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, format="png")
+    finally:
+        plt.close(fig)
     return path
 
 
 def write_replay(out_dir: Path, meshcat) -> Path:
-    path = out_dir / "replay.html"
-    path.write_text(meshcat.StaticHtml())
-    return path
+    return atomic_io.write_text(Path(out_dir) / "replay.html", meshcat.StaticHtml())

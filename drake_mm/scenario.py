@@ -19,7 +19,8 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 from drake_mm.controllers import NULL_SPACE_OBJECTIVES, ControllerConfig
 from drake_mm.mismatch import ModelMismatch, per_item
 from drake_mm.resources import diagrams_dir
-from drake_mm.schema_check import InputError, check_structure, raising_as, read_untyped, require_finite
+from drake_mm.schema_check import (InputError, check_structure, raising_as, read_input_file, read_untyped,
+                                   require_finite)
 
 DIAGRAMS_DIR = diagrams_dir()   # diagrams/ in a checkout, drake_mm.diagrams when installed
 FORMULATIONS = ("projection", "reduced")
@@ -29,6 +30,10 @@ REFERENCE_KINDS = ("line", "quintic", "waypoints")
 # makes the simulator stop at every sample, forever.
 MIN_SEGMENT_DURATION = 1e-6
 MIN_LOG_PERIOD = 1e-6
+# A run needs at least (duration − start_time) / max_step_size steps (exactly that many
+# with a fixed step); beyond this many it would not finish in hours and its per-step log
+# would not fit in memory (the paper's example takes ~500 steps).
+MAX_STEPS = 10_000_000
 # For the goal warning: an average speed a wheeled base plausibly reaches (m/s).
 PLAUSIBLE_BASE_SPEED = 2.0
 
@@ -109,8 +114,10 @@ def cached_description(name_or_path):
     and validating its YAML each time would cost ~20 ms per use.
     """
     from drake_mm.description import load_description, resolve_robot_path
+    from drake_mm.description import DescriptionError
     path = resolve_robot_path(name_or_path)
-    key = (str(path.resolve()), path.read_text())
+    with raising_as(DescriptionError):
+        key = (str(path.resolve()), read_input_file(path, "robot description .yaml"))
     if key not in _DESCRIPTIONS:
         if len(_DESCRIPTIONS) > 64:
             _DESCRIPTIONS.clear()
@@ -126,7 +133,7 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
     text = str(name_or_path)
     path = Path(text)
     if path.suffix in (".yaml", ".yml") or "/" in text or path.exists():
-        if not path.is_file():
+        if not path.exists():   # a directory, FIFO, ... is named by read_input_file
             raise ScenarioError(text, "", "file does not exist; expected a scenario .yaml or a bundled "
                                 f"name {bundled_scenario_names()}")
         return path
@@ -164,7 +171,7 @@ def load_scenario(name_or_path: str | Path | None = None, scenario_text: str = "
     with raising_as(ScenarioError):
         if name_or_path is not None:
             path = resolve_scenario_path(name_or_path)
-            scenario = _merge(path.read_text(), str(path), scenario)
+            scenario = _merge(read_input_file(path, "scenario .yaml"), str(path), scenario)
             scenario.source = warn_source = str(path)
             _resolve_robot_relative_to(scenario, path)
             validate_scenario(scenario)
@@ -210,9 +217,11 @@ def validate_scenario(scenario: Scenario) -> None:
 
     try:
         resolve_robot_path(scenario.robot)
+        description = cached_description(scenario.robot)
     except DescriptionError as e:
+        if e.field:   # a problem inside the file names that file and its field
+            raise
         raise ScenarioError(scenario.source or "<scenario>", "robot", f"{scenario.robot!r} {e.problem}") from None
-    description = cached_description(scenario.robot)
     n = description.num_positions
     m = make_base_constraint(description).num_actuators
     p = task_size_of(description)
@@ -381,6 +390,16 @@ def _validate(scenario: Scenario, n: int, m: int, p: int) -> None:
                   f"{scenario.duration:g} s (the run's end time)")
     require_finite(cfg.target_realtime_rate, src, "simulator_config.target_realtime_rate", nonnegative=True,
                    hint=" (0 runs as fast as possible)")
+    span = scenario.duration - cfg.start_time
+    if span / cfg.max_step_size > MAX_STEPS:
+        field, value = (("duration", f"{scenario.duration:g} s") if span / 0.1 > MAX_STEPS
+                        else ("simulator_config.max_step_size", f"{cfg.max_step_size:g} s"))
+        raise err(field, f"is {value}, so the run needs at least {span / cfg.max_step_size:.3g} steps "
+                  f"(duration / max_step_size); expected at most {MAX_STEPS:.0e} steps (a shorter duration or "
+                  "a larger max_step_size)")
+    if scenario.log_period > 0 and span / scenario.log_period > MAX_STEPS:
+        raise err("log_period", f"is {scenario.log_period:g} s, {span / scenario.log_period:.3g} samples over "
+                  f"the run; expected at most {MAX_STEPS:.0e} samples (a larger log_period)")
     if scenario.min_step_size > cfg.max_step_size:
         raise err("min_step_size", f"is {scenario.min_step_size:g} s; expected at most "
                   f"simulator_config.max_step_size = {cfg.max_step_size:g} s (or 0 to disable it)")

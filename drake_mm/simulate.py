@@ -14,7 +14,8 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
-from drake_mm import results
+from drake_mm import atomic_io, interrupts, results
+from drake_mm.actuator_limits import saturation_time, velocity_limit_report
 from drake_mm.run_log import StepRecorder, peak_error_norm, resample
 from drake_mm.scenario import Scenario
 from drake_mm.station import Station, build_station, set_initial_state
@@ -107,7 +108,8 @@ def _advance(simulator, duration):
 
     Returns:
         (status, reason, wall seconds of AdvanceTo) instead of an exception, so
-        that whatever was computed is kept and written.
+        that whatever was computed is kept and written. Ctrl-C and (under the
+        CLI, drake_mm.interrupts) SIGTERM stop the run as "interrupted".
     """
     start = None
     status, reason = "ok", ""
@@ -116,21 +118,15 @@ def _advance(simulator, duration):
         start = time.perf_counter()
         simulator.AdvanceTo(duration)
     except KeyboardInterrupt:
-        status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
+        status, reason = "interrupted", interrupts.reason()
     except np.linalg.LinAlgError as e:
         status, reason = "failed", f"a mass matrix became singular ({e})"
     except Exception as e:   # the integrator gave up, a system raised, a value became non-finite
         text = str(e).strip()
         status, reason = "failed", (text.splitlines()[0] if text else type(e).__name__)
+    if status == "ok" and interrupts.requested():   # a signal that arrived while it was shielded
+        status, reason = "interrupted", interrupts.reason()
     return status, reason, 0.0 if start is None else time.perf_counter() - start
-
-
-def saturation_time(t, tau, limits) -> float:
-    """Seconds during which any actuator sat at its torque limit (left-sample rule)."""
-    if limits is None or len(t) < 2:
-        return 0.0
-    saturated = np.any(np.abs(tau[:-1]) >= np.asarray(limits) * (1 - 1e-9), axis=1)
-    return float(np.sum(np.diff(t)[saturated]))
 
 
 def _finite_or_none(x):
@@ -145,22 +141,36 @@ def _reference_rate(station: Station):
 
 def summarize(station: Station, log: dict, status: str, reason: str, sim_time: float, wall: float,
               integrator, monitor: "RunMonitor | None" = None, log_samples: int | None = None) -> dict:
-    """The run's numbers, from the per-step `log` (so no output option changes them)."""
+    """The run's numbers, from the per-step `log` (so no output option changes them).
+
+    A run that did not finish ("failed", "interrupted") has no final error (None; its last
+    one is `last_task_error_norm`), and a run whose η broke its velocity limits by more than
+    actuator_limits.VELOCITY_LIMIT_TOLERANCE has status "limit_exceeded"."""
     scenario, robot = station.scenario, station.robot
     error = log["task_error"]
     have = len(error) > 0
-    final = error[-1] if have else np.full(robot.terms.task_size, math.nan)
-    limits = robot.description.actuators.torque_limits
+    last = error[-1] if have else np.full(robot.terms.task_size, math.nan)
+    actuators = robot.description.actuators
+    velocity, i = velocity_limit_report(log["t"], log["eta"], actuators.velocity_limits)
+    if status == "ok" and velocity["velocity_limit_exceeded_time_s"] > 0:
+        status, reason = "limit_exceeded", (
+            f"eta[{i}] reached {velocity['peak_velocity_limit_ratio']:.3g} x its velocity limit "
+            f"{actuators.velocity_limits[i]:g} and was beyond it in "
+            f"{100 * velocity['velocity_limit_exceeded_fraction']:.0f} % of the samples (the velocity damper "
+            "cannot hold it with these torque limits; raise torque_limits or lower the gains)")
+    finished = status in ("ok", "limit_exceeded")
+    final = last if finished else np.full(len(last), math.nan)
     return {
         "status": status, "reason": reason,
-        "failure_time_s": _finite_or_none(sim_time) if status != "ok" else None,
+        "failure_time_s": _finite_or_none(sim_time) if not finished else None,
         "robot": robot.name, "formulation": scenario.formulation,
         "integration_scheme": scenario.simulator_config.integration_scheme,
         "accuracy": scenario.simulator_config.accuracy,
         "task_names": robot.task_names,
         "task_error_names": robot.task_error_names,   # final_task_error's rows
-        "final_task_error": [_finite_or_none(x) for x in final],
+        "final_task_error": [_finite_or_none(x) for x in final] if finished else None,
         "final_task_error_norm": _finite_or_none(np.linalg.norm(final)),
+        "last_task_error_norm": _finite_or_none(np.linalg.norm(last)),
         # Between the steps too (run_log.peak_error_norm): a peak inside a long step is not missed.
         "peak_task_error_norm": _finite_or_none(peak_error_norm(robot, log, reference_rate=_reference_rate(station)))
         if have else None,
@@ -170,7 +180,10 @@ def summarize(station: Station, log: dict, status: str, reason: str, sim_time: f
                                                        0.0 if monitor is None else monitor.max_step_residual))
         if have else None,
         "velocity_projections": 0 if monitor is None else monitor.projections,
-        "saturation_time_s": saturation_time(log["t"], log["tau"], limits),
+        "saturation_time_s": saturation_time(log["t"], log["tau"], actuators.torque_limits, log["eta"],
+                                             actuators.velocity_limits),
+        "torque_saturation_time_s": saturation_time(log["t"], log["tau"], actuators.torque_limits),
+        **velocity,
         "sim_time_s": float(sim_time), "wall_time_s": wall,
         "realtime_factor": float(sim_time / wall) if wall > 0 else None,
         "steps": int(integrator.get_num_steps_taken()),
@@ -181,16 +194,53 @@ def summarize(station: Station, log: dict, status: str, reason: str, sim_time: f
 
 
 def write_outputs(out: Path, station: Station, result: "RunResult", meshcat) -> None:
+    """log.npz, posture_error.png, replay.html, then summary.json (last: its presence means
+    the rest is complete). A file that cannot be written (a full disk) is named in the summary's
+    `output_errors`, its stale copy from an earlier run removed, and the status says "failed".
+
+    Raises:
+        OSError: only if summary.json itself cannot be written.
+    """
     out.mkdir(parents=True, exist_ok=True)
     s, log, robot = result.summary, result.log, station.robot
+    atomic_io.remove(out / results.SUMMARY)   # from here on an old summary would describe the wrong files
     names = {"q_names": robot.position_names, "eta_names": robot.velocity_names,   # the columns, by name
              "task_names": robot.task_names, "task_error_names": robot.task_error_names}
-    results.write_log(out, {**log, **{k: np.array(v) for k, v in names.items()}})
-    results.plot_posture_error(out, log["t"], log["task_error"], robot.task_error_names, robot.task_units,
-                               f"Posture error, {robot.name} ({station.scenario.formulation}, {s['status']})")
+    title = f"Posture error, {robot.name} ({station.scenario.formulation}, {s['status']})"
+    writers = {"log.npz": lambda: results.write_log(out, {**log, **{k: np.array(v) for k, v in names.items()}}),
+               "posture_error.png": lambda: results.plot_posture_error(
+                   out, log["t"], log["task_error"], robot.task_error_names, robot.task_units, title)} if log else {}
+    for stale in {"log.npz", "posture_error.png"} - set(writers):
+        atomic_io.remove(out / stale)
     if meshcat is not None:
-        results.write_replay(out, meshcat)
+        writers["replay.html"] = lambda: results.write_replay(out, meshcat)
+    else:
+        atomic_io.remove(out / "replay.html")   # an earlier run's replay is not this run's
+    files, problems = [], []
+    for name, write in writers.items():
+        try:
+            write()
+            files.append(name)
+        except (OSError, MemoryError, ValueError) as e:   # ENOSPC, EFBIG, EACCES ...
+            atomic_io.remove(out / name)
+            problems.append(f"{name}: {' '.join(str(e).split()) or type(e).__name__}")
+    s["files"] = files + [results.SUMMARY]
+    s["output_errors"] = problems
+    if problems:
+        note = f"results could not be written ({'; '.join(problems)})"
+        s["reason"] = f"{s['reason']}; {note}" if s["reason"] else note
+        if s["status"] == "ok":
+            s["status"] = "failed"
     results.write_summary(out, s)
+
+
+def _failed_summary(station: Station, status: str, reason: str, sim_time: float, wall: float, error) -> dict:
+    """The summary when the log itself could not be gathered: what is known, and why."""
+    note = f"the log could not be gathered ({type(error).__name__}: {' '.join(str(error).split())})"
+    return {"status": "failed" if status == "ok" else status, "reason": f"{reason}; {note}" if reason else note,
+            "failure_time_s": _finite_or_none(sim_time), "robot": station.robot.name,
+            "formulation": station.scenario.formulation, "final_task_error": None, "final_task_error_norm": None,
+            "sim_time_s": float(sim_time), "wall_time_s": wall, **station.mismatch}
 
 
 def prepare_simulator(station: Station, progress: bool = False, live: bool = False,
@@ -249,13 +299,19 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, meshcat=
     context = simulator.get_context()
     with np.errstate(all="ignore"):   # a diverging run reports its reason; no numpy warnings on the way
         status, reason, wall = _advance(simulator, scenario.duration)
-    per_step = monitor.log(0.0)
-    log = monitor.log() if scenario.log_period > 0 else per_step
-    summary = summarize(station, per_step, status, reason, context.get_time(), wall,
-                        simulator.get_integrator(), monitor, log_samples=len(log["t"]))
-    if station.view is not None:
-        station.view.record(per_step)
-    result = RunResult(summary=summary, log=log, out_dir=None if out_dir is None else Path(out_dir))
-    if result.out_dir is not None:
-        write_outputs(result.out_dir, station, result, meshcat if replay else None)
+    # From here on a signal is recorded, not raised: the results are written whole.
+    with interrupts.shielded():
+        try:
+            per_step = monitor.log(0.0)
+            log = monitor.log() if scenario.log_period > 0 else per_step
+            summary = summarize(station, per_step, status, reason, context.get_time(), wall,
+                                simulator.get_integrator(), monitor, log_samples=len(log["t"]))
+        except Exception as e:   # never lose the run's summary to a bug in gathering its log
+            per_step = log = {}
+            summary = _failed_summary(station, status, reason, context.get_time(), wall, e)
+        if station.view is not None and per_step:
+            station.view.record(per_step)
+        result = RunResult(summary=summary, log=log, out_dir=None if out_dir is None else Path(out_dir))
+        if result.out_dir is not None:
+            write_outputs(result.out_dir, station, result, meshcat if replay and per_step else None)
     return result

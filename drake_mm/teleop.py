@@ -266,8 +266,23 @@ def load_teleop_scenario(target: str, scenario_text: str = ""):
     return merge_scenario_text(scenario, scenario_text) if scenario_text else scenario
 
 
+def check_arguments(args) -> None:
+    """--duration > 0, --filter-omega >= 0 and --realtime-rate >= 0, all finite (nan would
+    end a run at once as "ok", or print invalid JSON); raises InputError naming the option."""
+    from drake_mm.schema_check import InputError
+    checks = (("--duration", args.duration, "a positive number of seconds (or leave it out: until Ctrl-C)",
+               lambda x: x > 0), ("--filter-omega", args.filter_omega, "a non-negative rate in rad/s (0: no filter)",
+                                  lambda x: x >= 0),
+              ("--realtime-rate", args.realtime_rate, "a non-negative rate (0: as fast as possible)",
+               lambda x: x >= 0))
+    for option, value, expected, ok in checks:
+        if value is not None and not (math.isfinite(value) and ok(value)):
+            raise InputError(option, "", f"is {value:g}; expected {expected}")
+
+
 def cmd_teleop(args) -> int:
     from drake_mm.cli_simulate import _make_meshcat
+    check_arguments(args)   # before a Meshcat starts
     scenario = load_teleop_scenario(args.robot, args.scenario_text or "")
     meshcat = _make_meshcat(args, live=True)
     teleop = Teleop(scenario, meshcat, filter_omega=args.filter_omega)

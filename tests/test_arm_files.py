@@ -187,7 +187,8 @@ links:
 base: {joints: [d1, d2, theta3], kind: differential_drive}
 world_from_frame0: {translation: [0, 0, 0], rotation: !Rpy {deg: [0, 90, 0]}}
 task: {kind: pose, end_effector_offset: [0, 0, 0]}
-arm_model: {file: %s, mount_joint: theta3, end_effector_frame: tool0}
+arm_model: {file: %s, mount_joint: theta3, end_effector_frame: tool0,
+            packages: [{name: example-robot-data, path: %s}]}
 """
 # Universal Robots' published DH parameters of the UR5 (standard DH, m): from its "base" frame to tool0.
 UR5_DH = [(0.089159, 0.0, math.pi / 2), (0.0, -0.425, 0.0), (0.0, -0.39225, 0.0),
@@ -205,12 +206,15 @@ def _ur5_fk(q):
 
 def test_stock_ur5_mounts_and_matches_its_published_dh(tmp_path):
     path = tmp_path / "ur5.yaml"
-    path.write_text(UR5_ON_PIONEER % _ur5_urdf())
+    urdf = _ur5_urdf()
+    # A description reads only its directory and the packages it names (drake_mm/file_access.py).
+    path.write_text(UR5_ON_PIONEER % (urdf, urdf.parents[3]))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         d = load_description(path)
     notes = " ".join(d.arm_model.notes)
-    assert "'world_joint'" in notes and "<collision>" in notes and "package://example-robot-data/" in notes
+    assert "'world_joint'" in notes and "<collision>" in notes
+    assert [n for n, _ in d.arm_model.resolved_packages] == ["example-robot-data"]
     assert any(issubclass(w.category, ArmFileNote) for w in caught)
     robot = Robot(d)
     assert robot.num_positions == 9 and robot.num_actuators == 8
