@@ -143,7 +143,7 @@ def test_case17_columns_have_real_types(tmp_path):
     npz = np.load(tmp_path / "results.npz")
     assert npz["index"].dtype == np.int64 and npz["seed"].dtype == np.int64 and npz["steps"].dtype == np.int64
     assert npz["failure_time_s"].dtype == np.float64 and np.all(np.isnan(npz["failure_time_s"]))
-    assert npz["model_mismatch"].dtype == bool and npz["model_mismatch"].tolist() == [True, True, False, False]
+    assert npz["model_mismatch"].dtype == bool and npz["model_mismatch"].tolist() == [False, True, False, False]   # unit scales: no mismatch
     assert npz["model_mismatch_fields"].dtype.kind == "U" and npz["status"].dtype.kind == "U"
     invalid = npz["status"] == "invalid"
     assert invalid.sum() == 2 and np.all(npz["steps"][invalid] == -1) and np.all(npz["steps"][~invalid] > 0)
