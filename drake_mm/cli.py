@@ -2,7 +2,7 @@
 
 Examples:
   drake-mm model paper_5dof            # DH table, A(q), S(q), B(q), M(q) in closed form
-  drake-mm model paper_5dof --json     # the same, for machines
+  drake-mm model paper_5dof --json     # the same, for machines (--latex for papers)
   drake-mm sweep diagrams/sweep_gains.yaml --workers 2   # grid / Monte Carlo, see drake_mm/sweep.py
   drake-mm teleop paper_5dof           # move the task-space target from Meshcat sliders
 """
@@ -15,18 +15,34 @@ from drake_mm.schema_check import InputError
 
 
 def _cmd_model(args) -> int:
-    from drake_mm.closed_form import ClosedFormModel, dh_table_rows, format_report
+    from drake_mm.closed_form import ClosedFormModel
+    from drake_mm.closed_form_print import as_json, format_latex, format_report
     from drake_mm.model import load_robot
 
+    if args.max_terms is None:
+        args.max_terms = 0 if args.latex else 8
     robot = load_robot(args.robot)
     model = ClosedFormModel(robot)
     if args.json:
-        print(json.dumps({"robot": robot.name, "dh_convention": robot.description.dh_convention,
-                          "base_kind": robot.description.base.kind, "dh_table": dh_table_rows(robot),
-                          **model.as_dict()}, indent=2))
+        print(json.dumps(as_json(robot, model), indent=2))
+    elif args.latex:
+        print(format_latex(robot, model, args.digits, args.max_terms, args.factored))
     else:
-        print(format_report(robot, model))
+        print(format_report(robot, model, args.digits, args.max_terms, args.factored))
     return 0
+
+
+def _int_in(low: int, high: int | None = None):
+    """An argparse type: an integer in [low, high] (exit 2 with the range otherwise)."""
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < low or high is not None and value > high:
+            raise argparse.ArgumentTypeError(f"expected {low}..{high if high is not None else ''}, got {value}")
+        return value
+    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,7 +51,17 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("model", help="print the kinematic and dynamic model in closed form")
     p.add_argument("robot", help="bundled robot name (paper_5dof) or path to a description .yaml")
-    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    form = p.add_mutually_exclusive_group()
+    form.add_argument("--json", action="store_true",
+                      help="print JSON (every term, full precision, entries in SymPy/Python syntax)")
+    form.add_argument("--latex", action="store_true", help="print LaTeX (amsmath align*) for papers")
+    p.add_argument("--digits", type=_int_in(1, 17), default=6, help="significant digits of the coefficients (default 6)")
+    p.add_argument("--max-terms", type=_int_in(0), default=None,
+                   help="print at most this many terms per entry, the largest first, and say what was left "
+                        "out (default 8 for text, 0 = all for --latex)")
+    p.add_argument("--factored", action="store_true",
+                   help="take sines and cosines of single angles out where that shortens an entry "
+                        "(Craig's c23 s4 s5 style for a wrist); default: one trig function per term")
     p.set_defaults(func=_cmd_model)
     from drake_mm import cli_simulate   # noqa: E402 (keeps this module small)
     cli_simulate.add_commands(sub)

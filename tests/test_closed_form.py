@@ -1,64 +1,292 @@
-"""Symbolic closed-form models against the numeric model, and the model CLI."""
+"""The closed-form model against the numeric one, its canonical trig form, and `drake-mm model`.
+
+Oracles: the numeric Robot API (Drake's float plant) at random q, for the symbolic
+entries themselves, for the JSON strings read back by SymPy and for the LaTeX read
+back by SymPy's LaTeX parser; the trig identities themselves for `TrigSeries`.
+"""
 
 import json
+import re
 import subprocess
 import sys
 
 import numpy as np
 import pytest
-from conftest import random_state
+import sympy
+from pydrake.symbolic import Expression, Variable, cos, sin
+from sympy.parsing.latex import parse_latex
 
+import drake_mm
 from drake_mm.cli import main
-from drake_mm.closed_form import ClosedFormModel
+from drake_mm.closed_form import MATRICES, ClosedFormModel
+from drake_mm.closed_form_print import latex_name
+from drake_mm.description import bundled_robot_names
+from drake_mm.trig_series import TrigBasis, TrigSeries
+
+ROBOTS = bundled_robot_names()
 
 
 @pytest.fixture(scope="module")
-def closed_form(paper_robot):
-    return ClosedFormModel(paper_robot)
+def models():
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            robot = drake_mm.load_robot(name)
+            cache[name] = (robot, ClosedFormModel(robot))
+        return cache[name]
+    return get
 
 
-def test_symbolic_models_equal_numeric_ones(paper_robot, closed_form, rng):
-    for _ in range(20):
-        q, _ = random_state(rng, paper_robot)
-        np.testing.assert_allclose(closed_form.evaluate(closed_form.B, q), paper_robot.posture_kinematics(q),
-                                   atol=1e-11)
-        np.testing.assert_allclose(closed_form.evaluate(closed_form.M, q), paper_robot.reduced_mass_matrix(q),
-                                   atol=1e-11)
-        np.testing.assert_allclose(closed_form.evaluate(closed_form.A, q), paper_robot.constraint_matrix(q),
-                                   atol=1e-15)
-        np.testing.assert_allclose(closed_form.evaluate(closed_form.S, q), paper_robot.configuration_kinematics(q),
-                                   atol=1e-15)
+def numeric(robot, q) -> dict:
+    return {"A": robot.constraint_matrix(q), "S": robot.configuration_kinematics(q),
+            "B": robot.posture_kinematics(q), "D": robot.mass_matrix(q), "M": robot.reduced_mass_matrix(q),
+            "g": robot.gravity(q).reshape(-1, 1)}
 
 
-def test_closed_form_is_simplified(closed_form):
-    # sin² + cos² reduced: the base's mass row is the total mass, M[4,4] a constant.
-    assert str(closed_form.M[0, 0]) == "9.2"
-    assert closed_form.M[3, 3].GetVariables().size() == 0
-    # ψ_e = φ + θ4 + θ5, so the last row of B is (0, 1, 1, 1).
-    assert [str(e) for e in closed_form.B[2]] == ["0", "1", "1", "1"]
+def random_q(rng, robot):
+    q = rng.uniform(-np.pi, np.pi, robot.num_positions)
+    if robot.description.base.kind == "car_like":
+        q[3] = rng.uniform(-0.6, 0.6)   # the steering angle, away from tan's poles
+    return q
 
 
-def test_model_cli_text(capsys):
-    assert main(["model", "paper_5dof"]) == 0
+def assert_close(actual, expected, rtol, what):
+    scale = max(np.max(np.abs(expected), initial=0.0), 1.0)   # relative to the matrix, entries may be 0
+    assert np.max(np.abs(actual - expected), initial=0.0) <= rtol * scale, what
+
+
+def test_every_bundled_robot_is_covered():
+    assert {"paper_5dof", "paper_5dof_urdf_arm", "puma560_diffdrive", "puma560_omni", "car_like_6dof"} <= set(ROBOTS)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_closed_form_equals_numeric_model(models, name, rng):
+    robot, model = models(name)
+    for _ in range(5):
+        q = random_q(rng, robot)
+        for key, expected in numeric(robot, q).items():
+            assert_close(model.evaluate(key, q), expected, 1e-12, f"{name} {key} at q = {q}")
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_model_cli_prints_every_bundled_robot(name, capsys):
+    assert main(["model", name]) == 0
     out = capsys.readouterr().out
-    assert "sin(theta3)" in out and "M[1,1] = 9.2" in out and "theta5" in out
+    for title in ("A(q)", "S(q)", "B(q)", "D(q)", "M(q)", "g(q)"):
+        assert title in out
+    # Each term is one trig function of a sum of angles: no product of two sines/cosines.
+    assert not re.search(r"(sin|cos)\([^()]*\)\s*\*?\s*(sin|cos)\(", out), out
+    assert "only the upper triangle is printed" in out
+    assert not re.search(r"\bM\[2,1\]", out) and not re.search(r"\bD\[2,1\]", out)
 
 
-def test_model_cli_json(capsys):
-    assert main(["model", "paper_5dof", "--json"]) == 0
+def test_paper_robot_in_sums_of_angles(capsys):
+    assert main(["model", "paper_5dof"]) == 0
+    lines = dict(line.strip().split(" = ", 1) for line in capsys.readouterr().out.splitlines() if " = " in line
+                 and line.startswith("  "))
+    # x_e = d1 + 0.15 cos(θ3+θ4) + 0.168 cos(θ3+θ4+θ5) + ..., so ∂x_e/∂θ4 (B[1,3]) is:
+    assert lines["B[1,3]"] == "-0.15 sin(theta3 + theta4) - 0.168 sin(theta3 + theta4 + theta5)"
+    assert lines["M[1,1]"] == "9.2"   # sin² + cos² of the heading reduced: the total mass
+    assert lines["M[2,2]"] == "0.268338 + 0.00252 cos(theta5)"
+    assert lines["B[3,2]"] == lines["B[3,3]"] == lines["B[3,4]"] == "1"   # ψ_e = θ3 + θ4 + θ5
+
+
+def test_puma_in_sums_of_angles(models):
+    from drake_mm.closed_form_print import format_series
+    robot, model = models("puma560_omni")
+    # The PUMA's parallel shoulder and elbow axes: the angles enter as j2 + j3.
+    z_axis_row = [format_series(s)[0] for s in model.B[5]]
+    assert z_axis_row[robot.position_names.index("j4")] == "cos(j2 + j3)"
+    assert "cos(2 j2 + 2 j3)" in format_series(model.M[3, 3])[0]
+
+
+def test_massless_body_is_the_limit_of_zero_mass(models):
+    """Drake's symbolic plant throws on a massless body (its composite-inertia sum divides
+    by the total mass without the 0/0 guard that double has); the closed form takes the
+    massless root link of the URDF arm as mass → 0, and gets the DH robot's model."""
+    robot, model = models("paper_5dof_urdf_arm")
+    plant = robot.plant.ToSymbolic()
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, [Expression(Variable(n)) for n in robot.position_names])
+    with pytest.raises(RuntimeError, match="Division by zero"):
+        plant.CalcMassMatrix(context)
+    assert model.massless_bodies == ["shoulder_mount"]
+    _, dh = models("paper_5dof")
+    from drake_mm.closed_form_print import format_series
+    for name in ("B", "M"):
+        assert [format_series(s)[0] for s in getattr(model, name).flat] == \
+            [format_series(s)[0] for s in getattr(dh, name).flat]
+
+
+def test_size_cut_off_says_what_it_left_out(capsys):
+    assert main(["model", "puma560_diffdrive", "--max-terms", "3"]) == 0
+    out = capsys.readouterr().out
+    shortened = re.findall(r"\((\d+) more of (\d+) terms left out\)", out)
+    assert shortened and all(int(total) - int(left) == 3 for left, total in shortened)
+    assert re.search(r"Left out: \d+ terms in \d+ entries", out)
+    assert main(["model", "puma560_diffdrive", "--max-terms", "0"]) == 0
+    assert "left out" not in capsys.readouterr().out.lower()
+
+
+@pytest.mark.parametrize("name", ["puma560_diffdrive", "car_like_6dof"])
+def test_json_reads_back_as_the_model(name, capsys, rng):
+    assert main(["model", name, "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["q"] == ["d1", "d2", "theta3", "theta4", "theta5"]
-    assert np.array(data["B"]).shape == (3, 4) and np.array(data["M"]).shape == (4, 4)
-    assert data["A"][0][0] == "sin(theta3)"
+    robot = drake_mm.load_robot(name)
+    assert all(isinstance(row["theta"], float) and isinstance(row["d"], float) for row in data["dh_table"])
+    assert [row["variable"] for row in data["dh_table"][:3]] == ["d", "d", "theta"]
+    symbols = sympy.symbols(data["q"])
+    q = random_q(rng, robot)
+    for key, expected in numeric(robot, q).items():
+        entries = np.array(data[key], dtype=object).reshape(expected.shape)
+        f = sympy.lambdify(symbols, sympy.Matrix(entries.tolist()).applyfunc(sympy.sympify), "numpy")
+        assert_close(np.array(f(*q), dtype=float), expected, 1e-12, key)
+
+
+@pytest.mark.parametrize("name,max_terms", [("paper_5dof", None), ("car_like_6dof", None), ("puma560_omni", 6)])
+def test_latex_parses_as_the_model(name, max_terms, capsys, rng):
+    """Every entry (for the PUMA, those of at most 6 terms: SymPy's LaTeX parser takes
+    seconds on a 50-term line) parses back to the numeric model."""
+    assert main(["model", name, "--latex", "--digits", "17"]) == 0
+    out = capsys.readouterr().out
+    robot = drake_mm.load_robot(name)
+    q = random_q(rng, robot)
+    values = {sympy.Symbol(latex_name(n).replace("\\", "")): x for n, x in zip(robot.position_names, q)}
+    expected = numeric(robot, q)
+    seen = 0
+    assert out.count("\\begin{align*}") == out.count("\\end{align*}") > 0
+    for key, i, j, rhs in re.findall(r"^  ([A-Za-z])_\{(\d+),?(\d*)\} &= (.*?)(?: \\\\)?$", out, re.M):
+        if max_terms and len(re.findall(r"\\(sin|cos)\{", rhs)) > max_terms:
+            continue
+        expr = parse_latex(rhs)
+        subs = {s: values[sympy.Symbol(str(s))] for s in expr.free_symbols}
+        value = float(expr.evalf(subs=subs))
+        truth = expected[key][int(i) - 1, int(j or 1) - 1]
+        assert abs(value - truth) <= 1e-12 * max(np.max(np.abs(expected[key])), 1.0), (key, i, j, rhs)
+        seen += 1
+    assert seen > 10
+
+
+def test_trig_series_identities():
+    x, y = Variable("x"), Variable("y")
+    basis = TrigBasis([x, y])
+    read = lambda e: TrigSeries.from_expression(basis, e)   # noqa: E731
+    # 9.2 sin²x + 9.2 cos²x = 9.2; cos x cos y − sin x sin y = cos(x + y); 2 sin x cos x = sin 2x.
+    s = read(9.2 * sin(x) ** 2 + 9.2 * cos(x) ** 2).pruned(1e-15)
+    assert s.is_constant() and abs(s.constant_value() - 9.2) < 1e-15
+    from drake_mm.closed_form_print import format_series
+    assert format_series(read(cos(x) * cos(y) - sin(x) * sin(y)))[0] == "cos(x + y)"
+    assert format_series(read(sin(x) * cos(y) - cos(x) * sin(y)))[0] == "sin(x - y)"
+    assert format_series(read(2 * sin(x) * cos(x)))[0] == "sin(2 x)"
+    assert format_series(read(cos(x - 3.0 * y)))[0] == "cos(x - 3 y)"
+    with pytest.raises(ValueError, match="frequency above 15"):
+        read(cos(x) ** 16)
 
 
 def test_model_cli_bad_file_is_one_line_and_nonzero(tmp_path):
     bad = tmp_path / "bad.yaml"
-    bad.write_text((__import__("drake_mm").description.bundled_robot_path("paper_5dof").read_text()
-                    .replace("mass: 9.0", "mass: -1")))
+    bad.write_text(drake_mm.description.bundled_robot_path("paper_5dof").read_text().replace("mass: 9.0", "mass: -1"))
     result = subprocess.run([sys.executable, "-m", "drake_mm.cli", "model", str(bad)], capture_output=True,
                             text=True)
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1
     assert "links[0].mass" in result.stderr and str(bad) in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_model_cli_runs_as_a_command_quickly():
+    """The PUMA took 9.7 s and then failed; now the whole command is a few seconds."""
+    result = subprocess.run([sys.executable, "-m", "drake_mm.cli", "model", "puma560_diffdrive"],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert all(f"{name}[" in result.stdout for name in MATRICES)
+    seconds = ClosedFormModel(drake_mm.load_robot("puma560_diffdrive")).seconds
+    assert seconds < 20.0, f"closed form of the PUMA took {seconds:.1f} s"   # 0.5 s on the 2-core machine
+
+
+def _planar_arm_file(tmp_path, extra_joints: int):
+    """The paper robot with `extra_joints` more vertical revolute links (100 mm, 0.1 kg)."""
+    text = drake_mm.description.bundled_robot_path("paper_5dof").read_text()
+    rows = "".join(f"  - {{name: t{i}, type: revolute, alpha: 0, a: 100, theta: 0, d: 0}}\n"
+                   for i in range(6, 6 + extra_joints))
+    links = "".join(f"  - {{joint: t{i}, mass: 0.1, box: [100, 50, 50]}}\n" for i in range(6, 6 + extra_joints))
+    path = tmp_path / f"arm_{extra_joints}.yaml"
+    path.write_text(text.replace("\nlinks:\n", "\n" + rows + "\nlinks:\n" + links, 1))
+    return path
+
+
+def test_too_many_angles_is_one_line(tmp_path, capsys):
+    path = _planar_arm_file(tmp_path, 12)   # 15 joint angles: beyond the series encoding
+    assert main(["model", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "joints" in err and "at most 12 joint angles, got 15" in err
+
+
+def test_longer_arm_equals_numeric_model(tmp_path, rng):
+    robot = drake_mm.load_robot(_planar_arm_file(tmp_path, 4))
+    model = ClosedFormModel(robot)
+    q = random_q(rng, robot)
+    for key, expected in numeric(robot, q).items():
+        assert_close(model.evaluate(key, q), expected, 1e-12, key)
+
+
+def test_model_options_are_checked():
+    with pytest.raises(SystemExit) as info:
+        main(["model", "paper_5dof", "--digits", "0"])
+    assert info.value.code == 2
+
+
+def test_factored_form_is_craigs_for_the_wrist(models):
+    from drake_mm.closed_form_print import format_series
+    robot, model = models("puma560_omni")
+    j5 = robot.position_names.index("j5")
+    # Gravity on the wrist pitch: -m6 g r (c23 s5 + s23 c4 c5), as Craig would write it.
+    assert format_series(model.g[j5, 0], factored=True)[0] == \
+        "-0.0282528 cos(j2 + j3) sin(j5) - 0.0282528 sin(j2 + j3) cos(j4) cos(j5)"
+    # The joint-4 axis in world, x component: -c1 s23 with the heading in the waist angle.
+    j4 = robot.position_names.index("j4")
+    assert format_series(model.B[3, j4], factored=True)[0] == "-cos(theta3 + j1) sin(j2 + j3)"
+    assert format_series(model.g[j5, 0])[0].count("sin(") + format_series(model.g[j5, 0])[0].count("cos(") == 6
+    # Sums of parallel-axis angles stay sums; nothing is factored that would lengthen an entry.
+    _, paper = models("paper_5dof")
+    assert [format_series(s, factored=True)[0] for s in paper.B.flat] == [format_series(s)[0] for s in paper.B.flat]
+
+
+def test_factored_latex_parses_as_the_model(capsys, rng):
+    name = "puma560_omni"
+    assert main(["model", name, "--latex", "--factored", "--digits", "17"]) == 0
+    out = capsys.readouterr().out
+    robot = drake_mm.load_robot(name)
+    q = random_q(rng, robot)
+    values = {sympy.Symbol(latex_name(n).replace("\\", "")): x for n, x in zip(robot.position_names, q)}
+    expected = numeric(robot, q)
+    seen = 0
+    for key, i, j, rhs in re.findall(r"^  ([A-Za-z])_\{(\d+),?(\d*)\} &= (.*?)(?: \\\\)?$", out, re.M):
+        if len(re.findall(r"\\(sin|cos)\{", rhs)) > 5:
+            continue   # SymPy's LaTeX parser takes seconds on long lines
+        expr = parse_latex(rhs)
+        value = float(expr.evalf(subs={s: values[sympy.Symbol(str(s))] for s in expr.free_symbols}))
+        truth = expected[key][int(i) - 1, int(j or 1) - 1]
+        assert abs(value - truth) <= 1e-12 * max(np.max(np.abs(expected[key])), 1.0), (key, i, j, rhs)
+        seen += "right) \\" in rhs or "} \\cos" in rhs or "} \\sin" in rhs   # a product was parsed
+    assert seen > 3
+
+
+@pytest.mark.parametrize("name", ["car_like_6dof", "puma560_diffdrive"])
+def test_factored_trees_equal_the_series(models, name, rng):
+    """Every entry's factored form (the tree the printer walks) evaluates to the series."""
+    from drake_mm.trig_factoring import factor
+
+    def value(tree, theta):
+        rows, factors = tree
+        total = sum(c * (np.sin if s else np.cos)(np.dot(k, theta)) for c, s, k in rows)
+        return total + sum((np.sin if fn else np.cos)(np.dot(u, theta)) * value(sub, theta) for fn, u, sub in factors)
+
+    robot, model = models(name)
+    theta = rng.uniform(-np.pi, np.pi, len(model.basis.angles))
+    for key in ("B", "D", "M", "g"):
+        for series in getattr(model, key).flat:
+            rows = [(c, s, k) for c, s, k, m in series.decoded() if not any(m)]   # the atom-free group
+            flat = sum(c * (np.sin if s else np.cos)(np.dot(k, theta)) for c, s, k in rows)
+            assert abs(value(factor(rows), theta) - flat) <= 1e-12 * max(1.0, abs(flat))

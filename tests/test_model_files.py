@@ -155,9 +155,8 @@ def test_unknown_package_url(tmp_path):
 
 def test_closed_form_cli_names_the_massless_root_link(capsys):
     from drake_mm.cli import main
-    assert main(["model", "paper_5dof_urdf_arm"]) == 2
-    err = capsys.readouterr().err
-    assert "arm_model.file" in err and "shoulder_mount" in err
+    assert main(["model", "paper_5dof_urdf_arm"]) == 0   # the limit of mass -> 0 (tests/test_closed_form.py)
+    assert "massless bodies ['shoulder_mount']" in capsys.readouterr().out
 
 
 def test_mount_pose_is_in_length_unit(tmp_path):
