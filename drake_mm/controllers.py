@@ -25,8 +25,8 @@ import typing
 
 import numpy as np
 from pydrake.autodiffutils import InitializeAutoDiff
-from pydrake.systems.framework import LeafSystem
 
+from drake_mm.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.model import ModelTerms
 from drake_mm.model_evaluator import ModelValuesInput
 from drake_mm.plant_cache import declare_plant_context_cache
@@ -87,7 +87,7 @@ class ControllerConfig:
     priority: typing.List[PriorityTask] = dataclasses.field(default_factory=list)
 
 
-class InverseDynamicsController(LeafSystem):
+class InverseDynamicsController(LeafSystemWithoutContinuousState):
     """eq. 9: inputs `estimated_state` (q, η) (or the shared `model_values`) and
     `desired_acceleration` a; output `actuation` τ = (SᵀS)⁻¹(m + M a).
 
@@ -118,7 +118,7 @@ class InverseDynamicsController(LeafSystem):
         output.SetFromVector(tau)
 
 
-class ResolvedAccelerationController(LeafSystem):
+class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
     """eq. 10-11: inputs `estimated_state` (q, η) (or the shared `model_values`) and
     `task_reference` (r_d, ṙ_d, r̈_d); output `desired_acceleration` a
     (= η̇ once the inner loop cancels the dynamics)."""

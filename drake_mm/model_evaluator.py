@@ -11,6 +11,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from drake_mm.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.model import ModelTerms, ModelValues
 
 STATE_KINDS = ("plant", "reduced")
@@ -69,7 +70,7 @@ class _ModelFromState:
         slot.values = self._terms.evaluate(slot.plant_context, q, qdot, eta)
 
 
-class ModelEvaluator(LeafSystem):
+class ModelEvaluator(LeafSystemWithoutContinuousState):
     """Input `state`: (q, q̇) of the MultibodyPlant ("plant") or (q, η) of the
     reduced plant ("reduced"). Outputs `model_values` (ModelValues) and
     `estimated_state` (q, η)."""

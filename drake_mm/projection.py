@@ -13,13 +13,13 @@ it into the plant's `applied_generalized_force` input makes no algebraic loop.
 """
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
+from drake_mm.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.model import ModelTerms
 from drake_mm.model_evaluator import ModelValuesInput
 
 
-class ConstraintProjection(LeafSystem):
+class ConstraintProjection(LeafSystemWithoutContinuousState):
     """Input ports `state` (q, q̇) (or the shared `model_values`) and `actuation` τ;
     output `generalized_force` S τ + A λ."""
 

@@ -9,8 +9,9 @@ input of the RAC law, holding the end points outside the trajectory's span.
 
 import numpy as np
 from pydrake.polynomial import Polynomial
-from pydrake.systems.framework import LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
+
+from drake_mm.leaf_system import LeafSystemWithoutContinuousState
 
 # s(τ) = 10τ³ − 15τ⁴ + 6τ⁵: zero velocity and acceleration at both ends.
 _QUINTIC = np.array([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
@@ -58,7 +59,7 @@ def waypoints(points, durations, interpolation: str = "line", start_time: float 
 
 
 
-class TaskReferenceSource(LeafSystem):
+class TaskReferenceSource(LeafSystemWithoutContinuousState):
     """Outputs `task_reference` = (r_d, ṙ_d, r̈_d) of a trajectory, holding its end points.
 
     ṙ_d jumps at the corners of a line (r̈_d at quintic joins). An

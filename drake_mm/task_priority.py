@@ -35,9 +35,9 @@ import math
 import typing
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
 from drake_mm.controllers import TASK_SOURCES, DampedLeastSquaresConfig, PriorityTask  # noqa: F401 (re-exported)
+from drake_mm.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.model import ModelTerms
 from drake_mm.model_evaluator import ModelValuesInput
 
@@ -56,7 +56,7 @@ def heading_task(target: float = 0.0, K0=16.0, K1=8.0, heading_index: int = 2) -
                         target=[target])
 
 
-class PriorityResolvedAccelerationController(LeafSystem):
+class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
     """Strict task priority (see the module doc); same ports as ResolvedAccelerationController."""
 
     def __init__(self, plant, terms: ModelTerms, tasks: typing.Sequence[PriorityTask],
