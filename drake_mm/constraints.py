@@ -3,81 +3,106 @@
 The base occupies q[0:3] = (x, y, φ) (validated by `description`). Every
 built-in kind (differential_drive, omnidirectional, car_like) works for float,
 AutoDiffXd and symbolic Expression arrays, so the closed-form models
-(`closed_form`) use the same code as the simulation. `CustomConstraint` takes
+(`closed_form`) use the same code as the simulation: their formulas are the
+leaf kernels of `drake_mm.kernels` (compiled for floats, run as Python for
+object arrays). `CustomConstraint` takes
 a user's A(q) (a Python callable, float only) and derives S and the rates
 numerically.
 """
 
-import math
-
 import numpy as np
 
+from drake_mm import kernels
 from drake_mm.description import RobotDescription
 
 
-def _zeros(shape, like):
-    return np.zeros(shape, dtype=float if like.dtype != object else object)
+def _is_float(*arrays) -> bool:
+    return not any(getattr(a, "dtype", None) == object for a in arrays)
 
 
-class DifferentialDrive:
+def _float(x):
+    return x if isinstance(x, np.ndarray) and x.dtype == float else np.asarray(x, float)
+
+
+class _KernelBase:
+    """A built-in base kind: its formulas are the leaf kernels of `drake_mm.kernels`.
+
+    Float arrays go through the compiled kernels (by kind code, one call each); object arrays
+    (AutoDiffXd, symbolic Expression) through the same leaf functions run as Python."""
+    code: int
+    wheelbase = 0.0
+    _leaves: tuple   # the leaf kernels of A, S, Ṡη, Ȧᵀq̇ and η, in this order
+
+    def _leaf_args(self):
+        return ()
+
+    def _fill(self, leaf, shape, *inputs):
+        out = kernels.zeros_for(shape, *inputs)
+        leaf.py_func(*inputs, *self._leaf_args(), out)
+        return out
+
+    def constraint_matrix(self, q):
+        """A(q), n×k (eq. 3): the constraints are Aᵀq̇ = 0."""
+        if _is_float(q):
+            return kernels.constraint_matrix(self.code, self.wheelbase, _float(q))
+        return self._fill(self._leaves[0], (self.n, self.num_constraints), q)
+
+    def configuration_kinematics(self, q):
+        """S(q), n×(n−k) (eq. 2): q̇ = S(q) η."""
+        if _is_float(q):
+            return kernels.configuration_kinematics(self.code, self.wheelbase, _float(q))
+        return self._fill(self._leaves[1], (self.n, self.num_actuators), q)
+
+    def configuration_kinematics_rate(self, q, eta):
+        """Ṡ(q, q̇) η with q̇ = S η."""
+        if _is_float(q, eta):
+            return kernels.configuration_kinematics_rate(self.code, self.wheelbase, _float(q), _float(eta))
+        return self._fill(self._leaves[2], self.n, q, eta)
+
+    def constraint_rate_term(self, q, qdot):
+        """Ȧ(q, q̇)ᵀ q̇, the velocity-product term of d/dt (Aᵀq̇)."""
+        if _is_float(q, qdot):
+            return kernels.constraint_rate_term(self.code, self.wheelbase, _float(q), _float(qdot))
+        return self._fill(self._leaves[3], self.num_constraints, q, qdot)
+
+    def actuator_velocities(self, q, qdot):
+        """η from q̇: exact when Aᵀq̇ = 0, least squares otherwise."""
+        if _is_float(q, qdot):
+            return kernels.actuator_velocities(self.code, self.wheelbase, _float(q), _float(qdot))
+        return self._fill(self._leaves[4], self.num_actuators, q, qdot)
+
+    def configuration_velocities(self, q, eta):
+        """q̇ = S(q) η."""
+        if _is_float(q, eta):
+            return kernels.configuration_velocities(self.code, self.wheelbase, _float(q), _float(eta))
+        return self.configuration_kinematics(q) @ eta
+
+
+def _no_op(*args):
+    """A leaf with nothing to write (the output stays zero)."""
+
+
+class DifferentialDrive(_KernelBase):
     """Unicycle base without lateral slip at the axle midpoint (eq. 12, 13).
 
     A(q) = [sin φ, -cos φ, 0, ..., 0]ᵀ, so Aᵀq̇ = 0 forbids sideways motion, and
     η = (v, φ̇, q̇_arm): the forward speed, the turn rate and the arm's rates.
     """
     kind = "differential_drive"
+    code = kernels.DIFFERENTIAL_DRIVE
     num_constraints = 1
     orthonormal_columns = True   # SᵀS = I, so eq. 9 needs no solve
+    _leaves = (kernels.differential_drive_constraint_matrix, kernels.differential_drive_configuration_kinematics,
+               kernels.differential_drive_configuration_kinematics_rate,
+               kernels.differential_drive_constraint_rate_term, kernels.differential_drive_actuator_velocities)
 
     def __init__(self, num_positions: int, position_names: list[str]):
         self.n = num_positions
         self.velocity_names = ["v", f"{position_names[2]}_dot"] + [f"{p}_dot" for p in position_names[3:]]
-        self._S_constant = np.zeros((num_positions, num_positions - 1))
-        self._S_constant[2:, 1:] = np.eye(num_positions - 2)
 
     @property
     def num_actuators(self) -> int:
         return self.n - 1
-
-    def constraint_matrix(self, q):
-        """A(q), n×k (eq. 12)."""
-        A = _zeros((self.n, 1), q)
-        A[0, 0] = np.sin(q[2])
-        A[1, 0] = -np.cos(q[2])
-        return A
-
-    def configuration_kinematics(self, q):
-        """S(q), n×(n−k) (eq. 13): q̇ = S(q) η."""
-        if q.dtype == float:   # the hot path: a copy of the constant part, two entries set
-            S = self._S_constant.copy()
-            S[0, 0] = math.cos(q[2])
-            S[1, 0] = math.sin(q[2])
-            return S
-        S = _zeros((self.n, self.n - 1), q)
-        S[0, 0] = np.cos(q[2])
-        S[1, 0] = np.sin(q[2])
-        for i in range(2, self.n):
-            S[i, i - 1] = 1
-        return S
-
-    def configuration_kinematics_rate(self, q, eta):
-        """Ṡ(q, q̇) η with q̇ = S η: only the heading turns the forward direction."""
-        out = _zeros(self.n, q)
-        w = eta[1] * eta[0]   # φ̇ v
-        out[0] = -np.sin(q[2]) * w
-        out[1] = np.cos(q[2]) * w
-        return out
-
-    def constraint_rate_term(self, q, qdot):
-        """Ȧ(q, q̇)ᵀ q̇, the velocity-product term of d/dt (Aᵀq̇)."""
-        return np.array([qdot[2] * (np.cos(q[2]) * qdot[0] + np.sin(q[2]) * qdot[1])])
-
-    def actuator_velocities(self, q, qdot):
-        """η from q̇ (exact when Aᵀq̇ = 0; least squares otherwise; SᵀS = I here)."""
-        eta = np.array(qdot[1:], dtype=float if q.dtype != object else object)
-        eta[0] = np.cos(q[2]) * qdot[0] + np.sin(q[2]) * qdot[1]
-        return eta
-
 
     # --- wheels ---------------------------------------------------------------
     @staticmethod
@@ -103,11 +128,21 @@ class DifferentialDrive:
         return common - differential, common + differential
 
 
-class Omnidirectional:
+class _Leaf:
+    """A leaf without a compiled twin (nothing to compute): `py_func` is itself."""
+
+    def __init__(self, fn):
+        self.py_func = fn
+
+
+class Omnidirectional(_KernelBase):
     """A base with no wheel constraint (k = 0): S = I, η = q̇."""
     kind = "omnidirectional"
+    code = kernels.OMNIDIRECTIONAL
     num_constraints = 0
     orthonormal_columns = True
+    _leaves = (_Leaf(_no_op), kernels.omnidirectional_configuration_kinematics, _Leaf(_no_op), _Leaf(_no_op),
+               kernels.omnidirectional_actuator_velocities)
 
     def __init__(self, num_positions: int, position_names: list[str]):
         self.n = num_positions
@@ -117,26 +152,8 @@ class Omnidirectional:
     def num_actuators(self) -> int:
         return self.n
 
-    def constraint_matrix(self, q):
-        return _zeros((self.n, 0), q)
 
-    def configuration_kinematics(self, q):
-        S = _zeros((self.n, self.n), q)
-        for i in range(self.n):
-            S[i, i] = 1
-        return S
-
-    def configuration_kinematics_rate(self, q, eta):
-        return _zeros(self.n, q)
-
-    def constraint_rate_term(self, q, qdot):
-        return _zeros(0, q)
-
-    def actuator_velocities(self, q, qdot):
-        return np.array(qdot, copy=True)
-
-
-class CarLike:
+class CarLike(_KernelBase):
     """Bicycle (Ackermann) base: rear axle midpoint (x, y), heading φ, steering angle δ = q[3].
 
     Two no-lateral-slip constraints (k = 2), rear and front wheel (wheelbase L):
@@ -148,8 +165,12 @@ class CarLike:
     steering stops at about 35°). SᵀS ≠ I (|S_v|² = 1 + tan²δ/L²).
     """
     kind = "car_like"
+    code = kernels.CAR_LIKE
     num_constraints = 2
     orthonormal_columns = False
+    _leaves = (kernels.car_like_constraint_matrix, kernels.car_like_configuration_kinematics,
+               kernels.car_like_configuration_kinematics_rate, kernels.car_like_constraint_rate_term,
+               kernels.car_like_actuator_velocities)
 
     def __init__(self, num_positions: int, position_names: list[str], wheelbase: float):
         if num_positions < 4:
@@ -164,52 +185,8 @@ class CarLike:
     def num_actuators(self) -> int:
         return self.n - 2
 
-    def constraint_matrix(self, q):
-        """A(q), n×2: columns rear and front wheel."""
-        A = _zeros((self.n, 2), q)
-        phi, delta = q[2], q[3]
-        A[0, 0] = np.sin(phi)
-        A[1, 0] = -np.cos(phi)
-        A[0, 1] = np.sin(phi + delta)
-        A[1, 1] = -np.cos(phi + delta)
-        A[2, 1] = -self.wheelbase * np.cos(delta)
-        return A
-
-    def configuration_kinematics(self, q):
-        """S(q), n×(n−2): q̇ = S η."""
-        S = _zeros((self.n, self.n - 2), q)
-        S[0, 0] = np.cos(q[2])
-        S[1, 0] = np.sin(q[2])
-        S[2, 0] = np.tan(q[3]) / self.wheelbase
-        for i in range(3, self.n):
-            S[i, i - 2] = 1
-        return S
-
-    def configuration_kinematics_rate(self, q, eta):
-        """Ṡ(q, q̇) η with q̇ = S η: φ̇ = v tan δ / L turns S_v, δ̇ changes its tan δ / L."""
-        out = _zeros(self.n, q)
-        v, delta_dot = eta[0], eta[1]
-        phi_dot = v * np.tan(q[3]) / self.wheelbase
-        out[0] = -np.sin(q[2]) * phi_dot * v
-        out[1] = np.cos(q[2]) * phi_dot * v
-        out[2] = v * delta_dot / (self.wheelbase * np.cos(q[3]) ** 2)
-        return out
-
-    def constraint_rate_term(self, q, qdot):
-        """Ȧ(q, q̇)ᵀ q̇ for both constraints."""
-        phi, delta = q[2], q[3]
-        rear = qdot[2] * (np.cos(phi) * qdot[0] + np.sin(phi) * qdot[1])
-        front = ((qdot[2] + qdot[3]) * (np.cos(phi + delta) * qdot[0] + np.sin(phi + delta) * qdot[1])
-                 + self.wheelbase * np.sin(delta) * qdot[3] * qdot[2])
-        return np.array([rear, front])
-
-    def actuator_velocities(self, q, qdot):
-        """η = S⁺ q̇ (least squares; exact when Aᵀq̇ = 0). Only S_v is not a unit vector,
-        and it is orthogonal to the other columns, so v = S_vᵀ q̇ / |S_v|²."""
-        eta = np.array(qdot[2:], dtype=float if q.dtype != object else object)
-        t = np.tan(q[3]) / self.wheelbase
-        eta[0] = (np.cos(q[2]) * qdot[0] + np.sin(q[2]) * qdot[1] + t * qdot[2]) / (1 + t * t)
-        return eta
+    def _leaf_args(self):
+        return (self.wheelbase,)
 
 
 class CustomConstraint:
@@ -305,6 +282,10 @@ class CustomConstraint:
     def actuator_velocities(self, q, qdot):
         """η = Sᵀ q̇ (least squares, S orthonormal)."""
         return self.configuration_kinematics(q).T @ np.asarray(qdot, dtype=float)
+
+    def configuration_velocities(self, q, eta):
+        """q̇ = S(q) η."""
+        return self.configuration_kinematics(q) @ np.asarray(eta, dtype=float)
 
 
 _KINDS = {cls.kind: cls for cls in (DifferentialDrive, Omnidirectional, CarLike)}

@@ -26,6 +26,7 @@ import typing
 import numpy as np
 from pydrake.autodiffutils import InitializeAutoDiff
 
+from drake_mm import kernels
 from drake_mm.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.model import ModelTerms
 from drake_mm.model_evaluator import ModelValuesInput
@@ -99,22 +100,18 @@ class InverseDynamicsController(LeafSystemWithoutContinuousState):
         """Args:
             torque_limits: optional |τ_i| bounds; τ is clipped to them (exact cancellation is then lost)."""
         super().__init__()
-        self._constraint = terms.constraint
-        self._limits = None if torque_limits is None else np.asarray(torque_limits, float)
+        self._orthonormal = bool(terms.constraint.orthonormal_columns)
+        self._limits = np.zeros(0) if torque_limits is None else np.asarray(torque_limits, float)
         self._model = ModelValuesInput(self, plant, terms)
         self._accel = self.DeclareVectorInputPort(name="desired_acceleration", size=terms.constraint.num_actuators)
         self.DeclareVectorOutputPort("actuation", terms.constraint.num_actuators, self._calc)
 
     def _calc(self, context, output):
         v = self._model.eval(context)
-        force = v.D @ (v.Sdot_eta + v.S @ self._accel.Eval(context)) + v.h
-        tau = v.S.T @ force
-        if not self._constraint.orthonormal_columns:
-            tau = np.linalg.solve(v.S.T @ v.S, tau)
-        if not np.all(np.isfinite(tau)):
+        tau = kernels.inverse_dynamics(v.D, v.h, v.S, v.Sdot_eta, self._accel.Eval(context), self._orthonormal,
+                                       self._limits)
+        if not math.isfinite(tau.sum()):
             raise RuntimeError(f"the actuation τ became non-finite at t = {context.get_time():.6g} s")
-        if self._limits is not None:
-            tau = np.clip(tau, -self._limits, self._limits)
         output.SetFromVector(tau)
 
 
@@ -130,24 +127,29 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
     def __init__(self, plant, terms: ModelTerms, config: ControllerConfig, initial_positions,
                  velocity_limits=None):
         super().__init__()
-        self._velocity_limits = None if velocity_limits is None else np.asarray(velocity_limits, float)
         n, m, p = terms.n, terms.constraint.num_actuators, terms.task_size
         self._n, self._m, self._p = n, m, p
         self._terms = terms
         self._constraint = terms.constraint
-        self._K0 = np.asarray(config.K0, float)
-        self._K1 = np.asarray(config.K1, float)
+        K0, K1 = np.asarray(config.K0, float), np.asarray(config.K1, float)
+        if K0.size != p or K1.size != p:
+            raise ValueError(f"controller gains: expected K0 and K1 of size {p} (the task coordinates "
+                             f"{terms.task_names()}), got {K0.size} and {K1.size}")
+        self._gains = np.vstack([K0, K1])
         self._dls = config.damped_least_squares
         self._null = config.null_space
+        objective = {"none": kernels.OBJECTIVE_NONE, "posture": kernels.OBJECTIVE_POSTURE,
+                     "manipulability": kernels.OBJECTIVE_GIVEN}[self._null.objective]
+        self._settings = np.array([self._dls.threshold, self._dls.max_damping, objective, self._null.gain,
+                                   self._null.damping, self.VELOCITY_LIMIT_TIME_CONSTANT], float)
+        self._velocity_limits = np.zeros(0) if velocity_limits is None else np.asarray(velocity_limits, float)
         preferred = self._null.preferred_arm_positions
         self._preferred = np.asarray(initial_positions[3:] if preferred is None else preferred, float)
         self._model = ModelValuesInput(self, plant, terms)
-        self._zero_positions = np.zeros(n)
-        self._planar = terms.task_kind == "planar_posture"
-        self._generic = terms.task_kind not in ("planar_posture", "position")
-        if self._K0.size != p or self._K1.size != p:
-            raise ValueError(f"controller gains: expected K0 and K1 of size {p} (the task coordinates "
-                             f"{terms.task_names()}), got {self._K0.size} and {self._K1.size}")
+        self._no_gradient = np.zeros(m)
+        self._zero_task = np.zeros(p)
+        self._wrap_index = 2 if terms.task_kind == "planar_posture" else -1   # ψ_e
+        self._pose = terms.task_kind == "pose"
         self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
         if self._null.objective == "manipulability":
             # Exact ∇w through AutoDiff of the same plant, kept in its own cache entry.
@@ -162,138 +164,55 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
 
     def damping(self, B) -> float:
         """λ² of the damped least-squares inverse for this B (0 away from singularities)."""
-        return self._damping_from_gram(B @ B.T, None)
-
-    def _damping_from_gram(self, G, cholesky_det) -> float:
-        threshold = self._dls.threshold
-        if threshold <= 0.0:
-            return 0.0
-        p = G.shape[0]
-        # Cheap test first: σ_min² = λ_min(G) ≥ det G / (tr G / (p − 1))^(p − 1) (AM-GM on the others).
-        det = np.linalg.det(G) if cholesky_det is None else cholesky_det
-        trace = float(np.trace(G))
-        if p > 1 and trace > 0 and det / (trace / (p - 1)) ** (p - 1) >= threshold ** 2:
-            return 0.0
-        sigma_min = math.sqrt(max(np.linalg.eigvalsh(G)[0], 0.0))
-        if sigma_min >= threshold:
-            return 0.0
-        return self._dls.max_damping ** 2 * (1.0 - (sigma_min / threshold) ** 2)
+        B = np.asarray(B, float)
+        G = kernels.gram(B)
+        return kernels.damping_from_gram(G, kernels.cholesky(G)[1], B, self._dls.threshold, self._dls.max_damping)
 
     def damped_inverse(self, B):
         """(B#, N, λ²): damped least-squares inverse, null-space projector, damping used."""
         lam2 = self.damping(B)
-        U, s, Vt = np.linalg.svd(B)
-        rank_part = Vt[:len(s)]
-        B_sharp = rank_part.T @ np.diag(s / (s ** 2 + lam2)) @ U.T
-        N = np.eye(B.shape[1]) - rank_part.T @ rank_part
+        B_sharp, N = kernels.damped_inverse(np.asarray(B, float), lam2)
         return B_sharp, N, lam2
 
     def null_space_gradient(self, context, values) -> np.ndarray:
-        """∇_η of the objective w (δq = S δη, so ∇_η = Sᵀ ∇_q)."""
-        q, B = values.q, values.B
-        grad_q = self._zero_positions.copy()
-        if self._null.objective == "posture":
-            grad_q[3:] = -(q[3:] - self._preferred)   # w = −½ |q_arm − q_pref|²
-        elif self._null.objective == "manipulability":
-            ad = self._ad_context.Eval(context)
-            q_ad = self._ad_terms.plant.GetPositions(ad)
-            B_ad = self._ad_terms.task_jacobian(ad) @ self._constraint.configuration_kinematics(q_ad)
-            # Constant entries (the yaw row, S's ones) are plain floats: zero gradient.
-            dB = np.array([[b.derivatives() if hasattr(b, "derivatives") else np.zeros(self._n)
-                            for b in row] for row in B_ad])   # p × m × n
-            G = B @ B.T
-            G_inv = np.linalg.inv(G)
-            w = np.sqrt(max(np.linalg.det(G), 0.0))
-            for i in range(self._n):
-                dG = dB[:, :, i] @ B.T + B @ dB[:, :, i].T
-                grad_q[i] = 0.5 * w * np.trace(G_inv @ dG)   # ∂√det G = ½ √det G tr(G⁻¹ ∂G)
+        """∇_η of the objective w (δq = S δη, so ∇_η = Sᵀ ∇_q); the posture objective's is
+        computed inside `kernels.null_space_motion` (with gain 1 and no damping here)."""
+        if self._null.objective == "manipulability":
+            return self._manipulability_gradient(context, values)
+        return kernels.null_space_motion(int(self._settings[2]), 1.0, 0.0, values.eta, values.q, values.S,
+                                         self._preferred, self._no_gradient)
+
+    def _manipulability_gradient(self, context, values) -> np.ndarray:
+        """∇_η √det(BBᵀ), exact through AutoDiff of B(q)."""
+        B = values.B
+        ad = self._ad_context.Eval(context)
+        q_ad = self._ad_terms.plant.GetPositions(ad)
+        B_ad = self._ad_terms.task_jacobian(ad) @ self._constraint.configuration_kinematics(q_ad)
+        # Constant entries (the yaw row, S's ones) are plain floats: zero gradient.
+        dB = np.array([[b.derivatives() if hasattr(b, "derivatives") else np.zeros(self._n)
+                        for b in row] for row in B_ad])   # p × m × n
+        G = B @ B.T
+        G_inv = np.linalg.inv(G)
+        w = np.sqrt(max(np.linalg.det(G), 0.0))
+        grad_q = np.zeros(self._n)
+        for i in range(self._n):
+            dG = dB[:, :, i] @ B.T + B @ dB[:, :, i].T
+            grad_q[i] = 0.5 * w * np.trace(G_inv @ dG)   # ∂√det G = ½ √det G tr(G⁻¹ ∂G)
         return values.S.T @ grad_q
 
     def _calc(self, context, output):
         v = self._model.eval(context)
         ref = self._reference.Eval(context)
-        p = self._p
-        if self._generic:
-            # A pose: e = (p_d − p, log(R_d R_eᵀ)); ṙ_d, r̈_d turned into (v_d, ω_d), (a_d, α_d).
-            e = self._terms.task_error(ref[:p], v.r)
+        r = v.r
+        if self._pose:
+            # e = (p_d − p, log(R_d R_eᵀ)); ṙ_d, r̈_d turned into (v_d, ω_d), (a_d, α_d): the kernel
+            # gets ref = (e, v_d, a_d) and r = 0.
+            p = self._p
             rdot_d, rddot_d = self._terms.task_reference_rates(ref[:p], ref[p:2 * p], ref[2 * p:])
-        else:
-            # planar_posture / position fast path (same as terms.task_error, inline for speed).
-            e = ref[:p] - v.r
-            if self._planar:
-                e[2] = (e[2] + math.pi) % (2 * math.pi) - math.pi   # r̃ with the yaw wrapped
-            rdot_d, rddot_d = ref[p:2 * p], ref[2 * p:]
-        edot = rdot_d - v.B @ v.eta
-        w = rddot_d + self._K1 * edot + self._K0 * e - v.Bdot_eta
-        z = -self._null.damping * v.eta
-        if self._null.objective != "none":
-            z = z + self._null.gain * self.null_space_gradient(context, v)
-        B = v.B
-        G = B @ B.T
-        factor = cholesky_small(G)
-        lam2 = self._damping_from_gram(G, None if factor is None else factor[1])
-        if lam2 == 0.0 and factor is not None:
-            # a = B⁺(w − B z) + z: the task part plus z projected onto the null space of B.
-            a = z + B.T @ cholesky_solve_small(factor[0], (w - B @ z).tolist())
-        else:
-            B_sharp, N, _ = self.damped_inverse(B)
-            a = B_sharp @ w + N @ z
-        if self._velocity_limits is not None:
-            T = self.VELOCITY_LIMIT_TIME_CONSTANT
-            a = np.clip(a, (-self._velocity_limits - v.eta) / T, (self._velocity_limits - v.eta) / T)
-        output.SetFromVector(a)
-
-
-def cholesky_small(G):
-    """(L as nested lists, det G) of a small SPD matrix, or None if it is not positive definite.
-
-    For the p×p Gram matrix BBᵀ (p = 3 or 6 here) plain Python floats beat LAPACK:
-    np.linalg.solve spends ~5 µs in argument checks alone.
-    """
-    g = G.tolist()
-    if len(g) == 3:   # unrolled: the planar-posture and position tasks
-        (a, b, c), (_, d, e), (_, _, f) = g
-        if a <= 0.0:
-            return None
-        l00 = math.sqrt(a)
-        l10, l20 = b / l00, c / l00
-        d2 = d - l10 * l10
-        if d2 <= 0.0:
-            return None
-        l11 = math.sqrt(d2)
-        l21 = (e - l20 * l10) / l11
-        f2 = f - l20 * l20 - l21 * l21
-        if f2 <= 0.0:
-            return None
-        return [[l00, 0.0, 0.0], [l10, l11, 0.0], [l20, l21, math.sqrt(f2)]], a * d2 * f2
-    p = len(g)
-    L = [[0.0] * p for _ in range(p)]
-    det = 1.0
-    for i in range(p):
-        for j in range(i + 1):
-            acc = g[i][j] - sum(L[i][k] * L[j][k] for k in range(j))
-            if i == j:
-                if acc <= 0.0:
-                    return None
-                L[i][i] = math.sqrt(acc)
-                det *= acc
-            else:
-                L[i][j] = acc / L[j][j]
-    return L, det
-
-
-def cholesky_solve_small(L, b):
-    """Solves L Lᵀ y = b for the factor of `cholesky_small`."""
-    p = len(b)
-    y = [0.0] * p
-    for i in range(p):
-        acc = b[i]
-        for k in range(i):
-            acc -= L[i][k] * y[k]
-        y[i] = acc / L[i][i]
-    for i in reversed(range(p)):
-        acc = y[i]
-        for k in range(i + 1, p):
-            acc -= L[k][i] * y[k]
-        y[i] = acc / L[i][i]
-    return np.array(y)
+            ref = np.concatenate([self._terms.task_error(ref[:p], r), rdot_d, rddot_d])
+            r = self._zero_task
+        gradient = (self._manipulability_gradient(context, v) if self._null.objective == "manipulability"
+                    else self._no_gradient)
+        output.SetFromVector(kernels.resolved_acceleration(
+            ref, r, self._wrap_index, v.B, v.Bdot_eta, v.eta, v.q, v.S, self._preferred, gradient, self._gains,
+            self._settings, self._velocity_limits))

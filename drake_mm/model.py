@@ -23,6 +23,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RollPitchYaw_, RotationMa
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
 
+from drake_mm import kernels
 from drake_mm.constraints import DifferentialDrive, make_base_constraint
 from drake_mm.description import DescriptionError, RobotDescription, load_description
 from drake_mm.plant_builder import RobotHandles, add_robot, position_indices, steering_index
@@ -104,6 +105,13 @@ class ModelTerms:
         # height changes, so the bias needs no gravity pass (the paper robot's fast path).
         self._gravity_free = (self.task_kind == "planar_posture"
                               and all(t == "revolute" for _, t in description.position_joints[3:]))
+        self._task_code = {"planar_posture": kernels.PLANAR_POSTURE, "position": kernels.POSITION,
+                           "pose": kernels.POSE}[self.task_kind]
+        if self.task_kind != "planar_posture":
+            self.yaw_offset, self.yaw_signs = 0.0, np.zeros(self.n)   # unused: r has no yaw entry
+        self._no_eta = np.zeros(0)
+        # Float plant and a built-in base kind: `evaluate` runs as one compiled kernel after the plant calls.
+        self._compiled = _scalar_of(plant) is float and hasattr(self.constraint, "code")
 
     def _planar_yaw_model(self, handles):
         """ψ = ψ0 + Σ s_i q_i: exact and unwrapped when every revolute axis is vertical."""
@@ -178,44 +186,37 @@ class ModelTerms:
         return self.ee.CalcPoseInWorld(context)
 
     def task_pose(self, context, q):
+        X = self.ee.CalcPoseInWorld(context)
         if self.task_kind == "pose":
-            X = self.ee.CalcPoseInWorld(context)
             rpy = RollPitchYaw_[_scalar_of(self.plant)](X.rotation()).vector()
             return np.concatenate([X.translation(), rpy])
-        r = self.ee.CalcPoseInWorld(context).translation().copy()
-        if self.task_kind == "planar_posture":
-            r[2] = self.yaw_offset + self.yaw_signs @ q   # z_e is replaced by ψ_e
+        r = kernels.zeros_for(3, q, X.translation())
+        kernels.run(kernels.task_position_part, self._task_code, X.translation(), q, self.yaw_offset,
+                    self.yaw_signs, r)
         return r
+
+    def _spatial_jacobian(self, context):
+        return self.plant.CalcJacobianSpatialVelocity(context, _kV, self.ee, self._origin, self.world, self.world)
+
+    def _spatial_bias(self, context):
+        return self.plant.CalcBiasSpatialAcceleration(context, _kV, self.ee, self._origin, self.world,
+                                                      self.world).get_coeffs()
 
     def task_jacobian(self, context):
         """p×n: (J_v; J_ω) of the end effector in world for a pose (so J q̇ = (v, ω), not ∂r/∂q
         of the RPY entries), ∂r/∂q otherwise."""
-        if self.task_kind == "pose":
-            Js = self.plant.CalcJacobianSpatialVelocity(context, _kV, self.ee, self._origin,
-                                                        self.world, self.world)
-            return np.vstack([Js[3:], Js[:3]])   # Drake stacks (ω; v)
-        Jv = self.plant.CalcJacobianTranslationalVelocity(context, _kV, self.ee, self._origin,
-                                                          self.world, self.world)
-        if self.task_kind == "planar_posture":
-            J = np.empty((3, Jv.shape[1]), dtype=Jv.dtype)
-            J[:2] = Jv[:2]
-            J[2] = self.yaw_signs   # ψ_e = ψ0 + Σ s_i q_i
-            return J
-        return Jv
+        Js = self._spatial_jacobian(context)
+        J = kernels.zeros_for((self.task_size, self.n), Js)
+        kernels.run(kernels.task_jacobian_from_spatial, self._task_code, Js, self.yaw_signs, J)
+        return J
 
     def task_jacobian_rate_term(self, context):
         """J̇ q̇ for the velocities set in `context` (the yaw row of J is constant); for a pose,
         the spatial bias acceleration (translational; rotational) of the end effector in world."""
-        if self.task_kind == "pose":
-            A = self.plant.CalcBiasSpatialAcceleration(context, _kV, self.ee, self._origin,
-                                                       self.world, self.world)
-            return np.concatenate([A.translational(), A.rotational()])
-        a = self.plant.CalcBiasTranslationalAcceleration(context, _kV, self.ee, self._origin,
-                                                         self.world, self.world)
-        rate = a[:, 0].copy()
-        if self.task_kind == "planar_posture":
-            rate[2] = 0.0 * rate[2]   # the ψ_e row of J is constant (keeps the scalar type)
-        return rate
+        bias = self._spatial_bias(context)
+        out = kernels.zeros_for(self.task_size, bias)
+        kernels.run(kernels.task_bias_from_spatial, self._task_code, bias, out)
+        return out
 
     # --- dynamics (eq. 7) -----------------------------------------------------
     def mass_matrix(self, context):
@@ -236,22 +237,43 @@ class ModelTerms:
         """g(q) with the paper's sign (on the left of eq. 7): g = −τ_g."""
         return -self.plant.CalcGravityGeneralizedForces(context)
 
-    def evaluate(self, context, q, qdot, eta) -> "ModelValues":
-        """All model quantities at the state already set in `context` (positions q, velocities q̇)."""
+    def evaluate(self, context, q, qdot, eta=None) -> "ModelValues":
+        """All model quantities at the state already set in `context` (positions q, velocities q̇);
+        η = η(q̇) when not given.
+
+        The plant calls are the cheapest that give them (one spatial Jacobian, one spatial bias
+        acceleration, the mass matrix, one inverse-dynamics pass, the end-effector pose); the rest
+        is one compiled kernel."""
+        D, h = self.mass_matrix(context), self.bias(context)
         c = self.constraint
-        S = c.configuration_kinematics(q)
-        Sdot_eta = c.configuration_kinematics_rate(q, eta)
+        if self._compiled:
+            X = self.ee.CalcPoseInWorld(context)
+            eta, S, Sdot_eta, J, B, Bdot_eta, r = kernels.model_kinematics(
+                c.code, c.wheelbase, self._task_code, q, qdot, self._no_eta if eta is None else eta,
+                self._spatial_jacobian(context), self._spatial_bias(context), self.yaw_signs, X.translation(),
+                self.yaw_offset)
+            if self.task_kind == "pose":
+                r[3:] = RollPitchYaw(X.rotation()).vector()
+        else:
+            eta = c.actuator_velocities(q, qdot) if eta is None else eta
+            S = c.configuration_kinematics(q)
+            Sdot_eta = c.configuration_kinematics_rate(q, eta)
+            J, B, Bdot_eta = self.posture_kinematics(context, S, Sdot_eta)
+            r = self.task_pose(context, q)
+        return ModelValues(q=q, qdot=qdot, eta=eta, S=S, Sdot_eta=Sdot_eta, D=D, h=h, r=r, J=J, B=B,
+                           Bdot_eta=Bdot_eta)
+
+    def posture_kinematics(self, context, S, Sdot_eta):
+        """(J, B = J S, Ḃη = J̇ q̇ + J Ṡ η) for the velocities q̇ = S η set in `context`."""
         J = self.task_jacobian(context)
-        return ModelValues(q=q, qdot=qdot, eta=eta, S=S, Sdot_eta=Sdot_eta, D=self.mass_matrix(context),
-                           h=self.bias(context), r=self.task_pose(context, q), J=J, B=J @ S,
-                           Bdot_eta=self.posture_kinematics_bias(context, J, Sdot_eta))
-
-    def posture_kinematics_bias(self, context, J, Sdot_eta):
-        """Ḃη = J̇ q̇ + J Ṡ η, for the velocities q̇ = S η set in `context`."""
-        return self.task_jacobian_rate_term(context) + J @ Sdot_eta
+        Jdot_qdot = self.task_jacobian_rate_term(context)
+        B = kernels.zeros_for((self.task_size, S.shape[1]), J, S)
+        Bdot_eta = kernels.zeros_for(self.task_size, J, S)
+        kernels.run(kernels.posture_kinematics, J, S, Jdot_qdot, Sdot_eta, B, Bdot_eta)
+        return J, B, Bdot_eta
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(slots=True)
 class ModelValues:
     """The model at one state: every quantity the controllers and the projection use.
 
@@ -273,8 +295,7 @@ class ModelValues:
 
     def reduced(self):
         """(M, m) of eq. 8: M = SᵀDS, m = Sᵀ(D Ṡη + h)."""
-        DS = self.D @ self.S
-        return self.S.T @ DS, self.S.T @ (self.D @ self.Sdot_eta + self.h)
+        return kernels.reduced_model(self.D, self.h, self.S, self.Sdot_eta)
 
 
 def _as_vector(x, size: int, name: str, what: str) -> np.ndarray:
@@ -396,16 +417,17 @@ class Robot:
 
     def posture_kinematics(self, q) -> np.ndarray:
         """B(q) = J(q) S(q) (eq. 6): ṙ = B η."""
-        q = self._q(q)
-        return self.task_jacobian(q) @ self.configuration_kinematics(q)
+        q = self._set(q)
+        S = self.constraint.configuration_kinematics(q)
+        return self.terms.posture_kinematics(self._context, S, np.zeros(self.num_positions))[1]
 
     def posture_kinematics_bias(self, q, eta) -> np.ndarray:
         """Ḃ(q, η) η = J̇ S η + J Ṡ η, exact (the paper estimates it)."""
         q, eta = self._q(q), self._eta(eta)
         S = self.constraint.configuration_kinematics(q)
         self._set(q, S @ eta)
-        return self.terms.posture_kinematics_bias(self._context, self.terms.task_jacobian(self._context),
-                                                  self.constraint.configuration_kinematics_rate(q, eta))
+        return self.terms.posture_kinematics(self._context, S,
+                                             self.constraint.configuration_kinematics_rate(q, eta))[2]
 
     def actuator_velocities(self, q, qdot) -> np.ndarray:
         """η from q̇ (exact when the constraint holds)."""
@@ -462,7 +484,8 @@ class Robot:
     def reduced_mass_matrix(self, q) -> np.ndarray:
         """M(q) = SᵀDS, (n−k)×(n−k) (eq. 8)."""
         S = self.configuration_kinematics(q)
-        return S.T @ self.mass_matrix(q) @ S
+        zero = np.zeros(self.num_positions)
+        return kernels.reduced_model(self.mass_matrix(q), zero, S, zero)[0]
 
     def reduced_bias(self, q, eta) -> np.ndarray:
         """m(q, η) = Sᵀ(D Ṡη + C(q, Sη) Sη + g(q)) (eq. 8).
@@ -475,7 +498,7 @@ class Robot:
         self._set(q, S @ eta)
         D = self.terms.mass_matrix(self._context)
         h = self.terms.coriolis(self._context) + self.terms.gravity(self._context)
-        return S.T @ (D @ self.constraint.configuration_kinematics_rate(q, eta) + h)
+        return kernels.reduced_model(D, h, S, self.constraint.configuration_kinematics_rate(q, eta))[1]
 
 
 def load_robot(name_or_path: str | Path, plant: str = "planar") -> Robot:

@@ -31,7 +31,7 @@ def split_state(terms: ModelTerms, x, kind: str):
     q = x[:n]
     if kind == "reduced":
         eta = x[n:]
-        return q, c.configuration_kinematics(q) @ eta, eta
+        return q, c.configuration_velocities(q, eta), eta
     qdot = x[n:]
     return q, qdot, c.actuator_velocities(q, qdot)
 
@@ -64,7 +64,13 @@ class _ModelFromState:
 
     def calc(self, context, abstract_value) -> None:
         slot = abstract_value.get_mutable_value()
-        q, qdot, eta = split_state(self._terms, self._port.Eval(context), self._kind)
+        x = self._port.Eval(context)
+        n = self._terms.n
+        if self._kind == "plant":   # η = η(q̇) inside the model's kernel
+            self._plant.SetPositionsAndVelocities(slot.plant_context, x)
+            slot.values = self._terms.evaluate(slot.plant_context, x[:n], x[n:])
+            return
+        q, qdot, eta = split_state(self._terms, x, self._kind)
         self._plant.SetPositions(slot.plant_context, q)
         self._plant.SetVelocities(slot.plant_context, qdot)
         slot.values = self._terms.evaluate(slot.plant_context, q, qdot, eta)

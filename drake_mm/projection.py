@@ -14,6 +14,7 @@ it into the plant's `applied_generalized_force` input makes no algebraic loop.
 
 import numpy as np
 
+from drake_mm import kernels
 from drake_mm.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.model import ModelTerms
 from drake_mm.model_evaluator import ModelValuesInput
@@ -27,6 +28,7 @@ class ConstraintProjection(LeafSystemWithoutContinuousState):
         super().__init__()
         self._constraint = terms.constraint
         self._gamma = float(stabilization)
+        self._compiled = hasattr(terms.constraint, "code")   # a built-in base kind: drake_mm.kernels
         self._model = ModelValuesInput(self, plant, terms, port_name="state", kind="plant")
         self._actuation = self.DeclareVectorInputPort(name="actuation", size=terms.constraint.num_actuators)
         self.DeclareVectorOutputPort("generalized_force", terms.n, self._calc_force)
@@ -34,16 +36,12 @@ class ConstraintProjection(LeafSystemWithoutContinuousState):
     def constraint_force(self, q, qdot, D, h, tau):
         """S τ + A λ for the given state, D and h = C q̇ + g."""
         c = self._constraint
-        f = c.configuration_kinematics(q) @ tau
-        if c.num_constraints == 0:
-            return f
-        A = c.constraint_matrix(q)
-        k = A.shape[1]
-        X = np.linalg.solve(D, np.column_stack([A, f - h]))   # D⁻¹A and D⁻¹(S τ − h) in one solve
-        rhs = -c.constraint_rate_term(q, qdot) - self._gamma * (A.T @ qdot) - A.T @ X[:, k]
-        if k == 1:
-            return f + A[:, 0] * (rhs[0] / (A[:, 0] @ X[:, 0]))
-        return f + A @ np.linalg.solve(A.T @ X[:, :k], rhs)
+        if self._compiled:
+            return kernels.constraint_force(c.code, c.wheelbase, self._gamma, q, qdot, D, h, tau)
+        # A custom constraint: its Python A(q), S(q), Ȧᵀq̇ in the same formula.
+        return kernels.constraint_force_from(c.configuration_kinematics(q), c.constraint_matrix(q),
+                                             c.constraint_rate_term(q, qdot), self._gamma, np.asarray(qdot, float),
+                                             D, h, tau)
 
     def _calc_force(self, context, output):
         v = self._model.eval(context)

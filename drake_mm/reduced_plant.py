@@ -11,6 +11,7 @@ robot shows in Meshcat like the MultibodyPlant does.
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from drake_mm import kernels
 from drake_mm.model import ModelTerms
 from drake_mm.model_evaluator import placeholder
 from drake_mm.plant_cache import declare_plant_context_cache
@@ -43,36 +44,36 @@ class ReducedOrderPlant(LeafSystem):
         q, eta = self._split(context)
         plant = self._terms.plant
         plant.SetPositions(plant_context, q)
-        plant.SetVelocities(plant_context, self._constraint.configuration_kinematics(q) @ eta)
+        plant.SetVelocities(plant_context, self._constraint.configuration_velocities(q, eta))
 
     def set_initial_state(self, context, q0, eta0):
         context.SetContinuousState(np.concatenate([q0, eta0]))
 
+    def _values(self, context):
+        """The model at this plant's state: the shared `model_values` when connected, else its own."""
+        if self._shared.HasValue(context):
+            return self._shared.Eval(context).values
+        q, eta = self._split(context)
+        qdot = self._constraint.configuration_velocities(q, eta)
+        return self._terms.evaluate(self._plant_context.Eval(context), q, qdot, eta)
+
     def reduced_dynamics(self, context):
         """(M, m, SᵀS) at the current state, from the shared `model_values` when connected."""
-        if self._shared.HasValue(context):
-            values = self._shared.Eval(context).values
-        else:
-            q, eta = self._split(context)
-            qdot = self._constraint.configuration_kinematics(q) @ eta
-            values = self._terms.evaluate(self._plant_context.Eval(context), q, qdot, eta)
+        values = self._values(context)
         M, m = values.reduced()
         return M, m, values.S.T @ values.S
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        q, eta = self._split(context)
-        tau = self._actuation.Eval(context)
-        M, m, StS = self.reduced_dynamics(context)
-        eta_dot = np.linalg.solve(M, StS @ tau - m)
-        qdot = self._constraint.configuration_kinematics(q) @ eta
-        derivatives.get_mutable_vector().SetFromVector(np.concatenate([qdot, eta_dot]))
+        v = self._values(context)
+        derivatives.get_mutable_vector().SetFromVector(
+            kernels.reduced_derivatives(v.D, v.h, v.S, v.Sdot_eta, v.eta, self._actuation.Eval(context)))
 
     def _calc_state(self, context, output):
         output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
 
     def _calc_plant_state(self, context, output):
         q, eta = self._split(context)
-        output.SetFromVector(np.concatenate([q, self._constraint.configuration_kinematics(q) @ eta]))
+        output.SetFromVector(np.concatenate([q, self._constraint.configuration_velocities(q, eta)]))
 
     def _calc_positions(self, context, output):
         output.SetFromVector(self._split(context)[0])

@@ -225,14 +225,16 @@ def test_rac_damped_least_squares_near_singularity(paper_robot, plant_and_terms)
     np.testing.assert_allclose(B_sharp, np.linalg.pinv(B), atol=1e-12)
 
 
-@pytest.mark.parametrize("p", [1, 2, 3, 4])
+@pytest.mark.parametrize("p", [1, 2, 3, 4, 6])
 def test_small_cholesky_matches_numpy(p, rng):
-    from drake_mm.controllers import cholesky_small, cholesky_solve_small
+    from drake_mm.kernels import cholesky, cholesky_solve, spd_solve
     A = rng.standard_normal((p, p + 2))
     G, b = A @ A.T, rng.standard_normal(p)
-    L, det = cholesky_small(G)
-    np.testing.assert_allclose(np.array(L) @ np.array(L).T, G, atol=1e-13)
+    L, det = cholesky(G)
+    np.testing.assert_allclose(L @ L.T, G, atol=1e-13)
     assert det == pytest.approx(np.linalg.det(G), rel=1e-12)
-    np.testing.assert_allclose(cholesky_solve_small(L, b.tolist()), np.linalg.solve(G, b), atol=1e-12)
+    np.testing.assert_allclose(cholesky_solve(L, b), np.linalg.solve(G, b), atol=1e-12)
     G[0, 0] = -1.0   # not positive definite
-    assert cholesky_small(G) is None
+    assert cholesky(G)[1] == 0.0
+    with pytest.raises(ValueError, match="positive definite"):
+        spd_solve(G, b)
