@@ -35,6 +35,7 @@ from numba import njit
 DIFFERENTIAL_DRIVE, OMNIDIRECTIONAL, CAR_LIKE = 0, 1, 2
 PLANAR_POSTURE, POSITION, POSE = 0, 1, 2
 OBJECTIVE_NONE, OBJECTIVE_POSTURE, OBJECTIVE_GIVEN = 0, 1, 2
+RANK_TOLERANCE = 1e-13   # singular values below this × σ_max are rounding noise (svd_rows)
 
 _FLOAT = np.dtype(float)
 
@@ -404,7 +405,9 @@ def spd_solve(G, b):
 @njit(cache=True)
 def svd_rows(B):
     """Thin SVD B = U diag(s) Vᵀ of a p×m matrix with p ≤ m, by one-sided Jacobi (Hestenes) on the
-    rows: returns (U p×p, s descending, Vt p×m). Rows of Vt for s = 0 are zero."""
+    rows: returns (U p×p, s descending, Vt p×m). A row of Vt whose s is rounding noise
+    (≤ RANK_TOLERANCE · s_max) is zero: the direction is not in the row space of B, so the
+    null-space projector I − VᵀV keeps it (B rank deficient)."""
     p, m = B.shape
     W = B.copy()           # rows are rotated until mutually orthogonal: W = Uᵀ B
     U = np.eye(p)
@@ -451,7 +454,7 @@ def svd_rows(B):
         ss[r] = s[i]
         for k in range(p):
             Us[k, r] = U[k, i]
-        if s[i] > 0.0:
+        if s[i] > RANK_TOLERANCE * s[order[0]]:
             for k in range(m):
                 Vt[r, k] = W[i, k] / s[i]
     return Us, ss, Vt
@@ -584,7 +587,7 @@ def damped_inverse(B, lam2):
     B_sharp = np.zeros((m, p))
     N = np.eye(m)
     for r in range(p):
-        g = s[r] / (s[r] * s[r] + lam2) if s[r] > 0.0 else 0.0
+        g = s[r] / (s[r] * s[r] + lam2) if Vt[r].any() else 0.0
         for i in range(m):
             for j in range(p):
                 B_sharp[i, j] += Vt[r, i] * g * U[j, r]
