@@ -227,6 +227,15 @@ def configuration_velocities(kind, wheelbase, q, eta):
     return matvec(configuration_kinematics(kind, wheelbase, q), eta)
 
 
+@njit(cache=True)
+def plant_state(kind, wheelbase, x, n):
+    """(q, q̇ = S(q) η) from a reduced state x = (q, η)."""
+    out = np.zeros(2 * n)
+    out[:n] = x[:n]
+    out[n:] = configuration_velocities(kind, wheelbase, x[:n], x[n:])
+    return out
+
+
 # --- task kinematics (leaf formulas) ----------------------------------------------------------
 @njit(cache=True)
 def task_jacobian_from_spatial(task, Js, yaw_signs, J):
@@ -673,6 +682,7 @@ def warm_up() -> None:
         m = n - (1 if kind == DIFFERENTIAL_DRIVE else 0 if kind == OMNIDIRECTIONAL else 2)
         eta = np.linspace(0.1, 0.4, m)
         qdot = configuration_velocities(kind, 0.5, q, eta)
+        plant_state(kind, 0.5, np.concatenate((q, eta)), n)
         constraint_matrix(kind, 0.5, q)
         constraint_rate_term(kind, 0.5, q, qdot)
         constraint_force(kind, 0.5, 20.0, q, qdot, D, h, eta)

@@ -11,6 +11,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from drake_mm import kernels
 from drake_mm.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.model import ModelTerms, ModelValues
 
@@ -69,6 +70,12 @@ class _ModelFromState:
         if self._kind == "plant":   # η = η(q̇) inside the model's kernel
             self._plant.SetPositionsAndVelocities(slot.plant_context, x)
             slot.values = self._terms.evaluate(slot.plant_context, x[:n], x[n:])
+            return
+        c = self._terms.constraint
+        if hasattr(c, "code"):   # a built-in base kind: (q, S η) in one kernel call
+            plant_x = kernels.plant_state(c.code, c.wheelbase, x, n)
+            self._plant.SetPositionsAndVelocities(slot.plant_context, plant_x)
+            slot.values = self._terms.evaluate(slot.plant_context, plant_x[:n], plant_x[n:], x[n:])
             return
         q, qdot, eta = split_state(self._terms, x, self._kind)
         self._plant.SetPositions(slot.plant_context, q)

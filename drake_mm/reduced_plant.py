@@ -9,7 +9,7 @@ robot shows in Meshcat like the MultibodyPlant does.
 """
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import ContinuousStateIndex, LeafSystem
 
 from drake_mm import kernels
 from drake_mm.model import ModelTerms
@@ -32,7 +32,8 @@ class ReducedOrderPlant(LeafSystem):
         self._shared = self.DeclareAbstractInputPort("model_values", placeholder())
         self._plant_context = declare_plant_context_cache(
             self, plant, [self.xc_ticket()], self._set_plant_state)
-        self.DeclareVectorOutputPort("state", n + m, self._calc_state, {self.xc_ticket()})
+        # The continuous state itself: a C++ output (no Python call when the evaluator reads it).
+        self.DeclareStateOutputPort("state", ContinuousStateIndex(0))
         self.DeclareVectorOutputPort("plant_state", 2 * n, self._calc_plant_state, {self.xc_ticket()})
         self.DeclareVectorOutputPort("positions", n, self._calc_positions, {self.xc_ticket()})
 
@@ -67,9 +68,6 @@ class ReducedOrderPlant(LeafSystem):
         v = self._values(context)
         derivatives.get_mutable_vector().SetFromVector(
             kernels.reduced_derivatives(v.D, v.h, v.S, v.Sdot_eta, v.eta, self._actuation.Eval(context)))
-
-    def _calc_state(self, context, output):
-        output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
 
     def _calc_plant_state(self, context, output):
         q, eta = self._split(context)
