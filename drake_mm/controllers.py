@@ -20,14 +20,13 @@ posture, or Bayle's manipulability √det(BBᵀ)) minus a damping of η.
 """
 
 import dataclasses
-import math
 import typing
 
 import numpy as np
 from pydrake.autodiffutils import InitializeAutoDiff
 
 from drake_mm import kernels
-from drake_mm.leaf_system import LeafSystemWithoutContinuousState
+from drake_mm.leaf_system import LeafSystemWithoutContinuousState, input_vector
 from drake_mm.model import ModelTerms
 from drake_mm.model_evaluator import ModelValuesInput
 from drake_mm.plant_cache import declare_plant_context_cache
@@ -108,10 +107,11 @@ class InverseDynamicsController(LeafSystemWithoutContinuousState):
 
     def _calc(self, context, output):
         v = self._model.eval(context)
-        tau = kernels.inverse_dynamics(v.D, v.h, v.S, v.Sdot_eta, self._accel.Eval(context), self._orthonormal,
-                                       self._limits)
-        if not math.isfinite(tau.sum()):
-            raise RuntimeError(f"the actuation τ became non-finite at t = {context.get_time():.6g} s")
+        try:
+            tau = kernels.inverse_dynamics(v.D, v.h, v.S, v.Sdot_eta, input_vector(self._accel, context),
+                                           self._orthonormal, self._limits)
+        except FloatingPointError:
+            raise RuntimeError(f"the actuation τ became non-finite at t = {context.get_time():.6g} s") from None
         output.SetFromVector(tau)
 
 
@@ -202,7 +202,7 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
 
     def _calc(self, context, output):
         v = self._model.eval(context)
-        ref = self._reference.Eval(context)
+        ref = input_vector(self._reference, context)
         r = v.r
         if self._pose:
             # e = (p_d − p, log(R_d R_eᵀ)); ṙ_d, r̈_d turned into (v_d, ω_d), (a_d, α_d): the kernel

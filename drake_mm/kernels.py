@@ -304,24 +304,38 @@ def task_position_part(task, p_WE, q, yaw_offset, yaw_signs, r):
 
 @njit(cache=True)
 def model_kinematics(kind, wheelbase, task, q, qdot, eta, Js, bias, yaw_signs, p_WE, yaw_offset):
-    """(η, S, Ṡη, J, B, Ḃη, r) at the state (q, q̇) from the plant's spatial Jacobian, spatial bias
-    acceleration and end-effector position. An empty `eta` means η = η(q̇) (a plant state); a
-    pose's r holds only its position (the caller adds the RPY entries)."""
+    """(S; B) stacked (n + p)×m and (η, Ṡη, Ḃη, r) concatenated, at the state (q, q̇), from the
+    plant's spatial Jacobian, spatial bias acceleration and end-effector position (see
+    `split_model_kinematics`). An empty `eta` means η = η(q̇) (a plant state); a pose's r holds only
+    its position (the caller adds the RPY entries). Two arrays, not six: each returned array costs
+    ~0.5 µs of boxing, a view of one costs less."""
     if eta.shape[0] == 0:
         eta = actuator_velocities(kind, wheelbase, q, qdot)
+    n = q.shape[0]
     S = configuration_kinematics(kind, wheelbase, q)
+    m = S.shape[1]
     Sdot_eta = configuration_kinematics_rate(kind, wheelbase, q, eta)
     p = 6 if task == POSE else 3
-    J = np.zeros((p, q.shape[0]))
+    J = np.zeros((p, n))
     task_jacobian_from_spatial(task, Js, yaw_signs, J)
     Jdot_qdot = np.zeros(p)
     task_bias_from_spatial(task, bias, Jdot_qdot)
-    B = np.zeros((p, S.shape[1]))
-    Bdot_eta = np.zeros(p)
-    posture_kinematics(J, S, Jdot_qdot, Sdot_eta, B, Bdot_eta)
-    r = np.zeros(p)
-    task_position_part(task, p_WE, q, yaw_offset, yaw_signs, r)
-    return eta, S, Sdot_eta, J, B, Bdot_eta, r
+    matrices = np.zeros((n + p, m))
+    matrices[:n] = S
+    vectors = np.zeros(m + n + 2 * p)
+    vectors[:m] = eta
+    vectors[m:m + n] = Sdot_eta
+    posture_kinematics(J, S, Jdot_qdot, Sdot_eta, matrices[n:], vectors[m + n:m + n + p])
+    task_position_part(task, p_WE, q, yaw_offset, yaw_signs, vectors[m + n + p:])
+    return matrices, vectors
+
+
+def split_model_kinematics(matrices, vectors, n):
+    """(η, S, Ṡη, B, Ḃη, r) as views of `model_kinematics`'s two arrays."""
+    m = matrices.shape[1]
+    p = matrices.shape[0] - n
+    return (vectors[:m], matrices[:n], vectors[m:m + n], matrices[n:], vectors[m + n:m + n + p],
+            vectors[m + n + p:])
 
 
 # --- small dense linear algebra (float only) --------------------------------------------------
@@ -549,7 +563,7 @@ def reduced_derivatives(D, h, S, Sdot_eta, eta, tau):
 @njit(cache=True)
 def inverse_dynamics(D, h, S, Sdot_eta, a, orthonormal_columns, limits):
     """τ = (SᵀS)⁻¹ Sᵀ (D (Ṡη + S a) + h) (eq. 9: = (SᵀS)⁻¹(m + M a) without forming M, m), clipped
-    to ±limits when limits is not empty and τ is finite (a non-finite τ is returned as is)."""
+    to ±limits when limits is not empty; a non-finite τ raises FloatingPointError."""
     qddot = Sdot_eta + matvec(S, a)
     tau = matTvec(S, matvec(D, qddot) + h)
     if not orthonormal_columns:
@@ -561,7 +575,9 @@ def inverse_dynamics(D, h, S, Sdot_eta, a, orthonormal_columns, limits):
                     acc += S[k, i] * S[k, j]
                 StS[i, j] = acc
         tau = spd_solve(StS, tau)
-    if limits.shape[0] and np.all(np.isfinite(tau)):
+    if not np.all(np.isfinite(tau)):
+        raise FloatingPointError("the actuation τ became non-finite")
+    if limits.shape[0]:
         for i in range(tau.shape[0]):
             tau[i] = min(max(tau[i], -limits[i]), limits[i])
     return tau
@@ -666,7 +682,8 @@ def compiled_this_process() -> dict:
 def warm_up() -> None:
     """Compiles (or loads from numba's cache) every kernel for the argument types the library passes:
     float64 arrays, C-ordered except the plant's matrices (D, the spatial Jacobian), which pydrake
-    returns in Fortran order.
+    returns in Fortran order; the systems' vector inputs (a, τ, the reference) arrive as read-only
+    views (`leaf_system.input_vector`), tests and users pass writable arrays: both are compiled.
 
     setup.sh calls it once after installing, so no run compiles. numba caches next to this file
     (`__pycache__`) when it can write there, else in the user's cache directory (NUMBA_CACHE_DIR,
@@ -685,18 +702,23 @@ def warm_up() -> None:
         plant_state(kind, 0.5, np.concatenate((q, eta)), n)
         constraint_matrix(kind, 0.5, q)
         constraint_rate_term(kind, 0.5, q, qdot)
-        constraint_force(kind, 0.5, 20.0, q, qdot, D, h, eta)
+        eta_view = eta.copy()
+        eta_view.setflags(write=False)
+        for tau in (eta, eta_view):
+            constraint_force(kind, 0.5, 20.0, q, qdot, D, h, tau)
         for task in (PLANAR_POSTURE, POSE):
             for given_eta in (np.zeros(0), eta):
-                eta_, S, Sdot_eta, J, B, Bdot_eta, r = model_kinematics(
-                    kind, 0.5, task, q, qdot, given_eta, Js, np.ones(6), np.ones(n), np.ones(3), 0.1)
+                eta_, S, Sdot_eta, B, Bdot_eta, r = split_model_kinematics(*model_kinematics(
+                    kind, 0.5, task, q, qdot, given_eta, Js, np.ones(6), np.ones(n), np.ones(3), 0.1), n)
             p = B.shape[0]
-            inverse_dynamics(D, h, S, Sdot_eta, eta, kind != CAR_LIKE, np.zeros(0))
             reduced_model(D, h, S, Sdot_eta)
-            reduced_derivatives(D, h, S, Sdot_eta, eta, eta)
-            resolved_acceleration(np.zeros(3 * p), np.zeros(p), 2, B, Bdot_eta, eta, q, S, np.zeros(n - 3),
-                                  np.zeros(m), np.ones((2, p)), np.array([0.02, 0.05, 1.0, 25.0, 10.0, 0.05]),
-                                  np.zeros(0))
+            ref_view = np.zeros(3 * p)
+            ref_view.setflags(write=False)
+            for view, ref in ((eta, np.zeros(3 * p)), (eta_view, ref_view)):
+                inverse_dynamics(D, h, S, Sdot_eta, view, kind != CAR_LIKE, np.zeros(0))
+                reduced_derivatives(D, h, S, Sdot_eta, eta, view)
+                resolved_acceleration(ref, np.zeros(p), 2, B, Bdot_eta, eta, q, S, np.zeros(n - 3), np.zeros(m),
+                                      np.ones((2, p)), np.array([0.02, 0.05, 1.0, 25.0, 10.0, 0.05]), np.zeros(0))
             null_space_motion(OBJECTIVE_POSTURE, 1.0, 0.0, eta, q, S, np.zeros(n - 3), np.zeros(m))
             G = gram(B)
             damping_from_gram(G, cholesky(G)[1], B, 0.02, 0.05)

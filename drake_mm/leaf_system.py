@@ -25,3 +25,9 @@ class LeafSystemWithoutContinuousState(LeafSystem):
     def DeclareContinuousState(self, *args, **kwargs):
         raise TypeError(f"{type(self).__name__} derives from LeafSystemWithoutContinuousState, whose "
                         "DoCalcTimeDerivatives does nothing; derive from LeafSystem to declare continuous state")
+
+
+def input_vector(port, context):
+    """A vector input's value as a read-only view of Drake's cached value, without the copy that
+    `port.Eval` makes (~0.5 µs). Valid during the calling calc only: use it, don't keep it."""
+    return port.EvalBasicVector(context).get_value()

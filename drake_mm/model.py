@@ -244,24 +244,23 @@ class ModelTerms:
         The plant calls are the cheapest that give them (one spatial Jacobian, one spatial bias
         acceleration, the mass matrix, one inverse-dynamics pass, the end-effector pose); the rest
         is one compiled kernel."""
-        D, h = self.mass_matrix(context), self.bias(context)
+        D, h = self.plant.CalcMassMatrix(context), self.bias(context)
         c = self.constraint
         if self._compiled:
             X = self.ee.CalcPoseInWorld(context)
-            eta, S, Sdot_eta, J, B, Bdot_eta, r = kernels.model_kinematics(
+            eta, S, Sdot_eta, B, Bdot_eta, r = kernels.split_model_kinematics(*kernels.model_kinematics(
                 c.code, c.wheelbase, self._task_code, q, qdot, self._no_eta if eta is None else eta,
-                self._spatial_jacobian(context), self._spatial_bias(context), self.yaw_signs, X.translation(),
-                self.yaw_offset)
+                self.plant.CalcJacobianSpatialVelocity(context, _kV, self.ee, self._origin, self.world, self.world),
+                self._spatial_bias(context), self.yaw_signs, X.translation(), self.yaw_offset), self.n)
             if self.task_kind == "pose":
                 r[3:] = RollPitchYaw(X.rotation()).vector()
         else:
             eta = c.actuator_velocities(q, qdot) if eta is None else eta
             S = c.configuration_kinematics(q)
             Sdot_eta = c.configuration_kinematics_rate(q, eta)
-            J, B, Bdot_eta = self.posture_kinematics(context, S, Sdot_eta)
+            _, B, Bdot_eta = self.posture_kinematics(context, S, Sdot_eta)
             r = self.task_pose(context, q)
-        return ModelValues(q=q, qdot=qdot, eta=eta, S=S, Sdot_eta=Sdot_eta, D=D, h=h, r=r, J=J, B=B,
-                           Bdot_eta=Bdot_eta)
+        return ModelValues(q=q, qdot=qdot, eta=eta, S=S, Sdot_eta=Sdot_eta, D=D, h=h, r=r, B=B, Bdot_eta=Bdot_eta)
 
     def posture_kinematics(self, context, S, Sdot_eta):
         """(J, B = J S, Ḃη = J̇ q̇ + J Ṡ η) for the velocities q̇ = S η set in `context`."""
@@ -289,8 +288,7 @@ class ModelValues:
     D: np.ndarray          # mass matrix, eq. 7
     h: np.ndarray          # C(q, q̇) q̇ + g(q)
     r: np.ndarray          # task pose f(q), eq. 4
-    J: np.ndarray          # task Jacobian, eq. 5
-    B: np.ndarray          # J S, eq. 6
+    B: np.ndarray          # J S, eq. 6 (J: ModelTerms.task_jacobian)
     Bdot_eta: np.ndarray   # Ḃ η = J̇ q̇ + J Ṡ η
 
     def reduced(self):

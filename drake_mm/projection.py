@@ -15,7 +15,7 @@ it into the plant's `applied_generalized_force` input makes no algebraic loop.
 import numpy as np
 
 from drake_mm import kernels
-from drake_mm.leaf_system import LeafSystemWithoutContinuousState
+from drake_mm.leaf_system import LeafSystemWithoutContinuousState, input_vector
 from drake_mm.model import ModelTerms
 from drake_mm.model_evaluator import ModelValuesInput
 
@@ -45,4 +45,4 @@ class ConstraintProjection(LeafSystemWithoutContinuousState):
 
     def _calc_force(self, context, output):
         v = self._model.eval(context)
-        output.SetFromVector(self.constraint_force(v.q, v.qdot, v.D, v.h, self._actuation.Eval(context)))
+        output.SetFromVector(self.constraint_force(v.q, v.qdot, v.D, v.h, input_vector(self._actuation, context)))

@@ -12,6 +12,7 @@ import numpy as np
 from pydrake.systems.framework import ContinuousStateIndex, LeafSystem
 
 from drake_mm import kernels
+from drake_mm.leaf_system import input_vector
 from drake_mm.model import ModelTerms
 from drake_mm.model_evaluator import placeholder
 from drake_mm.plant_cache import declare_plant_context_cache
@@ -67,7 +68,7 @@ class ReducedOrderPlant(LeafSystem):
     def DoCalcTimeDerivatives(self, context, derivatives):
         v = self._values(context)
         derivatives.get_mutable_vector().SetFromVector(
-            kernels.reduced_derivatives(v.D, v.h, v.S, v.Sdot_eta, v.eta, self._actuation.Eval(context)))
+            kernels.reduced_derivatives(v.D, v.h, v.S, v.Sdot_eta, v.eta, input_vector(self._actuation, context)))
 
     def _calc_plant_state(self, context, output):
         q, eta = self._split(context)

@@ -97,7 +97,7 @@ def test_model_kinematics_against_the_plant_and_autodiff(robot, rng):
         v = robot.terms.evaluate(pc, q, qdot)
         J, Jdot_qdot = _reference_jacobians(robot, q, qdot)
         np.testing.assert_allclose(v.eta, eta, atol=1e-14)
-        np.testing.assert_allclose(v.J, J, atol=1e-14)
+        np.testing.assert_allclose(robot.terms.task_jacobian(pc), J, atol=1e-14)
         np.testing.assert_allclose(v.B, J @ S, atol=1e-13)
         np.testing.assert_allclose(v.Bdot_eta, Jdot_qdot + J @ v.Sdot_eta, atol=1e-12)
         np.testing.assert_allclose(v.r, robot.task_pose(q), atol=1e-15)
