@@ -147,9 +147,7 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
         self._preferred = np.asarray(initial_positions[3:] if preferred is None else preferred, float)
         self._model = ModelValuesInput(self, plant, terms)
         self._no_gradient = np.zeros(m)
-        self._zero_task = np.zeros(p)
-        self._wrap_index = 2 if terms.task_kind == "planar_posture" else -1   # ψ_e
-        self._pose = terms.task_kind == "pose"
+        self._task_code = terms.task_code
         self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
         if self._null.objective == "manipulability":
             # Exact ∇w through AutoDiff of the same plant, kept in its own cache entry.
@@ -203,16 +201,8 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
     def _calc(self, context, output):
         v = self._model.eval(context)
         ref = input_vector(self._reference, context)
-        r = v.r
-        if self._pose:
-            # e = (p_d − p, log(R_d R_eᵀ)); ṙ_d, r̈_d turned into (v_d, ω_d), (a_d, α_d): the kernel
-            # gets ref = (e, v_d, a_d) and r = 0.
-            p = self._p
-            rdot_d, rddot_d = self._terms.task_reference_rates(ref[:p], ref[p:2 * p], ref[2 * p:])
-            ref = np.concatenate([self._terms.task_error(ref[:p], r), rdot_d, rddot_d])
-            r = self._zero_task
         gradient = (self._manipulability_gradient(context, v) if self._null.objective == "manipulability"
                     else self._no_gradient)
         output.SetFromVector(kernels.resolved_acceleration(
-            ref, r, self._wrap_index, v.B, v.Bdot_eta, v.eta, v.q, v.S, self._preferred, gradient, self._gains,
+            ref, v.r, self._task_code, v.B, v.Bdot_eta, v.eta, v.q, v.S, self._preferred, gradient, self._gains,
             self._settings, self._velocity_limits))

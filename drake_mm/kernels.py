@@ -583,6 +583,118 @@ def inverse_dynamics(D, h, S, Sdot_eta, a, orthonormal_columns, limits):
     return tau
 
 
+# --- orientation of a pose task ------------------------------------------------------------------
+@njit(cache=True)
+def rpy_rotation(rpy):
+    """R = Rz(yaw) Ry(pitch) Rx(roll), Drake's RollPitchYaw convention."""
+    cr, sr = math.cos(rpy[0]), math.sin(rpy[0])
+    cp, sp = math.cos(rpy[1]), math.sin(rpy[1])
+    cy, sy = math.cos(rpy[2]), math.sin(rpy[2])
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+    R[1, 0], R[1, 1], R[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+    R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
+    return R
+
+
+@njit(cache=True)
+def rotation_log(R):
+    """axis·angle of a rotation matrix, angle in [0, π] (the SO(3) log), through its unit
+    quaternion (Shepperd's branch choice keeps it accurate near 0 and π)."""
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    if t > 0.0:
+        s = 2.0 * math.sqrt(t + 1.0)
+        w, x, y, z = 0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        w, x, y, z = (R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        w, x, y, z = (R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        w, x, y, z = (R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s
+    if w < 0.0:   # the same rotation; w ≥ 0 gives the angle in [0, π]
+        w, x, y, z = -w, -x, -y, -z
+    out = np.zeros(3)
+    v = math.sqrt(x * x + y * y + z * z)
+    if v > 0.0:
+        k = 2.0 * math.atan2(v, w) / v
+        out[0], out[1], out[2] = k * x, k * y, k * z
+    return out
+
+
+@njit(cache=True)
+def orientation_error(rpy_desired, rpy):
+    """log(R_d R_eᵀ) in world: the rotation, as axis·angle, that takes R_e to R_d."""
+    return rotation_log(rpy_rotation(rpy_desired) @ rpy_rotation(rpy).T)
+
+
+@njit(cache=True)
+def rpy_rate_matrix(rpy):
+    """E(rpy) with ω_W = E ṙpy for Drake's roll-pitch-yaw R = Rz(y) Ry(p) Rx(r)."""
+    p, y = rpy[1], rpy[2]
+    cp, sp, cy, sy = math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    E = np.zeros((3, 3))
+    E[0, 0], E[0, 1] = cy * cp, -sy
+    E[1, 0], E[1, 1] = sy * cp, cy
+    E[2, 0], E[2, 2] = -sp, 1.0
+    return E
+
+
+@njit(cache=True)
+def rpy_rate_matrix_dot(rpy, rpy_dot):
+    """Ė(rpy, ṙpy), so that α_W = E r̈py + Ė ṙpy."""
+    p, y = rpy[1], rpy[2]
+    pd, yd = rpy_dot[1], rpy_dot[2]
+    cp, sp, cy, sy = math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    Ed = np.zeros((3, 3))
+    Ed[0, 0], Ed[0, 1] = -sy * yd * cp - cy * sp * pd, -cy * yd
+    Ed[1, 0], Ed[1, 1] = cy * yd * cp - sy * sp * pd, -sy * yd
+    Ed[2, 0] = -cp * pd
+    return Ed
+
+
+@njit(cache=True)
+def pose_reference_rates(rpy, rpy_dot, rpy_ddot):
+    """(ω_d, α_d) = (E ṙpy_d, E r̈py_d + Ė ṙpy_d): the reference's RPY rates as world angular
+    velocity and acceleration, the coordinates of J q̇ = (v, ω)."""
+    E = rpy_rate_matrix(rpy)
+    out = np.zeros(6)
+    out[:3] = matvec(E, rpy_dot)
+    out[3:] = matvec(E, rpy_ddot) + matvec(rpy_rate_matrix_dot(rpy, rpy_dot), rpy_dot)
+    return out
+
+
+@njit(cache=True)
+def task_error(task, r_desired, r):
+    """r̃ = r_d − r (eq. 10), ψ_e's difference wrapped to [−π, π) for a planar posture; for a pose
+    (p_d − p, log(R_d R_eᵀ)) with R from the roll-pitch-yaw entries."""
+    if task == POSE:
+        e = np.zeros(6)
+        e[:3] = r_desired[:3] - r[:3]
+        e[3:] = orientation_error(r_desired[3:6], r[3:6])
+        return e
+    e = r_desired - r
+    if task == PLANAR_POSTURE:
+        e[2] = (e[2] + math.pi) % (2 * math.pi) - math.pi
+    return e
+
+
+@njit(cache=True)
+def pose_error_reference(ref, r):
+    """(e, (ṗ_d, ω_d), (p̈_d, α_d)) of a pose task from ref = (r_d, ṙ_d, r̈_d) in RPY coordinates:
+    e = (p_d − p, log(R_d R_eᵀ))."""
+    out = np.zeros(18)
+    out[:6] = task_error(POSE, ref[:6], r)
+    rates = pose_reference_rates(ref[3:6], ref[9:12], ref[15:18])
+    out[6:9] = ref[6:9]
+    out[9:12] = rates[:3]
+    out[12:15] = ref[12:15]
+    out[15:18] = rates[3:]
+    return out
+
+
 # --- eq. 10-11: the resolved-acceleration law --------------------------------------------------
 @njit(cache=True)
 def damping_from_gram(G, det, B, threshold, max_damping):
@@ -637,21 +749,24 @@ def null_space_motion(objective, gain, damping, eta, q, S, preferred, gradient):
 
 
 @njit(cache=True)
-def resolved_acceleration(ref, r, wrap_index, B, Bdot_eta, eta, q, S, preferred, gradient, gains, settings,
+def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, q, S, preferred, gradient, gains, settings,
                           velocity_limits):
     """a with B a = w, w = r̈_d + K1 ė + K0 e − Ḃη (eq. 10-11), plus the null-space motion z.
 
-    ref = (r_d, ṙ_d, r̈_d) and e = r_d − r, its entry `wrap_index` (≥ 0) wrapped to [−π, π);
-    a caller with its own error (a pose) passes ref = (e, ṙ_d, r̈_d) and r = 0. gains = (K0; K1),
+    ref = (r_d, ṙ_d, r̈_d) and e = r_d − r, ψ_e's entry wrapped to [−π, π) for a planar posture;
+    for a pose e = (p_d − p, log(R_d R_eᵀ)) and the RPY rates become (ω_d, α_d)
+    (`pose_error_reference`). gains = (K0; K1),
     settings = (threshold, λ_max, objective code, gain, damping, velocity-limit time constant).
     Away from singularities a = z + Bᵀ(BBᵀ)⁻¹(w − B z) = B⁺ w + N z; below the threshold
     a = B# w + N z with the damped inverse. Empty velocity_limits: no limits; else a is bounded
     so that η reaches its limit ±η_max in the time constant T, not beyond it.
     """
     p = r.shape[0]
-    e = ref[:p] - r
-    if wrap_index >= 0:
-        e[wrap_index] = (e[wrap_index] + math.pi) % (2 * math.pi) - math.pi
+    if task == POSE:
+        ref = pose_error_reference(ref, r)
+        e = ref[:p].copy()
+    else:
+        e = task_error(task, ref[:p], r)
     edot = ref[p:2 * p] - matvec(B, eta)
     w = ref[2 * p:] + gains[1] * edot + gains[0] * e - Bdot_eta
     z = null_space_motion(int(settings[2]), settings[3], settings[4], eta, q, S, preferred, gradient)
@@ -717,7 +832,7 @@ def warm_up() -> None:
             for view, ref in ((eta, np.zeros(3 * p)), (eta_view, ref_view)):
                 inverse_dynamics(D, h, S, Sdot_eta, view, kind != CAR_LIKE, np.zeros(0))
                 reduced_derivatives(D, h, S, Sdot_eta, eta, view)
-                resolved_acceleration(ref, np.zeros(p), 2, B, Bdot_eta, eta, q, S, np.zeros(n - 3), np.zeros(m),
+                resolved_acceleration(ref, np.zeros(p), task, B, Bdot_eta, eta, q, S, np.zeros(n - 3), np.zeros(m),
                                       np.ones((2, p)), np.array([0.02, 0.05, 1.0, 25.0, 10.0, 0.05]), np.zeros(0))
             null_space_motion(OBJECTIVE_POSTURE, 1.0, 0.0, eta, q, S, np.zeros(n - 3), np.zeros(m))
             G = gram(B)
@@ -733,4 +848,11 @@ def warm_up() -> None:
                                   20.0, qdot, D, h, eta)
     spd_solve(D, h)
     svd_rows(np.ones((3, 4)))
+    rpy = np.array([0.1, 0.2, 0.3])
+    orientation_error(rpy, rpy)
+    for task, size in ((PLANAR_POSTURE, 3), (POSITION, 3), (POSE, 6)):
+        task_error(task, np.zeros(size), np.zeros(size))
+    rpy_rate_matrix(rpy)
+    rpy_rate_matrix_dot(rpy, rpy)
+    pose_reference_rates(rpy, rpy, rpy)
 

@@ -41,19 +41,12 @@ def _scalar_of(plant):
 
 def rpy_rate_matrix(rpy):
     """E(rpy) with ω_W = E ṙpy for Drake's roll-pitch-yaw R = Rz(y) Ry(p) Rx(r)."""
-    _, p, y = rpy
-    cp, sp, cy, sy = math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
+    return kernels.rpy_rate_matrix(np.ascontiguousarray(rpy, float))
 
 
 def rpy_rate_matrix_dot(rpy, rpy_dot):
     """Ė(rpy, ṙpy), so that α_W = E r̈py + Ė ṙpy."""
-    _, p, y = rpy
-    _, pd, yd = rpy_dot
-    cp, sp, cy, sy = math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return np.array([[-sy * yd * cp - cy * sp * pd, -cy * yd, 0.0],
-                     [cy * yd * cp - sy * sp * pd, -sy * yd, 0.0],
-                     [-cp * pd, 0.0, 0.0]])
+    return kernels.rpy_rate_matrix_dot(np.ascontiguousarray(rpy, float), np.ascontiguousarray(rpy_dot, float))
 
 
 def rotation_log(R) -> np.ndarray:
@@ -65,9 +58,7 @@ def rotation_log(R) -> np.ndarray:
 
 def orientation_error(rpy_desired, rpy) -> np.ndarray:
     """log(R_d R_eᵀ) in world: the rotation, as axis·angle, that takes R_e to R_d."""
-    R_d = RollPitchYaw(np.asarray(rpy_desired, float)).ToRotationMatrix()
-    R_e = RollPitchYaw(np.asarray(rpy, float)).ToRotationMatrix()
-    return rotation_log(R_d @ R_e.inverse())
+    return kernels.orientation_error(np.ascontiguousarray(rpy_desired, float), np.ascontiguousarray(rpy, float))
 
 
 def wrap_angle(x):
@@ -105,7 +96,7 @@ class ModelTerms:
         # height changes, so the bias needs no gravity pass (the paper robot's fast path).
         self._gravity_free = (self.task_kind == "planar_posture"
                               and all(t == "revolute" for _, t in description.position_joints[3:]))
-        self._task_code = {"planar_posture": kernels.PLANAR_POSTURE, "position": kernels.POSITION,
+        self.task_code = {"planar_posture": kernels.PLANAR_POSTURE, "position": kernels.POSITION,
                            "pose": kernels.POSE}[self.task_kind]
         if self.task_kind != "planar_posture":
             self.yaw_offset, self.yaw_signs = 0.0, np.zeros(self.n)   # unused: r has no yaw entry
@@ -162,12 +153,8 @@ class ModelTerms:
         """r̃ = r_d − r (eq. 10): the yaw difference wrapped to [-π, π) (planar_posture);
         for a pose, (p_d − p, log(R_d R_eᵀ)) with R from the roll-pitch-yaw entries, the
         orientation error an axis·angle in world (its norm is the rotation angle, ≤ π)."""
-        e = np.asarray(r_desired, dtype=float) - np.asarray(r, dtype=float)
-        if self.task_kind == "planar_posture":
-            e[2] = (e[2] + math.pi) % (2 * math.pi) - math.pi
-        elif self.task_kind == "pose":
-            e[3:] = orientation_error(np.asarray(r_desired, float)[3:], np.asarray(r, float)[3:])
-        return e
+        return kernels.task_error(self.task_code, np.ascontiguousarray(r_desired, dtype=float),
+                                 np.ascontiguousarray(r, dtype=float))
 
     def task_reference_rates(self, r_desired, rdot_desired, rddot_desired):
         """(ṙ_d, r̈_d) in the coordinates of J q̇ (= B η): unchanged for planar_posture and
@@ -175,11 +162,9 @@ class ModelTerms:
         and acceleration α_d = E r̈py_d + Ė ṙpy_d (the position rows are unchanged)."""
         if self.task_kind != "pose":
             return rdot_desired, rddot_desired
-        rpy, rpy_dot = r_desired[3:], rdot_desired[3:]
-        E = rpy_rate_matrix(rpy)
-        v = np.concatenate([rdot_desired[:3], E @ rpy_dot])
-        a = np.concatenate([rddot_desired[:3], E @ rddot_desired[3:] + rpy_rate_matrix_dot(rpy, rpy_dot) @ rpy_dot])
-        return v, a
+        rates = kernels.pose_reference_rates(*(np.ascontiguousarray(np.asarray(x, float)[3:]) for x in (r_desired, rdot_desired,
+                                                                                    rddot_desired)))
+        return (np.concatenate([rdot_desired[:3], rates[:3]]), np.concatenate([rddot_desired[:3], rates[3:]]))
 
     # --- kinematics (eq. 4-6) -------------------------------------------------
     def end_effector_pose(self, context) -> RigidTransform:
@@ -191,7 +176,7 @@ class ModelTerms:
             rpy = RollPitchYaw_[_scalar_of(self.plant)](X.rotation()).vector()
             return np.concatenate([X.translation(), rpy])
         r = kernels.zeros_for(3, q, X.translation())
-        kernels.run(kernels.task_position_part, self._task_code, X.translation(), q, self.yaw_offset,
+        kernels.run(kernels.task_position_part, self.task_code, X.translation(), q, self.yaw_offset,
                     self.yaw_signs, r)
         return r
 
@@ -207,7 +192,7 @@ class ModelTerms:
         of the RPY entries), ∂r/∂q otherwise."""
         Js = self._spatial_jacobian(context)
         J = kernels.zeros_for((self.task_size, self.n), Js)
-        kernels.run(kernels.task_jacobian_from_spatial, self._task_code, Js, self.yaw_signs, J)
+        kernels.run(kernels.task_jacobian_from_spatial, self.task_code, Js, self.yaw_signs, J)
         return J
 
     def task_jacobian_rate_term(self, context):
@@ -215,7 +200,7 @@ class ModelTerms:
         the spatial bias acceleration (translational; rotational) of the end effector in world."""
         bias = self._spatial_bias(context)
         out = kernels.zeros_for(self.task_size, bias)
-        kernels.run(kernels.task_bias_from_spatial, self._task_code, bias, out)
+        kernels.run(kernels.task_bias_from_spatial, self.task_code, bias, out)
         return out
 
     # --- dynamics (eq. 7) -----------------------------------------------------
@@ -249,7 +234,7 @@ class ModelTerms:
         if self._compiled:
             X = self.ee.CalcPoseInWorld(context)
             eta, S, Sdot_eta, B, Bdot_eta, r = kernels.split_model_kinematics(*kernels.model_kinematics(
-                c.code, c.wheelbase, self._task_code, q, qdot, self._no_eta if eta is None else eta,
+                c.code, c.wheelbase, self.task_code, q, qdot, self._no_eta if eta is None else eta,
                 self.plant.CalcJacobianSpatialVelocity(context, _kV, self.ee, self._origin, self.world, self.world),
                 self._spatial_bias(context), self.yaw_signs, X.translation(), self.yaw_offset), self.n)
             if self.task_kind == "pose":

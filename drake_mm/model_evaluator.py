@@ -12,7 +12,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_mm import kernels
-from drake_mm.leaf_system import LeafSystemWithoutContinuousState
+from drake_mm.leaf_system import LeafSystemWithoutContinuousState, input_vector
 from drake_mm.model import ModelTerms, ModelValues
 
 STATE_KINDS = ("plant", "reduced")
@@ -65,7 +65,7 @@ class _ModelFromState:
 
     def calc(self, context, abstract_value) -> None:
         slot = abstract_value.get_mutable_value()
-        x = self._port.Eval(context)
+        x = input_vector(self._port, context).copy()   # our own copy: q, q̇ in ModelValues are views of it
         n = self._terms.n
         if self._kind == "plant":   # η = η(q̇) inside the model's kernel
             self._plant.SetPositionsAndVelocities(slot.plant_context, x)

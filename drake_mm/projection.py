@@ -45,4 +45,9 @@ class ConstraintProjection(LeafSystemWithoutContinuousState):
 
     def _calc_force(self, context, output):
         v = self._model.eval(context)
-        output.SetFromVector(self.constraint_force(v.q, v.qdot, v.D, v.h, input_vector(self._actuation, context)))
+        tau = input_vector(self._actuation, context)
+        if self._compiled:   # the hot path, without constraint_force's extra call
+            c = self._constraint
+            output.SetFromVector(kernels.constraint_force(c.code, c.wheelbase, self._gamma, v.q, v.qdot, v.D, v.h, tau))
+        else:
+            output.SetFromVector(self.constraint_force(v.q, v.qdot, v.D, v.h, tau))

@@ -201,6 +201,39 @@ def test_damped_least_squares_matches_numpy_svd(rng):
                 expected, rel=1e-12, abs=1e-300)
 
 
+def test_orientation_error_and_rates_against_drake(rng):
+    """log(R_d R_eᵀ) of the kernel against Drake's RotationMatrix/AngleAxis (model.rotation_log),
+    also within 1e-9 of a half turn; E and Ė against Drake's RollPitchYaw rate maps."""
+    from pydrake.math import RollPitchYaw
+    from drake_mm.model import rotation_log
+    cases = [rng.uniform(-3, 3, (2, 3)) for _ in range(50)]
+    for angle in (np.pi - 1e-9, np.pi - 1e-6, 1e-9, 0.0):
+        axis = rng.standard_normal(3)
+        axis /= np.linalg.norm(axis)
+        rpy_e = rng.uniform(-3, 3, 3)
+        R_d = RollPitchYaw(rpy_e).ToRotationMatrix().matrix()
+        from pydrake.common.eigen_geometry import AngleAxis
+        from pydrake.math import RotationMatrix
+        R_d = (RotationMatrix(AngleAxis(angle, axis)) @ RotationMatrix(R_d)).matrix()
+        cases.append(np.array([RollPitchYaw(RotationMatrix(R_d)).vector(), rpy_e]))
+    for rpy_d, rpy_e in cases:
+        R_d = RollPitchYaw(rpy_d).ToRotationMatrix()
+        R_e = RollPitchYaw(rpy_e).ToRotationMatrix()
+        np.testing.assert_allclose(kernels.rpy_rotation(rpy_d), R_d.matrix(), atol=1e-15)
+        expected = rotation_log(R_d @ R_e.inverse())
+        got = kernels.orientation_error(rpy_d, rpy_e)
+        if np.linalg.norm(expected) > np.pi - 1e-6:   # a half turn: ±axis are the same rotation
+            got = got if got @ expected > 0 else -got
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+        rpy_dot, rpy_ddot = rng.standard_normal(3), rng.standard_normal(3)
+        np.testing.assert_allclose(kernels.rpy_rate_matrix(rpy_d) @ rpy_dot,
+                                   RollPitchYaw(rpy_d).CalcAngularVelocityInParentFromRpyDt(rpy_dot), atol=1e-14)
+        if abs(np.cos(rpy_d[1])) > 0.1:   # away from gimbal lock, where Drake's inverse map is defined
+            alpha = kernels.pose_reference_rates(rpy_d, rpy_dot, rpy_ddot)[3:]
+            np.testing.assert_allclose(RollPitchYaw(rpy_d).CalcRpyDDtFromRpyDtAndAngularAccelInParent(rpy_dot, alpha),
+                                       rpy_ddot, atol=1e-11)
+
+
 def test_rac_law_in_both_branches(paper_robot, rng):
     """a = B⁺w + N z undamped (B a + Ḃη = r̈_d + K1ė + K0e) and a = B#w + N z damped, with the
     posture null-space term z = g Sᵀ∇_q w − d η, against numpy."""
