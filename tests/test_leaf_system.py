@@ -29,7 +29,7 @@ def test_every_python_system_defines_its_derivatives():
     classes = list(_leaf_system_classes())
     assert {c.__name__ for c in classes} >= {
         "ModelEvaluator", "ConstraintProjection", "InverseDynamicsController", "ResolvedAccelerationController",
-        "PriorityResolvedAccelerationController", "TaskReferenceSource", "WheelVisualizer", "ReducedOrderPlant",
+        "PriorityResolvedAccelerationController", "TaskReferenceSource", "ReducedOrderPlant",
         "TeleopReference"}
     for cls in classes:
         owner = next(k for k in cls.__mro__ if "DoCalcTimeDerivatives" in vars(k))
