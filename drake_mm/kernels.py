@@ -20,8 +20,9 @@ Two layers:
   `inverse_dynamics` (eq. 9), `resolved_acceleration` (eq. 10-11 with the damped
   least-squares branch and the null-space term), `reduced_model` /
   `reduced_derivatives` (eq. 8). Linear algebra is done with small Cholesky and
-  one-sided Jacobi SVD routines: numba's np.linalg needs SciPy's LAPACK, and at
-  these sizes (≤ 20) the loops are faster than a LAPACK call anyway.
+  one-sided Jacobi SVD routines and explicit loops: numba's np.linalg and matrix `@`
+  need SciPy's LAPACK/BLAS (not a dependency), and at these sizes (≤ 20) the loops
+  are faster than a library call anyway.
 
 Codes: base kinds DIFFERENTIAL_DRIVE, OMNIDIRECTIONAL, CAR_LIKE (the latter with
 its wheelbase L); tasks PLANAR_POSTURE, POSITION, POSE.
@@ -627,7 +628,13 @@ def rotation_log(R):
 @njit(cache=True)
 def orientation_error(rpy_desired, rpy):
     """log(R_d R_eᵀ) in world: the rotation, as axis·angle, that takes R_e to R_d."""
-    return rotation_log(rpy_rotation(rpy_desired) @ rpy_rotation(rpy).T)
+    R_d, R_e = rpy_rotation(rpy_desired), rpy_rotation(rpy)
+    R = np.zeros((3, 3))   # R_d R_eᵀ, in loops: numba's `@` on matrices needs SciPy's BLAS
+    for i in range(3):
+        for j in range(3):
+            for k in range(3):
+                R[i, j] += R_d[i, k] * R_e[j, k]
+    return rotation_log(R)
 
 
 @njit(cache=True)
