@@ -42,7 +42,7 @@ def test_non_finite_actuation_stops_the_run_with_a_reason(tmp_path):
 def test_ctrl_c_interrupts_cleanly(tmp_path):
     out = tmp_path / "interrupted"
     proc = subprocess.Popen([sys.executable, "-m", "drake_mm.cli", "simulate", "paper_5dof", "--scenario_text",
-                             "{duration: 1000.0}", "--out", str(out), "--no-meshcat", "--no-replay"],
+                             "{duration: 100000.0}", "--out", str(out), "--no-meshcat", "--no-replay"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(6.0)   # imports, building, then some simulated time
     proc.send_signal(signal.SIGINT)
@@ -50,7 +50,7 @@ def test_ctrl_c_interrupts_cleanly(tmp_path):
     assert proc.returncode == 1, stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and "Ctrl-C" in summary["reason"]
-    assert 0 < summary["sim_time_s"] < 1000
+    assert 0 < summary["sim_time_s"] < 100000   # long enough not to finish first (~300 s of it per s)
     log = np.load(out / "log.npz")
     assert len(log["t"]) > 1 and log["t"][-1] <= summary["sim_time_s"]
     assert "Traceback" not in stderr
