@@ -21,7 +21,9 @@ def _is_float(*arrays) -> bool:
 
 
 def _float(x):
-    return x if isinstance(x, np.ndarray) and x.dtype == float else np.asarray(x, float)
+    """A float64 C-contiguous vector: the layout the kernels are compiled for (another one would
+    compile a new specialization at run time)."""
+    return x if isinstance(x, np.ndarray) and x.dtype == float and x.flags.c_contiguous else np.ascontiguousarray(x, float)
 
 
 class _KernelBase:

@@ -43,11 +43,12 @@ _FLOAT = np.dtype(float)
 
 def run(kernel, *args):
     """Calls a leaf kernel: compiled for float arrays, as Python (`py_func`) when an array holds
-    objects (AutoDiffXd, Expression). Non-float numeric arrays are converted to float first."""
+    objects (AutoDiffXd, Expression). Non-float or strided inputs are copied to contiguous float
+    first (the layouts `warm_up` compiles); outputs must already be float and contiguous."""
     if any(isinstance(a, np.ndarray) and a.dtype == object for a in args):
         return kernel.py_func(*args)
-    return kernel(*[np.ascontiguousarray(a, float) if isinstance(a, np.ndarray) and a.dtype != _FLOAT else a
-                    for a in args])
+    return kernel(*[np.ascontiguousarray(a, float) if isinstance(a, np.ndarray) and (
+        a.dtype != _FLOAT or not (a.flags.c_contiguous or a.flags.f_contiguous)) else a for a in args])
 
 
 def zeros_for(shape, *like) -> np.ndarray:
