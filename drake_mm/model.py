@@ -233,10 +233,12 @@ class ModelTerms:
         c = self.constraint
         if self._compiled:
             X = self.ee.CalcPoseInWorld(context)
+            plant, ee, origin, world = self.plant, self.ee, self._origin, self.world
             eta, S, Sdot_eta, B, Bdot_eta, r = kernels.split_model_kinematics(*kernels.model_kinematics(
                 c.code, c.wheelbase, self.task_code, q, qdot, self._no_eta if eta is None else eta,
-                self.plant.CalcJacobianSpatialVelocity(context, _kV, self.ee, self._origin, self.world, self.world),
-                self._spatial_bias(context), self.yaw_signs, X.translation(), self.yaw_offset), self.n)
+                plant.CalcJacobianSpatialVelocity(context, _kV, ee, origin, world, world),
+                plant.CalcBiasSpatialAcceleration(context, _kV, ee, origin, world, world).get_coeffs(),
+                self.yaw_signs, X.translation(), self.yaw_offset), self.n)
             if self.task_kind == "pose":
                 r[3:] = RollPitchYaw(X.rotation()).vector()
         else:
@@ -245,7 +247,8 @@ class ModelTerms:
             Sdot_eta = c.configuration_kinematics_rate(q, eta)
             _, B, Bdot_eta = self.posture_kinematics(context, S, Sdot_eta)
             r = self.task_pose(context, q)
-        return ModelValues(q=q, qdot=qdot, eta=eta, S=S, Sdot_eta=Sdot_eta, D=D, h=h, r=r, B=B, Bdot_eta=Bdot_eta)
+        # Positional, in field order (keywords cost 0.7 µs more per evaluation).
+        return ModelValues(q, qdot, eta, S, Sdot_eta, D, h, r, B, Bdot_eta)
 
     def posture_kinematics(self, context, S, Sdot_eta):
         """(J, B = J S, Ḃη = J̇ q̇ + J Ṡ η) for the velocities q̇ = S η set in `context`."""
