@@ -793,6 +793,53 @@ def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, q, S, preferred, gradi
     return a
 
 
+# --- task priority (drake_mm/task_priority.py) --------------------------------------------------
+@njit(cache=True)
+def priority_resolve(Bs, ws, sizes, threshold, max_damping, rank_tolerance):
+    """The recursive task-priority resolution (task_priority.py's module doc), tasks stacked:
+    rows sizes[0] of Bs/ws are task 1's (B_1, w_1), and so on. Per task C = B_k N_{k−1},
+    a += C# (w_k − B_k a) with the damped inverse of C (λ² by the RAC's rule on σ_min(C), 0 when C
+    has fewer singular values than rows), N −= C⁺C with the rank-thresholded pseudo-inverse
+    (σ > rank_tolerance · max(1, σ_max)). Returns (a without the null-space term, N_K, [λ²_k])."""
+    m = Bs.shape[1]
+    a = np.zeros(m)
+    N = np.eye(m)
+    damping = np.zeros(sizes.shape[0])
+    start = 0
+    for t in range(sizes.shape[0]):
+        k = sizes[t]
+        Bk = Bs[start:start + k]
+        C = np.zeros((k, m))
+        for i in range(k):
+            for j in range(m):
+                acc = 0.0
+                for l in range(m):
+                    acc += Bk[i, l] * N[l, j]
+                C[i, j] = acc
+        U, sv, Vt = svd_rows(C)   # its own cut (1e-13 σ_max) is below rank_tolerance's
+        count = min(k, m)   # singular values of a k×m matrix
+        sigma_min = 0.0 if count < k else sv[k - 1]
+        lam2 = 0.0
+        if threshold > 0.0 and sigma_min < threshold:
+            lam2 = max_damping ** 2 * (1.0 - (sigma_min / threshold) ** 2)
+        damping[t] = lam2
+        cut = rank_tolerance * max(1.0, sv[0])
+        residual = ws[start:start + k] - matvec(Bk, a)
+        for r in range(k):
+            if sv[r] > cut:
+                g = 0.0
+                for i in range(k):
+                    g += U[i, r] * residual[i]
+                g *= sv[r] / (sv[r] * sv[r] + lam2)
+                for i in range(m):
+                    a[i] += Vt[r, i] * g
+                for i in range(m):
+                    for j in range(m):
+                        N[i, j] -= Vt[r, i] * Vt[r, j]
+        start += k
+    return a, N, damping
+
+
 def _all_kernels():
     return [v for v in globals().values() if hasattr(v, "py_func") and hasattr(v, "stats")]
 
@@ -856,6 +903,8 @@ def warm_up() -> None:
                                   20.0, qdot, D, h, eta)
     spd_solve(D, h)
     svd_rows(np.ones((3, 4)))
+    for m in (4, 6):
+        priority_resolve(np.ones((3, m)), np.ones(3), np.array([2, 1]), 0.02, 0.05, 1e-9)
     rpy = np.array([0.1, 0.2, 0.3])
     orientation_error(rpy, rpy)
     for task, size in ((PLANAR_POSTURE, 3), (POSITION, 3), (POSE, 6)):

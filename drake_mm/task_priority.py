@@ -36,6 +36,7 @@ import typing
 
 import numpy as np
 
+from drake_mm import kernels
 from drake_mm.controllers import TASK_SOURCES, DampedLeastSquaresConfig, PriorityTask  # noqa: F401 (re-exported)
 from drake_mm.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.model import ModelTerms
@@ -92,6 +93,7 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
                 port = self.DeclareVectorInputPort(name=f"{task.name}_reference", size=3 * k)
             target = np.zeros(k) if task.target is None else np.asarray(task.target, float)
             self._tasks.append((task, idx, K0, K1, port, target))
+        self._sizes = np.array([idx.size for _, idx, *_ in self._tasks], dtype=np.int64)
         self._reference = None
         if any(t.source == "task" for t in tasks):
             self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
@@ -132,33 +134,13 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
             out.append((Bi, bias, acc + K1 * edot + K0 * e - bias))
         return out
 
-    def _lambda2(self, s, rows) -> float:
-        threshold = self._dls.threshold
-        if threshold <= 0.0:
-            return 0.0
-        sigma_min = 0.0 if len(s) < rows else float(s[-1])
-        if sigma_min >= threshold:
-            return 0.0
-        return self._dls.max_damping ** 2 * (1.0 - (sigma_min / threshold) ** 2)
-
     def resolve(self, terms):
-        """(a without the null-space term, N_K, [λ²_k]) from `task_terms` output."""
-        m = self._m
-        a = np.zeros(m)
-        N = np.eye(m)
-        damping = []
-        for Bi, _, w in terms:
-            C = Bi @ N
-            U, s, Vt = np.linalg.svd(C, full_matrices=False)
-            lam2 = self._lambda2(s, C.shape[0])
-            damping.append(lam2)
-            rank = int(np.sum(s > RANK_TOLERANCE * max(1.0, s[0] if len(s) else 0.0)))
-            if rank == 0:
-                continue
-            U, s, Vt = U[:, :rank], s[:rank], Vt[:rank]
-            a = a + Vt.T @ ((s / (s ** 2 + lam2)) * (U.T @ (w - Bi @ a)))
-            N = N - Vt.T @ Vt
-        return a, N, damping
+        """(a without the null-space term, N_K, [λ²_k]) from `task_terms` output (kernels.priority_resolve)."""
+        Bs = np.ascontiguousarray(np.vstack([Bi for Bi, _, _ in terms]), float)
+        ws = np.ascontiguousarray(np.concatenate([w for _, _, w in terms]), float)
+        a, N, damping = kernels.priority_resolve(Bs, ws, self._sizes, self._dls.threshold, self._dls.max_damping,
+                                                 RANK_TOLERANCE)
+        return a, N, list(damping)
 
     def _calc(self, context, output):
         v = self._model.eval(context)

@@ -341,3 +341,42 @@ def test_a_read_only_install_caches_in_the_user_directory(tmp_path):
         for path in [site, *site.rglob("*")]:
             path.chmod(0o755)
     assert out.stdout.strip().startswith(str(cache)), out.stdout
+
+
+def _priority_reference(tasks, m, threshold, max_damping, tol=1e-9):
+    """The recursive resolution with numpy's SVD (task_priority.py's module doc)."""
+    a, N, damping = np.zeros(m), np.eye(m), []
+    for Bi, w in tasks:
+        C = Bi @ N
+        U, s, Vt = np.linalg.svd(C, full_matrices=False)
+        sigma_min = 0.0 if len(s) < C.shape[0] else s[-1]
+        lam2 = max_damping ** 2 * (1 - (sigma_min / threshold) ** 2) if sigma_min < threshold else 0.0
+        damping.append(lam2)
+        rank = int(np.sum(s > tol * max(1.0, s[0])))
+        U, s, Vt = U[:, :rank], s[:rank], Vt[:rank]
+        a = a + Vt.T @ ((s / (s ** 2 + lam2)) * (U.T @ (w - Bi @ a)))
+        N = N - Vt.T @ Vt
+    return a, N, damping
+
+
+def test_priority_resolution_matches_numpy(rng):
+    """kernels.priority_resolve against the same recursion through numpy's SVD: generic tasks,
+    a task in conflict with a higher one (algorithmic singularity, damped), more rows than
+    actuators, a task already satisfied by the ones above (C = 0)."""
+    m = 4
+    B1 = rng.standard_normal((2, m))
+    cases = [
+        [(B1, rng.standard_normal(2)), (rng.standard_normal((1, m)), rng.standard_normal(1))],
+        [(B1, rng.standard_normal(2)), (B1[:1] + 1e-3 * rng.standard_normal((1, m)), rng.standard_normal(1))],
+        [(rng.standard_normal((3, m)), rng.standard_normal(3)), (rng.standard_normal((3, m)), rng.standard_normal(3))],
+        [(B1, rng.standard_normal(2)), (B1.copy(), rng.standard_normal(2))],
+    ]
+    for tasks in cases:
+        Bs = np.vstack([B for B, _ in tasks])
+        ws = np.concatenate([w for _, w in tasks])
+        sizes = np.array([B.shape[0] for B, _ in tasks])
+        a, N, damping = kernels.priority_resolve(Bs, ws, sizes, 0.02, 0.05, 1e-9)
+        a_ref, N_ref, damping_ref = _priority_reference(tasks, m, 0.02, 0.05)
+        np.testing.assert_allclose(a, a_ref, atol=1e-10)
+        np.testing.assert_allclose(N, N_ref, atol=1e-10)
+        np.testing.assert_allclose(damping, damping_ref, atol=1e-15)
