@@ -67,7 +67,7 @@ class RunMonitor:
             return EventStatus.Failed(self.station.diagram,
                                       f"the state became non-finite at t = {context.get_time():.6g} s")
         if self._plant_context is not False:
-            self._check_constraint()
+            self._check_constraint(x)
         self.recorder.record(context)
         if self._live:
             n = self.station.robot.num_positions
@@ -79,9 +79,11 @@ class RunMonitor:
                   file=sys.stderr, flush=True)
         return EventStatus.Succeeded()
 
-    def _check_constraint(self):
+    def _check_constraint(self, x):
+        """x: the diagram's continuous state, which in this formulation is the plant's (q, q̇)."""
         plant, ctx, constraint = self.station.plant, self._plant_context, self.station.terms.constraint
-        q, v = plant.GetPositions(ctx), plant.GetVelocities(ctx)
+        n = constraint.n
+        q, v = x[:n], x[n:]
         A = constraint.constraint_matrix(q)
         residual = A.T @ v
         size = float(np.max(np.abs(residual), initial=0.0))
