@@ -18,12 +18,33 @@ def _make_meshcat(args, live: bool):
     return meshcat
 
 
+def _load_target(target: str, scenario_text: str):
+    """A scenario (bundled name or file) as given, or a robot description file run under the
+    default scenario (`robot: FILE`), --scenario_text supplying at least its goal."""
+    import json as json_module
+
+    from drake_mm.scenario import ScenarioError, load_scenario
+    from drake_mm.schema_check import read_untyped
+    from drake_mm.teleop import teleop_target_kind
+    if not (Path(target).suffix in (".yaml", ".yml") and teleop_target_kind(target) == "robot"):
+        return load_scenario(target, scenario_text)
+    extra = read_untyped(scenario_text, "--scenario_text") if scenario_text.strip() else {}
+    if not isinstance(extra, dict):
+        raise ScenarioError("--scenario_text", "", "expected a YAML mapping, e.g. '{reference: {goal: [1, 0, 0]}}'")
+    if not isinstance(extra.get("reference"), dict) or "goal" not in extra["reference"]:
+        raise ScenarioError(target, "reference.goal",
+                            "a robot description runs under the default scenario, which needs a goal; give one "
+                            "(--scenario_text '{reference: {goal: [...]}}', one number per task row) or write a "
+                            f"scenario file with robot: {target}")
+    return load_scenario(None, json_module.dumps({**extra, "robot": str(Path(target).resolve())}))
+
+
 def cmd_simulate(args) -> int:
     from drake_mm.atomic_io import OutputDir
     from drake_mm.scenario import load_scenario
     from drake_mm.simulate import run_scenario
 
-    scenario = load_scenario(args.scenario, args.scenario_text or "")   # validated: fail before Meshcat starts
+    scenario = _load_target(args.scenario, args.scenario_text or "")   # validated: fail before Meshcat starts
     out_dir = Path(args.out) if args.out else Path("out") / Path(str(args.scenario)).stem
     # Asking for a Meshcat port or host is asking for the live viewer.
     wants_live = args.live or args.meshcat_port is not None or args.meshcat_host != "localhost" or args.meshcat_open

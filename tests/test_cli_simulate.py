@@ -58,3 +58,16 @@ def test_logging_period(tmp_path):
     log = np.load(tmp_path / "log.npz")
     assert code == 0 and len(log["t"]) == 51
     np.testing.assert_allclose(np.diff(log["t"]), 0.01, atol=1e-12)
+
+
+def test_simulate_takes_a_robot_file_with_a_goal(tmp_path, capsys):
+    from drake_mm.resources import models_dir
+    robot = str(models_dir() / "paper_5dof.yaml")
+    assert main(["simulate", robot, "--out", str(tmp_path / "a"), "--no-replay"]) == 2
+    err = capsys.readouterr().err
+    assert "reference.goal" in err and "needs a goal" in err and err.strip().count("\n") == 0
+    code = main(["simulate", robot, "--out", str(tmp_path / "b"), "--no-replay", "--scenario_text",
+                 "{reference: {goal: [0.5, 0.2, 0.3], duration: 1.0}, duration: 1.5}"])
+    assert code == 0
+    summary = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert summary["robot"] == "paper_5dof" and summary["sim_time_s"] == 1.5
