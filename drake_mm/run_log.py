@@ -29,7 +29,12 @@ LOG_FIELDS = {
     "constraint_residual": ("Aᵀ(q) q̇ (0 when rolling without slip)", "m/s"),
     "wheel_speeds": ("(left, right) wheel rates (differential drive)", "rad/s"),
     "wheel_torques": ("(left, right) wheel torques (differential drive)", "N·m"),
+    # formulation contact only (contact_plant.ContactStateConverter): measured on the wheels.
+    "wheel_lateral_slip": ("(left, right) wheel contact point velocity along the axle", "m/s"),
+    "wheel_longitudinal_slip": ("(left, right) wheel contact point velocity along the rolling direction", "m/s"),
 }
+# Measured columns a station may log besides the state (its log_ports of these names).
+SLIP_FIELDS = ("wheel_lateral_slip", "wheel_longitudinal_slip")
 
 
 def has_wheels(description) -> bool:
@@ -65,7 +70,9 @@ class StepRecorder:
         robot = station.robot
         n, m, p = robot.num_positions, robot.num_actuators, robot.terms.task_size
         self._n, self._m, self._p = n, m, p
-        self._rows = _Rows(1 + 2 * n + m + m + 3 * p)
+        # Measured columns (formulation contact's wheel slip), recorded after the state's.
+        self._extra = {k: self._ports[k].size() for k in SLIP_FIELDS if k in self._ports}
+        self._rows = _Rows(1 + 2 * n + m + m + 3 * p + sum(self._extra.values()))
 
     def bind(self, root_context) -> None:
         """Uses this diagram context (the simulator's) from now on."""
@@ -77,8 +84,12 @@ class StepRecorder:
         # Every value is evaluated before the row is stored: a row is whole or absent.
         row = np.concatenate([[root_context.get_time()], ports["plant_state"].Eval(ctx["plant_state"]),
                               ports["estimated_state"].Eval(ctx["estimated_state"])[self._n:],
-                              ports["tau"].Eval(ctx["tau"]), ports["reference"].Eval(ctx["reference"])])
+                              ports["tau"].Eval(ctx["tau"]), ports["reference"].Eval(ctx["reference"])]
+                             + [ports[k].Eval(ctx[k]) for k in self._extra])
         self._rows.append(row)
+
+    def last_q(self):
+        return self._rows.view()[-1, 1:1 + self._n]
 
     def last_eta(self):
         n = self._n
@@ -94,6 +105,10 @@ class StepRecorder:
         columns = np.cumsum([0, 1, n, n, m, m, p, p])
         t, q, v, eta, tau, r_des, rdot_des = (rows[:, a:b] for a, b in zip(columns[:-1], columns[1:]))
         log = {"t": t[:, 0], "q": q, "v": v, "eta": eta, "tau": tau, "r_des": r_des, "rdot_des": rdot_des}
+        start = columns[-1] + p   # after r̈_d
+        for key, size in self._extra.items():
+            log[key] = rows[:, start:start + size]
+            start += size
         return with_derived(self._station.robot, log)
 
 
@@ -106,6 +121,7 @@ def with_derived(robot, log: dict) -> dict:
         size, robot.num_constraints)
     out = {"t": log["t"], "q": q, "v": v, "eta": log["eta"], "r": r, "r_des": log["r_des"],
            "rdot_des": log["rdot_des"], "task_error": error, "tau": log["tau"], "constraint_residual": residual}
+    out.update({k: log[k] for k in SLIP_FIELDS if k in log})
     description = robot.description
     if has_wheels(description):
         # Column-wise through the formulas (no input checks: a failed run's last row may be non-finite).
@@ -113,6 +129,22 @@ def with_derived(robot, log: dict) -> dict:
         out["wheel_speeds"] = np.column_stack(DifferentialDrive.wheel_speeds(out["eta"].T, rw, b)).reshape(size, 2)
         out["wheel_torques"] = np.column_stack(DifferentialDrive.wheel_torques(out["tau"].T, rw, b)).reshape(size, 2)
     return out
+
+
+def slip_summary(log: dict) -> dict:
+    """max_lateral_slip_speed, max_longitudinal_slip_speed (m/s, over both wheels and every step)
+    and slip_distance (m: how far the wheel that slid more slid over the floor, Σ h_k |v_slip,k|,
+    each step's end velocity over the step, as the discrete plant moves); None without slip columns
+    (the ideal formulations assume rolling)."""
+    if not all(k in log for k in SLIP_FIELDS):
+        return {"max_lateral_slip_speed": None, "max_longitudinal_slip_speed": None, "slip_distance": None}
+    lateral, longitudinal = log["wheel_lateral_slip"], log["wheel_longitudinal_slip"]
+    if len(log["t"]) < 2:
+        return {"max_lateral_slip_speed": 0.0, "max_longitudinal_slip_speed": 0.0, "slip_distance": 0.0}
+    speed = np.hypot(lateral, longitudinal)[1:]
+    return {"max_lateral_slip_speed": float(np.max(np.abs(lateral))),
+            "max_longitudinal_slip_speed": float(np.max(np.abs(longitudinal))),
+            "slip_distance": float(np.max(np.diff(log["t"]) @ speed))}
 
 
 def sample_times(t0: float, t_end: float, period: float) -> np.ndarray:
@@ -159,6 +191,7 @@ def resample(robot, log: dict, period: float, reference=None) -> dict:
     out = {"t": times, "q": hermite(t, rows["q"], rows["v"], times), "v": linear(rows["v"]),
            "eta": linear(rows["eta"]), "tau": linear(rows["tau"]), "rdot_des": linear(rows["rdot_des"]),
            "r_des": np.array([reference(s) for s in times]) if reference is not None else linear(rows["r_des"])}
+    out.update({k: linear(rows[k]) for k in SLIP_FIELDS if k in rows})
     out = with_derived(robot, out)
     out["constraint_residual"] = linear(rows["constraint_residual"])
     return out

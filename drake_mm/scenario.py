@@ -16,6 +16,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
+from drake_mm.contact_plant import WHEEL_CONTACTS, ContactConfig
 from drake_mm.controllers import NULL_SPACE_OBJECTIVES, ControllerConfig
 from drake_mm.mismatch import ModelMismatch, per_item
 from drake_mm.resources import diagrams_dir
@@ -23,7 +24,7 @@ from drake_mm.schema_check import (InputError, check_structure, raising_as, read
                                    require_finite)
 
 DIAGRAMS_DIR = diagrams_dir()   # diagrams/ in a checkout, drake_mm.diagrams when installed
-FORMULATIONS = ("projection", "reduced")
+FORMULATIONS = ("projection", "reduced", "contact")
 REFERENCE_KINDS = ("line", "quintic", "waypoints")
 # Ranges (s): a shorter reference segment makes Drake's PiecewisePolynomial abort (breaks
 # closer than ~2e-16 s) or the quintic's 1/T^5 overflow; a shorter positive log period
@@ -34,6 +35,8 @@ MIN_LOG_PERIOD = 1e-6
 # with a fixed step); beyond this many it would not finish in hours and its per-step log
 # would not fit in memory (the paper's example takes ~500 steps).
 MAX_STEPS = 10_000_000
+# s: the contact plant's longest step (its controller samples at this period).
+MAX_CONTACT_TIME_STEP = 0.01
 # For the goal warning: an average speed a wheeled base plausibly reaches (m/s).
 PLAUSIBLE_BASE_SPEED = 2.0
 
@@ -85,7 +88,9 @@ class Scenario:
     duration: float = 10.0      # s of simulated time
     reference: ReferenceConfig = dataclasses.field(default_factory=ReferenceConfig)
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
-    formulation: str = "projection"   # projection (MultibodyPlant + ConstraintProjection) | reduced (eq. 8)
+    # projection (MultibodyPlant + ConstraintProjection) | reduced (eq. 8) | contact (wheels on a
+    # floor with friction, a discrete plant: see `contact`)
+    formulation: str = "projection"
     constraint_stabilization: float = 20.0   # γ (1/s) of the projection's drift correction
     # projection formulation: after each step whose drift |Aᵀq̇| exceeds 1e-10, put q̇ back on
     # Aᵀq̇ = 0 (mass-weighted projector), so the residual does not depend on the accuracy.
@@ -100,6 +105,8 @@ class Scenario:
     min_step_size: float = 1e-8
     # The simulated robot differs from the controller's (drake_mm/mismatch.py); empty: none.
     model_mismatch: ModelMismatch = dataclasses.field(default_factory=ModelMismatch)
+    # formulation contact: the floor, the wheels' friction and the discrete plant's step (contact_plant.py).
+    contact: ContactConfig = dataclasses.field(default_factory=ContactConfig)
     # Where the scenario came from, for error messages and relative robot paths (not a YAML field).
     source: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
 
@@ -228,6 +235,44 @@ def validate_scenario(scenario: Scenario) -> None:
     with raising_as(ScenarioError):
         _validate(scenario, n, m, p)
         _validate_mismatch(scenario, description)
+        _validate_contact(scenario, description)
+
+
+def _validate_contact(scenario: Scenario, description) -> None:
+    """contact: checked always (a file may set it before choosing the formulation); formulation
+    contact needs a differential drive whose wheels the robot file sizes."""
+    src, c = scenario.source or "<scenario>", scenario.contact
+    if not 0 < c.time_step <= MAX_CONTACT_TIME_STEP:
+        require_finite(c.time_step, src, "contact.time_step", positive=True)
+        raise ScenarioError(src, "contact.time_step", f"is {c.time_step:g} s; expected at most "
+                            f"{MAX_CONTACT_TIME_STEP:g} s (the controller is sampled at this period)")
+    for field in ("static", "dynamic"):
+        if getattr(c.friction, field) is not None:
+            require_finite(getattr(c.friction, field), src, f"contact.friction.{field}", nonnegative=True,
+                           hint=" (a Coulomb friction coefficient)")
+    if c.friction.dynamic is not None and c.friction.dynamic > c.friction.static:
+        raise ScenarioError(src, "contact.friction.dynamic", f"is {c.friction.dynamic:g}, more than "
+                            f"contact.friction.static = {c.friction.static:g}; expected dynamic ≤ static")
+    if c.wheel_contact not in WHEEL_CONTACTS:
+        raise ScenarioError(src, "contact.wheel_contact", f"unknown wheel contact {c.wheel_contact!r}; "
+                            f"expected one of {list(WHEEL_CONTACTS)}")
+    for field, unit in (("wheel_mass", "kg"), ("wheel_width", "m"), ("wheel_stall_torque", "N·m"),
+                        ("wheel_no_load_speed", "rad/s"), ("wheel_stiffness", "N/m"), ("hydroelastic_modulus", "Pa")):
+        require_finite(getattr(c, field), src, f"contact.{field}", positive=True, hint=f" ({unit})")
+    if scenario.formulation != "contact":
+        return
+    span = scenario.duration - scenario.simulator_config.start_time
+    if span / c.time_step > MAX_STEPS:
+        raise ScenarioError(src, "contact.time_step", f"is {c.time_step:g} s, {span / c.time_step:.3g} steps over "
+                            f"the run; expected at most {MAX_STEPS:.0e} steps (a larger time_step or a shorter "
+                            "duration)")
+    base = description.base
+    if base.kind != "differential_drive" or not (base.wheel_radius and base.axle_track):
+        what = (f"base kind {base.kind!r}" if base.kind != "differential_drive"
+                else "a differential drive without base.wheel_radius and base.axle_track")
+        raise ScenarioError(src, "formulation", f"contact needs a differential-drive robot with "
+                            f"base.wheel_radius and base.axle_track (its wheels), but {scenario.robot!r} has "
+                            f"{what}; expected formulation projection or reduced, or such a robot")
 
 
 def _validate_mismatch(scenario: Scenario, nominal) -> None:

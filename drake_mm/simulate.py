@@ -16,7 +16,7 @@ from pydrake.systems.framework import EventStatus
 
 from drake_mm import atomic_io, interrupts, results
 from drake_mm.actuator_limits import saturation_time, velocity_limit_report
-from drake_mm.run_log import StepRecorder, peak_error_norm, resample
+from drake_mm.run_log import StepRecorder, peak_error_norm, resample, slip_summary
 from drake_mm.scenario import Scenario
 from drake_mm.station import Station, build_station, set_initial_state
 
@@ -62,7 +62,7 @@ class RunMonitor:
                 self._plant_context = self.station.plant.GetMyMutableContextFromRoot(root)
             else:
                 self._plant_context = False
-        x = context.get_continuous_state_vector().CopyToVector()
+        x = _state_vector(context)
         if not np.all(np.isfinite(x)):
             return EventStatus.Failed(self.station.diagram,
                                       f"the state became non-finite at t = {context.get_time():.6g} s")
@@ -70,8 +70,7 @@ class RunMonitor:
             self._check_constraint(x)
         self.recorder.record(context)
         if self._live:
-            n = self.station.robot.num_positions
-            self.station.view.draw_live(context.get_time(), x[:n], self.recorder.last_eta())
+            self.station.view.draw_live(context.get_time(), self.recorder.last_q(), self.recorder.last_eta())
         now = time.perf_counter()
         if self._progress and now - self._last_print > 2.0:
             self._last_print = now
@@ -103,6 +102,14 @@ class RunMonitor:
         # r_d(t) exactly where the source can say it (a TaskReferenceSource); else linear between steps.
         exact = (lambda t: source.evaluate(t)[0]) if hasattr(source, "evaluate") else None
         return per_step if period <= 0 else resample(station.robot, per_step, period, exact)
+
+
+def _state_vector(context) -> np.ndarray:
+    """The diagram's state: continuous, or (formulation contact, a discrete plant) discrete."""
+    if context.num_continuous_states():
+        return context.get_continuous_state_vector().CopyToVector()
+    discrete = context.get_discrete_state()
+    return np.concatenate([discrete.get_vector(i).value() for i in range(discrete.num_groups())] or [np.zeros(0)])
 
 
 def _advance(simulator, duration):
@@ -142,7 +149,8 @@ def _reference_rate(station: Station):
 
 
 def summarize(station: Station, log: dict, status: str, reason: str, sim_time: float, wall: float,
-              integrator, monitor: "RunMonitor | None" = None, log_samples: int | None = None) -> dict:
+              integrator, monitor: "RunMonitor | None" = None, log_samples: int | None = None,
+              steps: int | None = None) -> dict:
     """The run's numbers, from the per-step `log` (so no output option changes them).
 
     A run that did not finish ("failed", "interrupted") has no final error (None; its last
@@ -188,10 +196,13 @@ def summarize(station: Station, log: dict, status: str, reason: str, sim_time: f
         **velocity,
         "sim_time_s": float(sim_time), "wall_time_s": wall,
         "realtime_factor": float(sim_time / wall) if wall > 0 else None,
-        "steps": int(integrator.get_num_steps_taken()),
+        # A discrete plant (formulation contact) takes fixed steps without the integrator.
+        "steps": int(integrator.get_num_steps_taken()) if steps is None else int(steps),
         "derivative_evaluations": int(integrator.get_num_derivative_evaluations()),
         "log_samples": int(len(log["t"]) if log_samples is None else log_samples),
         **station.mismatch,   # model_mismatch (bool), model_mismatch_fields
+        # Formulation contact: the wheels' slip measured on the contact plant (else None: ideal rolling).
+        **slip_summary(log),
     }
 
 
@@ -306,8 +317,10 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, meshcat=
         try:
             per_step = monitor.log(0.0)
             log = monitor.log() if scenario.log_period > 0 else per_step
+            discrete = scenario.formulation == "contact"   # a discrete plant: no integrator steps
             summary = summarize(station, per_step, status, reason, context.get_time(), wall,
-                                simulator.get_integrator(), monitor, log_samples=len(log["t"]))
+                                simulator.get_integrator(), monitor, log_samples=len(log["t"]),
+                                steps=simulator.get_num_steps_taken() if discrete else None)
         except Exception as e:   # never lose the run's summary to a bug in gathering its log
             per_step = log = {}
             summary = _failed_summary(station, status, reason, context.get_time(), wall, e)

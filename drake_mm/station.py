@@ -106,7 +106,7 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
         plant_state_port = plant.get_state_output_port()
         actuation_input = projection.GetInputPort("actuation")
         systems.update(projection=projection)
-    else:
+    elif scenario.formulation == "reduced":
         scene_graph = builder.AddSystem(SceneGraph())
         plant = MultibodyPlant(time_step=0.0)   # not in the diagram: a model and a geometry source
         plant.RegisterAsSourceForSceneGraph(scene_graph)
@@ -125,6 +125,9 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
         plant_state_port = reduced.GetOutputPort("plant_state")
         actuation_input = reduced.GetInputPort("actuation")
         systems.update(reduced=reduced)
+    else:
+        plant, terms, controller_plant, controller_terms, evaluator, plant_state_port, actuation_input = (
+            _add_contact_plant(builder, scenario, description, true_description, systems))
     # One evaluation of the model per state, shared by every consumer through Drake's cache.
     state_port = evaluator.GetOutputPort("estimated_state")
     model_values = evaluator.GetOutputPort("model_values")
@@ -156,6 +159,9 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
     # a periodic event would end integrator steps and change the numbers.
     log_ports = {"plant_state": plant_state_port, "estimated_state": state_port,
                  "tau": idc.GetOutputPort("actuation"), "reference": source.GetOutputPort("task_reference")}
+    if "converter" in systems:   # formulation contact: each wheel's slip (run_log.SLIP_FIELDS)
+        log_ports.update({f"wheel_{k}": systems["converter"].GetOutputPort(k)
+                          for k in ("lateral_slip", "longitudinal_slip")})
     diagram = builder.Build()
     diagram.set_name(f"drake_mm_{description.name}_{scenario.formulation}")
     if mismatch:   # post-processing (task error, residual) measures the true robot
@@ -166,6 +172,32 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
                    reference=trajectory, q0=q0, eta0=eta0, log_ports=log_ports, systems=systems,
                    view=view, controller_robot=controller_robot, controller_plant=controller_plant,
                    controller_terms=controller_terms, mismatch=describe(scenario.model_mismatch))
+
+
+def _add_contact_plant(builder, scenario, description, true_description, systems):
+    """formulation contact (contact_plant.py): the discrete contact plant of the simulated robot, its
+    state converted to the planar model's for the controllers (which always use a standalone
+    planar plant of the nominal robot), their τ mapped to wheel and arm torques.
+
+    Returns:
+        (plant, terms of the simulated robot's planar model, controller plant, controller terms,
+        evaluator, planar state port, actuation input)
+    """
+    from drake_mm.contact_plant import ContactStateConverter, WheelTorqueMapper, build_contact_plant
+
+    plant, _, handles = build_contact_plant(builder, true_description, scenario.contact)
+    controller_plant, controller_terms = _controller_model(description)
+    terms = _controller_model(true_description)[1] if true_description is not description else controller_terms
+    converter = builder.AddSystem(ContactStateConverter(handles))
+    mapper = builder.AddSystem(WheelTorqueMapper(handles, scenario.contact))
+    evaluator = builder.AddSystem(ModelEvaluator(controller_plant, controller_terms, "plant"))
+    for system in (converter, mapper):
+        builder.Connect(plant.get_state_output_port(), system.GetInputPort("contact_state"))
+    builder.Connect(converter.GetOutputPort("state"), evaluator.GetInputPort("state"))
+    builder.Connect(mapper.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    systems.update(converter=converter, wheel_torques=mapper, contact=handles)
+    return (plant, terms, controller_plant, controller_terms, evaluator, converter.GetOutputPort("state"),
+            mapper.GetInputPort("generalized_force"))
 
 
 def _controller_model(description):
@@ -179,7 +211,13 @@ def _controller_model(description):
 def set_initial_state(station: Station, context) -> None:
     """Writes q0 and η0 (as q̇0 = S(q0) η0 for the MultibodyPlant) into a diagram context."""
     q0, eta0 = station.q0, station.eta0
-    if station.scenario.formulation == "projection":
+    if station.scenario.formulation == "contact":
+        from drake_mm.contact_plant import initial_contact_state
+        q, v = initial_contact_state(station.systems["contact"], q0, eta0)
+        plant_context = station.plant.GetMyMutableContextFromRoot(context)
+        station.plant.SetPositions(plant_context, q)
+        station.plant.SetVelocities(plant_context, v)
+    elif station.scenario.formulation == "projection":
         plant_context = station.plant.GetMyMutableContextFromRoot(context)
         station.plant.SetPositions(plant_context, q0)
         station.plant.SetVelocities(plant_context, station.terms.constraint.configuration_kinematics(q0) @ eta0)
