@@ -29,7 +29,8 @@ import typing
 
 import numpy as np
 from pydrake.geometry import (AddCompliantHydroelasticProperties, AddContactMaterial,
-                              AddRigidHydroelasticProperties, Box, Cylinder, ProximityProperties, Sphere)
+                              AddRigidHydroelasticProperties, Box, Cylinder, HalfSpace, ProximityProperties,
+                              Sphere)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (AddMultibodyPlantSceneGraph, ContactModel, CoulombFriction,
                                      DiscreteContactApproximation)
@@ -41,6 +42,10 @@ from drake_mm.plant_builder import add_robot, planar_base_frames
 from drake_mm.plant_cache import declare_plant_context_cache
 
 WHEEL_CONTACTS = ("point", "hydroelastic")
+# Hydroelastic wheel: its mesh is a polygon inscribed in the circle, whose flats stand
+# r (1 − cos(π/N)) above the floor; with edges of 0.03 r (N ≈ 210) that is 11 µm, well under the sink.
+HYDRO_HINT = 0.03
+SAP_NEAR_RIGID_THRESHOLD = 1e-3   # "a small but non-zero number" (MultibodyPlant's docs) for hard cases
 # Ball casters: a sphere this fraction of the drive wheels' radius, under each end of the base.
 CASTER_RADIUS_FRACTION = 0.3
 # Sprung casters: this fraction of the wheels' point stiffness, so that (as on a real base) the
@@ -78,7 +83,7 @@ class ContactConfig:
     wheel_stall_torque: float = 5.0     # N·m
     wheel_no_load_speed: float = 25.0   # rad/s (2.4 m/s with the paper robot's 97.5 mm wheels)
     wheel_stiffness: float = 1e6     # N/m, point contact of a wheel (~0.05 mm under the paper base's weight)
-    hydroelastic_modulus: float = 1e7   # Pa, of the compliant wheel (hydroelastic only; ~ hard rubber)
+    hydroelastic_modulus: float = 1e8   # Pa, of the compliant wheel (hydroelastic only; a hard tyre)
 
 
 @dataclasses.dataclass
@@ -104,6 +109,12 @@ def _axle_directions(description):
     return forward, np.cross(up, forward), up, p_BM, float(X_WF.translation()[2])
 
 
+def _partner_stiffness(pair: float, floor: float) -> float:
+    """The stiffness a body's geometry needs for `pair` against the floor's: Drake puts the two
+    in series, k = k₁k₂/(k₁ + k₂)."""
+    return pair * floor / (floor - pair)
+
+
 def _proximity(friction: FrictionConfig, stiffness: float | None = None) -> ProximityProperties:
     props = ProximityProperties()
     AddContactMaterial(point_stiffness=stiffness, friction=friction.coulomb(), properties=props)
@@ -120,6 +131,9 @@ def build_contact_plant(builder, description, config: ContactConfig):
     r, b = float(base.wheel_radius), float(base.axle_track)
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=config.time_step)
     plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
+    # SAP's near-rigid regime caps a contact's stiffness by its body's effective mass over the step;
+    # a light wheel would get ~1/30 of wheel_stiffness and leave the casters with the weight.
+    plant.set_sap_near_rigid_threshold(SAP_NEAR_RIGID_THRESHOLD)
     plant.set_contact_model(ContactModel.kHydroelasticWithFallback if config.wheel_contact == "hydroelastic"
                             else ContactModel.kPoint)
     handles = add_robot(plant, description)
@@ -134,7 +148,9 @@ def build_contact_plant(builder, description, config: ContactConfig):
     R_BJ = RotationMatrix(np.column_stack([forward, np.cross(left, forward), left]))
     m, w = config.wheel_mass, config.wheel_width
     inertia = SpatialInertia.MakeFromCentralInertia(m, np.zeros(3), UnitInertia.SolidCylinder(r, w, [0, 0, 1]) * m)
-    friction = _proximity(config.friction, config.wheel_stiffness)
+    # The floor twice as stiff as a wheel's contact, the wheel too: the pair has wheel_stiffness.
+    floor_stiffness = 2.0 * config.wheel_stiffness
+    friction = _proximity(config.friction, _partner_stiffness(config.wheel_stiffness, floor_stiffness))
     wheel_joints, wheel_bodies = [], []
     for name, side in zip(WHEEL_NAMES, (1.0, -1.0)):
         p_BW = p_BM + side * 0.5 * b * left + (r - height) * up   # its centre r above the floor
@@ -144,7 +160,7 @@ def build_contact_plant(builder, description, config: ContactConfig):
         plant.AddJointActuator(name, joint)
         if config.wheel_contact == "hydroelastic":
             props = _proximity(config.friction)
-            AddCompliantHydroelasticProperties(resolution_hint=0.25 * r, hydroelastic_modulus=config.hydroelastic_modulus,
+            AddCompliantHydroelasticProperties(resolution_hint=HYDRO_HINT * r, hydroelastic_modulus=config.hydroelastic_modulus,
                                                properties=props)
             plant.RegisterCollisionGeometry(wheel, RigidTransform(), Cylinder(r, w), f"{name}_collision", props)
         else:
@@ -159,13 +175,16 @@ def build_contact_plant(builder, description, config: ContactConfig):
     for name, side in (("caster_front", 1.0), ("caster_rear", -1.0)):
         p_BC = p_BM + side * (reach - rc) * forward + (rc - height) * up
         plant.RegisterCollisionGeometry(body, RigidTransform(p_BC), Sphere(rc), name, _proximity(
-            FrictionConfig(0.0, 0.0), CASTER_STIFFNESS_FRACTION * config.wheel_stiffness))
-    floor = _proximity(config.friction)
+            FrictionConfig(0.0, 0.0), _partner_stiffness(CASTER_STIFFNESS_FRACTION * config.wheel_stiffness,
+                                                          floor_stiffness)))
+    floor = _proximity(config.friction, floor_stiffness)
     if config.wheel_contact == "hydroelastic":
         AddRigidHydroelasticProperties(properties=floor)
-    # A slab, not a HalfSpace: Drake warns that half spaces take no part in deformable contact.
-    plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform([0.0, 0.0, -0.5 * FLOOR_THICKNESS]),
-                                    Box(FLOOR_SIZE, FLOOR_SIZE, FLOOR_THICKNESS), "floor", floor)
+        # Hydroelastic contact with a rigid 1 km box finds no surface: a half space it is.
+        plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(), "floor", floor)
+    else:   # a slab: Drake warns that half spaces take no part in deformable contact
+        plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform([0.0, 0.0, -0.5 * FLOOR_THICKNESS]),
+                                        Box(FLOOR_SIZE, FLOOR_SIZE, FLOOR_THICKNESS), "floor", floor)
     plant.Finalize()
     return plant, scene_graph, ContactHandles(plant=plant, base_joint=base_joint, wheel_joints=wheel_joints,
                                               wheel_bodies=wheel_bodies, arm_joints=list(arm_joints),
