@@ -19,6 +19,7 @@ from drake_mm.actuator_limits import saturation_time, velocity_limit_report
 from drake_mm.run_log import StepRecorder, peak_error_norm, resample, slip_summary
 from drake_mm.scenario import Scenario
 from drake_mm.station import Station, build_station, set_initial_state
+from drake_mm.viewer import LIVE_FRAME_RATE
 
 
 @dataclasses.dataclass
@@ -53,6 +54,7 @@ class RunMonitor:
         self._project = (station.scenario.formulation == "projection" and station.scenario.velocity_projection
                          and station.terms.constraint.num_constraints > 0)
         self._plant_context = None
+        self._last_contacts = -math.inf
 
     def __call__(self, context):
         if self._plant_context is None:   # the simulator's context, bound on the first call
@@ -71,12 +73,22 @@ class RunMonitor:
         self.recorder.record(context)
         if self._live:
             self.station.view.draw_live(context.get_time(), self.recorder.last_q(), self.recorder.last_eta())
+            self._draw_contact_forces()
         now = time.perf_counter()
         if self._progress and now - self._last_print > 2.0:
             self._last_print = now
             print(f"  t = {context.get_time():8.3f} / {self.station.scenario.duration:g} s",
                   file=sys.stderr, flush=True)
         return EventStatus.Succeeded()
+
+    def _draw_contact_forces(self):
+        """Formulation contact: the contact forces in the live view, as often as the robot is drawn."""
+        visualizer = self.station.systems.get("contact_visualizer")
+        now = time.perf_counter()
+        if visualizer is None or now - self._last_contacts < 1.0 / LIVE_FRAME_RATE:
+            return
+        self._last_contacts = now
+        visualizer.ForcedPublish(visualizer.GetMyContextFromRoot(self.simulator.get_context()))
 
     def _check_constraint(self, x):
         """x: the diagram's continuous state, which in this formulation is the plant's (q, q̇)."""

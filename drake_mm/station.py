@@ -127,7 +127,7 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
         systems.update(reduced=reduced)
     else:
         plant, terms, controller_plant, controller_terms, evaluator, plant_state_port, actuation_input = (
-            _add_contact_plant(builder, scenario, description, true_description, systems))
+            _add_contact_plant(builder, scenario, description, true_description, systems, meshcat))
     # One evaluation of the model per state, shared by every consumer through Drake's cache.
     state_port = evaluator.GetOutputPort("estimated_state")
     model_values = evaluator.GetOutputPort("model_values")
@@ -174,7 +174,7 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
                    controller_terms=controller_terms, mismatch=describe(scenario.model_mismatch))
 
 
-def _add_contact_plant(builder, scenario, description, true_description, systems):
+def _add_contact_plant(builder, scenario, description, true_description, systems, meshcat=None):
     """formulation contact (contact_plant.py): the discrete contact plant of the simulated robot, its
     state converted to the planar model's for the controllers (which always use a standalone
     planar plant of the nominal robot), their τ mapped to wheel and arm torques.
@@ -196,6 +196,11 @@ def _add_contact_plant(builder, scenario, description, true_description, systems
     builder.Connect(converter.GetOutputPort("state"), evaluator.GetInputPort("state"))
     builder.Connect(mapper.GetOutputPort("actuation"), plant.get_actuation_input_port())
     systems.update(converter=converter, wheel_torques=mapper, contact=handles)
+    if meshcat is not None:   # contact forces, drawn only when the monitor forces it (live): no events
+        from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+        params = ContactVisualizerParams()
+        params.publish_period = 1e12   # s: never within a run (Drake needs a finite period)
+        systems["contact_visualizer"] = ContactVisualizer.AddToBuilder(builder, plant, meshcat, params)
     return (plant, terms, controller_plant, controller_terms, evaluator, converter.GetOutputPort("state"),
             mapper.GetInputPort("generalized_force"))
 

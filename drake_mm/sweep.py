@@ -55,7 +55,9 @@ from drake_mm.schema_check import InputError, read_input_file, read_untyped
 
 SUMMARY_COLUMNS = ("final_task_error_norm", "peak_task_error_norm", "max_constraint_residual",
                    "saturation_time_s", "failure_time_s", "sim_time_s", "wall_time_s", "steps",
-                   "derivative_evaluations", "model_mismatch", "model_mismatch_fields")
+                   "derivative_evaluations", "model_mismatch", "model_mismatch_fields",
+                   # formulation contact (empty otherwise): the wheels' measured slip
+                   "max_lateral_slip_speed", "max_longitudinal_slip_speed", "slip_distance")
 ID_COLUMNS = ("run_id", "index", "sample", "seed")
 STATUS_COLUMNS = ("status", "reason", "run_wall_s")
 DISTRIBUTIONS = ("uniform", "normal")

@@ -21,6 +21,7 @@ from drake_mm.constraints import DifferentialDrive
 from drake_mm.contact_plant import (CASTER_STIFFNESS_FRACTION, ContactConfig, ContactStateConverter,
                                     WheelTorqueMapper, build_contact_plant, initial_contact_state,
                                     motor_envelope)
+from drake_mm.meshcat_setup import start_meshcat
 from drake_mm.scenario import ScenarioError, cached_description, load_scenario
 from drake_mm.simulate import run_scenario
 
@@ -211,9 +212,13 @@ def test_outputs_leave_a_contact_run_unchanged(tmp_path):
     plain = run_scenario(load_scenario(PAPER, text), tmp_path / "plain", replay=False)
     replay = run_scenario(load_scenario(PAPER, text), tmp_path / "replay")
     resampled = run_scenario(load_scenario(PAPER, text[:-1] + ", log_period: 0.05}"), replay=False)
+    meshcat = start_meshcat(host="localhost", port=0, quiet=True)
+    live = run_scenario(load_scenario(PAPER, text), meshcat=meshcat, live=True, realtime_rate=0.0, replay=False)
+    assert meshcat.HasPath("/drake/contact_forces")   # the live view drew the contact forces
     assert (tmp_path / "replay" / "replay.html").exists()
     for key, value in plain.log.items():
         assert np.array_equal(replay.log[key], value), key
+        assert np.array_equal(live.log[key], value), key
     for key in ("final_task_error_norm", "max_lateral_slip_speed", "slip_distance", "steps"):
         assert resampled.summary[key] == plain.summary[key], key
     assert "wheel_lateral_slip" in resampled.log and len(resampled.log["t"]) == 7

@@ -29,6 +29,7 @@ NOT_RUN = {
     "sweep diagrams/sweep_mismatch.yaml --dask tcp://127.0.0.1:8786": "needs an existing Dask scheduler",
     "sweep diagrams/sweep_gains.yaml --bench": "a benchmark (minutes)",
     "sweep diagrams/sweep_bench.yaml --bench": "a benchmark (minutes)",
+    "sweep diagrams/sweep_contact.yaml --workers 2": "15 contact runs (minutes; tests/test_contact.py runs its cases)",
     "bench": "a benchmark (minutes)",
 }
 
