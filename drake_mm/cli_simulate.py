@@ -40,9 +40,11 @@ def cmd_simulate(args) -> int:
         result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=True, live=live, realtime_rate=rate,
                               replay=not args.no_replay)
     s = result.summary
-    print(json.dumps({k: s[k] for k in ("status", "reason", "final_task_error_norm", "max_constraint_residual",
-                                        "sim_time_s", "wall_time_s", "realtime_factor", "steps",
-                                        "derivative_evaluations")}, indent=2))
+    keys = ("status", "reason", "final_task_error_norm", "max_constraint_residual", "sim_time_s", "wall_time_s",
+            "realtime_factor", "steps", "derivative_evaluations")
+    slip = [k for k in ("max_lateral_slip_speed", "max_longitudinal_slip_speed", "slip_distance")
+            if s.get(k) is not None]   # formulation contact
+    print(json.dumps({k: s[k] for k in keys + tuple(slip)}, indent=2))
     print(f"drake-mm: results in {out_dir}/ (summary.json, log.npz, posture_error.png"
           f"{', replay.html' if meshcat is not None else ''})", file=sys.stderr)
     if meshcat is not None:

@@ -15,7 +15,8 @@ that touch a floor with Coulomb friction, so the base rolls only as far as frict
                     a compliant cylinder (hydroelastic: a contact patch)
       casters       ideal ball casters: frictionless spheres under the front and rear of the base,
                     which turn passively in any direction
-      floor         world z = 0 (a 1 km square slab), with friction (static, dynamic)
+      floor         world z = 0 (a 1 km square slab; a half space for hydroelastic wheels), with
+                    friction (static, dynamic)
       arm           as plant_builder.add_robot builds it, its joints actuated; gravity on
 
 `ContactStateConverter` maps the contact plant's state to the planar model's (q, q̇) (what the
@@ -34,7 +35,7 @@ from pydrake.geometry import (AddCompliantHydroelasticProperties, AddContactMate
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (AddMultibodyPlantSceneGraph, ContactModel, CoulombFriction,
                                      DiscreteContactApproximation)
-from pydrake.multibody.tree import RevoluteJoint, RpyFloatingJoint, SpatialInertia, UnitInertia
+from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, RpyFloatingJoint, SpatialInertia, UnitInertia
 from pydrake.systems.framework import LeafSystem
 
 from drake_mm.constraints import DifferentialDrive
@@ -49,11 +50,11 @@ SAP_NEAR_RIGID_THRESHOLD = 1e-3   # "a small but non-zero number" (MultibodyPlan
 # Ball casters: a sphere this fraction of the drive wheels' radius, under each end of the base.
 CASTER_RADIUS_FRACTION = 0.3
 # Sprung casters: this fraction of the wheels' point stiffness, so that (as on a real base) the
-# drive wheels carry nearly all the weight and the casters only keep the base from tipping; equally
-# stiff casters on the same floor would take most of it and leave the wheels without traction.
+# drive wheels carry most of the weight (80 %) and the casters keep the base from tipping; as stiff
+# as the wheels they would take half of it, and the wheels' traction with it.
 CASTER_STIFFNESS_FRACTION = 0.25
-WHEEL_NAMES = ("wheel_left", "wheel_right")
-FLOOR_SIZE, FLOOR_THICKNESS = 1000.0, 1.0   # m: the floor, a slab whose top is world z = 0   # DifferentialDrive.wheel_speeds/torques order
+WHEEL_NAMES = ("wheel_left", "wheel_right")   # DifferentialDrive.wheel_speeds/torques order
+FLOOR_SIZE, FLOOR_THICKNESS = 1000.0, 1.0   # m: the floor, a slab whose top is world z = 0
 
 
 @dataclasses.dataclass
@@ -71,8 +72,8 @@ class FrictionConfig:
 class ContactConfig:
     """formulation: contact (the other formulations ignore it)."""
     # s, the discrete plant's step: also the controller's sample period (its τ is held over a
-    # step). 1 ms keeps the paper example within 1e-3 m of the ideal run at 1/3 of real time
-    # (README, the contact formulation); the difference shrinks about linearly with it.
+    # step). At 1 ms the paper example's lateral slip is 8e-5 m/s (it scales with the step) and
+    # its 10 s run costs ~5 s of CPU (README, Wheels on a real floor; tests/test_contact.py).
     time_step: float = 1e-3
     friction: FrictionConfig = dataclasses.field(default_factory=FrictionConfig)
     wheel_contact: str = "point"     # point (a sphere of the wheel's radius) | hydroelastic (a compliant cylinder)
@@ -180,7 +181,7 @@ def build_contact_plant(builder, description, config: ContactConfig):
     floor = _proximity(config.friction, floor_stiffness)
     if config.wheel_contact == "hydroelastic":
         AddRigidHydroelasticProperties(properties=floor)
-        # Hydroelastic contact with a rigid 1 km box finds no surface: a half space it is.
+        # The exact rigid floor for hydroelastic contact (no mesh to tessellate).
         plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(), "floor", floor)
     else:   # a slab: Drake warns that half spaces take no part in deformable contact
         plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform([0.0, 0.0, -0.5 * FLOOR_THICKNESS]),
@@ -192,7 +193,6 @@ def build_contact_plant(builder, description, config: ContactConfig):
 
 
 def _offset(name, body, R, p):
-    from pydrake.multibody.tree import FixedOffsetFrame
     return FixedOffsetFrame(name, body.body_frame(), RigidTransform(R, p))
 
 

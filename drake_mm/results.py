@@ -68,5 +68,31 @@ def plot_posture_error(out_dir: Path, t, error, names, units, title: str) -> Pat
     return path
 
 
+def plot_wheel_slip(out_dir: Path, t, lateral, longitudinal, title: str) -> Path:
+    """Formulation contact: each wheel's contact-point slip velocity, across and along its rolling."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 4.4))
+    try:
+        for ax, values, what in zip(axes, (lateral, longitudinal), ("lateral", "longitudinal")):
+            for k, side in enumerate(("left", "right")):
+                ax.plot(t, values[:, k] if len(t) else [], color=f"C{k}", label=f"{side} wheel")
+            ax.axhline(0.0, color="0.6", lw=0.8)
+            ax.set_ylabel(f"{what} slip [m/s]")
+            ax.grid(True, alpha=0.3)
+        axes[0].legend(fontsize=8)
+        axes[-1].set_xlabel("t [s]")
+        fig.suptitle(title)
+        fig.tight_layout()
+        path = Path(out_dir) / "wheel_slip.png"
+        with atomic_io.atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, format="png")
+    finally:
+        plt.close(fig)
+    return path
+
+
 def write_replay(out_dir: Path, meshcat) -> Path:
     return atomic_io.write_text(Path(out_dir) / "replay.html", meshcat.StaticHtml())

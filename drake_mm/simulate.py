@@ -235,7 +235,11 @@ def write_outputs(out: Path, station: Station, result: "RunResult", meshcat) -> 
     writers = {"log.npz": lambda: results.write_log(out, {**log, **{k: np.array(v) for k, v in names.items()}}),
                "posture_error.png": lambda: results.plot_posture_error(
                    out, log["t"], log["task_error"], robot.task_error_names, robot.task_units, title)} if log else {}
-    for stale in {"log.npz", "posture_error.png"} - set(writers):
+    if log and "wheel_lateral_slip" in log:   # formulation contact
+        writers["wheel_slip.png"] = lambda: results.plot_wheel_slip(
+            out, log["t"], log["wheel_lateral_slip"], log["wheel_longitudinal_slip"],
+            f"Wheel slip, {robot.name} (contact, {s['status']})")
+    for stale in {"log.npz", "posture_error.png", "wheel_slip.png"} - set(writers):
         atomic_io.remove(out / stale)
     if meshcat is not None:
         writers["replay.html"] = lambda: results.write_replay(out, meshcat)

@@ -5,6 +5,9 @@ projection:  TrajectorySource ─► RAC ─► InverseDynamics ─► Constrain
                                   └───────────┴── (q, η) estimator ◄─┴──── plant state ◄─┘
 reduced:     the same controllers around a ReducedOrderPlant (eq. 8), whose q drives
              MultibodyPositionToGeometryPose so SceneGraph/Meshcat show it the same way.
+contact:     the same controllers (on a standalone planar plant of the nominal robot) around a
+             discrete contact plant (contact_plant.py): ContactStateConverter gives them the
+             planar (q, q̇), WheelTorqueMapper turns their τ into wheel and arm torques.
 
 With scenario.model_mismatch active, the simulated plant (and the projection or
 the reduced plant, which are physics) is built from the perturbed description;
@@ -39,8 +42,8 @@ class Station:
     scenario: Scenario
     robot: Robot                 # the model API (own plant) of the simulated robot, for post-processing
     diagram: object
-    plant: MultibodyPlant        # the simulated plant (in the diagram for "projection")
-    terms: ModelTerms            # of `plant`
+    plant: MultibodyPlant        # the simulated plant (in the diagram for "projection" and "contact")
+    terms: ModelTerms            # of `plant` ("contact": of the simulated robot's planar model)
     reference: object            # PiecewisePolynomial r_d(t)
     q0: np.ndarray
     eta0: np.ndarray

@@ -194,6 +194,7 @@ def test_low_friction_and_aggressive_reference_slip_and_run_ok(tmp_path):
     result = run_scenario(scenario, tmp_path, replay=False)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "ok"
+    assert "wheel_slip.png" in summary["files"] and (tmp_path / "wheel_slip.png").stat().st_size > 10000
     assert summary["max_lateral_slip_speed"] > 0.01
     assert summary["slip_distance"] > 0.01
     with np.load(tmp_path / "log.npz") as log:
