@@ -182,6 +182,14 @@ def test_the_difference_shrinks_with_the_time_step(paper_runs):
     assert _path_difference(ideal, runs[0.001][0]) <= _path_difference(ideal, runs[0.004][0])
 
 
+def test_what_remains_is_the_wheels_inertia(paper_runs):
+    # The path difference that does not shrink with the step comes from the wheels' mass and spin
+    # inertia, which the ideal model leaves out: a tenth of the mass leaves about a quarter of it.
+    ideal, runs = paper_runs
+    light = run_scenario(load_scenario(PAPER, "{formulation: contact, contact: {wheel_mass: 0.01}}"), replay=False)
+    assert _path_difference(ideal, light) < 0.4 * _path_difference(ideal, runs[0.001][0])
+
+
 def test_ten_second_contact_run_costs_at_most_ten_seconds(paper_runs):
     # CPU time of this process (the machine is shared; wall time is in the summary).
     _, runs = paper_runs
