@@ -13,7 +13,7 @@ that touch a floor with Coulomb friction, so the base rolls only as far as frict
                     radius r (point contact: its lowest point is the wheel's contact point whatever
                     the roll; a cylinder's flat edge would make the point jump across the tread) or
                     a compliant cylinder (hydroelastic: a contact patch)
-      casters       ideal ball casters: frictionless spheres under the front and rear of the base,
+      casters       four ideal ball casters: frictionless spheres under the corners of the base,
                     which turn passively in any direction
       floor         world z = 0 (a 1 km square slab; a half space for hydroelastic wheels), with
                     friction (static, dynamic)
@@ -50,9 +50,10 @@ SAP_NEAR_RIGID_THRESHOLD = 1e-3   # "a small but non-zero number" (MultibodyPlan
 # Ball casters: a sphere this fraction of the drive wheels' radius, under each end of the base.
 CASTER_RADIUS_FRACTION = 0.3
 # Sprung casters: this fraction of the wheels' point stiffness, so that (as on a real base) the
-# drive wheels carry most of the weight (80 %) and the casters keep the base from tipping; as stiff
-# as the wheels they would take half of it, and the wheels' traction with it.
-CASTER_STIFFNESS_FRACTION = 0.25
+# drive wheels carry most of the weight (2/(2 + 4·0.125) = 80 %) and the four casters keep the base
+# from tipping; as stiff as the wheels they would take 2/3 of it, and the wheels' traction with it.
+CASTER_STIFFNESS_FRACTION = 0.125
+NUM_CASTERS = 4
 WHEEL_NAMES = ("wheel_left", "wheel_right")   # DifferentialDrive.wheel_speeds/torques order
 FLOOR_SIZE, FLOOR_THICKNESS = 1000.0, 1.0   # m: the floor, a slab whose top is world z = 0
 
@@ -172,9 +173,10 @@ def build_contact_plant(builder, description, config: ContactConfig):
         plant.AddJointActuator(joint.name(), joint)
 
     rc = CASTER_RADIUS_FRACTION * r
-    reach = _caster_reach(description, b)
-    for name, side in (("caster_front", 1.0), ("caster_rear", -1.0)):
-        p_BC = p_BM + side * (reach - rc) * forward + (rc - height) * up
+    ahead, across = _caster_reach(description, b)
+    for name, along, aside in (("caster_front_left", 1, 1), ("caster_front_right", 1, -1),
+                               ("caster_rear_left", -1, 1), ("caster_rear_right", -1, -1)):
+        p_BC = p_BM + along * (ahead - rc) * forward + aside * (across - rc) * left + (rc - height) * up
         plant.RegisterCollisionGeometry(body, RigidTransform(p_BC), Sphere(rc), name, _proximity(
             FrictionConfig(0.0, 0.0), _partner_stiffness(CASTER_STIFFNESS_FRACTION * config.wheel_stiffness,
                                                           floor_stiffness)))
@@ -196,13 +198,14 @@ def _offset(name, body, R, p):
     return FixedOffsetFrame(name, body.body_frame(), RigidTransform(R, p))
 
 
-def _caster_reach(description, axle_track: float) -> float:
-    """How far ahead of (and behind) the axle the casters sit: the base box's half length when the
-    robot file gives one, else half the axle track."""
+def _caster_reach(description, axle_track: float):
+    """(ahead, across): the corners of the base around the axle midpoint, where the casters go:
+    the base box's half length and half width when the robot file gives one (its x along the
+    heading), else half the axle track both ways."""
     link = description.link_for(description.joints[2].name)
     if link is not None and link.box is not None:
-        return 0.5 * float(link.box[0])
-    return 0.5 * axle_track
+        return 0.5 * float(link.box[0]), 0.5 * float(link.box[1])
+    return 0.5 * axle_track, 0.5 * axle_track
 
 
 def planar_state_indices(handles: ContactHandles):

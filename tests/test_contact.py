@@ -18,7 +18,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_mm.constraints import DifferentialDrive
-from drake_mm.contact_plant import (CASTER_STIFFNESS_FRACTION, ContactConfig, ContactStateConverter,
+from drake_mm.contact_plant import (CASTER_STIFFNESS_FRACTION, NUM_CASTERS, ContactConfig, ContactStateConverter,
                                     WheelTorqueMapper, build_contact_plant, initial_contact_state,
                                     motor_envelope)
 from drake_mm.meshcat_setup import start_meshcat
@@ -123,7 +123,7 @@ def test_yaw_rate_of_a_tilted_base_matches_its_rotation_integrated(contact_plant
 
 
 def test_base_rests_on_the_floor_with_the_sink_statics_predict(contact_plant):
-    # W = 2 k_w δ + 2 k_c δ at the axle midpoint (the casters sit symmetric about it).
+    # W = 2 k_w δ + 4 k_c δ at the axle midpoint (the casters sit symmetric about it).
     _, plant, handles, diagram = contact_plant
     simulator = Simulator(diagram)
     context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
@@ -134,7 +134,7 @@ def test_base_rests_on_the_floor_with_the_sink_statics_predict(contact_plant):
     z = plant.GetPositions(context)[handles.base_joint.position_start() + 5]
     mass = sum(plant.get_body(BodyIndex(i)).default_mass() for i in range(1, plant.num_bodies()))   # not the world
     k = ContactConfig().wheel_stiffness
-    assert -z == pytest.approx(mass * 9.81 / (2 * k * (1 + CASTER_STIFFNESS_FRACTION)), rel=0.02)
+    assert -z == pytest.approx(mass * 9.81 / (k * (2 + NUM_CASTERS * CASTER_STIFFNESS_FRACTION)), rel=0.02)
     planar = _convert(handles, plant.GetPositions(context), plant.GetVelocities(context))["state"]
     # It stays where it was put (x moves by the pitch, ~2e-5 rad, times M's height above the floor).
     assert np.max(np.abs(planar[:5])) < 1e-5
