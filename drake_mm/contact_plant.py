@@ -36,9 +36,9 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (AddMultibodyPlantSceneGraph, ContactModel, CoulombFriction,
                                      DiscreteContactApproximation)
 from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, RpyFloatingJoint, SpatialInertia, UnitInertia
-from pydrake.systems.framework import LeafSystem
 
 from drake_mm.constraints import DifferentialDrive
+from drake_mm.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.plant_builder import add_robot, planar_base_frames
 from drake_mm.plant_cache import declare_plant_context_cache
 
@@ -235,7 +235,7 @@ def initial_contact_state(handles: ContactHandles, q0, eta0):
     return q, v
 
 
-class ContactStateConverter(LeafSystem):
+class ContactStateConverter(LeafSystemWithoutContinuousState):
     """The contact plant's state as the planar model's, and the wheels' slip.
 
     Input `contact_state`: the contact plant's (q, v). Outputs:
@@ -315,7 +315,7 @@ def motor_envelope(torque, rate, stall_torque: float, no_load_speed: float):
     return np.clip(torque, lower, upper)
 
 
-class WheelTorqueMapper(LeafSystem):
+class WheelTorqueMapper(LeafSystemWithoutContinuousState):
     """τ = (F, T_φ, arm torques) of the planar model → the contact plant's actuation.
 
     Inputs `generalized_force`: the planar model's actuation τ (size n − 1; F in N along the
