@@ -31,9 +31,9 @@ def _arrays(npz_bytes):
         return {k: f[k] for k in f.files}
 
 
-@pytest.mark.parametrize("scenario", SCENARIOS)
-def test_replay_and_live_viewer_leave_the_log_identical(tmp_path, scenario):
-    text = "{duration: 0.4}"
+@pytest.mark.parametrize("scenario,text", [(name, "{duration: 0.4}") for name in SCENARIOS]
+                         + [("paper_5dof", "{duration: 0.2, formulation: contact}")])
+def test_replay_and_live_viewer_leave_the_log_identical(tmp_path, scenario, text):
     _, plain, plain_log = _run_cli(tmp_path / "plain", scenario, text, "--no-replay")
     _, replay, replay_log = _run_cli(tmp_path / "replay", scenario, text)
     _, live, live_log = _run_cli(tmp_path / "live", scenario, text, "--live", "--realtime-rate", "0",
