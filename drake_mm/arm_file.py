@@ -7,12 +7,16 @@ says what it did in `ArmParts.notes`:
 * a fixed joint from the `world` link (`world_joint` in example-robot-data's ur5_robot.urdf)
   is dropped: the description's `arm_model.mount_pose` places the root link instead.
   A moving joint to the world (a floating base) is an error.
-* `package://NAME/...` URLs (meshes) of a package that neither models/package.xml nor
-  `arm_model.packages` names resolve to the file's nearest ancestor directory called NAME
-  (the layout of an installed ROS share/NAME directory, e.g. example-robot-data's).
+* `package://NAME/...` URLs (meshes) resolve, in this order, through `arm_model.packages`,
+  a package.xml named NAME in the file's directory or an ancestor of it, ROS_PACKAGE_PATH,
+  the file's nearest ancestor directory called NAME (the layout of an installed ROS
+  share/NAME directory, e.g. example-robot-data's), or a pip-installed ROS package
+  (`<site-packages>/cmeel.prefix/share/NAME`, how example-robot-data installs).
 * a URDF's `<collision>` geometry is left out: drake_mm simulates no contact, and Drake
   cannot register some collision meshes (.stl, .dae) at all. Relative mesh file names
   are made absolute, as the file is parsed from text.
+* joints named in `locked` (arm_model.locked_joints, or every joint of a whole-robot file that
+  is neither actuated nor a drive wheel) are welded at their given positions: not in q.
 * a `<mimic>` joint (gripper fingers) is locked at offset + multiplier · (its leader's
   locked or zero position): Drake honours `<mimic>` with a coupler constraint only in a
   discrete-time SAP plant, and drake_mm's plants are continuous, where it would be a
@@ -20,7 +24,9 @@ says what it did in `ArmParts.notes`:
 """
 
 import dataclasses
+import os
 import re
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -63,10 +69,23 @@ def read_mimics(path: Path) -> dict:
     return mimics
 
 
-def _locked_positions(mimics: dict) -> dict:
+def read_joint_types(path: Path) -> dict:
+    """{name: type} of the `<joint>` elements of a URDF or SDFormat file (type as written)."""
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as e:
+        raise ArmFileError(f"could not be parsed as XML ({e}); expected a valid URDF or SDFormat file") from None
+    return {j.get("name"): j.get("type", "") for j in root.iter("joint") if j.get("name") and j.get("type")}
+
+
+def _locked_positions(mimics: dict, given: dict | None = None) -> dict:
+    """Positions of the mimic joints: offset + multiplier · (the leader's given, mimicked or zero position)."""
+    given = given or {}
     locked = {}
 
     def position(name, depth=0):
+        if name in given:
+            return given[name]
         if name not in mimics:
             return 0.0
         if depth > len(mimics):
@@ -78,6 +97,14 @@ def _locked_positions(mimics: dict) -> dict:
     return locked
 
 
+def _remove_joint(plant, joint) -> None:
+    """Removes `joint` and the actuators on it (a URDF <transmission> adds one)."""
+    for index in plant.GetJointActuatorIndices():
+        if plant.get_joint_actuator(index).joint().index() == joint.index():
+            plant.RemoveJointActuator(plant.get_joint_actuator(index))
+    plant.RemoveJoint(joint)
+
+
 def _joint_pose(joint, q: float) -> RigidTransform:
     """X_FM of a 1-dof revolute or prismatic joint at position q."""
     if joint.type_name() == "revolute":
@@ -85,9 +112,42 @@ def _joint_pose(joint, q: float) -> RigidTransform:
     return RigidTransform(joint.translation_axis() * q)
 
 
+def _package_xml_name(path: Path) -> str | None:
+    try:
+        return (ET.parse(path).getroot().findtext("name") or "").strip() or None
+    except (ET.ParseError, OSError):
+        return None
+
+
+def find_package(name: str, start: Path) -> tuple[Path, str] | None:
+    """The directory of ROS package `name` and how it was found, or None: a package.xml named
+    `name` in `start` or an ancestor, then ROS_PACKAGE_PATH (each entry and its subdirectories
+    that hold a package.xml), then an ancestor directory called `name`, then a pip-installed
+    ROS package (`<sys.path entry>/cmeel.prefix/share/<name>`, example-robot-data's layout)."""
+    start = Path(start).resolve()
+    for directory in [start, *start.parents]:
+        xml = directory / "package.xml"
+        if xml.is_file() and _package_xml_name(xml) == name:
+            return directory, f"its package.xml in {str(directory)!r}"
+    for entry in filter(None, os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep)):
+        for directory, subdirs, files in os.walk(entry):
+            if "package.xml" in files:
+                subdirs[:] = []   # a package does not nest packages (ROS's crawl stops there too)
+                if _package_xml_name(Path(directory) / "package.xml") == name:
+                    return Path(directory), f"ROS_PACKAGE_PATH ({str(directory)!r})"
+    ancestor = next((a for a in [start, *start.parents] if a.name == name), None)
+    if ancestor is not None:
+        return ancestor, f"the file's ancestor directory {str(ancestor)!r}"
+    for entry in sys.path:
+        directory = Path(entry or ".") / "cmeel.prefix" / "share" / name
+        if directory.is_dir():
+            return directory.resolve(), f"the pip-installed ROS package {str(directory.resolve())!r}"
+    return None
+
+
 def register_packages(package_map, path: Path, packages=()) -> list[str]:
     """Adds `packages` ((name, directory) pairs) and, for other package:// names in the file,
-    the file's nearest ancestor directory of that name; returns notes for the latter."""
+    the directory `find_package` finds from the file's directory; returns notes for the latter."""
     for name, directory in packages:
         if not package_map.Contains(name):
             package_map.Add(name, str(directory))
@@ -99,10 +159,10 @@ def register_packages(package_map, path: Path, packages=()) -> list[str]:
     for name in sorted(set(re.findall(r"package://([^/\"'<>\s]+)/", text))):
         if package_map.Contains(name):
             continue
-        ancestor = next((a for a in Path(path).resolve().parents if a.name == name), None)
-        if ancestor is not None:
-            package_map.Add(name, str(ancestor))
-            notes.append(f"package://{name}/ resolved to the file's ancestor directory {str(ancestor)!r}")
+        found = find_package(name, Path(path).resolve().parent)
+        if found is not None:
+            package_map.Add(name, str(found[0]))
+            notes.append(f"package://{name}/ resolved to {found[1]}")
     return notes
 
 
@@ -127,11 +187,12 @@ def _urdf_without_collisions(path: Path) -> tuple[str, int]:
     return ET.tostring(root, encoding="unicode"), dropped
 
 
-def add_arm_file(plant, parser, path: str | Path, packages=()) -> ArmParts:
+def add_arm_file(plant, parser, path: str | Path, packages=(), locked: dict | None = None) -> ArmParts:
     """Parses the arm file into `plant` (unfinalized) and adapts it (see the module doc).
 
     Args:
         packages: (name, directory) pairs for the file's package:// URLs (arm_model.packages).
+        locked: {joint name: position (rad or m)} of 1-dof joints to weld at that position.
 
     Raises:
         ArmFileError: a moving joint to the world, a mimic of an unknown or multi-dof joint,
@@ -168,9 +229,21 @@ def add_arm_file(plant, parser, path: str | Path, packages=()) -> ArmParts:
                      "arm_model.mount_pose places it on the mount instead")
         plant.RemoveJoint(joint)
 
-    locked = _locked_positions(mimics)
+    given = dict(locked or {})
+    locked = _locked_positions(mimics, given)
     by_name = {j.name(): j for j in joints()}
+    for name, q in given.items():
+        joint = by_name.get(name)
+        if joint is None or joint.num_positions() != 1 or joint.type_name() not in ("revolute", "prismatic"):
+            raise ArmFileError(f"joint {name!r} to lock: expected a 1-dof revolute or prismatic joint of the file, "
+                               f"one of {sorted(n for n, j in by_name.items() if j.num_positions() == 1)}")
+        frame_F, frame_M, X_FM = joint.frame_on_parent(), joint.frame_on_child(), _joint_pose(joint, q)
+        _remove_joint(plant, joint)
+        plant.WeldFrames(frame_F, frame_M, X_FM)
+        locked[name] = q
     for name, (leader, multiplier, offset) in mimics.items():
+        if name in given:
+            continue
         joint, lead = by_name.get(name), by_name.get(leader)
         if joint is None or lead is None or lead.num_positions() != 1 or joint.num_positions() != 1 \
                 or joint.type_name() not in ("revolute", "prismatic"):
@@ -179,7 +252,7 @@ def add_arm_file(plant, parser, path: str | Path, packages=()) -> ArmParts:
         q = locked[name]
         unit = "rad" if joint.type_name() == "revolute" else "m"
         frame_F, frame_M, X_FM = joint.frame_on_parent(), joint.frame_on_child(), _joint_pose(joint, q)
-        plant.RemoveJoint(joint)
+        _remove_joint(plant, joint)
         plant.WeldFrames(frame_F, frame_M, X_FM)
         notes.append(f"joint {name!r} mimics {leader!r} (multiplier {multiplier:g}, offset {offset:g}): locked at "
                      f"{q:.6g} {unit}, since Drake's coupler constraint needs a discrete-time SAP plant and "

@@ -146,6 +146,13 @@ class ArmPackage:
 
 
 @dataclasses.dataclass
+class LockedJoint:
+    """A 1-dof joint of a model file held at a fixed position (welded there): not in q."""
+    name: str = ""
+    position: Angle = 0.0   # angle_unit for a revolute joint (expressions like pi/4 allowed), length_unit for a prismatic
+
+
+@dataclasses.dataclass
 class ArmModel:
     """An arm given as a URDF or SDFormat file, welded to a DH row's body.
 
@@ -165,6 +172,8 @@ class ArmModel:
     # an ancestor directory of the file with the package's name, if there is one (its files are
     # then readable only where they also lie under the description's directory).
     packages: typing.List[ArmPackage] = dataclasses.field(default_factory=list)
+    # Joints of the file held fixed (welded at `position`), e.g. a gripper's fingers; not in q.
+    locked_joints: typing.List[LockedJoint] = dataclasses.field(default_factory=list)
     # Filled by the loader (not YAML fields): the resolved file, its joints in plant order
     # as (name, type), and an upper bound of the distance from the mount to the end effector (m).
     path: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
@@ -175,6 +184,39 @@ class ArmModel:
     # `packages` as (name, absolute directory) pairs.
     resolved_packages: typing.List[typing.Tuple[str, str]] = dataclasses.field(default_factory=list,
                                                                               metadata={"yaml": False})
+    # `locked_joints` as (name, position in rad or m) pairs.
+    resolved_locked: typing.List[typing.Tuple[str, float]] = dataclasses.field(default_factory=list,
+                                                                             metadata={"yaml": False})
+    # The description field that gave this arm, for error messages ("robot_file" for a whole-robot file).
+    field: str = dataclasses.field(default="arm_model", metadata={"yaml": False})
+
+
+@dataclasses.dataclass
+class RobotFile:
+    """A whole mobile manipulator from its own URDF or SDFormat file (drake_mm/robot_file.py).
+
+    The loader turns it into the planar base rows (x, y, heading) with the file's robot on
+    the heading frame, which sits at the drive axle's midpoint on the floor, x forward.
+    """
+    # 'package://NAME/<file>' (robot_file.packages, a package.xml next to the description,
+    # ROS_PACKAGE_PATH, or a pip-installed ROS package such as example-robot-data) or a path
+    # relative to the description file.
+    file: str = ""
+    packages: typing.List[ArmPackage] = dataclasses.field(default_factory=list)
+    base_link: str = ""             # the link the base's (x, y, heading) move: x forward, z up
+    base_kind: str = "differential_drive"   # differential_drive | omnidirectional
+    wheel_joints: typing.List[str] = dataclasses.field(default_factory=list)   # [left, right] drive wheels
+    caster_joints: typing.List[str] = dataclasses.field(default_factory=list)  # passive, held at 0 (or locked_joints)
+    # From the drive wheels' cylinders and joint origins in the file unless given (length_unit).
+    wheel_radius: typing.Optional[float] = None
+    axle_track: typing.Optional[float] = None
+    actuated_joints: typing.List[str] = dataclasses.field(default_factory=list)   # the arm's joints in q
+    # Positions of other joints (head, fingers); every 1-dof joint neither actuated nor a wheel is
+    # held, at 0 unless given here.
+    locked_joints: typing.List[LockedJoint] = dataclasses.field(default_factory=list)
+    end_effector_frame: str = ""    # a frame (link) of the file; task.end_effector_offset is in it
+    # What the loader did (wheel geometry found, joints held), filled by it (not a YAML field).
+    notes: typing.List[str] = dataclasses.field(default_factory=list, metadata={"yaml": False})
 
 
 @dataclasses.dataclass
@@ -193,6 +235,8 @@ class RobotDescription:
     actuators: Actuators = dataclasses.field(default_factory=Actuators)
     # Optional arm from a URDF/SDFormat file; then `joints` are the DH rows before it (at least the base's).
     arm_model: typing.Optional[ArmModel] = None
+    # Or the whole robot from its own file: then no joints, links, base or arm_model are given.
+    robot_file: typing.Optional[RobotFile] = None
     # Where the description came from, for error messages (not a YAML field).
     source: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
 
@@ -290,6 +334,9 @@ def load_description(name_or_path: str | Path | None = None, *, text: str | None
             raise DescriptionError(source, "", f"could not be loaded by Drake's YAML loader ({e}); expected "
                                    "a robot description like models/paper_5dof.yaml") from None
         raw.source = source
+        if raw.robot_file is not None:
+            from drake_mm.robot_file import expand_robot_file   # parses the file: Drake
+            raw = expand_robot_file(raw)
         validate(raw)
         si = to_si(raw)
         from drake_mm.plant_builder import check_moving_inertias   # builds a plant: after the cheap checks
@@ -426,7 +473,7 @@ def validate(d: RobotDescription) -> None:
                            hint=" (RGBA values are in [0, 1])")
     # Every body from the heading on needs mass, or the reduced mass matrix is singular.
     for name in names[2:]:
-        if name not in seen:
+        if name not in seen and not (d.robot_file is not None and name == names[2]):   # the file's base link
             raise _err(d, "links", f"joint {name!r} has no link; expected one with its mass and box or inertia")
 
     if d.arm_model is not None:
@@ -497,7 +544,7 @@ def _arm_packages(d: RobotDescription) -> list[tuple[str, str]]:
     """arm_model.packages as (name, absolute directory), each checked."""
     pairs = []
     for i, package in enumerate(d.arm_model.packages):
-        f = f"arm_model.packages[{i}]"
+        f = f"{d.arm_model.field}.packages[{i}]"
         if not package.name or package.name == PACKAGE_NAME:
             raise _err(d, f"{f}.name", f"is {package.name!r}; expected the name in the file's package://NAME/ "
                        f"URLs (not {PACKAGE_NAME!r}, which is models/)")
@@ -508,6 +555,34 @@ def _arm_packages(d: RobotDescription) -> list[tuple[str, str]]:
             raise _err(d, f"{f}.path", f"{package.path!r}: directory {str(directory)!r} does not exist; expected "
                        "the package's directory (absolute or relative to the description file)")
         pairs.append((package.name, str(directory)))
+    return pairs
+
+
+def _locked_joints(d: RobotDescription, arm: ArmModel, path: Path) -> list[tuple[str, float]]:
+    """arm_model.locked_joints as (name, position in rad or m), the unit by the file's joint type."""
+    from drake_mm.arm_file import ArmFileError, read_joint_types
+    try:
+        types = read_joint_types(path)
+    except ArmFileError as e:
+        raise _err(d, f"{arm.field}.file", f"{arm.file!r} {e}") from None
+    movable = sorted(name for name, kind in types.items() if kind in ("revolute", "continuous", "prismatic"))
+    pairs, seen = [], set()
+    for i, lock in enumerate(arm.locked_joints):
+        f = f"{arm.field}.locked_joints[{i}]"
+        if lock.name in seen:
+            raise _err(d, f"{f}.name", f"{lock.name!r} is given twice; expected each joint once")
+        if lock.name not in movable:
+            raise _err(d, f"{f}.name", f"is {lock.name!r}, not a revolute, continuous or prismatic joint of "
+                       f"{arm.file!r}; expected one of {movable}")
+        seen.add(lock.name)
+        if types[lock.name] == "prismatic":
+            if isinstance(lock.position, str):
+                raise _err(d, f"{f}.position", f"is {lock.position!r}; expected a number in {d.length_unit}")
+            _lengths(d, lock.position, f"{f}.position")
+            value = float(lock.position) / LENGTH_UNITS[d.length_unit]
+        else:
+            value = _angle(d, lock.position, f"{f}.position")
+        pairs.append((lock.name, value))
     return pairs
 
 
@@ -527,20 +602,22 @@ def _validate_arm_model(d: RobotDescription, names: list[str]) -> None:
     _validate_fixed_pose(d, arm.mount_pose, "arm_model.mount_pose")
     arm.resolved_packages = _arm_packages(d)
     path = _resolve_arm_file(d)
-    field, where = "arm_model.file", f"{arm.file!r}"
+    field, where = f"{arm.field}.file", f"{arm.file!r}"
     # What a description may read (drake_mm/file_access.py): the arm file, and below its meshes.
     path = file_access.check_under_roots(path, d, MODELS_DIR, field, arm.file)
+    arm.resolved_locked = _locked_joints(d, arm, path)
     # With a SceneGraph, so that the visuals' mesh URLs are resolved here and not in the first run.
     plant, scene_graph = AddMultibodyPlantSceneGraph(DiagramBuilder(), time_step=0.0)
     try:
-        parts = add_arm_file(plant, configure_parser(Parser(plant)), path, arm.resolved_packages)
+        parts = add_arm_file(plant, configure_parser(Parser(plant)), path, arm.resolved_packages,
+                             dict(arm.resolved_locked))
     except ArmFileError as e:
         text = str(e)
         raise _err(d, field, f"{where}{' ' if text.startswith(('has ', 'could ')) else ': '}{text}") from None
     except Exception as e:
         text = one_line_error(e).replace("<literal-string>.urdf", path.name)   # URDFs are parsed from text
         unknown = re.search(r"unknown package '([^']+)'", text)
-        expected = (f"arm_model.packages: [{{name: {unknown.group(1)}, path: <its directory>}}] for its "
+        expected = (f"{arm.field}.packages: [{{name: {unknown.group(1)}, path: <its directory>}}] for its "
                     "package:// URLs") if unknown else "a valid URDF or SDFormat file"
         raise _err(d, field, f"{where} could not be parsed by Drake ({text}); expected {expected}") from None
     instances, bodies, joints, root = parts.instances, parts.bodies, parts.joints, parts.root
@@ -554,7 +631,7 @@ def _validate_arm_model(d: RobotDescription, names: list[str]) -> None:
     ee = [f for f in frames if f.name() == arm.end_effector_frame]
     if len(ee) != 1:
         known = sorted({f.name() for f in frames if not f.name().startswith("__")})
-        raise _err(d, "arm_model.end_effector_frame", f"is {arm.end_effector_frame!r}, " +
+        raise _err(d, f"{arm.field}.end_effector_frame", f"is {arm.end_effector_frame!r}, " +
                    ("not a frame" if not ee else "ambiguous (several frames)") + f" of {where}; "
                    f"expected one of {known}")
     moving = [j for j in joints if j.num_positions() == 1]
@@ -571,7 +648,7 @@ def _validate_arm_model(d: RobotDescription, names: list[str]) -> None:
     arm.notes = list(parts.notes)
     if parts.notes and (d.source, str(path)) not in _NOTED:   # once per process: loads repeat (cache, Robot)
         _NOTED.add((d.source, str(path)))
-        warnings.warn(f"{d.source}: arm_model.file: {where} mounted with changes: {'; '.join(parts.notes)}",
+        warnings.warn(f"{d.source}: {arm.field}.file: {where} mounted with changes: {'; '.join(parts.notes)}",
                       ArmFileNote, stacklevel=4)
     arm.joints = [(j.name(), j.type_name()) for j in sorted(moving, key=lambda j: j.position_start())]
     arm.reach = (float(np.linalg.norm(arm.mount_pose.GetDeterministicValue().translation())) / s
@@ -653,6 +730,7 @@ def to_si(d: RobotDescription) -> RobotDescription:
         X_mount = copy.deepcopy(arm.mount_pose)
         X_mount.translation = [float(x) / s for x in arm.mount_pose.GetDeterministicValue().translation()]
         arm = dataclasses.replace(arm, mount_pose=X_mount, joints=list(arm.joints), notes=list(arm.notes),
-                                  resolved_packages=list(arm.resolved_packages))
+                                  resolved_packages=list(arm.resolved_packages),
+                                  resolved_locked=list(arm.resolved_locked))
     return dataclasses.replace(d, length_unit="m", angle_unit="rad", joints=joints, links=links,
                                base=base, world_from_frame0=X, task=task, arm_model=arm)

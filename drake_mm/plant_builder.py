@@ -221,7 +221,8 @@ def _add_arm_model(plant, d: RobotDescription, bodies, joints, instance):
     names = [j.name for j in d.joints]
     mount = bodies[names.index(arm.mount_joint)]
     parser = configure_parser(Parser(plant, plant.GetModelInstanceName(instance)))
-    parts = add_arm_file(plant, parser, arm.path, arm.resolved_packages)   # description.validate checked it
+    parts = add_arm_file(plant, parser, arm.path, arm.resolved_packages,   # description.validate checked it
+                         dict(arm.resolved_locked))
     instances, root = parts.instances, parts.root
     X = arm.mount_pose.GetDeterministicValue()
     plant.WeldFrames(mount.body_frame(), root.body_frame(), RigidTransform(snap_rotation(X.rotation()),
