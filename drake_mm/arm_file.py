@@ -12,6 +12,8 @@ says what it did in `ArmParts.notes`:
   the file's nearest ancestor directory called NAME (the layout of an installed ROS
   share/NAME directory, e.g. example-robot-data's), or a pip-installed ROS package
   (`<site-packages>/cmeel.prefix/share/NAME`, how example-robot-data installs).
+* a URDF `<inertia>` that is not physically valid (example-robot-data's TIAGo antennas) loses its
+  products of inertia (see `_repair_inertia`), so every engine reading the prepared text agrees.
 * a URDF's `<collision>` geometry is left out: drake_mm simulates no contact, and Drake
   cannot register some collision meshes (.stl, .dae) at all. Relative mesh file names
   are made absolute, as the file is parsed from text.
@@ -30,6 +32,7 @@ import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform
 
@@ -166,25 +169,61 @@ def register_packages(package_map, path: Path, packages=()) -> list[str]:
     return notes
 
 
-def _urdf_without_collisions(path: Path) -> tuple[str, int]:
-    """The URDF's text without <collision> elements, relative mesh file names made absolute;
-    and how many collision elements it had."""
+def _physically_valid(I: np.ndarray) -> bool:
+    """Drake's RotationalInertia::CouldBePhysicallyValid, written out: principal moments non-negative
+    and satisfying the triangle inequality (up to a relative round-off)."""
+    moments = np.linalg.eigvalsh(I)
+    tol = 1e-14 * max(1.0, float(np.max(np.abs(moments))))
+    return bool(np.all(moments >= -tol) and moments[0] + moments[1] >= moments[2] - tol)
+
+
+def _repair_inertia(inertia) -> str | None:
+    """Makes a physically invalid URDF <inertia> valid in place, returning what was done (None if valid).
+
+    Drake replaces such an inertia by one of its own choosing (with a warning), other engines keep it;
+    dropping the products of inertia (or, if the moments alone are invalid too, all of it: a point
+    mass) is a rule both can be given, so drake_mm applies it to the text they both read."""
+    keys = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
+    try:
+        ixx, iyy, izz, ixy, ixz, iyz = (float(inertia.get(k, 0.0)) for k in keys)
+    except ValueError:
+        return None   # Drake's parser reports it
+    if _physically_valid(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])):
+        return None
+    for k in ("ixy", "ixz", "iyz"):
+        inertia.set(k, "0")
+    if _physically_valid(np.diag([ixx, iyy, izz])):
+        return "products of inertia dropped"
+    for k in ("ixx", "iyy", "izz"):
+        inertia.set(k, "0")
+    return "made a point mass"
+
+
+def prepared_urdf_text(path: Path) -> tuple[str, int, list[str]]:
+    """The URDF's text as drake_mm reads it: without <collision> elements, relative mesh file names
+    made absolute, physically invalid inertias repaired (`_repair_inertia`); how many collision
+    elements it had and a note per repaired link."""
     try:
         tree = ET.parse(path)
     except (ET.ParseError, OSError) as e:
         raise ArmFileError(f"could not be parsed as XML ({e}); expected a valid URDF file") from None
     root = tree.getroot()
-    dropped = 0
+    dropped, repaired = 0, []
     for link in root.iter("link"):
         for collision in link.findall("collision"):
             link.remove(collision)
             dropped += 1
+        inertia = link.find("inertial/inertia")
+        done = _repair_inertia(inertia) if inertia is not None else None
+        if done:
+            repaired.append(f"link {link.get('name')!r}: its <inertia> is not physically valid (a principal moment "
+                            f"is negative or breaks the triangle inequality): {done}")
     for mesh in root.iter("mesh"):
         name = mesh.get("filename", "")
         if name and "://" not in name and not Path(name).is_absolute():
             # a file:// URI: Drake refuses bare absolute paths in a URDF parsed from a string
             mesh.set("filename", (Path(path).resolve().parent / name).resolve().as_uri())
-    return ET.tostring(root, encoding="unicode"), dropped
+    return ET.tostring(root, encoding="unicode"), dropped, repaired
 
 
 def add_arm_file(plant, parser, path: str | Path, packages=(), locked: dict | None = None) -> ArmParts:
@@ -201,10 +240,11 @@ def add_arm_file(plant, parser, path: str | Path, packages=(), locked: dict | No
     notes = register_packages(parser.package_map(), Path(path), packages)
     before = set(plant.GetConstraintIds())
     if Path(path).suffix.lower() == ".urdf":
-        text, dropped = _urdf_without_collisions(Path(path))
+        text, dropped, repaired = prepared_urdf_text(Path(path))
         instances = parser.AddModelsFromString(text, "urdf")
         if dropped:
             notes.append(f"{dropped} <collision> element(s) left out (drake_mm simulates no contact)")
+        notes.extend(repaired)
     else:
         instances = parser.AddModels(str(path))
     mimics = read_mimics(Path(path))
