@@ -12,6 +12,8 @@ says what it did in `ArmParts.notes`:
   the file's nearest ancestor directory called NAME (the layout of an installed ROS
   share/NAME directory, e.g. example-robot-data's), or a pip-installed ROS package
   (`<site-packages>/cmeel.prefix/share/NAME`, how example-robot-data installs).
+* joint damping (`<dynamics damping>`) is set to zero: the paper's model (eq. 7) has no joint
+  friction, and the simulated plant must be the model the controllers and the projection use.
 * a URDF `<inertia>` that is not physically valid (example-robot-data's TIAGo antennas) loses its
   products of inertia (see `_repair_inertia`), so every engine reading the prepared text agrees.
 * a URDF's `<collision>` geometry is left out: drake_mm simulates no contact, and Drake
@@ -297,6 +299,14 @@ def add_arm_file(plant, parser, path: str | Path, packages=(), locked: dict | No
         notes.append(f"joint {name!r} mimics {leader!r} (multiplier {multiplier:g}, offset {offset:g}): locked at "
                      f"{q:.6g} {unit}, since Drake's coupler constraint needs a discrete-time SAP plant and "
                      f"drake_mm's are continuous; {leader!r} moves alone")
+    damped = []
+    for joint in joints():
+        if joint.num_velocities() == 1 and joint.default_damping_vector()[0] != 0.0:
+            damped.append(f"{joint.name()} {joint.default_damping_vector()[0]:g}")
+            joint.set_default_damping(0.0)
+    if damped:
+        notes.append(f"joint damping left out ({', '.join(damped)}; N·s/m or N·m·s): the model of eq. 7 has "
+                     "none, and a plant with it would not be the robot the controllers and the projection model")
     bodies = [plant.get_body(i) for m in instances for i in plant.GetBodyIndices(m)]
     remaining = joints()
     children = {j.child_body().index() for j in remaining}
