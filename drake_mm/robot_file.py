@@ -87,8 +87,8 @@ def _packages(d: RobotDescription) -> list[tuple[str, str]]:
     return pairs
 
 
-def resolve_model_file(d: RobotDescription, packages: list[tuple[str, str]]) -> Path:
-    """robot_file.file as a path: 'package://NAME/<file>' through robot_file.packages, a package.xml
+def resolve_model_file(d: RobotDescription, packages: list[tuple[str, str]]) -> tuple[Path, str]:
+    """robot_file.file as a path, and how its package was found: 'package://NAME/<file>' through robot_file.packages, a package.xml
     next to the description (or above it), ROS_PACKAGE_PATH or a pip-installed ROS package; else a
     path relative to the description file."""
     text = d.robot_file.file
@@ -98,27 +98,29 @@ def resolve_model_file(d: RobotDescription, packages: list[tuple[str, str]]) -> 
     if text.startswith("package://"):
         name, _, rest = text[len("package://"):].partition("/")
         known = dict(packages)
+        how = f"package://{name}/ is "
         if name in known:
-            directory = Path(known[name])
+            directory, how = Path(known[name]), how + "robot_file.packages'"
         elif name == "drake_mm":
             from drake_mm.resources import models_dir
-            directory = models_dir()
+            directory, how = models_dir(), how + "drake_mm's models/"
         else:
             found = find_package(name, _description_dir(d))
             if found is None:
                 raise _err(d, "file", f"{text!r}: unknown package {name!r}; expected robot_file.packages: "
                            f"[{{name: {name}, path: <its directory>}}], a package.xml named {name} next to the "
                            "description, ROS_PACKAGE_PATH, or the pip package that installs it")
-            directory = found[0]
+            directory, how = found[0], how + found[1]
         path = directory / rest
     else:
         path = Path(text) if Path(text).is_absolute() else _description_dir(d) / text
+        how = "a path"
     if not path.is_file():
         raise _err(d, "file", f"{text!r}: file {str(path)!r} does not exist; expected the robot's URDF or "
                    "SDFormat file")
     if path.suffix.lower() not in (".urdf", ".sdf", ".xml"):
         raise _err(d, "file", f"{text!r} is not a .urdf or .sdf file")
-    return path.resolve()
+    return path.resolve(), how
 
 
 def _parse(d: RobotDescription, path: Path, packages, locked: dict) -> tuple:
@@ -265,7 +267,7 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
         if value is not None and not (math.isfinite(value) and value > 0):
             raise _err(d, field, f"is {value}; expected a positive length in {d.length_unit}")
     packages = _packages(d)
-    path = resolve_model_file(d, packages)
+    path, how = resolve_model_file(d, packages)
     try:
         types = read_joint_types(path)
     except ArmFileError as e:
@@ -301,7 +303,7 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
     if root.index() not in _welded_group(plant, base):
         raise _err(d, "base_link", f"{rf.base_link!r} moves relative to the file's root link {root.name()!r} "
                    f"(through {sorted(set(rf.actuated_joints))}); expected the base link rigidly attached to the root")
-    notes = []
+    notes = [f"file {str(path)!r} ({how})"]
     s = LENGTH_UNITS[d.length_unit]
     radius = track = None
     if rf.base_kind == "differential_drive":
@@ -310,7 +312,8 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
             if wheel.index() not in _welded_group(plant, base):
                 raise _err(d, f"wheel_joints[{i}]", f"{name!r} is not rigidly attached to {rf.base_link!r} once the "
                            "wheels are held; expected drive wheels on the base, not on an actuated joint")
-        p_BP, radius, track, notes = _wheels(d, path, free_plant, plant, base)
+        p_BP, radius, track, wheel_notes = _wheels(d, path, free_plant, plant, base)
+        notes += wheel_notes
     else:
         p_BP = np.zeros(3)
     ctx = plant.CreateDefaultContext()

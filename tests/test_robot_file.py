@@ -1,0 +1,322 @@
+"""Whole robots from their own URDF (`robot_file`, drake_mm/robot_file.py).
+
+Against independent references: Pinocchio's URDF parser on the same file with a planar root
+joint (D, J, g, Ḃη, m, the end-effector pose to 1e-10), the wheel geometry written in the
+file, finite differences; the closed loop in both formulations. A small URDF written here
+covers what TIAGo does not (an axle behind the base link's origin and above its frame, damping,
+an invalid inertia, packages); example-robot-data's TIAGo is the real robot (skipped without it).
+"""
+
+import math
+import os
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import drake_mm
+from drake_mm.description import DescriptionError, load_description
+from drake_mm.model import Robot
+from drake_mm.scenario import load_scenario
+from drake_mm.simulate import run_scenario
+
+pin = pytest.importorskip("pinocchio")
+from drake_mm.peer_robot_file import PinocchioRobotFile  # noqa: E402 (after the skip)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# A differential-drive base (its link frame 0.15 m above the floor, the axle 0.1 m behind it),
+# two wheels of radius 0.08 on continuous joints, a caster, a 3-joint arm (damped), a
+# head-like joint to hold, and a link with a physically invalid inertia (products too large).
+SMALL_URDF = """<?xml version="1.0"?>
+<robot name="small_mm">
+  <link name="base_link">
+    <inertial><origin xyz="0.02 0 0.05"/><mass value="12"/>
+      <inertia ixx="0.3" iyy="0.4" izz="0.5" ixy="0.01" ixz="0" iyz="0"/></inertial>
+    <visual><geometry><mesh filename="package://small_mm_pkg/meshes/base.obj"/></geometry></visual>
+  </link>
+  <link name="antenna"><inertial><mass value="0.01"/>
+      <inertia ixx="2e-6" iyy="2e-6" izz="3e-6" ixy="5e-6" ixz="0" iyz="0"/></inertial></link>
+  <joint name="antenna_joint" type="fixed"><parent link="base_link"/><child link="antenna"/>
+    <origin xyz="-0.2 0.1 0.2"/></joint>
+  <link name="wheel_left"><inertial><mass value="1.5"/>
+      <inertia ixx="0.003" iyy="0.003" izz="0.005" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><cylinder radius="0.08" length="0.04"/></geometry></collision></link>
+  <link name="wheel_right"><inertial><mass value="1.5"/>
+      <inertia ixx="0.003" iyy="0.003" izz="0.005" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><cylinder radius="0.08" length="0.04"/></geometry></collision></link>
+  <joint name="wheel_left_joint" type="continuous"><parent link="base_link"/><child link="wheel_left"/>
+    <origin xyz="-0.1 0.25 -0.07" rpy="-1.5707963267948966 0 0"/><axis xyz="0 0 1"/>
+    <dynamics damping="0.5"/></joint>
+  <joint name="wheel_right_joint" type="continuous"><parent link="base_link"/><child link="wheel_right"/>
+    <origin xyz="-0.1 -0.25 -0.07" rpy="-1.5707963267948966 0 0"/><axis xyz="0 0 1"/></joint>
+  <link name="caster"><inertial><mass value="0.2"/>
+      <inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="caster_joint" type="continuous"><parent link="base_link"/><child link="caster"/>
+    <origin xyz="0.2 0 -0.12"/><axis xyz="0 0 1"/></joint>
+  <link name="torso"><inertial><origin xyz="0 0 0.2"/><mass value="6"/>
+      <inertia ixx="0.08" iyy="0.08" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="lift" type="prismatic"><parent link="base_link"/><child link="torso"/>
+    <origin xyz="0.05 0 0.1"/><axis xyz="0 0 1"/><limit lower="0" upper="0.3" effort="100" velocity="0.1"/>
+    <dynamics damping="100"/></joint>
+  <link name="head"><inertial><mass value="1"/>
+      <inertia ixx="0.004" iyy="0.004" izz="0.004" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="head_pan" type="revolute"><parent link="torso"/><child link="head"/>
+    <origin xyz="0 0 0.5"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <link name="upper_arm"><inertial><origin xyz="0.15 0 0"/><mass value="2"/>
+      <inertia ixx="0.002" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="shoulder" type="revolute"><parent link="torso"/><child link="upper_arm"/>
+    <origin xyz="0.1 0 0.35" rpy="0.3 0 0"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="50" velocity="2"/>
+    <dynamics damping="1"/></joint>
+  <link name="forearm"><inertial><origin xyz="0.12 0 0"/><mass value="1.2"/>
+      <inertia ixx="0.001" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="elbow" type="revolute"><parent link="upper_arm"/><child link="forearm"/>
+    <origin xyz="0.3 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="50" velocity="2"/></joint>
+  <link name="hand"><inertial><origin xyz="0.03 0 0"/><mass value="0.5"/>
+      <inertia ixx="0.0005" iyy="0.0005" izz="0.0005" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="wrist" type="revolute"><parent link="forearm"/><child link="hand"/>
+    <origin xyz="0.25 0 0"/><axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="10" velocity="2"/></joint>
+  <link name="tool"/>
+  <joint name="tool_joint" type="fixed"><parent link="hand"/><child link="tool"/>
+    <origin xyz="0.08 0 0" rpy="0 0.4 0"/></joint>
+</robot>
+"""
+
+SMALL_DESCRIPTION = """
+name: small_mm
+robot_file:
+  file: package://small_mm_pkg/urdf/small_mm.urdf
+  base_link: base_link
+  wheel_joints: [wheel_left_joint, wheel_right_joint]
+  caster_joints: [caster_joint]
+  actuated_joints: [lift, shoulder, elbow, wrist]
+  locked_joints: [{name: head_pan, position: 0.4}]
+  end_effector_frame: tool
+task: {kind: pose, end_effector_offset: [0, 0, 0]}
+"""
+
+
+def _package(root: Path, name="small_mm_pkg") -> Path:
+    """A ROS package directory: package.xml, urdf/small_mm.urdf, meshes/base.obj."""
+    pkg = root / name
+    (pkg / "urdf").mkdir(parents=True)
+    (pkg / "meshes").mkdir()
+    (pkg / "package.xml").write_text(f'<?xml version="1.0"?><package format="3"><name>{name}</name></package>')
+    (pkg / "urdf" / "small_mm.urdf").write_text(SMALL_URDF)
+    (pkg / "meshes" / "base.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    return pkg
+
+
+@pytest.fixture
+def small(tmp_path):
+    """The small robot's description next to its package (found through the package.xml above it)."""
+    pkg = _package(tmp_path)
+    path = tmp_path / "small_mm.yaml"
+    path.write_text(SMALL_DESCRIPTION.replace("package://small_mm_pkg/urdf/small_mm.urdf",
+                                              "small_mm_pkg/urdf/small_mm.urdf"))
+    return path, pkg
+
+
+def _states(robot, rng, count=4):
+    for _ in range(count):
+        q = rng.uniform(-np.pi, np.pi, robot.num_positions)
+        q[:2] = rng.uniform(-2, 2, 2)
+        yield q, rng.uniform(-1, 1, robot.num_actuators)
+
+
+def _compare_with_pinocchio(robot, rng, prismatic=()):
+    peer = PinocchioRobotFile(robot.description)
+    for q, eta in _states(robot, rng):
+        for i in prismatic:
+            q[i] = rng.uniform(0.0, 0.3)
+        S = robot.configuration_kinematics(q)
+        np.testing.assert_allclose(robot.mass_matrix(q), peer.mass_matrix(q), rtol=0, atol=1e-10)
+        np.testing.assert_allclose(robot.gravity(q), peer.gravity(q), rtol=0, atol=1e-10)
+        np.testing.assert_allclose(robot.task_jacobian(q), peer.task_jacobian(q), rtol=0, atol=1e-10)
+        np.testing.assert_allclose(robot.posture_kinematics_bias(q, eta), peer.posture_kinematics_bias(q, eta),
+                                   rtol=0, atol=1e-10)
+        np.testing.assert_allclose(robot.reduced_bias(q, eta), peer.reduced_bias(q, eta, S), rtol=0, atol=1e-10)
+        np.testing.assert_allclose(robot.end_effector_pose(q).GetAsMatrix4(), peer.task_pose(q).homogeneous,
+                                   rtol=0, atol=1e-12)
+
+
+# -- the small robot: geometry from the file, held joints, packages ---------------------------------
+
+def test_wheel_geometry_and_base_frame_come_from_the_file(small):
+    d = load_description(small[0])
+    assert d.base.kind == "differential_drive"
+    assert d.base.wheel_radius == pytest.approx(0.08, abs=1e-15)        # the wheels' cylinders
+    assert d.base.axle_track == pytest.approx(0.5, abs=1e-15)           # the wheel joints 0.5 m apart
+    # P (x, y, heading) sits at the axle midpoint on the floor: 0.1 m behind base_link, 0.07 + 0.08 below.
+    X_PR = d.arm_model.mount_pose.GetDeterministicValue()
+    np.testing.assert_allclose(X_PR.translation(), [0.1, 0.0, 0.15], atol=1e-15)
+    assert d.position_names == ["base_x", "base_y", "base_heading", "lift", "shoulder", "elbow", "wrist"]
+    held = dict(d.arm_model.resolved_locked)
+    assert held == {"wheel_left_joint": 0.0, "wheel_right_joint": 0.0, "caster_joint": 0.0, "head_pan": 0.4}
+    notes = " ".join(d.robot_file.notes + d.arm_model.notes)
+    assert "axle track 0.5 m" in notes and "wheel radius 0.08 m" in notes
+    assert "damping left out" in notes and "'antenna'" in notes and "products of inertia dropped" in notes
+
+
+def test_base_frame_is_where_the_wheels_roll(small):
+    """At any q the base frame's origin is the wheel-centre midpoint minus r·z, and a motion q̇ = Sη
+    moves each wheel centre along the heading at v ∓ φ̇ b/2: the wheels roll without slipping."""
+    robot = Robot(load_description(small[0]))
+    plant, ctx = robot.plant, robot.plant.CreateDefaultContext()
+    rng = np.random.default_rng(3)
+    left, right = plant.GetBodyByName("wheel_left"), plant.GetBodyByName("wheel_right")
+    from pydrake.multibody.tree import JacobianWrtVariable
+    for q, eta in _states(robot, rng, 3):
+        plant.SetPositions(ctx, q)
+        p_L = left.EvalPoseInWorld(ctx).translation()
+        p_R = right.EvalPoseInWorld(ctx).translation()
+        np.testing.assert_allclose(0.5 * (p_L + p_R) - [0, 0, 0.08], [q[0], q[1], 0.0], atol=1e-12)
+        qdot = robot.configuration_kinematics(q) @ eta
+        heading = np.array([math.cos(q[2]), math.sin(q[2]), 0.0])
+        for body, sign in ((left, -1.0), (right, 1.0)):
+            J = plant.CalcJacobianTranslationalVelocity(ctx, JacobianWrtVariable.kV, body.body_frame(),
+                                                        np.zeros(3), plant.world_frame(), plant.world_frame())
+            np.testing.assert_allclose(J @ qdot, (eta[0] + sign * eta[1] * 0.25) * heading, atol=1e-12)
+
+
+def test_small_robot_matches_pinocchio(small, rng):
+    """The base frame 0.1 m behind and 0.15 m below the root: the planar joint's subtree is moved."""
+    _compare_with_pinocchio(Robot(load_description(small[0])), rng, prismatic=[3])
+
+
+def test_packages_through_the_description_ros_package_path_and_unknown(tmp_path, monkeypatch):
+    pkg = _package(tmp_path / "elsewhere")
+    path = tmp_path / "d.yaml"
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    path.write_text(SMALL_DESCRIPTION)
+    with pytest.raises(DescriptionError) as e:
+        load_description(path)
+    message = str(e.value)
+    assert "\n" not in message and "unknown package 'small_mm_pkg'" in message and "robot_file.file" in message
+    # the packages map
+    path.write_text(SMALL_DESCRIPTION.replace("robot_file:\n", f"robot_file:\n  packages: [{{name: small_mm_pkg, "
+                                                               f"path: {pkg}}}]\n"))
+    assert load_description(path).base.axle_track == pytest.approx(0.5)
+    # ROS_PACKAGE_PATH (the file and its package://small_mm_pkg/ mesh)
+    path.write_text(SMALL_DESCRIPTION)
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "elsewhere"))
+    d = load_description(path)
+    assert "ROS_PACKAGE_PATH" in d.robot_file.notes[0]
+
+
+def test_package_xml_next_to_the_description(tmp_path, monkeypatch):
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    pkg = _package(tmp_path)
+    path = pkg / "small_mm.yaml"      # inside the package: its package.xml names it
+    path.write_text(SMALL_DESCRIPTION)
+    d = load_description(path)
+    assert "package.xml" in d.robot_file.notes[0]
+    assert any("package://small_mm_pkg/ resolved to its package.xml" in note for note in d.arm_model.notes)
+
+
+@pytest.mark.parametrize("change, field, words", [
+    ("wheel_joints: [wheel_left_joint, wheel_right_joint]", "robot_file.wheel_joints",
+     "wheel_joints: [wheel_right_joint, wheel_left_joint]"),
+    ("actuated_joints: [lift, shoulder, elbow, wrist]", r"robot_file.actuated_joints\[1\]",
+     "actuated_joints: [lift, sholder, elbow, wrist]"),
+    ("actuated_joints: [lift, shoulder, elbow, wrist]", "robot_file.actuated_joints",
+     "actuated_joints: [lift, shoulder, elbow, wrist, wheel_left_joint]"),
+    ("base_link: base_link", "robot_file.base_link", "base_link: torso"),
+    ("end_effector_frame: tool", "robot_file.end_effector_frame", "end_effector_frame: toll"),
+    ("locked_joints: [{name: head_pan, position: 0.4}]", "robot_file.locked_joints",
+     "locked_joints: [{name: head_tilt, position: 0.4}]"),
+    ("task:", "joints", "joints: [{name: a, type: revolute}]\ntask:"),
+])
+def test_bad_robot_file_fields_are_one_line_errors(small, change, field, words):
+    path, _ = small
+    path.write_text(path.read_text().replace(change, words))
+    with pytest.raises(DescriptionError, match=field) as e:
+        load_description(path)
+    assert "\n" not in str(e.value) and str(path) in str(e.value)
+
+
+def test_wheel_radius_is_needed_without_cylinders(small):
+    path, pkg = small
+    urdf = pkg / "urdf" / "small_mm.urdf"
+    urdf.write_text(SMALL_URDF.replace('<cylinder radius="0.08" length="0.04"/>', '<sphere radius="0.08"/>'))
+    with pytest.raises(DescriptionError, match="robot_file.wheel_radius"):
+        load_description(path)
+    path.write_text(path.read_text().replace("  base_link:", "  wheel_radius: 0.09\n  base_link:"))
+    d = load_description(path)
+    assert d.base.wheel_radius == pytest.approx(0.09)
+    np.testing.assert_allclose(d.arm_model.mount_pose.GetDeterministicValue().translation(), [0.1, 0, 0.16],
+                               atol=1e-15)
+
+
+def test_arm_model_locked_joints(tmp_path):
+    """arm_model.locked_joints takes a joint out of q, held at its position (paper arm: theta5 at 0.3 rad)."""
+    source = (ROOT / "models" / "paper_5dof_urdf_arm.yaml").read_text()
+    path = tmp_path / "locked.yaml"
+    path.write_text(source.replace("package://drake_mm/paper_arm_2link.urdf", str(ROOT / "models" /
+                                                                                 "paper_arm_2link.urdf"))
+                    + "  locked_joints: [{name: theta5, position: 0.3}]\n")
+    locked = Robot(load_description(path))
+    full = drake_mm.load_robot("paper_5dof_urdf_arm")
+    assert locked.position_names == full.position_names[:-1]
+    q = np.array([0.2, -0.1, 0.4, 0.7])
+    np.testing.assert_allclose(locked.task_pose(q)[:2], full.task_pose(np.append(q, 0.3))[:2], atol=1e-12)
+
+
+# -- TIAGo from example-robot-data -----------------------------------------------------------------
+
+def _tiago():
+    import sysconfig
+    for root in {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}:
+        if (Path(root) / "cmeel.prefix/share/example-robot-data/robots/tiago_description").is_dir():
+            return drake_mm.load_robot("tiago")
+    pytest.skip("example-robot-data is not installed (pip install example-robot-data)")
+
+
+@pytest.fixture(scope="module")
+def tiago():
+    return _tiago()
+
+
+def test_tiago_description(tiago):
+    d = tiago.description
+    assert tiago.position_names == ["base_x", "base_y", "base_heading", "torso_lift_joint"] + [
+        f"arm_{i}_joint" for i in range(1, 8)]
+    assert tiago.num_actuators == 10 and tiago.terms.task_size == 6
+    assert d.base.wheel_radius == pytest.approx(0.0985, abs=1e-15)
+    assert d.base.axle_track == pytest.approx(0.4044, abs=1e-15)
+    # REP 105: base_footprint is on the floor under the axle midpoint, so P is base_footprint itself.
+    np.testing.assert_allclose(d.arm_model.mount_pose.GetDeterministicValue().GetAsMatrix4(), np.eye(4), atol=1e-15)
+    assert dict(d.arm_model.resolved_locked)["head_2_joint"] == -0.5
+
+
+def test_tiago_matches_pinocchio(tiago, rng):
+    _compare_with_pinocchio(tiago, rng, prismatic=[3])
+
+
+def test_tiago_model_against_finite_differences(tiago, rng):
+    from pydrake.math import RotationMatrix
+    for q, eta in _states(tiago, rng, 2):
+        S, A = tiago.configuration_kinematics(q), tiago.constraint_matrix(q)
+        np.testing.assert_allclose(A.T @ S, 0.0, atol=1e-15)
+        h = 1e-6
+        J_fd = []
+        for e in np.eye(tiago.num_positions):
+            a, b = tiago.end_effector_pose(q + h * e), tiago.end_effector_pose(q - h * e)
+            R = RotationMatrix(a.rotation().matrix() @ b.rotation().matrix().T)
+            J_fd.append(np.concatenate([(a.translation() - b.translation()) / (2 * h),
+                                        drake_mm.model.rotation_log(R) / (2 * h)]))
+        np.testing.assert_allclose(tiago.task_jacobian(q), np.array(J_fd).T, atol=1e-8)
+
+
+@pytest.mark.parametrize("formulation", ["projection", "reduced"])
+def test_tiago_pose_scenario_converges(tiago, formulation):
+    scenario = load_scenario(ROOT / "diagrams" / "tiago.yaml", f"{{formulation: {formulation}}}")
+    result = run_scenario(scenario)
+    s = result.summary
+    assert s["status"] == "ok", s["reason"]
+    assert s["final_task_error_norm"] < 1e-6
+    assert s["max_constraint_residual"] <= 1e-8
+    np.testing.assert_allclose(tiago.task_error(scenario.reference.goal, result.log["r"][-1]), 0.0, atol=1e-6)
+    # the base drove: the goal is 0.8 m ahead and 0.3 m to the left
+    assert np.hypot(*result.log["q"][-1, :2]) > 0.3
