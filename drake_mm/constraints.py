@@ -295,6 +295,9 @@ _KINDS = {cls.kind: cls for cls in (DifferentialDrive, Omnidirectional, CarLike)
 
 def make_base_constraint(description: RobotDescription):
     names = description.position_names   # the DH rows, then an arm file's joints
+    if description.base.kind == "differential_drive_wheels":   # a robot file's wheel angles in q
+        from drake_mm.wheel_rolling import make_wheel_constraint
+        return make_wheel_constraint(description)
     if description.base.kind == "car_like":
         return CarLike(len(names), names, description.base.wheelbase)
     return _KINDS[description.base.kind](len(names), names)

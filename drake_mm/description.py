@@ -36,9 +36,10 @@ ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 JOINT_TYPES = ("revolute", "prismatic")
 DH_CONVENTIONS = ("standard", "modified")
 # Base kinds that `constraints` implements (a user's own A(q): constraints.CustomConstraint, Python only).
-BASE_KINDS = ("differential_drive", "omnidirectional", "car_like")
+# differential_drive_wheels (the wheel angles in q, drake_mm/wheel_rolling.py) only from robot_file.wheel_coordinates.
+BASE_KINDS = ("differential_drive", "omnidirectional", "car_like", "differential_drive_wheels")
 # Number of wheel constraints k of each kind (n − k actuators).
-BASE_CONSTRAINTS = {"differential_drive": 1, "omnidirectional": 0, "car_like": 2}
+BASE_CONSTRAINTS = {"differential_drive": 1, "omnidirectional": 0, "car_like": 2, "differential_drive_wheels": 3}
 TASK_KINDS = ("planar_posture", "position", "pose")
 VISUAL_SIZES = {"box": 3, "cylinder": 2, "sphere": 1}
 # Sanity ranges: a value beyond them is a units mistake (or a typo), and would
@@ -215,8 +216,13 @@ class RobotFile:
     # held, at 0 unless given here.
     locked_joints: typing.List[LockedJoint] = dataclasses.field(default_factory=list)
     end_effector_frame: str = ""    # a frame (link) of the file; task.end_effector_offset is in it
+    # Keep the drive wheels' angles in q (base kind differential_drive_wheels: k = 3 rolling constraints,
+    # η = the wheel rates, τ = the wheel torques) instead of holding the wheels (k = 1, η = (v, φ̇)).
+    wheel_coordinates: bool = False
     # What the loader did (wheel geometry found, joints held), filled by it (not a YAML field).
     notes: typing.List[str] = dataclasses.field(default_factory=list, metadata={"yaml": False})
+    # ±1 per drive wheel: its joint axis along +y or −y of the base link (filled by the loader).
+    wheel_signs: typing.List[float] = dataclasses.field(default_factory=list, metadata={"yaml": False})
 
 
 @dataclasses.dataclass
@@ -408,6 +414,9 @@ def validate(d: RobotDescription) -> None:
     # Base: the first three DH rows are x, y (prismatic) and heading (revolute).
     b = d.base
     _one_of(d, b.kind, BASE_KINDS, "base.kind", "constraint kind")
+    if b.kind == "differential_drive_wheels" and (d.robot_file is None or not d.robot_file.wheel_coordinates):
+        raise _err(d, "base.kind", "differential_drive_wheels keeps a robot file's wheel joints in q; expected "
+                   "robot_file with wheel_coordinates: true, or base kind differential_drive")
     if len(b.joints) != 3:
         raise _err(d, "base.joints", f"has {len(b.joints)} joint names; expected 3 [x, y, heading]")
     for i, name in enumerate(b.joints):

@@ -56,8 +56,13 @@ class PinocchioRobotFile:
         if model.nv != self.n:
             raise AssertionError(f"Pinocchio has {model.nv} velocities, drake_mm {self.n} positions")
         # Positions/velocities of the arm joints (1-dof each) in Pinocchio's vectors, in drake_mm's order.
-        self._iq = np.array([model.joints[model.getJointId(n)].idx_q for n in names], dtype=int)
+        self._iq = [(model.joints[model.getJointId(n)].idx_q, model.joints[model.getJointId(n)].nq) for n in names]
         self._iv = np.array([model.joints[model.getJointId(n)].idx_v for n in names], dtype=int)
+        if self.kind == "differential_drive_wheels":
+            rf = description.robot_file
+            self.wheels = {"radius": description.base.wheel_radius, "track": description.base.axle_track,
+                           "signs": rf.wheel_signs,
+                           "index": [description.position_names.index(n) for n in rf.wheel_joints]}
         tool = np.asarray(description.task.end_effector_offset, float)
         if np.any(tool != 0.0):
             raise NotImplementedError("an end_effector_offset: the peer takes the end-effector frame as is")
@@ -77,7 +82,8 @@ class PinocchioRobotFile:
     def _q(self, q):
         out = np.zeros(self.model.nq)
         out[:4] = [q[0], q[1], math.cos(q[2]), math.sin(q[2])]
-        out[self._iq] = q[3:]
+        for (i, nq), angle in zip(self._iq, q[3:]):
+            out[i:i + nq] = [math.cos(angle), math.sin(angle)] if nq == 2 else [angle]   # a continuous joint: nq 2
         return out
 
     def _T(self, q) -> np.ndarray:
@@ -100,8 +106,17 @@ class PinocchioRobotFile:
         c, s = math.cos(q[2]), math.sin(q[2])
         if self.kind == "omnidirectional":
             return np.asarray(eta, float), np.zeros(self.n)
-        v, w = eta[0], eta[1]
-        qdot = np.concatenate([[c * v, s * v, w], eta[2:]])
+        if self.kind == "differential_drive_wheels":   # η = (θ̇_L, θ̇_R, the rest of q[3:] in order)
+            r, b = self.wheels["radius"], self.wheels["track"]
+            wl, wr = self.wheels["signs"][0] * eta[0], self.wheels["signs"][1] * eta[1]
+            v, w = r * (wl + wr) / 2, r * (wr - wl) / b
+            qdot = np.zeros(self.n)
+            qdot[:3] = [c * v, s * v, w]
+            qdot[self.wheels["index"]] = eta[:2]
+            qdot[[i for i in range(3, self.n) if i not in self.wheels["index"]]] = eta[2:]
+        else:
+            v, w = eta[0], eta[1]
+            qdot = np.concatenate([[c * v, s * v, w], eta[2:]])
         qddot = np.zeros(self.n)
         qddot[0:2] = [-s * w * v, c * w * v]
         return qdot, qddot

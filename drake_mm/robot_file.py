@@ -14,6 +14,8 @@ description the rest of drake_mm already handles:
   that is not in `actuated_joints` welded: the drive wheels and casters at 0 (they turn, but
   their spin is not a coordinate of q: its kinetic energy, ½ I_axle ω², is left out), the
   rest at `locked_joints` positions or 0.
+* or, with `wheel_coordinates: true`, the drive wheels' joints stay in q (base kind
+  differential_drive_wheels, `wheel_rolling`: k = 3, η = the wheel rates, their spin inertia in D).
 * wheel radius and axle track from the file (the drive wheels' cylinders about their axes and
   their joint origins) unless given.
 
@@ -160,7 +162,8 @@ def _wheel_cylinder_radius(path: Path, link_name: str, axis_in_link) -> float | 
 
 
 def _wheels(d: RobotDescription, path: Path, free_plant, plant, base) -> tuple[np.ndarray, float, float, list]:
-    """(p_BP, wheel radius, axle track, notes): the base frame P's origin in the base link B."""
+    """(p_BP, wheel radius, axle track, notes, axis signs): the base frame P's origin in the base link B,
+    and ±1 per wheel for its joint axis along ±y of B."""
     rf, notes = d.robot_file, []
     s = LENGTH_UNITS[d.length_unit]
     if len(rf.wheel_joints) != 2:
@@ -210,7 +213,7 @@ def _wheels(d: RobotDescription, path: Path, free_plant, plant, base) -> tuple[n
         radius = radii[0]
         notes.append(f"wheel radius {radius:.6g} m: the wheel links' cylinders")
     p_BP = 0.5 * (c_left + c_right) - np.array([0.0, 0.0, radius])
-    return p_BP, radius, track, notes
+    return p_BP, radius, track, notes, [float(np.sign(a[1])) for a in axes]
 
 
 def _check_names(d: RobotDescription, free_plant, parts) -> dict:
@@ -275,7 +278,10 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
     free_plant, free_parts = _parse(d, path, packages, {})   # Drake's warnings about the file: once, here
     joints = _check_names(d, free_plant, free_parts)
     given = {lock.name: lock.position for lock in rf.locked_joints}
-    held = [name for name in joints if name not in rf.actuated_joints]
+    if rf.wheel_coordinates and rf.base_kind != "differential_drive":
+        raise _err(d, "wheel_coordinates", f"is for a differential_drive base, not {rf.base_kind}")
+    in_q = list(rf.actuated_joints) + (list(rf.wheel_joints) if rf.wheel_coordinates else [])
+    held = [name for name in joints if name not in in_q]
     # LockedJoint positions are in the description's units (converted with the arm model's).
     locked = [LockedJoint(name=name, position=given.get(name, 0.0)) for name in held]
     unknown = [name for name in given if name not in joints]
@@ -308,18 +314,20 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
     radius = track = None
     if rf.base_kind == "differential_drive":
         for i, name in enumerate(rf.wheel_joints):
-            wheel = plant.GetBodyByName(free_plant.GetJointByName(name).child_body().name())
-            if wheel.index() not in _welded_group(plant, base):
+            carrier = plant.GetBodyByName(free_plant.GetJointByName(name).parent_body().name())
+            if carrier.index() not in _welded_group(plant, base):
                 raise _err(d, f"wheel_joints[{i}]", f"{name!r} is not rigidly attached to {rf.base_link!r} once the "
                            "wheels are held; expected drive wheels on the base, not on an actuated joint")
-        p_BP, radius, track, wheel_notes = _wheels(d, path, free_plant, plant, base)
+        p_BP, radius, track, wheel_notes, signs = _wheels(d, path, free_plant, plant, base)
         notes += wheel_notes
     else:
-        p_BP = np.zeros(3)
+        p_BP, signs = np.zeros(3), []
     ctx = plant.CreateDefaultContext()
     X_BR = plant.CalcRelativeTransform(ctx, base.body_frame(), root.body_frame())
     X_PR = RigidTransform(-p_BP) @ X_BR
-    by_group = {"drive wheels": rf.wheel_joints, "casters": rf.caster_joints}
+    by_group = {"drive wheels": [] if rf.wheel_coordinates else rf.wheel_joints, "casters": rf.caster_joints}
+    if rf.wheel_coordinates:
+        notes.append(f"drive wheels {rf.wheel_joints} in q: k = 3 rolling constraints, η = their rates")
     for what, names in by_group.items():
         if names:
             notes.append(f"{what} {names} held at {[round(si_locked[n], 6) for n in names]} (not in q; their spin "
@@ -343,9 +351,10 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
                    end_effector_frame=rf.end_effector_frame,
                    packages=[ArmPackage(name=n, path=p) for n, p in packages],
                    locked_joints=locked, field="robot_file")
-    base_section = Base(joints=list(BASE_ROWS), kind=rf.base_kind,
+    kind = "differential_drive_wheels" if rf.wheel_coordinates else rf.base_kind
+    base_section = Base(joints=list(BASE_ROWS), kind=kind,
                         wheel_radius=None if radius is None else radius * s,
                         axle_track=None if track is None else track * s)
-    robot_file = dataclasses.replace(rf, notes=notes)
+    robot_file = dataclasses.replace(rf, notes=notes, wheel_signs=signs)
     return dataclasses.replace(d, joints=rows, links=[], base=base_section, world_from_frame0=world,
                                arm_model=arm, robot_file=robot_file)

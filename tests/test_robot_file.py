@@ -320,3 +320,115 @@ def test_tiago_pose_scenario_converges(tiago, formulation):
     np.testing.assert_allclose(tiago.task_error(scenario.reference.goal, result.log["r"][-1]), 0.0, atol=1e-6)
     # the base drove: the goal is 0.8 m ahead and 0.3 m to the left
     assert np.hypot(*result.log["q"][-1, :2]) > 0.3
+
+
+# -- the wheels' own joints in q (wheel_coordinates: k = 3, η = wheel rates) ---------------------------
+
+def _with_wheel_coordinates(path: Path, out: Path) -> Path:
+    out.write_text(path.read_text().replace("  end_effector_frame:", "  wheel_coordinates: true\n  end_effector_frame:"))
+    return out
+
+
+def _wheel_map(d3):
+    """W with η_held = W η_wheels: (v, φ̇) from the wheel rates, the other rates unchanged."""
+    r, b = d3.base.wheel_radius, d3.base.axle_track
+    (sl, sr), m = d3.robot_file.wheel_signs, d3.num_positions - 3
+    W = np.zeros((m, m))   # both η have n₃ − 3 = n₁ − 1 entries
+    W[0, :2] = [r * sl / 2, r * sr / 2]
+    W[1, :2] = [-r * sl / b, r * sr / b]
+    W[2:, 2:] = np.eye(m - 2)
+    return W
+
+
+def _held_q(d3, q3):
+    wheels = [d3.position_names.index(n) for n in d3.robot_file.wheel_joints]
+    return np.delete(q3, wheels)
+
+
+def _check_held_plus_spin(robot1, robot3, spin_inertia, rng, wheel_angles=None, bias_atol=1e-10):
+    """M₃ = Wᵀ M₁ W + I_axle (wheel rows), m₃ = Wᵀ m₁, B₃ = B₁ W, Ḃ₃η₃ = Ḃ₁(Wη₃): the same robot,
+    the wheels' spin added (exact for wheels symmetric about their axles)."""
+    d3 = robot3.description
+    W = _wheel_map(d3)
+    spin = np.zeros(robot3.num_actuators)
+    spin[:2] = spin_inertia
+    wheels = [d3.position_names.index(n) for n in d3.robot_file.wheel_joints]
+    for q3, eta3 in _states(robot3, rng, 3):
+        if wheel_angles is not None:
+            q3[wheels] = wheel_angles
+        q1 = _held_q(d3, q3)
+        S3, A3 = robot3.configuration_kinematics(q3), robot3.constraint_matrix(q3)
+        np.testing.assert_allclose(A3.T @ S3, 0.0, atol=1e-15)
+        np.testing.assert_allclose(robot3.reduced_mass_matrix(q3), W.T @ robot1.reduced_mass_matrix(q1) @ W
+                                   + np.diag(spin), atol=1e-10)
+        np.testing.assert_allclose(robot3.reduced_bias(q3, eta3), W.T @ robot1.reduced_bias(q1, W @ eta3),
+                                   atol=bias_atol)
+        np.testing.assert_allclose(robot3.posture_kinematics(q3), robot1.posture_kinematics(q1) @ W, atol=1e-12)
+        np.testing.assert_allclose(robot3.posture_kinematics_bias(q3, eta3),
+                                   robot1.posture_kinematics_bias(q1, W @ eta3), atol=1e-10)
+
+
+def test_wheel_coordinates_are_the_held_model_plus_the_wheels_spin(small, tmp_path, rng):
+    path, _ = small
+    robot1 = Robot(load_description(path))
+    robot3 = Robot(load_description(_with_wheel_coordinates(path, tmp_path / "wheels.yaml")))
+    assert robot3.num_constraints == 3 and robot3.num_actuators == robot1.num_actuators
+    _check_held_plus_spin(robot1, robot3, 0.005, rng)   # symmetric wheels: at any wheel angle
+    _compare_with_pinocchio(robot3, rng, prismatic=[robot3.position_names.index("lift")])
+
+
+def test_tiago_wheel_coordinates(tiago, tmp_path, rng):
+    """TIAGo's wheel inertia is not quite axisymmetric in the file (ixy 4.5e-8 kg m²), so the k = 1
+    model (wheels held at 0) is the k = 3 one at wheel angles 0 (elsewhere M differs by ~1e-8), and
+    m only up to the Coriolis terms of that asymmetry (∂D/∂θ θ̇ ≠ 0: 7e-9 measured)."""
+    d3 = load_description(_with_wheel_coordinates(ROOT / "models" / "tiago.yaml", tmp_path / "tiago_wheels.yaml"))
+    robot3 = Robot(d3)
+    assert robot3.num_constraints == 3 and robot3.num_actuators == 10
+    assert robot3.velocity_names[:2] == ["wheel_left_joint_dot", "wheel_right_joint_dot"]
+    assert d3.robot_file.wheel_signs == [1.0, 1.0]
+    _check_held_plus_spin(tiago, robot3, 0.00839239692, rng, wheel_angles=0.0, bias_atol=1e-7)   # izz: the axle
+    _compare_with_pinocchio(robot3, rng, prismatic=[robot3.position_names.index("torso_lift_joint")])
+
+
+def test_wheel_coordinates_give_the_same_coasting_motion(small, tmp_path):
+    """τ = 0 from the same start: held wheels (k = 1) and wheel angles in q (k = 3) move the base and
+    arm alike when the wheels' spin inertia is negligible (1e-9 kg m² about the axle)."""
+    from conftest import coast
+    path, pkg = small
+    urdf = pkg / "urdf" / "small_mm.urdf"
+    urdf.write_text(SMALL_URDF.replace('izz="0.005"', 'izz="1e-9"'))
+    d1 = load_description(path)
+    d3 = load_description(_with_wheel_coordinates(path, tmp_path / "wheels.yaml"))
+    q1 = np.array([0.3, -0.2, 0.5, 0.1, 0.4, -0.6, 0.2])
+    q3 = np.insert(q1, 3, [0.7, -1.1])   # the wheels' own angles: any start
+    assert Robot(d3).position_names[3:5] == ["wheel_left_joint", "wheel_right_joint"]
+    eta3 = np.array([4.0, 6.0, 0.05, 0.8, -0.5, 0.6])
+    W = _wheel_map(d3)
+    duration = 1.0
+    for formulation in ("reduced", "projection"):
+        _, qs1, _ = coast(d1, q1, W @ eta3, formulation, duration=duration)
+        _, qs3, qdots3 = coast(d3, q3, eta3, formulation, duration=duration)
+        assert np.linalg.norm(qs1[-1, :2] - q1[:2]) > 0.2   # the base drove
+        np.testing.assert_allclose(_held_q(d3, qs3[-1]), qs1[-1], atol=1e-6)
+        residual = Robot(d3).constraint_residual(qs3[-1], qdots3[-1])
+        assert np.max(np.abs(residual)) < 1e-6
+
+
+def test_tiago_wheel_coordinates_closed_loop(tmp_path):
+    _tiago()
+    robot = _with_wheel_coordinates(ROOT / "models" / "tiago.yaml", tmp_path / "tiago_wheels.yaml")
+    text = (ROOT / "diagrams" / "tiago.yaml").read_text().replace("robot: tiago", f"robot: {robot}")
+    text = text.replace("initial_positions: [0.0, 0.0, 0.0, 0.15,", "initial_positions: [0.0, 0.0, 0.0, 0.0, 0.0, 0.15,")
+    scenario_path = tmp_path / "scenario.yaml"
+    scenario_path.write_text(text)
+    held = run_scenario(load_scenario(ROOT / "diagrams" / "tiago.yaml", "{formulation: reduced, duration: 5.5}"))
+    for formulation in ("reduced", "projection"):
+        result = run_scenario(load_scenario(scenario_path, f"{{formulation: {formulation}, duration: 5.5}}"))
+        s = result.summary
+        assert s["status"] == "ok", s["reason"]
+        assert s["final_task_error_norm"] < 1e-6 and s["max_constraint_residual"] <= 1e-8
+        # the same task motion as with the wheels held, at the held run's step times
+        t, r = result.log["t"], result.log["r"]
+        r_at = np.column_stack([np.interp(held.log["t"], t, r[:, k]) for k in range(6)])
+        assert np.max(np.abs(r_at - held.log["r"])) < 1e-4   # linear interpolation between steps
+        np.testing.assert_allclose(r[-1], held.log["r"][-1], atol=1e-8)
