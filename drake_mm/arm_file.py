@@ -27,7 +27,9 @@ says what it did in `ArmParts.notes`:
   free joint. The leader stays a joint of q.
 """
 
+import contextlib
 import dataclasses
+import logging
 import os
 import re
 import sys
@@ -100,6 +102,25 @@ def _locked_positions(mimics: dict, given: dict | None = None) -> dict:
     for name in mimics:
         locked[name] = position(name)
     return locked
+
+
+_PARSED: set = set()   # files whose Drake parser warnings were shown (once per process)
+
+
+@contextlib.contextmanager
+def _parser_warnings_once(path: Path):
+    """Drake's parser warnings about a file (unsupported URDF tags, ...) the first time it is parsed,
+    not at every one of the loads, checks and plants built from it."""
+    key = str(Path(path).resolve())
+    logger = logging.getLogger("drake")
+    level = logger.level
+    if key in _PARSED:
+        logger.setLevel(logging.ERROR)
+    _PARSED.add(key)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 
 def _remove_joint(plant, joint) -> None:
@@ -243,12 +264,14 @@ def add_arm_file(plant, parser, path: str | Path, packages=(), locked: dict | No
     before = set(plant.GetConstraintIds())
     if Path(path).suffix.lower() == ".urdf":
         text, dropped, repaired = prepared_urdf_text(Path(path))
-        instances = parser.AddModelsFromString(text, "urdf")
+        with _parser_warnings_once(path):
+            instances = parser.AddModelsFromString(text, "urdf")
         if dropped:
             notes.append(f"{dropped} <collision> element(s) left out (drake_mm simulates no contact)")
         notes.extend(repaired)
     else:
-        instances = parser.AddModels(str(path))
+        with _parser_warnings_once(path):
+            instances = parser.AddModels(str(path))
     mimics = read_mimics(Path(path))
     added = [c for c in plant.GetConstraintIds() if c not in before]
     if added and not mimics:

@@ -23,10 +23,8 @@ What was found and held is said in `robot_file.notes`.
 """
 
 import dataclasses
-import logging
 import math
 import xml.etree.ElementTree as ET
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -58,18 +56,6 @@ MOVING_TYPES = ("revolute", "continuous", "prismatic")
 
 def _err(d: RobotDescription, field: str, problem: str) -> DescriptionError:
     return DescriptionError(d.source, f"robot_file.{field}" if field else "robot_file", problem)
-
-
-@contextmanager
-def _quiet_drake():
-    """Drake's parser warnings (unsupported URDF tags...) once per load, not once per scratch parse."""
-    logger = logging.getLogger("drake")
-    level = logger.level
-    logger.setLevel(logging.ERROR)
-    try:
-        yield
-    finally:
-        logger.setLevel(level)
 
 
 def _description_dir(d: RobotDescription) -> Path:
@@ -184,7 +170,7 @@ def _wheels(d: RobotDescription, path: Path, free_plant, plant, base) -> tuple[n
         centres.append(X_BM.translation())
         axes.append(X_BM.rotation().matrix() @ axis_M)
         radii.append(_wheel_cylinder_radius(path, wheel.name(), X_CM.rotation().matrix() @ axis_M))
-    (c_left, c_right), (a_left, a_right) = centres, axes
+    c_left, c_right = centres
     for i, a in enumerate(axes):
         if abs(abs(a[1]) - 1.0) > GEOMETRY_TOLERANCE:
             raise _err(d, f"wheel_joints[{i}]", f"{rf.wheel_joints[i]!r} turns about {np.round(a, 6).tolist()} in "
@@ -275,7 +261,7 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
         types = read_joint_types(path)
     except ArmFileError as e:
         raise _err(d, "file", f"{rf.file!r} {e}") from None
-    free_plant, free_parts = _parse(d, path, packages, {})   # Drake's warnings about the file: once, here
+    free_plant, free_parts = _parse(d, path, packages, {})
     joints = _check_names(d, free_plant, free_parts)
     given = {lock.name: lock.position for lock in rf.locked_joints}
     if rf.wheel_coordinates and rf.base_kind != "differential_drive":
@@ -301,8 +287,7 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
                 raise _err(d, "locked_joints", f"{lock.name!r}: cannot read position {value!r}; expected a number "
                            "or an expression such as pi/4") from None
             si_locked[lock.name] = angle * ANGLE_UNITS[d.angle_unit]
-    with _quiet_drake():
-        plant, parts = _parse(d, path, packages, si_locked)
+    plant, parts = _parse(d, path, packages, si_locked)
     base = plant.GetBodyByName(rf.base_link)
     root = plant.GetBodyByName(parts.root.name())
     from drake_mm.plant_builder import _welded_group

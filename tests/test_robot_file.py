@@ -8,8 +8,6 @@ an invalid inertia, packages); example-robot-data's TIAGo is the real robot (ski
 """
 
 import math
-import os
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -292,6 +290,14 @@ def test_tiago_description(tiago):
 
 def test_tiago_matches_pinocchio(tiago, rng):
     _compare_with_pinocchio(tiago, rng, prismatic=[3])
+
+
+def test_tiago_literal_chain_plant_is_the_same(tiago, rng):
+    dh = drake_mm.load_robot("tiago", plant="dh")
+    for q, eta in _states(tiago, rng, 2):
+        np.testing.assert_allclose(dh.mass_matrix(q), tiago.mass_matrix(q), atol=1e-12)
+        np.testing.assert_allclose(dh.task_jacobian(q), tiago.task_jacobian(q), atol=1e-12)
+        np.testing.assert_allclose(dh.reduced_bias(q, eta), tiago.reduced_bias(q, eta), atol=1e-12)
 
 
 def test_tiago_model_against_finite_differences(tiago, rng):
