@@ -75,14 +75,15 @@ def _packages(d: RobotDescription) -> list[tuple[str, str]]:
     return pairs
 
 
-def resolve_model_file(d: RobotDescription, packages: list[tuple[str, str]]) -> tuple[Path, str]:
-    """robot_file.file as a path, and how its package was found: 'package://NAME/<file>' through robot_file.packages, a package.xml
+def resolve_model_file(d: RobotDescription, packages: list[tuple[str, str]]) -> tuple[Path, str, tuple | None]:
+    """robot_file.file as a path, how its package was found and (name, directory) of that package: 'package://NAME/<file>' through robot_file.packages, a package.xml
     next to the description (or above it), ROS_PACKAGE_PATH or a pip-installed ROS package; else a
     path relative to the description file."""
     text = d.robot_file.file
     if not text:
         raise _err(d, "file", "missing; expected the robot's URDF or SDFormat file ('package://NAME/<file>' or "
                    "a path relative to the description)")
+    package = None
     if text.startswith("package://"):
         name, _, rest = text[len("package://"):].partition("/")
         known = dict(packages)
@@ -100,6 +101,7 @@ def resolve_model_file(d: RobotDescription, packages: list[tuple[str, str]]) -> 
                            "description, ROS_PACKAGE_PATH, or the pip package that installs it")
             directory, how = found[0], how + found[1]
         path = directory / rest
+        package = (name, str(Path(directory).resolve()))
     else:
         path = Path(text) if Path(text).is_absolute() else _description_dir(d) / text
         how = "a path"
@@ -108,7 +110,7 @@ def resolve_model_file(d: RobotDescription, packages: list[tuple[str, str]]) -> 
                    "SDFormat file")
     if path.suffix.lower() not in (".urdf", ".sdf", ".xml"):
         raise _err(d, "file", f"{text!r} is not a .urdf or .sdf file")
-    return path.resolve(), how
+    return path.resolve(), how, package
 
 
 def _parse(d: RobotDescription, path: Path, packages, locked: dict) -> tuple:
@@ -256,7 +258,10 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
         if value is not None and not (math.isfinite(value) and value > 0):
             raise _err(d, field, f"is {value}; expected a positive length in {d.length_unit}")
     packages = _packages(d)
-    path, how = resolve_model_file(d, packages)
+    path, how, package = resolve_model_file(d, packages)
+    if package is not None and package[0] not in dict(packages) and package[0] != "drake_mm":
+        # The description names this package in robot_file.file: one it may read (drake_mm/file_access.py).
+        packages = packages + [package]
     try:
         types = read_joint_types(path)
     except ArmFileError as e:

@@ -210,6 +210,13 @@ def test_package_xml_next_to_the_description(tmp_path, monkeypatch):
     path.write_text(SMALL_DESCRIPTION)
     d = load_description(path)
     assert "package.xml" in d.robot_file.notes[0]
+    # named by robot_file.file, the package is one the description may read (drake_mm/file_access.py)
+    assert ("small_mm_pkg", str(pkg.resolve())) in d.arm_model.resolved_packages
+
+
+def test_mesh_packages_through_the_model_files_package_xml(small):
+    """The file given as a path: its meshes' package://small_mm_pkg/ is the package.xml above it."""
+    d = load_description(small[0])
     assert any("package://small_mm_pkg/ resolved to its package.xml" in note for note in d.arm_model.notes)
 
 
