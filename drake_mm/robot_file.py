@@ -245,6 +245,10 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
         if getattr(d, field) != default:
             raise DescriptionError(d.source, field, f"is given with robot_file; expected only robot_file (the "
                                    f"robot's own file gives the {field.replace('_', ' ')})")
+    X0 = d.world_from_frame0
+    if not (X0.IsDeterministic() and np.array_equal(X0.GetDeterministicValue().GetAsMatrix4(), np.eye(4))):
+        raise DescriptionError(d.source, "world_from_frame0", "is given with robot_file; expected none (the base "
+                               "frame is the drive axle's midpoint on the floor, from the file)")
     if d.dh_convention != "standard":
         raise DescriptionError(d.source, "dh_convention", "is for DH tables; a robot_file description has none, "
                                "remove it")

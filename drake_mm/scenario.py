@@ -298,6 +298,13 @@ def _validate_mismatch(scenario: Scenario, nominal) -> None:
             raise ScenarioError(src, "model_mismatch.robot", f"{mm.robot!r} has joints {theirs} and base "
                                 f"{base.base.kind!r}; expected the controller's robot's joints {ours} and base "
                                 f"{nominal.base.kind!r} (only its parameters may differ)")
+    if base.robot_file is not None:   # its links live in its own file, not in description.links
+        for field in ("mass_scale", "inertia_scale", "center_of_mass_offset", "length_scale"):
+            if getattr(mm, field) is not None:
+                raise ScenarioError(src, f"model_mismatch.{field}", "scales a DH description's links and rows; "
+                                    "a robot_file robot has none (they are in its URDF/SDFormat file); expected "
+                                    "model_mismatch.robot: a description of the perturbed robot (e.g. one whose "
+                                    "robot_file is an edited copy of the file)")
     L, n = len(base.links), len(base.joints)
     links_hint = f" (one per link, {L}: {[link.joint for link in base.links]}, or a single value)"
     for field in ("mass_scale", "inertia_scale"):

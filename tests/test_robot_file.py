@@ -183,6 +183,18 @@ def test_small_robot_matches_pinocchio(small, rng):
     _compare_with_pinocchio(Robot(load_description(small[0])), rng, prismatic=[3])
 
 
+def test_omnidirectional_robot_file(small, rng):
+    """An omnidirectional base (S = I): the base frame is the base link itself; the wheels are held."""
+    path, _ = small
+    path.write_text(path.read_text().replace("wheel_joints: [wheel_left_joint, wheel_right_joint]",
+                                             "base_kind: omnidirectional"))
+    robot = Robot(load_description(path))
+    assert robot.num_constraints == 0 and robot.num_actuators == robot.num_positions == 7
+    X_PR = robot.description.arm_model.mount_pose.GetDeterministicValue()
+    np.testing.assert_allclose(X_PR.GetAsMatrix4(), np.eye(4), atol=1e-15)
+    _compare_with_pinocchio(robot, rng, prismatic=[3])
+
+
 def test_packages_through_the_description_ros_package_path_and_unknown(tmp_path, monkeypatch):
     pkg = _package(tmp_path / "elsewhere")
     path = tmp_path / "d.yaml"
@@ -232,6 +244,9 @@ def test_mesh_packages_through_the_model_files_package_xml(small):
     ("locked_joints: [{name: head_pan, position: 0.4}]", "robot_file.locked_joints",
      "locked_joints: [{name: head_tilt, position: 0.4}]"),
     ("task:", "joints", "joints: [{name: a, type: revolute}]\ntask:"),
+    ("task:", "world_from_frame0", "world_from_frame0: {translation: [0, 0, 1]}\ntask:"),
+    ("wheel_joints: [wheel_left_joint, wheel_right_joint]", "robot_file.wheel_coordinates",
+     "base_kind: omnidirectional\n  wheel_joints: []\n  wheel_coordinates: true"),
 ])
 def test_bad_robot_file_fields_are_one_line_errors(small, change, field, words):
     path, _ = small
@@ -239,6 +254,18 @@ def test_bad_robot_file_fields_are_one_line_errors(small, change, field, words):
     with pytest.raises(DescriptionError, match=field) as e:
         load_description(path)
     assert "\n" not in str(e.value) and str(path) in str(e.value)
+
+
+def test_model_mismatch_scales_are_refused_for_a_robot_file_robot(small, tmp_path):
+    """mass_scale & co. act on description.links, which a robot_file robot does not have: refused, not ignored."""
+    from drake_mm.scenario import ScenarioError
+    path, _ = small
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(f"robot: {path}\nreference: {{kind: quintic, goal: [1, 0, 0.8, 0, 0, 0]}}\n"
+                        "controller: {K0: [16, 16, 16, 16, 16, 16], K1: [8, 8, 8, 8, 8, 8]}\n"
+                        "model_mismatch: {mass_scale: [1.2]}\n")
+    with pytest.raises(ScenarioError, match="model_mismatch.mass_scale.*model_mismatch.robot"):
+        load_scenario(scenario)
 
 
 def test_wheel_radius_is_needed_without_cylinders(small):
