@@ -8,10 +8,10 @@ says what it did in `ArmParts.notes`:
   is dropped: the description's `arm_model.mount_pose` places the root link instead.
   A moving joint to the world (a floating base) is an error.
 * `package://NAME/...` URLs (meshes) resolve, in this order, through `arm_model.packages`,
-  a package.xml named NAME in the file's directory or an ancestor of it, ROS_PACKAGE_PATH,
+  a package.xml named NAME in the file's directory or an ancestor of it, ROS_PACKAGE_PATH, or
   the file's nearest ancestor directory called NAME (the layout of an installed ROS
-  share/NAME directory, e.g. example-robot-data's), or a pip-installed ROS package
-  (`<site-packages>/cmeel.prefix/share/NAME`, how example-robot-data installs).
+  share/NAME directory, e.g. example-robot-data's); drake_mm/file_access.py then allows only
+  files under the description's roots.
 * joint damping (`<dynamics damping>`) is set to zero: the paper's model (eq. 7) has no joint
   friction, and the simulated plant must be the model the controllers and the projection use.
 * a URDF `<inertia>` that is not physically valid (example-robot-data's TIAGo antennas) loses its
@@ -145,11 +145,12 @@ def _package_xml_name(path: Path) -> str | None:
         return None
 
 
-def find_package(name: str, start: Path) -> tuple[Path, str] | None:
+def find_package(name: str, start: Path, pip_installed: bool = False) -> tuple[Path, str] | None:
     """The directory of ROS package `name` and how it was found, or None: a package.xml named
     `name` in `start` or an ancestor, then ROS_PACKAGE_PATH (each entry and its subdirectories
-    that hold a package.xml), then an ancestor directory called `name`, then a pip-installed
-    ROS package (`<sys.path entry>/cmeel.prefix/share/<name>`, example-robot-data's layout)."""
+    that hold a package.xml), then an ancestor directory called `name`, then (`pip_installed`) a
+    pip-installed ROS package (`<sys.path entry>/cmeel.prefix/share/<name>`, example-robot-data's
+    layout: for the file a description names, whose package it may then read)."""
     start = Path(start).resolve()
     for directory in [start, *start.parents]:
         xml = directory / "package.xml"
@@ -164,7 +165,7 @@ def find_package(name: str, start: Path) -> tuple[Path, str] | None:
     ancestor = next((a for a in [start, *start.parents] if a.name == name), None)
     if ancestor is not None:
         return ancestor, f"the file's ancestor directory {str(ancestor)!r}"
-    for entry in sys.path:
+    for entry in sys.path if pip_installed else []:
         directory = Path(entry or ".") / "cmeel.prefix" / "share" / name
         if directory.is_dir():
             return directory.resolve(), f"the pip-installed ROS package {str(directory.resolve())!r}"

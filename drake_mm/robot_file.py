@@ -94,7 +94,7 @@ def resolve_model_file(d: RobotDescription, packages: list[tuple[str, str]]) -> 
             from drake_mm.resources import models_dir
             directory, how = models_dir(), how + "drake_mm's models/"
         else:
-            found = find_package(name, _description_dir(d))
+            found = find_package(name, _description_dir(d), pip_installed=True)
             if found is None:
                 raise _err(d, "file", f"{text!r}: unknown package {name!r}; expected robot_file.packages: "
                            f"[{{name: {name}, path: <its directory>}}], a package.xml named {name} next to the "
