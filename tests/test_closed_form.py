@@ -23,7 +23,9 @@ from drake_mm.closed_form_print import latex_name
 from drake_mm.description import bundled_robot_names
 from drake_mm.trig_series import TrigBasis, TrigSeries
 
-ROBOTS = bundled_robot_names()
+# TIAGo (a robot_file robot: 11 coordinates, ~70 bodies with its held head and hand) has no
+# closed form in minutes; its numeric model is checked against Pinocchio (tests/test_robot_file.py).
+ROBOTS = [name for name in bundled_robot_names() if name != "tiago"]
 
 
 @pytest.fixture(scope="module")
