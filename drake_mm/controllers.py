@@ -145,6 +145,8 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
         self._velocity_limits = np.zeros(0) if velocity_limits is None else np.asarray(velocity_limits, float)
         preferred = self._null.preferred_arm_positions
         self._preferred = np.asarray(initial_positions[3:] if preferred is None else preferred, float)
+        # Coordinates without a preferred value (wheel angles in q, drake_mm/wheel_rolling.py).
+        self._unposed = np.asarray(getattr(terms.constraint, "unposed_positions", ()), dtype=int)
         self._model = ModelValuesInput(self, plant, terms)
         self._no_gradient = np.zeros(m)
         self._task_code = terms.task_code
@@ -177,8 +179,16 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
         computed inside `kernels.null_space_motion` (with gain 1 and no damping here)."""
         if self._null.objective == "manipulability":
             return self._manipulability_gradient(context, values)
-        return kernels.null_space_motion(int(self._settings[2]), 1.0, 0.0, values.eta, values.q, values.S,
-                                         self._preferred, self._no_gradient)
+        return kernels.null_space_motion(int(self._settings[2]), 1.0, 0.0, values.eta, self._posture_q(values.q),
+                                         values.S, self._preferred, self._no_gradient)
+
+    def _posture_q(self, q):
+        """q as the posture objective sees it: unposed coordinates at their preferred value (no pull)."""
+        if self._unposed.size == 0:
+            return q
+        q = q.copy()
+        q[self._unposed] = self._preferred[self._unposed - 3]
+        return q
 
     def _manipulability_gradient(self, context, values) -> np.ndarray:
         """∇_η √det(BBᵀ), exact through AutoDiff of B(q)."""
@@ -204,5 +214,6 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
         gradient = (self._manipulability_gradient(context, v) if self._null.objective == "manipulability"
                     else self._no_gradient)
         output.SetFromVector(kernels.resolved_acceleration(
-            ref, v.r, self._task_code, v.B, v.Bdot_eta, v.eta, v.q, v.S, self._preferred, gradient, self._gains,
+            ref, v.r, self._task_code, v.B, v.Bdot_eta, v.eta, self._posture_q(v.q), v.S, self._preferred, gradient,
+            self._gains,
             self._settings, self._velocity_limits))

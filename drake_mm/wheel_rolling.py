@@ -40,6 +40,8 @@ class DifferentialDriveWheels:
         # η: the two wheel rates, then every other coordinate after the base's three.
         self.others = [i for i in range(3, self.n) if i not in (self.left, self.right)]
         self.velocity_names = [f"{position_names[i]}_dot" for i in [self.left, self.right] + self.others]
+        # A wheel angle is no posture: the controllers' posture objective leaves these alone.
+        self.unposed_positions = [self.left, self.right]
         self._S_constant = np.zeros((self.n, self.n - 3))
         self._S_constant[self.left, 0] = 1.0
         self._S_constant[self.right, 1] = 1.0

@@ -472,3 +472,21 @@ def test_tiago_wheel_coordinates_closed_loop(tmp_path):
         r_at = np.column_stack([np.interp(held.log["t"], t, r[:, k]) for k in range(6)])
         assert np.max(np.abs(r_at - held.log["r"])) < 1e-4   # linear interpolation between steps
         np.testing.assert_allclose(r[-1], held.log["r"][-1], atol=1e-8)
+
+
+def test_posture_objective_leaves_the_wheel_angles_alone(small, tmp_path):
+    """A wheel angle is no posture: the RAC's posture gradient has no wheel component (it would
+    pull the wheels back to their start angles and fight the base's motion)."""
+    from drake_mm.controllers import ControllerConfig, ResolvedAccelerationController
+    robot = Robot(load_description(_with_wheel_coordinates(small[0], tmp_path / "wheels.yaml")))
+    q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.4, -0.6, 0.2])
+    controller = ResolvedAccelerationController(robot.plant, robot.terms, ControllerConfig(K0=[16.0] * 6,
+                                                                                           K1=[8.0] * 6), q0)
+    q = q0 + np.array([0.3, 0.1, 0.2, 1.0, -2.0, 0.05, 0.1, 0.0, -0.1])   # the wheels turned by 1 and -2 rad
+    context = robot.plant.CreateDefaultContext()
+    robot.plant.SetPositions(context, q)
+    eta = np.zeros(robot.num_actuators)
+    values = robot.terms.evaluate(context, q, np.zeros(robot.num_positions), eta)
+    gradient = controller.null_space_gradient(None, values)
+    np.testing.assert_allclose(gradient[:2], 0.0, atol=1e-15)                  # the wheel rates
+    np.testing.assert_allclose(gradient[2:], [-0.05, -0.1, 0.0, 0.1], atol=1e-15)   # lift, shoulder, elbow, wrist
