@@ -95,6 +95,10 @@ class DifferentialDriveWheels:
         roll = w * (-s * qdot[0] + c * qdot[1])
         return np.array([slip, roll, roll])
 
+    def configuration_velocities(self, q, eta):
+        """q̇ = S(q) η."""
+        return self.configuration_kinematics(q) @ eta
+
     def actuator_velocities(self, q, qdot):
         """η = the wheel and arm rates of q̇ (exact when Aᵀq̇ = 0)."""
         return np.array([qdot[self.left], qdot[self.right]] + [qdot[i] for i in self.others],
