@@ -227,13 +227,13 @@ def teleop_target_kind(target: str) -> str:
     """
     from drake_mm.description import bundled_robot_names
     from drake_mm.scenario import ScenarioError, bundled_scenario_names
-    from drake_mm.schema_check import read_untyped
+    from drake_mm.schema_check import read_input_file, read_untyped
     text = str(target)
     path = Path(text)
     if path.suffix in (".yaml", ".yml") or "/" in text or path.exists():
         if not path.is_file():
             raise ScenarioError(text, "", "file does not exist; expected a scenario or robot description .yaml")
-        data = read_untyped(path.read_text(), text)
+        data = read_untyped(read_input_file(path, "scenario or robot description"), text)
         return "robot" if isinstance(data, dict) and "joints" in data else "scenario"
     if text in bundled_scenario_names():
         return "scenario"
