@@ -26,6 +26,9 @@ from drake_mm.model import ModelTerms, Robot
 from drake_mm.trig_series import TrigBasis, TrigSeries, evaluate_atoms
 
 MATRICES = ("A", "S", "B", "D", "M", "g")
+# Drake's symbolic mass matrix grows with the bodies on the chain: the PUMA (8 bodies) takes
+# ~0.4 s, TIAGo from its URDF (80, a head and hand held) did not finish in 5 minutes.
+MAX_SYMBOLIC_BODIES = 40
 SYMMETRIC = ("D", "M")
 
 
@@ -39,6 +42,10 @@ class ClosedFormModel:
     def __init__(self, robot: Robot):
         start = time.perf_counter()
         self.robot = robot
+        if robot.plant.num_bodies() - 1 > MAX_SYMBOLIC_BODIES:
+            raise DescriptionError(robot.description.source, "", f"has {robot.plant.num_bodies() - 1} bodies, more "
+                                   f"than the {MAX_SYMBOLIC_BODIES} a closed form is derived for in reasonable time; "
+                                   "use the numeric model (drake_mm.load_robot(...).mass_matrix(q), ...)")
         plant = robot.plant.ToSymbolic()
         context = plant.CreateDefaultContext()
         self.massless_bodies = []

@@ -292,3 +292,12 @@ def test_factored_trees_equal_the_series(models, name, rng):
             rows = [(c, s, k) for c, s, k, m in series.decoded() if not any(m)]   # the atom-free group
             flat = sum(c * (np.sin if s else np.cos)(np.dot(k, theta)) for c, s, k in rows)
             assert abs(value(factor(rows), theta) - flat) <= 1e-12 * max(1.0, abs(flat))
+
+
+def test_a_robot_too_large_for_a_closed_form_is_refused_at_once(capsys):
+    pytest.importorskip("example_robot_data")
+    import time
+    start = time.perf_counter()
+    assert main(["model", "tiago"]) == 2
+    err = capsys.readouterr().err
+    assert "bodies" in err and "numeric model" in err and time.perf_counter() - start < 30
