@@ -295,8 +295,12 @@ def test_factored_trees_equal_the_series(models, name, rng):
 
 
 def test_a_robot_too_large_for_a_closed_form_is_refused_at_once(capsys):
-    pytest.importorskip("example_robot_data")
+    import site
     import time
+    from pathlib import Path
+    if not any((Path(p) / "cmeel.prefix/share/example-robot-data/robots/tiago_description").is_dir()
+               for p in site.getsitepackages()):
+        pytest.skip("example-robot-data (the stock_arms extra) is not installed")
     start = time.perf_counter()
     assert main(["model", "tiago"]) == 2
     err = capsys.readouterr().err
