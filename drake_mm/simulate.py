@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
-from drake_mm import atomic_io, interrupts, results
+from drake_mm import atomic_io, interrupts, plots, results
 from drake_mm.actuator_limits import saturation_time, velocity_limit_report
 from drake_mm.run_log import StepRecorder, peak_error_norm, resample, slip_summary
 from drake_mm.scenario import Scenario
@@ -230,16 +230,23 @@ def write_outputs(out: Path, station: Station, result: "RunResult", meshcat) -> 
     s, log, robot = result.summary, result.log, station.robot
     atomic_io.remove(out / results.SUMMARY)   # from here on an old summary would describe the wrong files
     names = {"q_names": robot.position_names, "eta_names": robot.velocity_names,   # the columns, by name
-             "task_names": robot.task_names, "task_error_names": robot.task_error_names}
+             "task_names": robot.task_names, "task_error_names": robot.task_error_names,
+             **plots.run_units(robot)}                                            # and their units
+    actuators = robot.description.actuators   # the limits the plots draw, where the description has them
+    limits = {k: np.asarray(v, float) for k, v in (("eta_limits", actuators.velocity_limits),
+                                                   ("tau_limits", actuators.torque_limits)) if v is not None}
+    saved = {**log, **{k: np.array(v) for k, v in names.items()}, **limits}
     title = f"Posture error, {robot.name} ({station.scenario.formulation}, {s['status']})"
-    writers = {"log.npz": lambda: results.write_log(out, {**log, **{k: np.array(v) for k, v in names.items()}}),
+    writers = {"log.npz": lambda: results.write_log(out, saved),
                "posture_error.png": lambda: results.plot_posture_error(
                    out, log["t"], log["task_error"], robot.task_error_names, robot.task_units, title)} if log else {}
     if log and "wheel_lateral_slip" in log:   # formulation contact
         writers["wheel_slip.png"] = lambda: results.plot_wheel_slip(
             out, log["t"], log["wheel_lateral_slip"], log["wheel_longitudinal_slip"],
             f"Wheel slip, {robot.name} (contact, {s['status']})")
-    for stale in {"log.npz", "posture_error.png", "wheel_slip.png"} - set(writers):
+    if log:   # overview.png, task.png, ... (plots.py), each its own writer
+        writers.update(plots.figure_writers(out, [plots.RunData(out.resolve().name, saved, s)]))
+    for stale in ({"log.npz", "posture_error.png", "wheel_slip.png"} | set(plots.PLOT_FILES)) - set(writers):
         atomic_io.remove(out / stale)
     if meshcat is not None:
         writers["replay.html"] = lambda: results.write_replay(out, meshcat)

@@ -170,7 +170,8 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
     if mismatch:   # post-processing (task error, residual) measures the true robot
         robot = Robot(true_description)
     # Drawn by a visualization-only diagram of its own (viewer.py): outside this one, it adds no events.
-    view = None if meshcat is None else RobotView(true_description, meshcat, scenario.duration)
+    view = None if meshcat is None else RobotView(true_description, meshcat, scenario.duration,
+                                                  reference=trajectory if reference_factory is None else None)
     return Station(scenario=scenario, robot=robot, diagram=diagram, plant=plant, terms=terms,
                    reference=trajectory, q0=q0, eta0=eta0, log_ports=log_ports, systems=systems,
                    view=view, controller_robot=controller_robot, controller_plant=controller_plant,

@@ -1,0 +1,188 @@
+"""What replay.html and the live viewer show (issue 14, items 1 and 5): the camera framed on
+the run, the paths, targets and trail, stand-ins for links drawn by nothing; checked in the
+pixels of headless Chromium's rendering."""
+
+import math
+import os
+import shutil
+import subprocess
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.multibody.tree import SpatialInertia, UnitInertia
+
+from drake_mm.cli import main
+from drake_mm.meshcat_setup import start_meshcat
+from drake_mm.model import load_robot
+from drake_mm.run_overlays import (ASSUMED_ASPECT, OVERLAY_PATH, VERTICAL_FOV_DEG, camera_pose, decimate,
+                                   segment_pose, task_points)
+from drake_mm.viewer import RobotView, StandInVisualNote, inertia_box
+
+ROOT = Path(__file__).parents[1]
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+UNSHARE = shutil.which("unshare")
+
+
+# ------------------------------------------------------------------ framing and geometry helpers
+
+def _project(points, camera, target):
+    """Pinhole projection (look-at, z up) written out independently: (x/depth, y/depth, depth)."""
+    f = (target - camera) / np.linalg.norm(target - camera)
+    r = np.cross(f, [0, 0, 1.0])
+    r /= np.linalg.norm(r)
+    u = np.cross(r, f)
+    rel = points - camera
+    depth = rel @ f
+    return rel @ r / depth, rel @ u / depth, depth
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_camera_frames_every_point_tightly(seed):
+    rng = np.random.default_rng(seed)
+    points = rng.normal(size=(50, 3)) * [2.0, 0.5, 0.2] + [3.0, -1.0, 0.3]
+    camera, target = camera_pose(points)
+    x, y, depth = _project(points, camera, target)
+    tan_v = math.tan(math.radians(VERTICAL_FOV_DEG) / 2)
+    assert np.all(depth > 0)
+    assert np.all(np.abs(y) <= tan_v) and np.all(np.abs(x) <= tan_v * ASSUMED_ASPECT)
+    # Tight: some point reaches (nearly) the margin of the view, horizontally or vertically.
+    assert max(np.max(np.abs(y)) / tan_v, np.max(np.abs(x)) / (tan_v * ASSUMED_ASPECT)) > 0.85
+    assert camera[2] > target[2]   # from above the floor
+
+
+def test_camera_looks_across_the_main_direction_of_motion():
+    points = np.array([[0, 0, 0], [4.0, 4.0, 0], [2, 2, 0.5]])
+    camera, target = camera_pose(points)
+    np.testing.assert_allclose(target, [2, 2, 0.25])
+    view = (target - camera)[:2]
+    assert abs(view @ np.array([1, 1]) / np.linalg.norm(view)) < 1e-9   # perpendicular to the diagonal
+
+
+def test_inertia_box_recovers_a_solid_box():
+    size = np.array([0.3, 0.1, 0.05])
+    M = SpatialInertia.MakeFromCentralInertia(2.0, [0.1, 0.2, 0.3], UnitInertia.SolidBox(*size) * 2.0)
+    found, X = inertia_box(M)
+    np.testing.assert_allclose(sorted(found), sorted(size), rtol=1e-9)
+    np.testing.assert_allclose(X.translation(), [0.1, 0.2, 0.3])
+    assert inertia_box(SpatialInertia.Zero()) is None
+
+
+def test_segment_pose_spans_its_ends():
+    a, b = np.array([0.1, 0.2, 0.3]), np.array([0.5, -0.1, 0.3])
+    X, length = segment_pose(a, b)
+    assert length == pytest.approx(0.5)
+    np.testing.assert_allclose(X.translation() + X.rotation().col(2) * length / 2, b, atol=1e-12)
+    assert abs(X.rotation().col(0)[2]) < 1e-12   # the width axis lies flat
+
+
+def test_decimate_bounds_segments_and_keeps_the_ends():
+    t = np.linspace(0, 10, 5001)
+    points = np.column_stack([np.cos(t), np.sin(t), 0 * t]) * 20   # a long path: 200 m
+    keep = decimate(points, t, max_segments=100)
+    assert keep[0] == 0 and keep[-1] == len(t) - 1 and len(keep) <= 102
+    assert task_points("planar_posture", [[1, 2, 3.0]], 0.25).tolist() == [[1, 2, 0.25]]
+    assert task_points("pose", [[1, 2, 3, 0, 0, 0]], 9).tolist() == [[1, 2, 3]]
+
+
+# ------------------------------------------------------------------ stand-ins and the overlays
+
+
+def _no_visuals_description(tmp_path) -> Path:
+    text = (ROOT / "models" / "paper_5dof.yaml").read_text()
+    kept = [line for line in text.splitlines() if "shape:" not in line and "visuals:" not in line]
+    path = tmp_path / "bare_5dof.yaml"
+    path.write_text("\n".join(kept).replace("name: paper_5dof", "name: bare_5dof") + "\n")
+    return path
+
+
+def test_links_without_visuals_get_stand_ins_said_once(tmp_path):
+    description = load_robot(str(_no_visuals_description(tmp_path))).description
+    meshcat = start_meshcat(port=0, quiet=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        view = RobotView(description, meshcat, duration=1.0)
+        RobotView(description, meshcat, duration=1.0)
+    notes = [w for w in caught if issubclass(w.category, StandInVisualNote)]
+    assert len(notes) == 1 and "bare_5dof.yaml" in str(notes[0].message)
+    assert view.stand_ins == ["link_theta3", "link_theta4", "link_theta5"]
+    inspector = view._scene_graph.model_inspector()
+    assert inspector.num_geometries() >= 3
+    # The paper robot draws every link itself: no stand-ins, no note.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert RobotView(load_robot("paper_5dof").description, meshcat).stand_ins == []
+    assert not [w for w in caught if issubclass(w.category, StandInVisualNote)]
+
+
+def test_record_draws_paths_targets_and_trail():
+    from drake_mm.scenario import load_scenario
+    from drake_mm.simulate import run_scenario
+    meshcat = start_meshcat(port=0, quiet=True)
+    run_scenario(load_scenario("paper_5dof", "{duration: 1.0}"), meshcat=meshcat)
+    for part in ("reference/segment_0", "reference/goal", "r_des/point", "r_des/heading",
+                 "ee_path/segment_0", "base_trail/segment_0", "base_trail/segment_5"):
+        assert meshcat.HasPath(f"{OVERLAY_PATH}/{part}"), part
+
+
+def test_live_view_draws_reference_and_trail():
+    from drake_mm.scenario import load_scenario
+    from drake_mm.simulate import prepare_simulator
+    from drake_mm.station import build_station
+    meshcat = start_meshcat(port=0, quiet=True)
+    station = build_station(load_scenario("paper_5dof", "{duration: 1.0}"), meshcat)
+    simulator, monitor = prepare_simulator(station, live=True, realtime_rate=1.0)
+    simulator.Initialize()
+    simulator.AdvanceTo(1.0)
+    for part in ("reference/segment_0", "reference/goal", "r_des/point", "base_trail/segment_0",
+                 "ee_path/segment_0"):
+        assert meshcat.HasPath(f"{OVERLAY_PATH}/{part}"), part
+
+
+# ------------------------------------------------------------------ item 5: a real browser
+
+
+def _render(html: Path, shot: Path, budget_ms: int) -> np.ndarray:
+    profile = shot.parent / f"profile_{shot.stem}"
+    cmd = [UNSHARE, "-n", CHROMIUM, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
+           "--enable-unsafe-swiftshader", "--no-first-run", f"--user-data-dir={profile}",
+           "--window-size=800,600", f"--virtual-time-budget={budget_ms}", f"--screenshot={shot}", html.as_uri()]
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=90,
+                            env={**os.environ, "HOME": str(shot.parent)})
+    assert result.returncode == 0 and shot.exists(), result.stderr[-2000:]
+    import matplotlib.image
+    return matplotlib.image.imread(shot)[..., :3]
+
+
+def _masks(image):
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    robot = (r > 0.3) & (r > 2.5 * g) & (r > 2.5 * b)                       # the red base
+    trail = (b > 0.5) & (b > r + 0.25) & (b > g + 0.12)                       # the blue base trail
+    path = (g > 0.45) & (g > b + 0.2) & (r > 0.3)                             # the end-effector path in its
+    return robot, trail, path                                                 # green reference tube
+
+
+@pytest.mark.skipif(CHROMIUM is None or UNSHARE is None, reason="needs chromium and unshare(1)")
+def test_replay_frames_the_robot_and_draws_its_trail_in_chromium(tmp_path):
+    out = tmp_path / "run"
+    assert main(["simulate", "paper_5dof", "--scenario_text", "{duration: 4.0}", "--out", str(out),
+                 "--no-meshcat"]) == 0
+    html = out / "replay.html"
+    assert html.stat().st_size < 4e6   # a few MB (a 10 s run: ~2.8 MB)
+    end = _render(html, tmp_path / "end.png", 12000)        # the animation has finished: the last frame
+    early = _render(html, tmp_path / "early.png", 1500)     # during its first seconds
+    height, width = end.shape[:2]
+    robot, trail, path = _masks(end)
+    rows, cols = np.nonzero(robot)
+    assert robot.sum() > 0.03 * robot.size, f"the robot covers {robot.mean():.1%} of the frame"
+    box_w, box_h = (cols.max() - cols.min()) / width, (rows.max() - rows.min()) / height
+    assert box_w > 0.15 and box_h > 0.15, (box_w, box_h)
+    # Framed, not cropped: the robot is inside the frame with room around it.
+    assert cols.min() > 5 and rows.min() > 25 and cols.max() < width - 5 and rows.max() < height - 5
+    # The base trail runs from the start to the robot, well across the frame; the end-effector path too.
+    trail_cols = np.nonzero(trail.any(axis=0))[0]
+    assert trail.sum() > 300 and trail_cols.max() - trail_cols.min() > 0.15 * width, trail.sum()
+    assert path.sum() > 300, path.sum()
+    # The trail grows with the animation: shorter in its first seconds.
+    assert _masks(early)[1].sum() < 0.8 * trail.sum()
