@@ -5,6 +5,7 @@ Examples:
   drake-mm model paper_5dof --json     # the same, for machines (--latex for papers)
   drake-mm sweep diagrams/sweep_gains.yaml --workers 2   # grid / Monte Carlo, see drake_mm/sweep.py
   drake-mm teleop paper_5dof           # move the task-space target from Meshcat sliders
+  drake-mm plot out/a out/b            # redraw a run's plots, or overlay runs (out/compare_a_b/)
 """
 
 import argparse
@@ -71,6 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
     teleop.add_command(sub)
     from drake_mm import benchmark   # noqa: E402
     benchmark.add_command(sub)
+    from drake_mm import plots   # noqa: E402
+    plots.add_command(sub)
     return parser
 
 

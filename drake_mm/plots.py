@@ -80,15 +80,15 @@ def load_run(out_dir) -> RunData:
     out_dir = Path(out_dir)
     path = out_dir / "log.npz"
     if not path.is_file():
-        raise InputError(f"{out_dir}: no log.npz (expected the output directory of `drake-mm simulate`)")
+        raise InputError(out_dir, "", "no log.npz here; expected an output directory of `drake-mm simulate`")
     try:
         with np.load(path, allow_pickle=False) as f:
             log = {k: f[k] for k in f.files}
     except (OSError, ValueError) as e:
-        raise InputError(f"{path}: not a readable log ({e}); rerun the scenario to write it again") from None
+        raise InputError(path, "", f"not a readable log ({e}); rerun the scenario to write it again") from None
     missing = [k for k in ("t", "q", "eta", "tau", "r", "r_des", "task_error") if k not in log]
     if missing:
-        raise InputError(f"{path}: missing {', '.join(missing)}; rerun the scenario to write a complete log")
+        raise InputError(path, ", ".join(missing), "missing; rerun the scenario to write a complete log")
     summary = {}
     if (out_dir / "summary.json").is_file():
         try:
@@ -149,9 +149,12 @@ def _color(k):
     return f"C{k % 10}"
 
 
-def _grid(rows, cols, title, row_height=1.8, width=None):
-    fig = Figure(figsize=(width or 4.2 * cols + 1.0, row_height * rows + 0.9), layout="constrained")
+def _grid(rows, cols, title, row_height=2.2, width=None):
+    # A fixed layout: constrained/tight layout would double the time every run spends on plots.
+    fig = Figure(figsize=(width or 4.4 * cols + 0.8, row_height * rows + 0.9))   # inches
     axes = np.atleast_2d(fig.subplots(rows, cols, sharex=True, squeeze=False))
+    w, h = width or 4.4 * cols + 0.8, row_height * rows + 0.9
+    fig.subplots_adjust(left=0.8 / w, right=0.98, bottom=0.5 / h, top=1 - 0.55 / h, wspace=0.32, hspace=0.12)
     fig.suptitle(title)
     for ax in axes.flat:
         ax.grid(True, alpha=0.3)
@@ -160,10 +163,31 @@ def _grid(rows, cols, title, row_height=1.8, width=None):
     return fig, axes
 
 
+def _groups(runs, key, names_key, units_key) -> list[tuple[str, list[str]]]:
+    """The columns of `key` over all runs, grouped by unit (first-seen order): one axes per unit."""
+    names, units = _union(runs, key, names_key, units_key)
+    groups = {}
+    for n in names:
+        groups.setdefault(units[n], []).append(n)
+    return list(groups.items())
+
+
+def _style(runs, k, j):
+    """Line colour and style of run k's j-th column in its axes: colour by column for one run,
+    by run (style by column) for several."""
+    if len(runs) == 1:
+        return {"color": _color(j), "ls": "-"}
+    return {"color": _color(k), "ls": ("-", "--", ":", "-.")[j % 4]}
+
+
+def _name(runs, run, name):
+    return name if len(runs) == 1 else f"{run.label}: {name}"
+
+
 def _limits(ax, limits, k, color):
     if limits is not None and k < len(limits) and np.isfinite(limits[k]):
         for sign in (1, -1):
-            ax.axhline(sign * limits[k], color=color, ls=":", lw=1.0, label="limit" if sign > 0 else None)
+            ax.axhline(sign * limits[k], color=color, ls=":", lw=1.0)
 
 
 def _positive(x):
@@ -176,35 +200,32 @@ def _positive(x):
 
 
 def task_figure(runs: list[RunData]) -> Figure:
-    """Per task row: r (solid) and r_d (dashed); ṙ_d; r̃ = r_d − r (the paper's Figure 2)."""
-    names, units = _union(runs, "r", "task_names", "task_units")
-    fig, axes = _grid(len(names), 3, _title(runs, "Task r vs r_d, reference rate, error"))
-    single = len(runs) == 1
-    for i, name in enumerate(names):
-        unit = units[name]
-        for k, run in enumerate(runs):
-            t = run.log["t"]
-            r, rd = _column(run, "r", "task_names", name), _column(run, "r_des", "task_names", name)
-            rdot = _column(run, "rdot_des", "task_names", name)
-            if r is None:
-                continue
-            c = _color(k)
-            axes[i, 0].plot(t, r, color=c, label="r" if single else run.label)
-            axes[i, 0].plot(t, rd, color="k" if single else c, ls="--", lw=1.0,
-                            label="r_d" if single else f"{run.label} r_d")
-            if rdot is not None:
-                axes[i, 1].plot(t, rdot, color=c, label=run.label)
-            # r̃ by row position (task_error_names may differ from task_names, e.g. axis·angle rows).
-            e_names = run.names("task_error_names", run.log["task_error"].shape[1])
-            row = run.names("task_names", run.log["r"].shape[1]).index(name)
-            axes[i, 2].plot(t, run.log["task_error"][:, row], color=c, label=run.label)
-            axes[i, 2].set_ylabel(_label(f"r̃ {e_names[row]}", unit))
-        axes[i, 0].set_ylabel(_label(name, unit))
-        axes[i, 1].set_ylabel(_label(f"ṙ_d {name}", f"{unit}/s" if unit else ""))
+    """Per unit (m, rad): r (solid) and r_d (dashed, thin), ṙ_d, and r̃ = r_d − r (as Figure 2)."""
+    groups = _groups(runs, "r", "task_names", "task_units")
+    fig, axes = _grid(len(groups), 3, _title(runs, "Task r vs r_d (dashed), reference rate ṙ_d, error r̃"))
+    for i, (unit, names) in enumerate(groups):
+        for j, name in enumerate(names):
+            for k, run in enumerate(runs):
+                r = _column(run, "r", "task_names", name)
+                if r is None:
+                    continue
+                t, style = run.log["t"], _style(runs, k, j)
+                axes[i, 0].plot(t, r, label=_name(runs, run, name), **style)
+                axes[i, 0].plot(t, _column(run, "r_des", "task_names", name), lw=0.9, alpha=0.9,
+                                **{**style, "ls": "--", "color": style["color"]})
+                rdot = _column(run, "rdot_des", "task_names", name)
+                if rdot is not None:
+                    axes[i, 1].plot(t, rdot, label=_name(runs, run, name), **style)
+                # r̃ by row position: its names may differ from r's (a pose's axis·angle rows).
+                row = run.names("task_names", run.log["r"].shape[1]).index(name)
+                e_name = run.names("task_error_names", run.log["task_error"].shape[1])[row]
+                axes[i, 2].plot(t, run.log["task_error"][:, row], label=_name(runs, run, e_name), **style)
+        axes[i, 0].set_ylabel(_label("r, r_d", unit))
+        axes[i, 1].set_ylabel(_label("ṙ_d", f"{unit}/s" if unit else ""))
+        axes[i, 2].set_ylabel(_label("r̃ = r_d − r", unit))
         axes[i, 2].axhline(0.0, color="0.6", lw=0.8)
-    axes[0, 0].legend(fontsize=7, loc="best")
-    if not single:
-        axes[0, 2].legend(fontsize=7, loc="best")
+        for ax in axes[i]:
+            ax.legend(fontsize=7, loc="best")
     return fig
 
 
@@ -243,7 +264,8 @@ def plane_axes(ax, runs: list[RunData]) -> None:
 
 
 def plane_figure(runs: list[RunData]) -> Figure:
-    fig = Figure(figsize=(7, 6), layout="constrained")
+    fig = Figure(figsize=(7, 6))
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.09, top=0.93)
     ax = fig.subplots()
     plane_axes(ax, runs)
     ax.set_title(_title(runs, "Plane view (arrows: heading)"))
@@ -251,37 +273,36 @@ def plane_figure(runs: list[RunData]) -> Figure:
 
 
 def _series_figure(runs, specs, title):
-    """Rows of named columns: specs = [(key, names_key, units_key, limits_key, label_prefix)]."""
-    columns = []
-    for key, names_key, units_key, limits_key, prefix in specs:
-        names, units = _union(runs, key, names_key, units_key)
-        columns.append((key, names_key, limits_key, prefix, names, units))
+    """Columns of series, one axes per unit: specs = [(key, names_key, units_key, limits_key, what)]."""
+    columns = [(key, names_key, limits_key, what, _groups(runs, key, names_key, units_key))
+               for key, names_key, units_key, limits_key, what in specs]
     rows = max(len(c[4]) for c in columns)
     fig, axes = _grid(max(rows, 1), len(columns), title)
-    for j, (key, names_key, limits_key, prefix, names, units) in enumerate(columns):
-        for i, name in enumerate(names):
-            ax = axes[i, j]
-            for k, run in enumerate(runs):
-                x = _column(run, key, names_key, name)
-                if x is not None:
-                    ax.plot(run.log["t"], x, color=_color(k), label=run.label)
-                    lim = run.log.get(limits_key) if limits_key else None
-                    if lim is not None:
-                        row = run.names(names_key, run.log[key].shape[1]).index(name)
-                        _limits(ax, lim, row, _color(k))
-            ax.set_ylabel(_label(f"{prefix}{name}", units[name]))
-        for i in range(len(names), rows):
-            axes[i, j].set_visible(False)
-    if len(runs) > 1:
-        axes[0, 0].legend(fontsize=7, loc="best")
+    for c, (key, names_key, limits_key, what, groups) in enumerate(columns):
+        for i, (unit, names) in enumerate(groups):
+            ax = axes[i, c]
+            for j, name in enumerate(names):
+                for k, run in enumerate(runs):
+                    x = _column(run, key, names_key, name)
+                    if x is None:
+                        continue
+                    style = _style(runs, k, j)
+                    ax.plot(run.log["t"], x, label=_name(runs, run, name), **style)
+                    limits = run.log.get(limits_key) if limits_key else None
+                    if limits is not None:
+                        _limits(ax, limits, run.names(names_key, run.log[key].shape[1]).index(name), style["color"])
+            ax.set_ylabel(_label(what, unit))
+            ax.legend(fontsize=7, loc="best", ncol=2 if len(names) * len(runs) > 4 else 1)
+        for i in range(len(groups), rows):
+            axes[i, c].set_visible(False)
     return fig
 
 
 def actuators_figure(runs: list[RunData]) -> Figure:
     """η and τ per actuator, dotted at ± their limits where the description gives them."""
-    return _series_figure(runs, [("eta", "eta_names", "eta_units", "eta_limits", "η "),
-                                 ("tau", "eta_names", "tau_units", "tau_limits", "τ ")],
-                          _title(runs, "Actuators: velocities η, actuation τ"))
+    return _series_figure(runs, [("eta", "eta_names", "eta_units", "eta_limits", "η"),
+                                 ("tau", "eta_names", "tau_units", "tau_limits", "τ")],
+                          _title(runs, "Actuators: velocities η, actuation τ (dotted: ± limits)"))
 
 
 def joints_figure(runs: list[RunData]) -> Figure:
@@ -291,7 +312,7 @@ def joints_figure(runs: list[RunData]) -> Figure:
                               "v_units": np.array([f"{u}/s" if u else "" for u in
                                                    r.units("q_units", r.log["q"].shape[1])]), **r.log}, r.summary)
             for r in runs]
-    return _series_figure(runs, [("q", "q_names", "q_units", None, ""), ("v", "v_names", "v_units", None, "")],
+    return _series_figure(runs, [("q", "q_names", "q_units", None, "q"), ("v", "v_names", "v_units", None, "q̇")],
                           _title(runs, "Configuration q and its rate q̇"))
 
 
@@ -302,8 +323,8 @@ def wheels_figure(runs: list[RunData]) -> Figure | None:
     have = [RunData(r.label, {**wheel, **r.log}, r.summary) for r in runs if "wheel_speeds" in r.log]
     if not have:
         return None
-    return _series_figure(have, [("wheel_speeds", "wheel_names", "wheel_speed_units", None, "speed "),
-                                 ("wheel_torques", "wheel_names", "wheel_torque_units", None, "torque ")],
+    return _series_figure(have, [("wheel_speeds", "wheel_names", "wheel_speed_units", None, "wheel speed"),
+                                 ("wheel_torques", "wheel_names", "wheel_torque_units", None, "wheel torque")],
                           _title(have, "Wheels (left, right)"))
 
 
@@ -331,7 +352,8 @@ def constraint_axes(ax, runs: list[RunData]) -> bool:
 
 
 def constraint_figure(runs: list[RunData]) -> Figure | None:
-    fig = Figure(figsize=(7, 3.6), layout="constrained")
+    fig = Figure(figsize=(7, 3.6))
+    fig.subplots_adjust(left=0.12, right=0.97, bottom=0.14, top=0.88)
     ax = fig.subplots()
     if not constraint_axes(ax, runs):
         return None
@@ -352,8 +374,9 @@ def _error_norms(run):
 
 def overview_figure(runs: list[RunData]) -> Figure:
     """One page: the plane view, the task error's size on a log axis, η and τ."""
-    fig = Figure(figsize=(13, 8), layout="constrained")
-    grid = fig.add_gridspec(3, 2, width_ratios=[1.1, 1.0])
+    fig = Figure(figsize=(13, 8))
+    grid = fig.add_gridspec(3, 2, width_ratios=[1.1, 1.0], left=0.06, right=0.98, bottom=0.07, top=0.93,
+                            wspace=0.18, hspace=0.22)
     plane_axes(fig.add_subplot(grid[:, 0]), runs)
     err, eta, tau = (fig.add_subplot(grid[i, 1]) for i in range(3))
     for k, run in enumerate(runs):
@@ -366,13 +389,15 @@ def overview_figure(runs: list[RunData]) -> Figure:
             err.semilogy(t, _positive(ang), color=c, ls="--", label=f"{prefix}‖r̃‖ angle [rad]")
         names = run.names("eta_names", run.log["eta"].shape[1])
         for j, name in enumerate(names):
-            style = dict(color=c if len(runs) > 1 else _color(j), ls=("-", "--", ":", "-.")[j % 4] if len(runs) > 1
-                         else "-")
-            eta.plot(t, run.log["eta"][:, j], label=f"{prefix}{name}", **style)
-            tau.plot(t, run.log["tau"][:, j], label=f"{prefix}{name}", **style)
+            style = _style(runs, k, j)
+            label = name if len(runs) == 1 else (run.label if j == 0 else None)   # overlays: one entry per run
+            eta.plot(t, run.log["eta"][:, j], label=label, **style)
+            tau.plot(t, run.log["tau"][:, j], label=label, **style)
     err.set_ylabel("task error size")
-    eta.set_ylabel("η [m/s, rad/s]")
-    tau.set_ylabel("τ [N, N·m]")
+    eta.set_ylabel("η [m/s | rad/s]")
+    tau.set_ylabel("τ [N | N·m]")
+    eta.tick_params(labelbottom=False)
+    err.tick_params(labelbottom=False)
     tau.set_xlabel("t [s]")
     for ax in (err, eta, tau):
         ax.grid(True, which="both", alpha=0.3)
@@ -418,3 +443,39 @@ def write_plots(out_dir, runs: list[RunData], save=save_png) -> list[Path]:
     return [write() for write in figure_writers(out_dir, runs, save).values()]
 
 
+def _cmd_plot(args) -> int:
+    import sys
+    runs = [load_run(d) for d in args.out_dirs]
+    labels = [r.label for r in runs]
+    if len(set(labels)) < len(labels):   # same directory names: tell them apart by their paths
+        for run, d in zip(runs, args.out_dirs):
+            run.label = str(Path(d))
+    if args.out:
+        target = Path(args.out)
+    elif len(runs) == 1:
+        target = Path(args.out_dirs[0])
+    else:
+        target = Path(args.out_dirs[0]).resolve().parent / ("compare_" + "_".join(r.label for r in runs)[:80])
+    from drake_mm import atomic_io
+    atomic_io.check_output_dir(target, "--out")
+    written = write_plots(target, runs)
+    if len(runs) == 1:
+        from drake_mm import results
+        log = runs[0].log
+        if "task_error_names" in log and "task_units" in log:
+            written.append(results.plot_posture_error(
+                target, log["t"], log["task_error"], [str(n) for n in log["task_error_names"]],
+                [str(u) for u in log["task_units"]], f"Posture error, {runs[0].label}"))
+    print(f"drake-mm: {len(written)} plots in {target}/ ({', '.join(p.name for p in written)})", file=sys.stderr)
+    return 0
+
+
+def add_command(sub) -> None:
+    p = sub.add_parser("plot", help="redraw a run's plots, or overlay several runs",
+                       description="Redraw the plots of a run directory (log.npz) in place, or overlay several "
+                                   "runs (labelled by their directory names) to compare formulations, gains or "
+                                   "robots: " + ", ".join(PLOT_FILES) + ".")
+    p.add_argument("out_dirs", nargs="+", metavar="OUT_DIR", help="output directories of `drake-mm simulate`")
+    p.add_argument("--out", help="where the plots go (default: the run's directory; for several runs "
+                                 "compare_<names>/ beside the first)")
+    p.set_defaults(func=_cmd_plot)
