@@ -184,6 +184,11 @@ def _name(runs, run, name):
     return name if len(runs) == 1 else f"{run.label}: {name}"
 
 
+def _legend(ax, **kwargs):
+    if ax.get_legend_handles_labels()[0]:   # (an empty legend only warns)
+        ax.legend(**kwargs)
+
+
 def _limits(ax, limits, k, color):
     if limits is not None and k < len(limits) and np.isfinite(limits[k]):
         for sign in (1, -1):
@@ -225,7 +230,7 @@ def task_figure(runs: list[RunData]) -> Figure:
         axes[i, 2].set_ylabel(_label("r̃ = r_d − r", unit))
         axes[i, 2].axhline(0.0, color="0.6", lw=0.8)
         for ax in axes[i]:
-            ax.legend(fontsize=7, loc="best")
+            _legend(ax, fontsize=7, loc="best")
     return fig
 
 
@@ -260,7 +265,7 @@ def plane_axes(ax, runs: list[RunData]) -> None:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
+    _legend(ax, fontsize=7, loc="best")
 
 
 def plane_figure(runs: list[RunData]) -> Figure:
@@ -292,7 +297,7 @@ def _series_figure(runs, specs, title):
                     if limits is not None:
                         _limits(ax, limits, run.names(names_key, run.log[key].shape[1]).index(name), style["color"])
             ax.set_ylabel(_label(what, unit))
-            ax.legend(fontsize=7, loc="best", ncol=2 if len(names) * len(runs) > 4 else 1)
+            _legend(ax, fontsize=7, loc="best", ncol=2 if len(names) * len(runs) > 4 else 1)
         for i in range(len(groups), rows):
             axes[i, c].set_visible(False)
     return fig
@@ -347,7 +352,7 @@ def constraint_axes(ax, runs: list[RunData]) -> bool:
     ax.set_ylabel("|Aᵀq̇| [m/s]")
     ax.grid(True, which="both", alpha=0.3)
     if drawn:
-        ax.legend(fontsize=7, loc="best")
+        _legend(ax, fontsize=7, loc="best")
     return drawn
 
 
@@ -401,7 +406,7 @@ def overview_figure(runs: list[RunData]) -> Figure:
     tau.set_xlabel("t [s]")
     for ax in (err, eta, tau):
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7, loc="best", ncol=2)
+        _legend(ax, fontsize=7, loc="best", ncol=2)
     fig.suptitle(_title(runs, "Overview"))
     return fig
 
