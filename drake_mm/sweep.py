@@ -649,66 +649,10 @@ def write_columnar(out_dir, run_ids=None) -> list[Path]:
     return written + [out_dir / "results.parquet"]
 
 
-def _numeric(column: np.ndarray):
-    """A plottable x: numbers as they are; a list-valued parameter by its first entry."""
-    if column.dtype.kind == "f":
-        return column
-    try:
-        return np.array([json.loads(v)[0] if v.startswith("[") else float(v) for v in column], float)
-    except (ValueError, TypeError, IndexError):
-        return None
-
-
 def plot_table(out_dir, spec: SweepSpec) -> list[Path]:
-    """error_vs_<param>.png for each parameter, and heatmap.png for a 2-D grid."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out_dir = Path(out_dir)
-    table = load_table(out_dir)
-    if not table:
-        return []
-    ok = table["status"] == "ok"
-    paths = []
-    for param in spec.parameters:
-        x = _numeric(table[param])
-        if x is None:
-            continue
-        fig, ax = plt.subplots(figsize=(5, 3.5))
-        for name, marker in (("final_task_error_norm", "o"), ("peak_task_error_norm", "^")):
-            ax.scatter(x[ok], table[name][ok], marker=marker, label=name.replace("_", " "))
-        if np.any(~ok):
-            ax.scatter(x[~ok], np.zeros(np.sum(~ok)), marker="x", color="red", label="failed / invalid")
-        ax.set_xlabel(param)
-        ax.set_ylabel("task error norm")
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        safe = "".join(c if c.isalnum() else "_" for c in param)
-        paths.append(out_dir / f"error_vs_{safe}.png")
-        fig.savefig(paths[-1], dpi=100)
-        plt.close(fig)
-    if len(spec.grid) == 2 and not spec.random:
-        (pa, va), (pb, vb) = spec.grid.items()
-        grid = np.full((len(va), len(vb)), math.nan)
-        key_a, key_b = [json.dumps(v) if isinstance(v, list) else v for v in va], \
-                       [json.dumps(v) if isinstance(v, list) else v for v in vb]
-        for i, row_a in enumerate(table[pa]):
-            a, b = _typed(str(row_a)), _typed(str(table[pb][i]))
-            if a in key_a and b in key_b and ok[i]:
-                grid[key_a.index(a), key_b.index(b)] = table["peak_task_error_norm"][i]
-        fig, ax = plt.subplots(figsize=(5, 4))
-        im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
-        ax.set_xticks(range(len(vb)), [str(v) for v in vb], fontsize=7)
-        ax.set_yticks(range(len(va)), [str(v) for v in va], fontsize=7)
-        ax.set_xlabel(pb)
-        ax.set_ylabel(pa)
-        fig.colorbar(im, ax=ax, label="peak task error norm (blank: failed)")
-        fig.tight_layout()
-        paths.append(out_dir / "heatmap.png")
-        fig.savefig(paths[-1], dpi=100)
-        plt.close(fig)
-    return paths
+    """error_vs_<param>.png for each parameter, and heatmap.png for a 2-D grid (sweep_plots.py)."""
+    from drake_mm.sweep_plots import plot_sweep
+    return plot_sweep(out_dir, spec, load_table(out_dir))
 
 
 # ---------------------------------------------------------------- executors
