@@ -86,18 +86,24 @@ def segment_pose(a, b) -> tuple[RigidTransform, float]:
 
 def geometry_corners(plant, scene_graph, plant_context) -> np.ndarray:
     """World corners (8 per geometry) of the oriented bounding boxes of the robot's illustration
-    geometry at the plant context's positions."""
+    geometry at the plant context's positions (a mesh Drake cannot bound: its origin)."""
     inspector = scene_graph.model_inspector()
     corners = []
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
     for gid in inspector.GetAllGeometryIds():
         if inspector.GetIllustrationProperties(gid) is None:
             continue
-        obb = CalcObb(inspector.GetShape(gid))
         body = plant.GetBodyFromFrameId(inspector.GetFrameId(gid))
-        if obb is None or body is None:
+        if body is None:
             continue
         X_WG = body.EvalPoseInWorld(plant_context) @ inspector.GetPoseInFrame(gid)
+        try:
+            obb = CalcObb(inspector.GetShape(gid))
+        except RuntimeError:   # a mesh Drake cannot hull (.dae): its origin stands for it
+            obb = None
+        if obb is None:
+            corners.append(X_WG.translation()[None, :])
+            continue
         X_WO = X_WG @ obb.pose()
         local = signs * obb.half_width()
         corners.append(X_WO.translation() + local @ X_WO.rotation().matrix().T)

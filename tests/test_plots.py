@@ -1,6 +1,7 @@
 """Plots of everything logged (issue 14, item 2): written by every run, redrawn and overlaid by
 `drake-mm plot`, every array of log.npz in some plot, written atomically, no backend selected."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -135,7 +136,9 @@ def test_plots_module_selects_no_backend(tmp_path, runs):
     code = ("import sys; from drake_mm import plots; "
             f"plots.write_plots({str(tmp_path)!r}, [plots.load_run({str(runs['paper'])!r})]); "
             "import matplotlib; print('matplotlib.pyplot' in sys.modules, matplotlib.rcParams._get_backend_or_none())")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}   # (CI sets it: that would be a choice)
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120,
+                            env=env)
     assert result.returncode == 0, result.stderr
     assert result.stdout.split() == ["False", "None"]
     assert (tmp_path / "overview.png").exists()
