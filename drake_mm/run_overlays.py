@@ -117,7 +117,10 @@ def camera_pose(points, elevation_deg: float = CAMERA_ELEVATION_DEG, margin: flo
     direction (so the motion runs left to right on the screen), from `elevation_deg` above the
     floor, as close as it can while every point stays inside `margin` of the field of view.
     """
-    points = np.asarray(points, float)
+    points = np.asarray(points, float).reshape(-1, 3)
+    points = points[np.all(np.isfinite(points), axis=1)]
+    if len(points) == 0:
+        points = np.zeros((1, 3))
     lo, hi = points.min(axis=0), points.max(axis=0)
     target = (lo + hi) / 2
     xy = points[:, :2] - target[:2]
@@ -149,7 +152,7 @@ def camera_pose(points, elevation_deg: float = CAMERA_ELEVATION_DEG, margin: flo
         return np.all(ahead > 1e-3) and np.all(np.abs(x) <= tan_h * ahead) and np.all(np.abs(y) <= tan_v * ahead)
 
     lo_d, hi_d = 1e-3, 1.0
-    while not fits(hi_d):
+    while not fits(hi_d) and hi_d < 1e6:
         hi_d *= 2.0
     for _ in range(50):
         mid = 0.5 * (lo_d + hi_d)

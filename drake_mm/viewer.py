@@ -248,7 +248,11 @@ class RobotView:
     def record(self, log: dict) -> None:
         """Records the logged motion (per-step `t`, `q`, `v`, `eta`) as Meshcat's animation and
         publishes it (live viewers get the animation player; `meshcat.StaticHtml()` embeds it)."""
-        t, q = np.asarray(log["t"]), np.asarray(log["q"])
+        # A failed run's last rows may be non-finite: the replay shows the motion up to them.
+        finite = np.all(np.isfinite(np.asarray(log["q"])), axis=1) & np.all(np.isfinite(np.asarray(log["v"])), axis=1)
+        upto = len(finite) if finite.all() else int(np.argmin(finite))
+        log = {k: np.asarray(log[k])[:upto] for k in ("t", "q", "v", "eta", "r_des") if k in log}
+        t, q = log["t"], log["q"]
         if len(t) == 0:
             return
         keep = distinct_times(t)

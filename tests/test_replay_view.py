@@ -186,3 +186,17 @@ def test_replay_frames_the_robot_and_draws_its_trail_in_chromium(tmp_path):
     assert path.sum() > 300, path.sum()
     # The trail grows with the animation: shorter in its first seconds.
     assert _masks(early)[1].sum() < 0.8 * trail.sum()
+
+
+def test_a_run_that_turns_non_finite_is_replayed_up_to_there():
+    from drake_mm.scenario import load_scenario
+    from drake_mm.simulate import run_scenario
+    result = run_scenario(load_scenario("paper_5dof", "{duration: 0.5}"))
+    log = {k: v.copy() for k, v in result.log.items()}
+    log["q"][-3:] = np.nan   # as a diverging run's last rows
+    meshcat = start_meshcat(port=0, quiet=True)
+    view = RobotView(load_robot("paper_5dof").description, meshcat, duration=0.5)
+    view.record(log)
+    assert meshcat.HasPath(f"{OVERLAY_PATH}/base_trail/segment_0")
+    camera, target = camera_pose(np.array([[np.nan, 0, 0], [1.0, 1.0, 0.0], [0.0, 0.0, 0.5]]))
+    assert np.all(np.isfinite(camera)) and np.all(np.isfinite(target))
