@@ -145,7 +145,9 @@ def _advance(simulator, duration):
     except Exception as e:   # the integrator gave up, a system raised, a value became non-finite
         text = str(e).strip()
         status, reason = "failed", (text.splitlines()[0] if text else type(e).__name__)
-    if status == "ok" and interrupts.requested():   # a signal that arrived while it was shielded
+    if status != "interrupted" and interrupts.requested():
+        # A signal that arrived while shielded, or whose KeyboardInterrupt was raised inside a Python
+        # callback of the C++ simulator (a LeafSystem, the monitor) and came back as another error.
         status, reason = "interrupted", interrupts.reason()
     return status, reason, 0.0 if start is None else time.perf_counter() - start
 
