@@ -13,11 +13,19 @@ import pytest
 from drake_mm.cli import main
 from drake_mm.meshcat_setup import start_meshcat
 from drake_mm.run_log import peak_error_norm, sample_times
-from drake_mm.scenario import load_scenario
+from drake_mm.scenario import bundled_scenario_names, load_scenario
 from drake_mm.simulate import RunMonitor, run_scenario
 from drake_mm.viewer import MAX_REPLAY_FRAMES, RobotView
 
-SCENARIOS = ["paper_5dof", "puma560_diffdrive", "puma560_omni", "car_like_6dof"]
+def _has_example_robot_data() -> bool:
+    import site
+    from pathlib import Path
+    return any((Path(p) / "cmeel.prefix/share/example-robot-data/robots/tiago_description").is_dir()
+               for p in site.getsitepackages())
+
+
+# Every bundled scenario (tiago reads its URDF from example-robot-data, the stock_arms extra).
+SCENARIOS = [name for name in bundled_scenario_names() if name != "tiago" or _has_example_robot_data()]
 
 
 def _run_cli(out, scenario, text, *flags):
