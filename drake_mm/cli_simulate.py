@@ -66,8 +66,8 @@ def cmd_simulate(args) -> int:
     slip = [k for k in ("max_lateral_slip_speed", "max_longitudinal_slip_speed", "slip_distance")
             if s.get(k) is not None]   # formulation contact
     print(json.dumps({k: s[k] for k in keys + tuple(slip)}, indent=2))
-    print(f"drake-mm: results in {out_dir}/ (summary.json, log.npz, posture_error.png"
-          f"{', replay.html' if meshcat is not None else ''})", file=sys.stderr)
+    print(f"drake-mm: results in {out_dir}/ (summary.json, log.npz, overview.png and the other plots"
+          f"{', replay.html' if meshcat is not None and not args.no_replay else ''})", file=sys.stderr)
     if meshcat is not None:
         print(f"drake-mm: open {(out_dir / 'replay.html').resolve().as_uri()} in a browser to play the run "
               f"(offline, self-contained)", file=sys.stderr)
