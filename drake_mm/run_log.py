@@ -163,12 +163,16 @@ def distinct_times(t) -> np.ndarray:
     return np.concatenate([[True], np.diff(t) > 1e-12 * np.maximum(1.0, np.abs(t[1:]))])
 
 
+def _hermite_basis(s):
+    """The cubic Hermite basis (h00, h10, h01, h11) at local times s ∈ [0, 1]."""
+    return 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+
+
 def hermite(t, x, xdot, times) -> np.ndarray:
     """Cubic Hermite interpolation of the rows x (with derivatives xdot) at `times`."""
     k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
     h = (t[k + 1] - t[k])[:, None]
-    s = ((times - t[k]) / h[:, 0])[:, None]
-    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    h00, h10, h01, h11 = _hermite_basis(((times - t[k]) / h[:, 0])[:, None])
     return h00 * x[k] + h10 * h * xdot[k] + h01 * x[k + 1] + h11 * h * xdot[k + 1]
 
 
@@ -219,8 +223,7 @@ def peak_error_norm(robot, log: dict, points_per_step: int = 16, reference_rate=
     rate = np.array([robot.posture_kinematics(q) @ eta for q, eta in zip(log["q"], log["eta"])])
     edot = log["rdot_des"] - rate
     edot_start = edot if reference_rate is None else np.array([reference_rate(s) for s in t]) - rate
-    s = np.linspace(0.0, 1.0, points_per_step + 1)[None, :, None]
-    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    h00, h10, h01, h11 = _hermite_basis(np.linspace(0.0, 1.0, points_per_step + 1)[None, :, None])
     between = 0.0
     for a in range(0, len(t) - 1, 4096):   # in blocks: memory stays small for 100k-step runs
         b = min(a + 4096, len(t) - 1)

@@ -105,11 +105,15 @@ class RunMonitor:
             plant.SetVelocities(ctx, v - X @ np.linalg.solve(A.T @ X, residual))
             self.projections += 1
 
-    def log(self, log_period: float | None = None) -> dict:
-        """The per-step log (log_period 0) or its resampling (run_log.resample)."""
+    def log(self, log_period: float | None = None, per_step: dict | None = None) -> dict:
+        """The per-step log (log_period 0) or its resampling (run_log.resample).
+
+        Args:
+            per_step: `log(0.0)` if the caller has it already (it is derived row by row).
+        """
         station = self.station
         period = station.scenario.log_period if log_period is None else log_period
-        per_step = self.recorder.arrays()
+        per_step = self.recorder.arrays() if per_step is None else per_step
         source = station.systems["reference"]
         # r_d(t) exactly where the source can say it (a TaskReferenceSource); else linear between steps.
         exact = (lambda t: source.evaluate(t)[0]) if hasattr(source, "evaluate") else None
@@ -341,7 +345,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, meshcat=
     with interrupts.shielded():
         try:
             per_step = monitor.log(0.0)
-            log = monitor.log() if scenario.log_period > 0 else per_step
+            log = monitor.log(per_step=per_step)
             discrete = scenario.formulation == "contact"   # a discrete plant: no integrator steps
             summary = summarize(station, per_step, status, reason, context.get_time(), wall,
                                 simulator.get_integrator(), monitor, log_samples=len(log["t"]),
