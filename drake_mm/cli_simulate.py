@@ -23,10 +23,9 @@ def _load_target(target: str, scenario_text: str):
     default scenario (`robot: FILE`), --scenario_text supplying at least its goal."""
     import json as json_module
 
-    from drake_mm.scenario import ScenarioError, load_scenario
+    from drake_mm.scenario import ScenarioError, load_scenario, target_kind
     from drake_mm.schema_check import read_untyped
-    from drake_mm.teleop import teleop_target_kind
-    if not (Path(target).suffix in (".yaml", ".yml") and teleop_target_kind(target) == "robot"):
+    if not (Path(target).suffix in (".yaml", ".yml") and target_kind(target) == "robot"):
         return load_scenario(target, scenario_text)
     extra = read_untyped(scenario_text, "--scenario_text") if scenario_text.strip() else {}
     if not isinstance(extra, dict):
@@ -41,7 +40,6 @@ def _load_target(target: str, scenario_text: str):
 
 def cmd_simulate(args) -> int:
     from drake_mm.atomic_io import OutputDir
-    from drake_mm.scenario import load_scenario
     from drake_mm.simulate import run_scenario
 
     scenario = _load_target(args.scenario, args.scenario_text or "")   # validated: fail before Meshcat starts

@@ -163,6 +163,32 @@ def _merge(text: str, source: str, defaults: Scenario) -> Scenario:
                             "scenario like diagrams/paper_5dof.yaml") from None
 
 
+def target_kind(target: str) -> str:
+    """'scenario' or 'robot': what `drake-mm simulate/teleop TARGET` names.
+
+    A bundled name is a scenario if there is one of that name (its q0, gains and
+    formulation), else a robot; a file is a robot description if it has a DH table
+    (`joints`) or points at a whole-robot file (`robot_file`), else a scenario.
+
+    Raises:
+        ScenarioError naming TARGET if it is neither.
+    """
+    from drake_mm.description import bundled_robot_names
+    text = str(target)
+    path = Path(text)
+    if path.suffix in (".yaml", ".yml") or "/" in text or path.exists():
+        if not path.is_file():
+            raise ScenarioError(text, "", "file does not exist; expected a scenario or robot description .yaml")
+        data = read_untyped(read_input_file(path, "scenario or robot description"), text)
+        return "robot" if isinstance(data, dict) and ("joints" in data or "robot_file" in data) else "scenario"
+    if text in bundled_scenario_names():
+        return "scenario"
+    if text in bundled_robot_names():
+        return "robot"
+    raise ScenarioError(text, "", f"is neither a file nor a bundled scenario {bundled_scenario_names()} or robot "
+                        f"{bundled_robot_names()}; expected one of them or a path")
+
+
 def load_scenario(name_or_path: str | Path | None = None, scenario_text: str = "") -> Scenario:
     """Loads a scenario file (or the defaults), then merges `scenario_text` on top.
 

@@ -23,7 +23,6 @@ import json
 import math
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Rgba, Sphere
@@ -215,34 +214,6 @@ class Teleop:
         return TeleopResult(status, reason, context.get_time(), wall, target, monitor.log())
 
 
-def teleop_target_kind(target: str) -> str:
-    """'scenario' or 'robot': what `drake-mm teleop TARGET` names.
-
-    A bundled name is a scenario if there is one of that name (its q0, gains and
-    formulation), else a robot; a file is a robot description if it has a DH table
-    (`joints`), else a scenario.
-
-    Raises:
-        ScenarioError naming TARGET if it is neither.
-    """
-    from drake_mm.description import bundled_robot_names
-    from drake_mm.scenario import ScenarioError, bundled_scenario_names
-    from drake_mm.schema_check import read_input_file, read_untyped
-    text = str(target)
-    path = Path(text)
-    if path.suffix in (".yaml", ".yml") or "/" in text or path.exists():
-        if not path.is_file():
-            raise ScenarioError(text, "", "file does not exist; expected a scenario or robot description .yaml")
-        data = read_untyped(read_input_file(path, "scenario or robot description"), text)
-        return "robot" if isinstance(data, dict) and "joints" in data else "scenario"
-    if text in bundled_scenario_names():
-        return "scenario"
-    if text in bundled_robot_names():
-        return "robot"
-    raise ScenarioError(text, "", f"is neither a file nor a bundled scenario {bundled_scenario_names()} or robot "
-                        f"{bundled_robot_names()}; expected one of them or a path")
-
-
 def load_teleop_scenario(target: str, scenario_text: str = ""):
     """The scenario `drake-mm teleop TARGET` runs, with `scenario_text` merged on top.
 
@@ -253,8 +224,8 @@ def load_teleop_scenario(target: str, scenario_text: str = ""):
     """
     from drake_mm.model import load_robot
     from drake_mm.controllers import ControllerConfig
-    from drake_mm.scenario import load_scenario, merge_scenario_text
-    if teleop_target_kind(target) == "scenario":
+    from drake_mm.scenario import load_scenario, merge_scenario_text, target_kind
+    if target_kind(target) == "scenario":
         return load_scenario(target, scenario_text)
     robot = load_robot(target)
     p = robot.terms.task_size

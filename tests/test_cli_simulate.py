@@ -71,3 +71,10 @@ def test_simulate_takes_a_robot_file_with_a_goal(tmp_path, capsys):
     assert code == 0
     summary = json.loads((tmp_path / "b" / "summary.json").read_text())
     assert summary["robot"] == "paper_5dof" and summary["sim_time_s"] == 1.5
+
+
+def test_a_whole_robot_file_is_a_robot_not_a_scenario():
+    from drake_mm.resources import models_dir
+    from drake_mm.scenario import target_kind
+    assert target_kind(str(models_dir() / "tiago.yaml")) == "robot"      # robot_file, no DH table
+    assert target_kind(str(models_dir() / "paper_5dof.yaml")) == "robot"

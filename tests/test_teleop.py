@@ -127,7 +127,7 @@ def test_teleop_of_a_pose_robot_file_has_six_sliders_and_gains(meshcat):
 
 def test_teleop_target_kinds_and_errors(tmp_path, capsys):
     from drake_mm.resources import diagrams_dir, models_dir
-    from drake_mm.teleop import teleop_target_kind
+    from drake_mm.scenario import target_kind as teleop_target_kind
     assert teleop_target_kind("paper_5dof") == "scenario"            # a bundled scenario of that name first
     assert teleop_target_kind("paper_5dof_urdf_arm") == "robot"
     assert teleop_target_kind(str(models_dir() / "car_like_6dof.yaml")) == "robot"
