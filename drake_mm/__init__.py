@@ -9,7 +9,7 @@ model, or `run_scenario(load_scenario("paper_5dof"), "out/run")` for a closed-lo
 from drake_mm.description import DescriptionError, RobotDescription, load_description
 from drake_mm.model import Robot, load_robot
 from drake_mm.scenario import Scenario, ScenarioError, load_scenario
-from drake_mm.schema_check import InputError
+from drake_mm.errors import InputError
 from drake_mm.simulate import RunResult, run_scenario
 from drake_mm.station import Station, build_station
 

@@ -22,7 +22,7 @@ import stat
 import tempfile
 from pathlib import Path
 
-from drake_mm.schema_check import InputError
+from drake_mm.errors import InputError
 
 LOCK_NAME = ".drake_mm.lock"
 # What atomic_path's mkstemp names look like: .<final name>.<8 random characters>.tmp

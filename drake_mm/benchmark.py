@@ -41,7 +41,7 @@ DEFAULT_CANDIDATES = [(scheme, accuracy) for scheme in ("runge_kutta3", "runge_k
 def analytic_peak_error(scenario) -> float:
     """Peak |r̃| of the paper example: on the line r̃ = ė0 t e^{−4t} (K0 = 16, K1 = 8, η0 = 0), peak |ė0|/(4e)."""
     from drake_mm.model import Robot
-    from drake_mm.scenario import cached_description
+    from drake_mm.description_cache import cached_description
     ref = scenario.reference
     r0 = Robot(cached_description(scenario.robot)).task_pose(np.asarray(scenario.initial_positions, float))
     return float(np.linalg.norm((np.asarray(ref.goal) - r0) / ref.duration) / (4 * np.e))

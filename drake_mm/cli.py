@@ -12,7 +12,7 @@ import argparse
 import json
 import sys
 
-from drake_mm.schema_check import InputError
+from drake_mm.errors import InputError
 
 
 def _cmd_model(args) -> int:

@@ -25,8 +25,8 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.tree import RotationalInertia
 
 from drake_mm.resources import models_dir, package_xml
-from drake_mm.schema_check import (InputError, check_structure, raising_as, read_input_file, read_untyped,
-                                   require_finite)
+from drake_mm.errors import InputError, raising_as
+from drake_mm.schema_check import check_structure, read_input_file, read_untyped, require_finite
 
 MODELS_DIR = models_dir()   # models/ in a checkout, drake_mm.models when installed
 

@@ -12,7 +12,7 @@ import logging
 import socket
 import sys
 
-from drake_mm.schema_check import InputError
+from drake_mm.errors import InputError
 
 ALL_INTERFACES = "*"            # Drake's spelling; "0.0.0.0" (IPv4 only) and "::" work too
 PORT_ATTEMPTS = 100             # N, N+1, ..., N+99

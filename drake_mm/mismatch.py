@@ -80,7 +80,7 @@ def perturbed_description(nominal, mismatch: ModelMismatch | None, load=None):
     """
     if mismatch is not None and mismatch.robot is not None:
         if load is None:
-            from drake_mm.scenario import cached_description as load
+            from drake_mm.description_cache import cached_description as load
         base = load(mismatch.robot)
     else:
         base = nominal

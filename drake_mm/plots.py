@@ -76,7 +76,7 @@ def load_run(out_dir) -> RunData:
     """
     import json
 
-    from drake_mm.schema_check import InputError
+    from drake_mm.errors import InputError
     out_dir = Path(out_dir)
     path = out_dir / "log.npz"
     if not path.is_file():

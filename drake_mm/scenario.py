@@ -19,9 +19,10 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 from drake_mm.contact_plant import WHEEL_CONTACTS, ContactConfig
 from drake_mm.controllers import NULL_SPACE_OBJECTIVES, ControllerConfig
 from drake_mm.mismatch import ModelMismatch, per_item
+from drake_mm.description_cache import cached_description
 from drake_mm.resources import diagrams_dir
-from drake_mm.schema_check import (InputError, check_structure, raising_as, read_input_file, read_untyped,
-                                   require_finite)
+from drake_mm.errors import InputError, raising_as
+from drake_mm.schema_check import check_structure, read_input_file, read_untyped, require_finite
 
 DIAGRAMS_DIR = diagrams_dir()   # diagrams/ in a checkout, drake_mm.diagrams when installed
 FORMULATIONS = ("projection", "reduced", "contact")
@@ -109,27 +110,6 @@ class Scenario:
     contact: ContactConfig = dataclasses.field(default_factory=ContactConfig)
     # Where the scenario came from, for error messages and relative robot paths (not a YAML field).
     source: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
-
-
-_DESCRIPTIONS: dict = {}   # (resolved path, file text) -> RobotDescription, per process
-
-
-def cached_description(name_or_path):
-    """load_description, parsed once per process and file content (a copy each call).
-
-    A sweep worker validates and builds hundreds of scenarios of one robot; parsing
-    and validating its YAML each time would cost ~20 ms per use.
-    """
-    from drake_mm.description import load_description, resolve_robot_path
-    from drake_mm.description import DescriptionError
-    path = resolve_robot_path(name_or_path)
-    with raising_as(DescriptionError):
-        key = (str(path.resolve()), read_input_file(path, "robot description .yaml"))
-    if key not in _DESCRIPTIONS:
-        if len(_DESCRIPTIONS) > 64:
-            _DESCRIPTIONS.clear()
-        _DESCRIPTIONS[key] = load_description(name_or_path)
-    return copy.deepcopy(_DESCRIPTIONS[key])
 
 
 def bundled_scenario_names() -> list[str]:
@@ -556,4 +536,4 @@ def with_overrides(scenario: Scenario, **fields) -> Scenario:
 
 __all__ = ["Scenario", "ReferenceConfig", "ScenarioError", "ScenarioWarning", "load_scenario", "validate_scenario",
            "warn_if_goal_looks_unreachable",
-           "with_overrides", "merge_scenario_text", "cached_description"]
+           "with_overrides", "merge_scenario_text"]

@@ -12,7 +12,6 @@ SimulatorConfig and schema.Transform), including their `!Tag` variants.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
 import os
@@ -24,35 +23,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-
-def one_line(text) -> str:
-    """The text with every line break (\\n, \\r, \\u2028, ...) turned into a space."""
-    return " ".join(str(text).splitlines())
-
-
-class InputError(ValueError):
-    """A malformed robot description or scenario: names the file and the field.
-
-    The message is always one line: "<source>: <field>: <problem>".
-    """
-
-    def __init__(self, source: str | Path | None, field: str, problem: str):
-        self.source = one_line(source) if source is not None else "<data>"
-        self.field = one_line(field)
-        self.problem = one_line(problem)
-        where = f"{self.source}: {self.field}" if self.field else self.source
-        super().__init__(f"{where}: {self.problem}")
-
-
-@contextlib.contextmanager
-def raising_as(error_type):
-    """Re-raises any InputError inside the block as `error_type` (same message)."""
-    try:
-        yield
-    except InputError as e:
-        if isinstance(e, error_type):
-            raise
-        raise error_type(e.source, e.field, e.problem) from None
+from drake_mm.errors import InputError, one_line
 
 
 class _Mapping(dict):

@@ -33,7 +33,8 @@ from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
 from drake_mm.task_priority import priority_controller_factory
 from drake_mm.viewer import RobotView
-from drake_mm.scenario import Scenario, cached_description, validate_scenario
+from drake_mm.description_cache import cached_description
+from drake_mm.scenario import Scenario, validate_scenario
 
 
 @dataclasses.dataclass

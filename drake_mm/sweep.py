@@ -51,7 +51,8 @@ from pathlib import Path
 import numpy as np
 
 from drake_mm import atomic_io, interrupts
-from drake_mm.schema_check import InputError, read_input_file, read_untyped
+from drake_mm.errors import InputError
+from drake_mm.schema_check import read_input_file, read_untyped
 
 SUMMARY_COLUMNS = ("final_task_error_norm", "peak_task_error_norm", "max_constraint_residual",
                    "saturation_time_s", "failure_time_s", "sim_time_s", "wall_time_s", "steps",
@@ -265,7 +266,8 @@ def _file_digest(path) -> str:
 def base_fingerprint(spec: SweepSpec) -> str:
     """A hash of everything besides the varied values that decides a row: the base scenario
     file, the scenario text, the robot description(s) and an arm file, by content."""
-    from drake_mm.scenario import cached_description, resolve_scenario_path
+    from drake_mm.description_cache import cached_description
+    from drake_mm.scenario import resolve_scenario_path
     base = _base_scenario(spec.scenario, spec.scenario_text)
     parts = {"scenario_file": _file_digest(resolve_scenario_path(spec.scenario)), "text": spec.scenario_text}
     for key, robot in (("robot", base.robot), ("mismatch_robot", base.model_mismatch.robot)):
@@ -349,7 +351,7 @@ def _is_list_type(tp) -> bool:
 def _default_list(base, parts):
     """The list an index path changes when the base has none (zeros, unit scales, no offsets)."""
     from drake_mm.description import BASE_CONSTRAINTS
-    from drake_mm.scenario import cached_description
+    from drake_mm.description_cache import cached_description
     d = cached_description(base.robot)
     n = d.num_positions
     m = n - BASE_CONSTRAINTS[d.base.kind]   # n − k actuators: k = 1 differential drive, 2 car-like, 0 omni

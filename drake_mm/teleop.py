@@ -240,7 +240,7 @@ def load_teleop_scenario(target: str, scenario_text: str = ""):
 def check_arguments(args) -> None:
     """--duration > 0, --filter-omega >= 0 and --realtime-rate >= 0, all finite (nan would
     end a run at once as "ok", or print invalid JSON); raises InputError naming the option."""
-    from drake_mm.schema_check import InputError
+    from drake_mm.errors import InputError
     checks = (("--duration", args.duration, "a positive number of seconds (or leave it out: until Ctrl-C)",
                lambda x: x > 0), ("--filter-omega", args.filter_omega, "a non-negative rate in rad/s (0: no filter)",
                                   lambda x: x >= 0),

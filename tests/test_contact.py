@@ -22,7 +22,8 @@ from drake_mm.contact_plant import (CASTER_STIFFNESS_FRACTION, NUM_CASTERS, Cont
                                     WheelTorqueMapper, build_contact_plant, initial_contact_state,
                                     motor_envelope)
 from drake_mm.meshcat_setup import start_meshcat
-from drake_mm.scenario import ScenarioError, cached_description, load_scenario
+from drake_mm.description_cache import cached_description
+from drake_mm.scenario import ScenarioError, load_scenario
 from drake_mm.simulate import run_scenario
 
 PAPER = "paper_5dof"

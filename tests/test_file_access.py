@@ -8,7 +8,7 @@ import pytest
 
 from drake_mm.description import MODELS_DIR, DescriptionError, load_description
 from drake_mm.scenario import load_scenario
-from drake_mm.schema_check import InputError
+from drake_mm.errors import InputError
 from drake_mm.simulate import run_scenario
 
 URDF_ROBOT = (MODELS_DIR / "paper_5dof_urdf_arm.yaml").read_text()

@@ -21,7 +21,7 @@ import pytest
 from drake_mm import meshcat_setup
 from drake_mm.cli import main
 from drake_mm.meshcat_setup import MeshcatStartError, start_meshcat
-from drake_mm.schema_check import InputError
+from drake_mm.errors import InputError
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 UNSHARE = shutil.which("unshare")
