@@ -5,7 +5,8 @@ Prints a table and writes JSON:
   - the closed-loop diagram's derivative evaluation, per formulation, and its ratio to the floor;
   - the paper example end to end at matched accuracy (final-state error vs a tight reference);
   - a peer: the same reduced dynamics and control law with Pinocchio + scipy's solve_ivp
-    (the `bench` extra installs `pin` and scipy), at the tolerance giving the same error;
+    (peer_pinocchio.py; the `bench` extra installs `pin` and scipy), at the tolerance giving
+    the same error;
   - scaling with arm length (generated planar arms of 2..16 links);
   - peak memory of the run.
 Timings interleave the measured thing with the floor, round by round, and report
@@ -24,6 +25,8 @@ from pathlib import Path
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
+from drake_mm import atomic_io
+from drake_mm.benchmarks.peer_pinocchio import PinocchioClosedLoop
 from drake_mm.description import load_description
 from drake_mm.plant_builder import add_robot
 from drake_mm.scenario import load_scenario
@@ -32,7 +35,8 @@ from drake_mm.station import build_station, set_initial_state
 
 TOLERANCES = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
 
-# What the scenario default must meet on the paper example, in both formulations (issue 10).
+# What the scenario's default integrator must meet on the paper example, in both formulations:
+# accuracy_table picks the cheapest setting that does.
 DEFAULT_TARGETS = {"final_task_error_norm": 1e-6, "max_constraint_residual": 1e-8, "peak_error_vs_analytic": 2e-6}
 DEFAULT_CANDIDATES = [(scheme, accuracy) for scheme in ("runge_kutta3", "runge_kutta5")
                       for accuracy in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)]
@@ -216,30 +220,25 @@ def run_benchmark(quick: bool = False) -> dict:
     results["memory"] = {"peak_python_alloc_mb": peak_python / 1e6,
                          "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
-    # 4. The peer, if installed.
-    try:
-        from drake_mm.peer_pinocchio import PinocchioClosedLoop
-    except ImportError as e:
-        results["peer"] = {"skipped": f"{e}; install with pip install -e '.[bench]'"}
-    else:
-        peer = PinocchioClosedLoop(description, load_scenario("paper_5dof"))
-        final_ref = reference.log["q"][-1]
-        chosen = None
-        for tol in TOLERANCES:
-            out = peer.run(rtol=tol, atol=tol)
-            err_peer = float(np.max(np.abs(out["x"][-1][:5] - final_ref)))
-            chosen = (tol, out, err_peer)
-            if err_peer <= target:
-                break
-        tol, out, err_peer = chosen
-        x = np.concatenate([reference.log["q"][len(reference.log["q"]) // 3], reference.log["eta"][len(reference.log["q"]) // 3]])
-        rhs_us = per_call_us({"peer": lambda i: peer.rhs(1.0, x + 1e-12 * i), "plant": _plant_floor(description)},
-                             calls)
-        results["peer"] = {"tolerance": tol, "final_state_error": err_peer, "wall_time_s": out["wall_time_s"],
-                           "rhs_evaluations": out["nfev"], "rhs_us": rhs_us["peer"],
-                           "rhs_ratio_to_plant": rhs_us["peer"] / rhs_us["plant"],
-                           "final_task_error_norm": out["final_task_error_norm"],
-                           "wall_time_ratio_drake_mm_over_peer": s["wall_time_s"] / out["wall_time_s"]}
+    # 4. The peer at the loosest tolerance that meets the same target.
+    peer = PinocchioClosedLoop(description, load_scenario("paper_5dof"))
+    final_ref = reference.log["q"][-1]
+    chosen = None
+    for tol in TOLERANCES:
+        out = peer.run(rtol=tol, atol=tol)
+        err_peer = float(np.max(np.abs(out["x"][-1][:5] - final_ref)))
+        chosen = (tol, out, err_peer)
+        if err_peer <= target:
+            break
+    tol, out, err_peer = chosen
+    x = np.concatenate([reference.log["q"][len(reference.log["q"]) // 3], reference.log["eta"][len(reference.log["q"]) // 3]])
+    rhs_us = per_call_us({"peer": lambda i: peer.rhs(1.0, x + 1e-12 * i), "plant": _plant_floor(description)},
+                         calls)
+    results["peer"] = {"tolerance": tol, "final_state_error": err_peer, "wall_time_s": out["wall_time_s"],
+                       "rhs_evaluations": out["nfev"], "rhs_us": rhs_us["peer"],
+                       "rhs_ratio_to_plant": rhs_us["peer"] / rhs_us["plant"],
+                       "final_task_error_norm": out["final_task_error_norm"],
+                       "wall_time_ratio_drake_mm_over_peer": s["wall_time_s"] / out["wall_time_s"]}
 
     # 4b. The paper example at the scenario's defaults, both formulations, against the peer at rtol 1e-6.
     defaults = {}
@@ -254,13 +253,10 @@ def run_benchmark(quick: bool = False) -> dict:
                                  **{k: summary[k] for k in ("integration_scheme", "accuracy", "steps",
                                                             "derivative_evaluations", "final_task_error_norm",
                                                             "peak_task_error_norm", "max_constraint_residual")}}
-    if "skipped" not in results["peer"]:
-        peer_walls = [peer.run(rtol=1e-6, atol=1e-6)["wall_time_s"] for _ in range(3)]
-        peer_wall = statistics.median(peer_walls)
-        results["peer"]["rtol_1e-6_wall_time_s"] = peer_wall
-        for formulation, d in defaults.items():
-            d["wall_time_ratio_over_peer_rtol_1e-6"] = d["wall_time_s"] / peer_wall
+    peer_wall = statistics.median(peer.run(rtol=1e-6, atol=1e-6)["wall_time_s"] for _ in range(3))
+    results["peer"]["rtol_1e-6_wall_time_s"] = peer_wall
     for d in defaults.values():
+        d["wall_time_ratio_over_peer_rtol_1e-6"] = d["wall_time_s"] / peer_wall
         d["runs_per_second_one_worker"] = 1.0 / d["run_scenario_s"]   # build + simulate + summarize
     results["scenario_defaults"] = defaults
     if not quick:
@@ -291,21 +287,17 @@ def format_table(r: dict) -> str:
                  f"{d['derivative_evaluations']} evaluations, state error {d['final_state_error']:.1e}, "
                  f"final task error {d['final_task_error_norm']:.1e}, max |A^T qdot| {d['max_constraint_residual']:.1e}")
     peer = r["peer"]
-    if "skipped" in peer:
-        lines.append(f"    peer: skipped ({peer['skipped']})")
-    else:
-        lines.append(f"    peer Pinocchio + solve_ivp RK45 tol {peer['tolerance']:g}: wall {peer['wall_time_s']:.3f} s, "
-                     f"{peer['rhs_evaluations']} rhs, {peer['rhs_us']:.1f} us/rhs ({peer['rhs_ratio_to_plant']:.1f} x floor), "
-                     f"state error {peer['final_state_error']:.1e}")
-        lines.append(f"    wall time drake_mm / peer = {peer['wall_time_ratio_drake_mm_over_peer']:.2f}")
+    lines.append(f"    peer Pinocchio + solve_ivp RK45 tol {peer['tolerance']:g}: wall {peer['wall_time_s']:.3f} s, "
+                 f"{peer['rhs_evaluations']} rhs, {peer['rhs_us']:.1f} us/rhs ({peer['rhs_ratio_to_plant']:.1f} x floor), "
+                 f"state error {peer['final_state_error']:.1e}")
+    lines.append(f"    wall time drake_mm / peer = {peer['wall_time_ratio_drake_mm_over_peer']:.2f}")
     lines += ["", "  paper example at the scenario defaults (median of 3; peer RK45 at rtol = atol = 1e-6):"]
     for formulation, d in r["scenario_defaults"].items():
-        ratio = d.get("wall_time_ratio_over_peer_rtol_1e-6")
         lines.append(f"    {formulation:10s} {d['integration_scheme']} @ {d['accuracy']:g}: wall {d['wall_time_s']:.3f} s, "
                      f"{d['derivative_evaluations']} evaluations, final task error {d['final_task_error_norm']:.1e}, "
-                     f"max |A^T qdot| {d['max_constraint_residual']:.1e}"
-                     + ("" if ratio is None else f", {ratio:.2f} x the peer's wall")
-                     + f"; {d['runs_per_second_one_worker']:.2f} runs/s per worker")
+                     f"max |A^T qdot| {d['max_constraint_residual']:.1e}, "
+                     f"{d['wall_time_ratio_over_peer_rtol_1e-6']:.2f} x the peer's wall; "
+                     f"{d['runs_per_second_one_worker']:.2f} runs/s per worker")
     if "accuracy_table" in r:
         a = r["accuracy_table"]
         lines += ["", f"  accuracy vs cost (targets: final error <= 1e-6, max |A^T qdot| <= 1e-8, "
@@ -330,13 +322,8 @@ def format_table(r: dict) -> str:
     return "\n".join(lines)
 
 
-def add_arguments(parser) -> None:
-    parser.add_argument("--json", default="out/benchmark.json", help="where to write the results")
-    parser.add_argument("--quick", action="store_true", help="fewer calls and links (a smoke run)")
-
-
 def run_from_args(args) -> int:
-    from drake_mm import atomic_io
+    """`drake-mm bench --json PATH [--quick]`: measure, print the table, write the JSON."""
     path = Path(args.json)
     if path.is_dir():   # checked before minutes of measuring, not after
         raise atomic_io.OutputError("--json", str(path), "is a directory; expected a file name such as "
@@ -347,20 +334,3 @@ def run_from_args(args) -> int:
     atomic_io.write_text(path, json.dumps(results, indent=2, default=float) + "\n")
     print(f"\nwrote {path}")
     return 0
-
-
-def add_command(sub) -> None:
-    """Registers `drake-mm bench`."""
-    import argparse
-    p = sub.add_parser("bench", help="benchmark the closed loop against the plant and a Pinocchio peer",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_arguments(p)
-    p.set_defaults(func=run_from_args)
-
-
-def main(argv=None) -> int:
-    import argparse
-    parser = argparse.ArgumentParser(prog="drake-mm bench", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_arguments(parser)
-    return run_from_args(parser.parse_args(argv))

@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
-"""Benchmark the closed loop: same as `drake-mm bench` (see drake_mm/benchmark.py)."""
+"""Benchmark the closed loop: same as `drake-mm bench` (see benchmarks/benchmark.py)."""
 
 import sys
 
-from drake_mm.benchmark import main
+from drake_mm.cli import main
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(main(["bench", *sys.argv[1:]]))

@@ -33,6 +33,27 @@ def _cmd_model(args) -> int:
     return 0
 
 
+BENCH_EXTRA = "drake-mm bench needs the bench extra: pip install 'drake_mm[bench]'"
+
+
+def _cmd_bench(args) -> int:
+    # Benchmarks live beside the product (benchmarks/, installed as drake_mm.benchmarks) and need
+    # Pinocchio and SciPy: reached only here, when the command runs.
+    import importlib.util
+    if any(importlib.util.find_spec(name) is None for name in ("pinocchio", "scipy")):
+        print(BENCH_EXTRA, file=sys.stderr)
+        return 2
+    try:
+        from drake_mm.benchmarks import benchmark
+    except ModuleNotFoundError as e:
+        if e.name != "drake_mm.benchmarks":
+            raise
+        print("drake-mm bench: drake_mm.benchmarks is not installed beside drake_mm; in a checkout, "
+              "install it editable (bash setup.sh)", file=sys.stderr)
+        return 2
+    return benchmark.run_from_args(args)
+
+
 def _int_in(low: int, high: int | None = None):
     """An argparse type: an integer in [low, high] (exit 2 with the range otherwise)."""
     def parse(text):
@@ -70,8 +91,14 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_command(sub)
     from drake_mm import teleop   # noqa: E402
     teleop.add_command(sub)
-    from drake_mm import benchmark   # noqa: E402
-    benchmark.add_command(sub)
+    p = sub.add_parser("bench", help="benchmark the closed loop against the plant and a Pinocchio peer",
+                       description="Per-evaluation cost against the plant alone, the paper example at matched "
+                                   "accuracy against a Pinocchio + solve_ivp peer, the accuracy-vs-cost table of "
+                                   "the default integrator, scaling with arm length, memory "
+                                   "(drake_mm.benchmarks.benchmark; needs the bench extra).")
+    p.add_argument("--json", default="out/benchmark.json", help="where to write the results")
+    p.add_argument("--quick", action="store_true", help="fewer calls and links (a smoke run)")
+    p.set_defaults(func=_cmd_bench)
     from drake_mm import plots   # noqa: E402
     plots.add_command(sub)
     return parser

@@ -3,9 +3,14 @@ targets live in the benchmark's output, not in tests)."""
 
 import json
 
-from drake_mm.benchmark import generated_arm_description
+import pytest
+
 from drake_mm.cli import main
 from drake_mm.description import load_description
+
+pytest.importorskip("pinocchio")   # the `bench` extra: drake-mm bench needs its peer
+pytest.importorskip("scipy")
+from drake_mm.benchmarks.benchmark import generated_arm_description  # noqa: E402 (after the skips)
 
 
 def test_bench_quick_writes_every_section(tmp_path, capsys):

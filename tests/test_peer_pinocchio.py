@@ -3,14 +3,15 @@
 import numpy as np
 import pytest
 
-import pinocchio as pin   # the `bench` extra; setup.sh and CI install it
-
 import drake_mm
 from drake_mm.description import load_description
-from drake_mm.peer_pinocchio import PinocchioClosedLoop, build_pinocchio_model
 from drake_mm.scenario import load_scenario, with_overrides
 from drake_mm.simulate import run_scenario
 from drake_mm.station import build_station
+
+pin = pytest.importorskip("pinocchio")   # the `bench` extra; setup.sh and CI install it
+pytest.importorskip("scipy")
+from drake_mm.benchmarks.peer_pinocchio import PinocchioClosedLoop, build_pinocchio_model  # noqa: E402 (after the skips)
 
 
 def _random_states(count, seed=7):

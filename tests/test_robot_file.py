@@ -19,9 +19,6 @@ from drake_mm.model import Robot
 from drake_mm.scenario import load_scenario
 from drake_mm.simulate import run_scenario
 
-pin = pytest.importorskip("pinocchio")
-from drake_mm.peer_robot_file import PinocchioRobotFile  # noqa: E402 (after the skip)
-
 ROOT = Path(__file__).resolve().parents[1]
 
 # A differential-drive base (its link frame 0.15 m above the floor, the axle 0.1 m behind it),
@@ -124,6 +121,8 @@ def _states(robot, rng, count=4):
 
 
 def _compare_with_pinocchio(robot, rng, prismatic=()):
+    pytest.importorskip("pinocchio")   # the `bench` extra; the rest of this file needs only drake_mm
+    from drake_mm.benchmarks.peer_robot_file import PinocchioRobotFile
     peer = PinocchioRobotFile(robot.description)
     for q, eta in _states(robot, rng):
         for i in prismatic:

@@ -1,0 +1,38 @@
+"""The benchmarks stay outside the product: drake_mm's modules never import them, and
+`drake-mm bench` without the `bench` extra says what to install (this file needs no extra)."""
+
+import ast
+import sys
+from pathlib import Path
+
+import pytest
+
+import drake_mm
+from drake_mm.cli import BENCH_EXTRA, main
+
+PACKAGE = Path(drake_mm.__file__).parent
+
+
+def _imported_modules(path: Path):
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            yield node.module
+            yield from (f"{node.module}.{alias.name}" for alias in node.names)
+
+
+def test_only_the_bench_command_imports_the_benchmarks():
+    importers = {path.name for path in PACKAGE.glob("*.py")
+                 if any(m.split(".")[:2] == ["drake_mm", "benchmarks"] or m.split(".")[0] in ("pinocchio", "scipy")
+                        for m in _imported_modules(path))}
+    assert importers == {"cli.py"}
+
+
+@pytest.mark.parametrize("missing", ["pinocchio", "scipy"])
+def test_bench_without_the_extra_is_one_line_and_exit_2(missing, monkeypatch, capsys, tmp_path):
+    monkeypatch.setitem(sys.modules, missing, None)   # as if not installed: find_spec gives None
+    assert main(["bench", "--quick", "--json", str(tmp_path / "bench.json")]) == 2
+    captured = capsys.readouterr()
+    assert captured.err == BENCH_EXTRA + "\n" and captured.out == ""
+    assert not (tmp_path / "bench.json").exists()
