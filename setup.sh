@@ -27,7 +27,8 @@ if [ ! -x .venv/bin/python ] || ! good .venv/bin/python; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-# bench: the Pinocchio peer; dask: sweeps; stock_arms: example-robot-data's UR5; all tested
+# bench: drake-mm bench and its Pinocchio peers (benchmarks/, mapped by the editable install as
+# drake_mm.benchmarks); dask: sweeps; stock_arms: example-robot-data's UR5; all tested
 .venv/bin/python -m pip install --quiet -e '.[test,bench,dask,stock_arms]'
 # Compile drake_mm's numba kernels once into numba's on-disk cache, so no run pays the compile.
 .venv/bin/python -c 'from drake_mm import kernels; kernels.warm_up()'
