@@ -11,6 +11,8 @@ import drake_mm
 from drake_mm.cli import BENCH_EXTRA, main
 
 PACKAGE = Path(drake_mm.__file__).parent
+# The commands that run a benchmark, each importing it inside the command's function.
+BENCH_COMMANDS = {"cli.py"}
 
 
 def _imported_modules(path: Path):
@@ -22,11 +24,11 @@ def _imported_modules(path: Path):
             yield from (f"{node.module}.{alias.name}" for alias in node.names)
 
 
-def test_only_the_bench_command_imports_the_benchmarks():
+def test_only_the_bench_commands_import_the_benchmarks():
     importers = {path.name for path in PACKAGE.glob("*.py")
                  if any(m.split(".")[:2] == ["drake_mm", "benchmarks"] or m.split(".")[0] in ("pinocchio", "scipy")
                         for m in _imported_modules(path))}
-    assert importers == {"cli.py"}
+    assert importers <= BENCH_COMMANDS, importers - BENCH_COMMANDS
 
 
 @pytest.mark.parametrize("missing", ["pinocchio", "scipy"])
