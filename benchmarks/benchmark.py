@@ -127,16 +127,15 @@ def _final_state_error(result, reference) -> float:
     return float(np.max(np.abs(result.log["q"][-1] - reference.log["q"][-1])))
 
 
-def _matched_run(make_scenario, reference, target):
-    """The loosest accuracy whose final-state error vs `reference` is ≤ target."""
-    chosen = None
-    for accuracy in TOLERANCES:
-        result = run_scenario(make_scenario(accuracy))
-        err = _final_state_error(result, reference)
-        chosen = (accuracy, result, err)
-        if err <= target:
+def _loosest(run_at, error_of, target):
+    """(tolerance, run, error): the loosest of TOLERANCES whose run's error is ≤ target (else the tightest),
+    so that drake_mm and the peer are compared at the same accuracy."""
+    for tolerance in TOLERANCES:
+        run = run_at(tolerance)
+        error = error_of(run)
+        if error <= target:
             break
-    return chosen
+    return tolerance, run, error
 
 
 def generated_arm_description(links: int) -> str:
@@ -199,7 +198,8 @@ def run_benchmark(quick: bool = False) -> dict:
                                            f"simulator_config: {{integration_scheme: runge_kutta5, accuracy: {accuracy}}}}}")
     reference = run_scenario(drake_scenario(1e-12, "reduced"))
     target = 1e-6
-    accuracy, run, err = _matched_run(drake_scenario, reference, target)
+    accuracy, run, err = _loosest(lambda a: run_scenario(drake_scenario(a)),
+                                  lambda result: _final_state_error(result, reference), target)
     tracemalloc.start()   # a separate run: tracing slows Python down several times
     run_scenario(drake_scenario(accuracy))
     _, peak_python = tracemalloc.get_traced_memory()
@@ -223,14 +223,8 @@ def run_benchmark(quick: bool = False) -> dict:
     # 4. The peer at the loosest tolerance that meets the same target.
     peer = PinocchioClosedLoop(description, load_scenario("paper_5dof"))
     final_ref = reference.log["q"][-1]
-    chosen = None
-    for tol in TOLERANCES:
-        out = peer.run(rtol=tol, atol=tol)
-        err_peer = float(np.max(np.abs(out["x"][-1][:5] - final_ref)))
-        chosen = (tol, out, err_peer)
-        if err_peer <= target:
-            break
-    tol, out, err_peer = chosen
+    tol, out, err_peer = _loosest(lambda t: peer.run(rtol=t, atol=t),
+                                  lambda o: float(np.max(np.abs(o["x"][-1][:5] - final_ref))), target)
     x = np.concatenate([reference.log["q"][len(reference.log["q"]) // 3], reference.log["eta"][len(reference.log["q"]) // 3]])
     rhs_us = per_call_us({"peer": lambda i: peer.rhs(1.0, x + 1e-12 * i), "plant": _plant_floor(description)},
                          calls)

@@ -38,3 +38,13 @@ def test_bench_without_the_extra_is_one_line_and_exit_2(missing, monkeypatch, ca
     captured = capsys.readouterr()
     assert captured.err == BENCH_EXTRA + "\n" and captured.out == ""
     assert not (tmp_path / "bench.json").exists()
+
+
+def test_bench_without_the_benchmarks_installed_says_how(monkeypatch, capsys, tmp_path):
+    """A checkout on PYTHONPATH alone (no editable install) reaches drake_mm/ but not benchmarks/."""
+    pytest.importorskip("pinocchio")   # else the missing extra is what it says
+    pytest.importorskip("scipy")
+    monkeypatch.setitem(sys.modules, "drake_mm.benchmarks", None)   # as if not installed
+    assert main(["bench", "--quick", "--json", str(tmp_path / "bench.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "drake_mm.benchmarks is not installed" in err and "setup.sh" in err
