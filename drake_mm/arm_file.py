@@ -15,7 +15,7 @@ says what it did in `ArmParts.notes`:
 * joint damping (`<dynamics damping>`) is set to zero: the paper's model (eq. 7) has no joint
   friction, and the simulated plant must be the model the controllers and the projection use.
 * a URDF `<inertia>` that is not physically valid (example-robot-data's TIAGo antennas) loses its
-  products of inertia (see `_repair_inertia`), so every engine reading the prepared text agrees.
+  products of inertia (see `model_file_text._repair_inertia`), so every engine reading the prepared text agrees.
 * a URDF's `<collision>` geometry is left out: drake_mm simulates no contact, and Drake
   cannot register some collision meshes (.stl, .dae) at all. Relative mesh file names
   are made absolute, as the file is parsed from text.
@@ -30,19 +30,22 @@ says what it did in `ArmParts.notes`:
 import contextlib
 import dataclasses
 import logging
-import os
 import re
-import sys
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform
 
-
-class ArmFileError(ValueError):
-    """An arm file drake_mm cannot mount; the message says what and what is expected."""
+from drake_mm.description_types import PACKAGE_NAME
+from drake_mm.model_file_text import (  # noqa: F401 (read_joint_types, find_package: re-exported)
+    ArmFileError,
+    find_package,
+    locked_positions,
+    prepared_urdf_text,
+    read_joint_types,
+    read_mimics,
+)
+from drake_mm.resources import package_xml
 
 
 @dataclasses.dataclass
@@ -54,55 +57,6 @@ class ArmParts:
     root: object            # the single body without a parent joint
     notes: list             # one sentence per change made to the file's model
     locked: dict            # mimic joint name -> locked position (rad or m)
-
-
-def read_mimics(path: Path) -> dict:
-    """{follower: (leader, multiplier, offset)} of a URDF's `<mimic>` joints (URDF defaults 1, 0)."""
-    if Path(path).suffix.lower() != ".urdf":
-        return {}
-    try:
-        root = ET.parse(path).getroot()
-    except (ET.ParseError, OSError) as e:
-        raise ArmFileError(f"could not be parsed as XML ({e}); expected a valid URDF file") from None
-    mimics = {}
-    for joint in root.iter("joint"):
-        mimic = joint.find("mimic")
-        if mimic is not None and joint.get("name"):
-            try:
-                mimics[joint.get("name")] = (mimic.get("joint", ""), float(mimic.get("multiplier", 1.0)),
-                                             float(mimic.get("offset", 0.0)))
-            except ValueError:
-                raise ArmFileError(f"joint {joint.get('name')!r}: <mimic> multiplier/offset are not numbers") from None
-    return mimics
-
-
-def read_joint_types(path: Path) -> dict:
-    """{name: type} of the `<joint>` elements of a URDF or SDFormat file (type as written)."""
-    try:
-        root = ET.parse(path).getroot()
-    except (ET.ParseError, OSError) as e:
-        raise ArmFileError(f"could not be parsed as XML ({e}); expected a valid URDF or SDFormat file") from None
-    return {j.get("name"): j.get("type", "") for j in root.iter("joint") if j.get("name") and j.get("type")}
-
-
-def _locked_positions(mimics: dict, given: dict | None = None) -> dict:
-    """Positions of the mimic joints: offset + multiplier · (the leader's given, mimicked or zero position)."""
-    given = given or {}
-    locked = {}
-
-    def position(name, depth=0):
-        if name in given:
-            return given[name]
-        if name not in mimics:
-            return 0.0
-        if depth > len(mimics):
-            raise ArmFileError(f"joint {name!r}: <mimic> joints mimic each other in a loop")
-        leader, multiplier, offset = mimics[name]
-        return offset + multiplier * position(leader, depth + 1)
-    for name in mimics:
-        locked[name] = position(name)
-    return locked
-
 
 _PARSED: set = set()   # files whose Drake parser warnings were shown (once per process)
 
@@ -137,39 +91,11 @@ def _joint_pose(joint, q: float) -> RigidTransform:
         return RigidTransform(AngleAxis(q, joint.revolute_axis()), [0.0, 0.0, 0.0])
     return RigidTransform(joint.translation_axis() * q)
 
-
-def _package_xml_name(path: Path) -> str | None:
-    try:
-        return (ET.parse(path).getroot().findtext("name") or "").strip() or None
-    except (ET.ParseError, OSError):
-        return None
-
-
-def find_package(name: str, start: Path, pip_installed: bool = False) -> tuple[Path, str] | None:
-    """The directory of ROS package `name` and how it was found, or None: a package.xml named
-    `name` in `start` or an ancestor, then ROS_PACKAGE_PATH (each entry and its subdirectories
-    that hold a package.xml), then an ancestor directory called `name`, then (`pip_installed`) a
-    pip-installed ROS package (`<sys.path entry>/cmeel.prefix/share/<name>`, example-robot-data's
-    layout: for the file a description names, whose package it may then read)."""
-    start = Path(start).resolve()
-    for directory in [start, *start.parents]:
-        xml = directory / "package.xml"
-        if xml.is_file() and _package_xml_name(xml) == name:
-            return directory, f"its package.xml in {str(directory)!r}"
-    for entry in filter(None, os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep)):
-        for directory, subdirs, files in os.walk(entry):
-            if "package.xml" in files:
-                subdirs[:] = []   # a package does not nest packages (ROS's crawl stops there too)
-                if _package_xml_name(Path(directory) / "package.xml") == name:
-                    return Path(directory), f"ROS_PACKAGE_PATH ({str(directory)!r})"
-    ancestor = next((a for a in [start, *start.parents] if a.name == name), None)
-    if ancestor is not None:
-        return ancestor, f"the file's ancestor directory {str(ancestor)!r}"
-    for entry in sys.path if pip_installed else []:
-        directory = Path(entry or ".") / "cmeel.prefix" / "share" / name
-        if directory.is_dir():
-            return directory.resolve(), f"the pip-installed ROS package {str(directory.resolve())!r}"
-    return None
+def configure_parser(parser):
+    """Registers models/package.xml, so 'package://drake_mm/<file>' resolves; returns the parser."""
+    if not parser.package_map().Contains(PACKAGE_NAME):
+        parser.package_map().AddPackageXml(str(package_xml()))
+    return parser
 
 
 def register_packages(package_map, path: Path, packages=()) -> list[str]:
@@ -191,64 +117,6 @@ def register_packages(package_map, path: Path, packages=()) -> list[str]:
             package_map.Add(name, str(found[0]))
             notes.append(f"package://{name}/ resolved to {found[1]}")
     return notes
-
-
-def _physically_valid(I: np.ndarray) -> bool:
-    """Drake's RotationalInertia::CouldBePhysicallyValid, written out: principal moments non-negative
-    and satisfying the triangle inequality (up to a relative round-off)."""
-    moments = np.linalg.eigvalsh(I)
-    tol = 1e-14 * max(1.0, float(np.max(np.abs(moments))))
-    return bool(np.all(moments >= -tol) and moments[0] + moments[1] >= moments[2] - tol)
-
-
-def _repair_inertia(inertia) -> str | None:
-    """Makes a physically invalid URDF <inertia> valid in place, returning what was done (None if valid).
-
-    Drake replaces such an inertia by one of its own choosing (with a warning), other engines keep it;
-    dropping the products of inertia (or, if the moments alone are invalid too, all of it: a point
-    mass) is a rule both can be given, so drake_mm applies it to the text they both read."""
-    keys = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
-    try:
-        ixx, iyy, izz, ixy, ixz, iyz = (float(inertia.get(k, 0.0)) for k in keys)
-    except ValueError:
-        return None   # Drake's parser reports it
-    if _physically_valid(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])):
-        return None
-    for k in ("ixy", "ixz", "iyz"):
-        inertia.set(k, "0")
-    if _physically_valid(np.diag([ixx, iyy, izz])):
-        return "products of inertia dropped"
-    for k in ("ixx", "iyy", "izz"):
-        inertia.set(k, "0")
-    return "made a point mass"
-
-
-def prepared_urdf_text(path: Path) -> tuple[str, int, list[str]]:
-    """The URDF's text as drake_mm reads it: without <collision> elements, relative mesh file names
-    made absolute, physically invalid inertias repaired (`_repair_inertia`); how many collision
-    elements it had and a note per repaired link."""
-    try:
-        tree = ET.parse(path)
-    except (ET.ParseError, OSError) as e:
-        raise ArmFileError(f"could not be parsed as XML ({e}); expected a valid URDF file") from None
-    root = tree.getroot()
-    dropped, repaired = 0, []
-    for link in root.iter("link"):
-        for collision in link.findall("collision"):
-            link.remove(collision)
-            dropped += 1
-        inertia = link.find("inertial/inertia")
-        done = _repair_inertia(inertia) if inertia is not None else None
-        if done:
-            repaired.append(f"link {link.get('name')!r}: its <inertia> is not physically valid (a principal moment "
-                            f"is negative or breaks the triangle inequality): {done}")
-    for mesh in root.iter("mesh"):
-        name = mesh.get("filename", "")
-        if name and "://" not in name and not Path(name).is_absolute():
-            # a file:// URI: Drake refuses bare absolute paths in a URDF parsed from a string
-            mesh.set("filename", (Path(path).resolve().parent / name).resolve().as_uri())
-    return ET.tostring(root, encoding="unicode"), dropped, repaired
-
 
 def add_arm_file(plant, parser, path: str | Path, packages=(), locked: dict | None = None) -> ArmParts:
     """Parses the arm file into `plant` (unfinalized) and adapts it (see the module doc).
@@ -296,7 +164,7 @@ def add_arm_file(plant, parser, path: str | Path, packages=(), locked: dict | No
         plant.RemoveJoint(joint)
 
     given = dict(locked or {})
-    locked = _locked_positions(mimics, given)
+    locked = locked_positions(mimics, given)
     by_name = {j.name(): j for j in joints()}
     for name, q in given.items():
         joint = by_name.get(name)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import copy
 
-from drake_mm.description import DescriptionError, load_description, resolve_robot_path
+from drake_mm.description_paths import resolve_robot_path
+from drake_mm.description_types import DescriptionError
 from drake_mm.errors import raising_as
-from drake_mm.schema_check import read_input_file
+from drake_mm.robot_loader import load_description
+from drake_mm.yaml_input import read_input_file
 
 _DESCRIPTIONS: dict = {}   # (resolved path, file text) -> RobotDescription, per process
 

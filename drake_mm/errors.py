@@ -34,3 +34,8 @@ def raising_as(error_type):
         if isinstance(e, error_type):
             raise
         raise error_type(e.source, e.field, e.problem) from None
+
+
+def one_line_error(e: BaseException, limit: int = 300) -> str:
+    """An exception from a library (Drake's parser, its YAML loader) as one short line for a message."""
+    return " ".join(str(e).split())[:limit]

@@ -14,7 +14,9 @@ included) and must lie under one of its roots:
 A package that a file's URLs name but the description does not list may resolve
 to an ancestor directory of the arm file (drake_mm/arm_file.py); its files are
 readable only where they also lie under one of the roots above. Every referenced
-file must exist; otherwise a DescriptionError names the field and the file.
+file must exist; otherwise an InputError names the field and the file (the description
+layer raises it as a DescriptionError). The functions take the description's source and
+roots, not the description: this module sits below the description layer.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+
+from drake_mm.errors import InputError
 
 # Texture statements of a Wavefront .mtl: the file name is the last word.
 _MTL_FILE_STATEMENTS = ("map_ka", "map_kd", "map_ks", "map_ns", "map_d", "map_bump", "bump", "disp", "decal",
@@ -34,36 +38,32 @@ def _real(path) -> Path:
     return Path(os.path.realpath(path))
 
 
-def package_dirs(description, models_dir: Path) -> dict[str, Path]:
-    """{package name: its real directory}: drake_mm (models/) and arm_model.packages (resolved)."""
-    arm = description.arm_model
-    pairs = arm.resolved_packages if arm is not None else []
-    return {"drake_mm": _real(models_dir), **{name: _real(directory) for name, directory in pairs}}
-
-
-def description_dir(description) -> Path:
-    source = description.source
+def description_dir(source: str | None) -> Path:
+    """The real directory of a description file; the current directory for one given as text."""
     if source and Path(source).is_file():
         return _real(Path(source).parent)
-    return _real(Path.cwd())   # a description given as text: paths are relative to the current directory
+    return _real(Path.cwd())
 
 
-def roots(description, models_dir: Path) -> list[Path]:
-    return [description_dir(description), *package_dirs(description, models_dir).values()]
+def roots(source: str | None, models_dir: Path, packages=()) -> list[Path]:
+    """The directories a description may read: its own, models/ (package drake_mm), and each
+    of `packages` ((name, directory) pairs, e.g. arm_model.resolved_packages)."""
+    return [description_dir(source), _real(models_dir), *(_real(directory) for _, directory in packages)]
 
 
-def check_under_roots(path, description, models_dir: Path, field: str, named_as: str) -> Path:
-    """The real path of `path`, if it exists and lies under one of the description's roots."""
-    from drake_mm.description import DescriptionError
+def check_under_roots(path, source, allowed: list[Path], field: str, named_as: str) -> Path:
+    """The real path of `path`, if it exists and lies under one of `allowed` (see roots).
+
+    Raises:
+        InputError naming `source` and `field`.
+    """
     real = _real(path)
-    allowed = roots(description, models_dir)
     if not any(real == r or r in real.parents for r in allowed):
-        raise DescriptionError(description.source, field, f"{named_as!r} resolves to {str(real)!r}, outside the "
-                               f"directories a description may read {[str(r) for r in allowed]}; expected a file "
-                               "under the description's directory or a package it names (arm_model.packages)")
+        raise InputError(source, field, f"{named_as!r} resolves to {str(real)!r}, outside the directories a "
+                         f"description may read {[str(r) for r in allowed]}; expected a file under the "
+                         "description's directory or a package it names (arm_model.packages)")
     if not real.is_file():
-        raise DescriptionError(description.source, field, f"{named_as!r}: file {str(real)!r} does not exist; "
-                               "expected an existing file")
+        raise InputError(source, field, f"{named_as!r}: file {str(real)!r} does not exist; expected an existing file")
     return real
 
 
@@ -95,39 +95,22 @@ def referenced_files(mesh: Path) -> list[str]:
     return names
 
 
-def check_mesh(path: Path, description, models_dir: Path, field: str, named_as: str) -> None:
-    """The mesh and every file it reaches (mtllib, textures) exist under the description's roots."""
-    from drake_mm.description import DescriptionError
+def check_mesh(path: Path, source, allowed: list[Path], field: str, named_as: str) -> None:
+    """The mesh and every file it reaches (mtllib, textures) exist under `allowed`."""
     todo, seen = [(path, named_as)], set()
     while todo:
         current, name = todo.pop()
-        real = check_under_roots(current, description, models_dir, field, name)
+        real = check_under_roots(current, source, allowed, field, name)
         if real in seen:
             continue
         seen.add(real)
         try:
             names = referenced_files(real)
         except (OSError, ValueError) as e:
-            raise DescriptionError(description.source, field, f"{name!r} cannot be scanned ({e}); expected a "
-                                   "readable mesh file") from None
+            raise InputError(source, field, f"{name!r} cannot be scanned ({e}); expected a readable mesh file") from None
         for ref in names:
             ref_path = Path(ref) if Path(ref).is_absolute() else real.parent / ref
             todo.append((ref_path, f"{ref} (named in {real.name})"))
 
 
-def check_plant_geometry(plant, scene_graph, instances, description, models_dir: Path, field: str) -> None:
-    """Every Mesh / Convex of the parsed arm passes check_mesh."""
-    from pydrake.geometry import Convex, Mesh
-    inspector = scene_graph.model_inspector()
-    for instance in instances:
-        for index in plant.GetBodyIndices(instance):
-            body = plant.get_body(index)
-            for gid in plant.GetVisualGeometriesForBody(body) + plant.GetCollisionGeometriesForBody(body):
-                shape = inspector.GetShape(gid)
-                if isinstance(shape, (Mesh, Convex)) and shape.source().is_path():
-                    mesh = Path(shape.source().path())
-                    check_mesh(mesh, description, models_dir, field, f"{mesh.name} (a mesh of {body.name()!r})")
-
-
-__all__ = ["package_dirs", "roots", "check_under_roots", "check_mesh", "check_plant_geometry",
-           "referenced_files"]
+__all__ = ["description_dir", "roots", "check_under_roots", "check_mesh", "referenced_files"]

@@ -1,6 +1,6 @@
 """MultibodyPlants from one robot description, in two formulations.
 
-- "planar" (the design card's plant): the base body on a PlanarJoint (x, y,
+- "planar" (the default): the base body on a PlanarJoint (x, y,
   heading) plus the arm's 1-dof joints.
 - "dh" (the paper's literal chain, Section 3): prismatic, prismatic, revolute,
   then the arm, every row a Drake joint, the first two bodies massless.
@@ -20,6 +20,7 @@ import dataclasses
 import numpy as np
 from pydrake.geometry import Box, Cylinder, Sphere
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (
     FixedOffsetFrame,
@@ -31,7 +32,8 @@ from pydrake.multibody.tree import (
     UnitInertia,
 )
 
-from drake_mm.description import DescriptionError, RobotDescription, configure_parser  # noqa: F401 (re-export)
+from drake_mm.arm_file import add_arm_file, configure_parser  # noqa: F401 (configure_parser: re-exported)
+from drake_mm.description_types import DescriptionError, RobotDescription
 from drake_mm.dh import dh_transform, joint_frames, snap_rotation
 
 PLANT_KINDS = ("planar", "dh")
@@ -214,14 +216,11 @@ def _add_arm_model(plant, d: RobotDescription, bodies, joints, instance):
     """Parses the arm file (its own model instance, '<robot>::<file's model>'), welds its root
     link to the mount body at X_mount, appends its joints in description order and returns
     its end-effector frame."""
-    from pydrake.multibody.parsing import Parser
-
-    from drake_mm.arm_file import add_arm_file
     arm = d.arm_model
     names = [j.name for j in d.joints]
     mount = bodies[names.index(arm.mount_joint)]
     parser = configure_parser(Parser(plant, plant.GetModelInstanceName(instance)))
-    parts = add_arm_file(plant, parser, arm.path, arm.resolved_packages,   # description.validate checked it
+    parts = add_arm_file(plant, parser, arm.path, arm.resolved_packages,   # arm_model_check parsed it
                          dict(arm.resolved_locked))
     instances, root = parts.instances, parts.root
     X = arm.mount_pose.GetDeterministicValue()
@@ -239,7 +238,7 @@ MIN_MOVED_MASS_KG = 1e-9
 MIN_MOVED_INERTIA_KG_M2 = 1e-12
 
 
-def _welded_group(plant, body) -> list:
+def welded_group(plant, body) -> list:
     """`body` and every body welded to it (directly or through other welds)."""
     welds = [plant.get_joint(i) for i in plant.GetJointIndices() if plant.get_joint(i).num_positions() == 0]
     group, todo = {body.index()}, [body.index()]
@@ -275,7 +274,7 @@ def check_moving_inertias(description: RobotDescription) -> None:
         if joint.num_positions() == 0:
             continue
         body = joint.child_body()
-        group = _welded_group(plant, body)
+        group = welded_group(plant, body)
         M = plant.CalcSpatialInertia(context, joint.frame_on_child(), group)
         mass = M.get_mass()
         I = M.CalcRotationalInertia().CopyToFullMatrix3()   # about the joint's origin, on its axis

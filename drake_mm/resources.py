@@ -1,16 +1,20 @@
 """Where the bundled data lives: `models/` and `diagrams/`, in a checkout or installed.
 
-In the source tree they sit at the top level, beside `drake_mm/` (the design
-card's layout). A wheel ships them as the subpackages `drake_mm.models` and
+In the source tree they sit at the top level, beside `drake_mm/`. A wheel ships them as the subpackages `drake_mm.models` and
 `drake_mm.diagrams` (pyproject.toml maps the folders), found here through
 `importlib.resources`. A checkout is preferred when the imported `drake_mm` is
 one: an editable install of another checkout would otherwise hand this code
 that checkout's data.
 """
 
+from __future__ import annotations
+
 import functools
 import importlib.resources
+import typing
 from pathlib import Path
+
+from drake_mm.errors import InputError
 
 _CHECKOUT = Path(__file__).resolve().parent.parent
 
@@ -59,3 +63,29 @@ def diagrams_dir() -> Path:
 def package_xml() -> Path:
     """models/package.xml, which makes 'package://drake_mm/<file>' name files under models/."""
     return models_dir() / "package.xml"
+
+
+def resolve_bundled_or_path(name_or_path: str | Path, directory: Path, bundled_names: typing.Callable[[], list[str]],
+                            kind: str, error: type[InputError] = InputError) -> Path:
+    """A bundled file's name ('paper_5dof': `directory`/paper_5dof.yaml) or a path to one.
+
+    Text that looks like a path (a .yaml/.yml suffix, a '/', or an existing file) is one;
+    anything else is a bundled name. A path that exists but is a directory, FIFO, ... is
+    returned: read_input_file names what is wrong with it.
+
+    Args:
+        bundled_names: the names to offer in the error (listed only when one is raised).
+        kind: what the file is, e.g. 'robot description' or 'scenario'.
+        error: the InputError subclass to raise, naming the text as the source.
+    """
+    text = str(name_or_path)
+    path = Path(text)
+    if path.suffix in (".yaml", ".yml") or "/" in text or path.exists():
+        if not path.exists():
+            raise error(text, "", f"file does not exist; expected a {kind} .yaml or a bundled name "
+                        f"{bundled_names()}")
+        return path
+    bundled = directory / f"{text}.yaml"
+    if not bundled.is_file():
+        raise error(text, "", f"is neither a file nor a bundled {kind}; expected one of {bundled_names()} or a path")
+    return bundled

@@ -33,10 +33,13 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_mm.arm_file import ArmFileError, add_arm_file, find_package, read_joint_types
-from drake_mm.description import (
+from drake_mm.arm_model_check import parse_model_file
+from drake_mm.description_arm import check_packages
+from drake_mm.description_paths import resolve_model_file
+from drake_mm.description_types import (
     ANGLE_UNITS,
     LENGTH_UNITS,
+    PACKAGE_NAME,
     ArmModel,
     ArmPackage,
     Base,
@@ -44,86 +47,26 @@ from drake_mm.description import (
     DhJoint,
     LockedJoint,
     RobotDescription,
-    one_line_error,
 )
+from drake_mm.description_values import parse_angle_expression
+from drake_mm.model_file_text import ArmFileError, read_joint_types
+from drake_mm.plant_builder import welded_group
 
 ROBOT_FILE_BASE_KINDS = ("differential_drive", "omnidirectional")
 # The generated base rows (q[0:3]) and the tolerance of the wheel geometry checks (m, and unit axes).
 BASE_ROWS = ("base_x", "base_y", "base_heading")
 GEOMETRY_TOLERANCE = 1e-6
-MOVING_TYPES = ("revolute", "continuous", "prismatic")
 
 
 def _err(d: RobotDescription, field: str, problem: str) -> DescriptionError:
     return DescriptionError(d.source, f"robot_file.{field}" if field else "robot_file", problem)
 
 
-def _description_dir(d: RobotDescription) -> Path:
-    return Path(d.source).resolve().parent if d.source and Path(d.source).is_file() else Path.cwd()
-
-
-def _packages(d: RobotDescription) -> list[tuple[str, str]]:
-    pairs = []
-    for i, package in enumerate(d.robot_file.packages):
-        directory = Path(package.path)
-        if not directory.is_absolute():
-            directory = _description_dir(d) / directory
-        if not package.name or not directory.is_dir():
-            raise _err(d, f"packages[{i}]", f"is {{name: {package.name!r}, path: {package.path!r}}}; expected the "
-                       "package's name and its existing directory (absolute or relative to the description)")
-        pairs.append((package.name, str(directory.resolve())))
-    return pairs
-
-
-def resolve_model_file(d: RobotDescription, packages: list[tuple[str, str]]) -> tuple[Path, str, tuple | None]:
-    """robot_file.file as a path, how its package was found and (name, directory) of that package: 'package://NAME/<file>' through robot_file.packages, a package.xml
-    next to the description (or above it), ROS_PACKAGE_PATH or a pip-installed ROS package; else a
-    path relative to the description file."""
-    text = d.robot_file.file
-    if not text:
-        raise _err(d, "file", "missing; expected the robot's URDF or SDFormat file ('package://NAME/<file>' or "
-                   "a path relative to the description)")
-    package = None
-    if text.startswith("package://"):
-        name, _, rest = text[len("package://"):].partition("/")
-        known = dict(packages)
-        how = f"package://{name}/ is "
-        if name in known:
-            directory, how = Path(known[name]), how + "robot_file.packages'"
-        elif name == "drake_mm":
-            from drake_mm.resources import models_dir
-            directory, how = models_dir(), how + "drake_mm's models/"
-        else:
-            found = find_package(name, _description_dir(d), pip_installed=True)
-            if found is None:
-                raise _err(d, "file", f"{text!r}: unknown package {name!r}; expected robot_file.packages: "
-                           f"[{{name: {name}, path: <its directory>}}], a package.xml named {name} next to the "
-                           "description, ROS_PACKAGE_PATH, or the pip package that installs it")
-            directory, how = found[0], how + found[1]
-        path = directory / rest
-        package = (name, str(Path(directory).resolve()))
-    else:
-        path = Path(text) if Path(text).is_absolute() else _description_dir(d) / text
-        how = "a path"
-    if not path.is_file():
-        raise _err(d, "file", f"{text!r}: file {str(path)!r} does not exist; expected the robot's URDF or "
-                   "SDFormat file")
-    if path.suffix.lower() not in (".urdf", ".sdf", ".xml"):
-        raise _err(d, "file", f"{text!r} is not a .urdf or .sdf file")
-    return path.resolve(), how, package
-
-
 def _parse(d: RobotDescription, path: Path, packages, locked: dict) -> tuple:
     """A finalized scratch plant of the file with `locked` welded, its root welded to the world."""
     plant = MultibodyPlant(time_step=0.0)
-    try:
-        parts = add_arm_file(plant, Parser(plant), path, packages, locked)
-    except ArmFileError as e:
-        raise _err(d, "file", f"{d.robot_file.file!r}: {e}") from None
-    except Exception as e:
-        text = one_line_error(e).replace("<literal-string>.urdf", path.name)
-        raise _err(d, "file", f"{d.robot_file.file!r} could not be parsed by Drake ({text}); expected a valid "
-                   "URDF or SDFormat file (robot_file.packages for its package:// URLs)") from None
+    parts = parse_model_file(d, "robot_file.file", repr(d.robot_file.file), plant, Parser(plant), path, packages,
+                             locked)
     plant.WeldFrames(plant.world_frame(), parts.root.body_frame())
     plant.Finalize()
     return plant, parts
@@ -261,9 +204,9 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
         value = getattr(rf, field)
         if value is not None and not (math.isfinite(value) and value > 0):
             raise _err(d, field, f"is {value}; expected a positive length in {d.length_unit}")
-    packages = _packages(d)
-    path, how, package = resolve_model_file(d, packages)
-    if package is not None and package[0] not in dict(packages) and package[0] != "drake_mm":
+    packages = check_packages(d, rf.packages, "robot_file")
+    path, how, package = resolve_model_file(d, "robot_file.file", rf.file, packages, search=True)
+    if package is not None and package[0] not in dict(packages) and package[0] != PACKAGE_NAME:
         # The description names this package in robot_file.file: one it may read (drake_mm/file_access.py).
         packages = packages + [package]
     try:
@@ -289,7 +232,6 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
         if types.get(lock.name) == "prismatic":
             si_locked[lock.name] = float(value) / LENGTH_UNITS[d.length_unit]
         else:
-            from drake_mm.description import parse_angle_expression
             try:
                 angle = parse_angle_expression(value) if isinstance(value, str) else float(value)
             except ValueError:
@@ -299,8 +241,7 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
     plant, parts = _parse(d, path, packages, si_locked)
     base = plant.GetBodyByName(rf.base_link)
     root = plant.GetBodyByName(parts.root.name())
-    from drake_mm.plant_builder import _welded_group
-    if root.index() not in _welded_group(plant, base):
+    if root.index() not in welded_group(plant, base):
         raise _err(d, "base_link", f"{rf.base_link!r} moves relative to the file's root link {root.name()!r} "
                    f"(through {sorted(set(rf.actuated_joints))}); expected the base link rigidly attached to the root")
     notes = [f"file {str(path)!r} ({how})"]
@@ -309,7 +250,7 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
     if rf.base_kind == "differential_drive":
         for i, name in enumerate(rf.wheel_joints):
             carrier = plant.GetBodyByName(free_plant.GetJointByName(name).parent_body().name())
-            if carrier.index() not in _welded_group(plant, base):
+            if carrier.index() not in welded_group(plant, base):
                 raise _err(d, f"wheel_joints[{i}]", f"{name!r} is not rigidly attached to {rf.base_link!r} once the "
                            "wheels are held; expected drive wheels on the base, not on an actuated joint")
         p_BP, radius, track, wheel_notes, signs = _wheels(d, path, free_plant, plant, base)

@@ -20,7 +20,7 @@ from drake_mm.contact_plant import WHEEL_CONTACTS, ContactConfig
 from drake_mm.controllers import NULL_SPACE_OBJECTIVES, ControllerConfig
 from drake_mm.mismatch import ModelMismatch, per_item
 from drake_mm.description_cache import cached_description
-from drake_mm.resources import diagrams_dir
+from drake_mm.resources import diagrams_dir, resolve_bundled_or_path
 from drake_mm.errors import InputError, raising_as
 from drake_mm.schema_check import check_structure, read_input_file, read_untyped, require_finite
 
@@ -117,18 +117,8 @@ def bundled_scenario_names() -> list[str]:
 
 
 def resolve_scenario_path(name_or_path: str | Path) -> Path:
-    text = str(name_or_path)
-    path = Path(text)
-    if path.suffix in (".yaml", ".yml") or "/" in text or path.exists():
-        if not path.exists():   # a directory, FIFO, ... is named by read_input_file
-            raise ScenarioError(text, "", "file does not exist; expected a scenario .yaml or a bundled "
-                                f"name {bundled_scenario_names()}")
-        return path
-    bundled = DIAGRAMS_DIR / f"{text}.yaml"
-    if not bundled.is_file():
-        raise ScenarioError(text, "", f"is neither a file nor a bundled scenario; expected one of "
-                            f"{bundled_scenario_names()} or a path")
-    return bundled
+    """A bundled scenario's name ('paper_5dof') or a path to a scenario file."""
+    return resolve_bundled_or_path(name_or_path, DIAGRAMS_DIR, bundled_scenario_names, "scenario", ScenarioError)
 
 
 def _merge(text: str, source: str, defaults: Scenario) -> Scenario:

@@ -1,183 +1,52 @@
-"""Structural checks of YAML data against a dataclass schema, with field paths.
+"""Where a YAML file does not fit its dataclass schema, named as a field path, in one line.
 
-Drake's typed loader (`yaml_load_typed`) does the real loading, but its errors
-on malformed input rarely name the field ("AssertionError: name"). We walk the
-untyped YAML first so that every structural mistake is reported as
-`<file>: <field.path>: <problem>; expected <what would be right>`, on one line.
+Drake's typed loader (`yaml_load_typed`) does the loading, but on malformed input it
+names at most the leaf key and never where it stands: `links[0].colour` in a robot
+description is "The fields ['colour'] were unknown to the schema", `links[0].mass: heavy`
+is "could not convert string to float: 'heavy'", a three-value `translation` given two
+is a pybind11 TypeError listing overloads, and a key given twice or a `source:` line
+(a field the loader fills, not the file) loads without a word. So `check_structure`
+walks the untyped tree first (drake_mm/yaml_input.py) and reports the first mismatch as
+`<file>: <field.path>: <problem>; expected <what would be right>`; `load_typed` then runs
+Drake's loader and turns what it still refuses into the same one-line form.
 
-The walk knows our dataclasses, List/Optional/Union, float/int/str/bool, and
-Drake's own config structs (anything with pydrake's `__fields__`, e.g.
-SimulatorConfig and schema.Transform), including their `!Tag` variants.
+The walk knows our dataclasses, List/Optional/Union, float/int/str/bool, and Drake's
+config structs: pybind11 classes bound with DefAttributesUsingSerialize, whose
+`__fields__` Drake's loader reads too (SimulatorConfig, schema.Transform), with the
+`!Tag` of each variant alternative spelled as Drake matches it (`pretty_class_name`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import re
-import stat
 import typing
-from pathlib import Path
 
 import numpy as np
 import yaml
+from pydrake.common import pretty_class_name
+from pydrake.common.yaml import yaml_load_typed
 
-from drake_mm.errors import InputError, one_line
-
-
-class _Mapping(dict):
-    """A YAML mapping that remembers its type tag and any key given twice."""
-    yaml_tag: str | None = None
-    duplicates: tuple = ()
-
-
-class _Sequence(list):
-    yaml_tag: str | None = None
-
-
-class _Scalar(str):
-    yaml_tag: str | None = None
-
-
-class _TagTolerantLoader(yaml.SafeLoader):
-    """Reads Drake's tags (`!Rpy`, `!UniformDiscrete`, ...) as data that keeps its tag,
-    finds keys given twice, and reads 1e3 as a number (YAML 1.2, as Drake does)."""
-
-    def duplicate_keys(self, node) -> tuple:
-        seen, duplicates = set(), []
-        for key_node, _ in node.value:
-            if key_node.tag == "tag:yaml.org,2002:merge":
-                continue   # `<<: *anchor` overrides are the point of a merge
-            key = self.construct_object(key_node, deep=True)
-            try:
-                if key in seen:
-                    duplicates.append((key, key_node.start_mark.line + 1))
-                seen.add(key)
-            except TypeError:   # unhashable: construct_mapping reports it
-                pass
-        return tuple(duplicates)
-
-
-# PyYAML (YAML 1.1) reads `1e3` and `1e-9` as strings; Drake (YAML 1.2) as numbers.
-_TagTolerantLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-    list("-+0123456789"))
-
-
-def _construct_map(loader, node):
-    data = _Mapping()
-    yield data
-    duplicates = loader.duplicate_keys(node)
-    data.update(loader.construct_mapping(node, deep=True))
-    data.duplicates = duplicates
-
-
-def _construct_tagged(loader, tag_suffix, node):
-    if isinstance(node, yaml.MappingNode):
-        data = _Mapping(loader.construct_mapping(node, deep=True))
-        data.duplicates = loader.duplicate_keys(node)
-    elif isinstance(node, yaml.SequenceNode):
-        data = _Sequence(loader.construct_sequence(node, deep=True))
-    else:
-        data = _Scalar(loader.construct_scalar(node))
-    data.yaml_tag = tag_suffix
-    return data
-
-
-_TagTolerantLoader.add_constructor("tag:yaml.org,2002:map", _construct_map)
-_TagTolerantLoader.add_multi_constructor("!", _construct_tagged)
-
-
-# Input files are a few kB; these bounds stop a wrong or hostile file in milliseconds
-# instead of minutes of parsing (an 800 kB file took 27 s) or gigabytes of memory (a
-# YAML "billion laughs": anchors and aliases that expand exponentially).
-MAX_INPUT_BYTES = 256 * 1024
-MAX_YAML_VALUES = 100_000
-
-
-def read_input_file(path: str | Path, what: str = "YAML file") -> str:
-    """The text of an input file, or an InputError that says why it cannot be read.
-
-    Refused in one line each: a missing path, a directory, a FIFO or device (whose
-    read would block), a file larger than MAX_INPUT_BYTES, one without read
-    permission, and one that is not UTF-8 text (e.g. saved as Latin-1).
-    """
-    path = Path(path)
-    try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        raise InputError(path, "", f"file does not exist; expected a {what}") from None
-    except OSError as e:
-        raise InputError(path, "", f"cannot be read ({e.strerror or e}); expected a readable {what}") from None
-    if stat.S_ISDIR(info.st_mode):
-        raise InputError(path, "", f"is a directory; expected a {what}")
-    if not stat.S_ISREG(info.st_mode):
-        raise InputError(path, "", f"is not a regular file (a FIFO, socket or device); expected a {what}")
-    if info.st_size > MAX_INPUT_BYTES:
-        raise InputError(path, "", f"is {info.st_size / 1024:.0f} kB; expected a {what} of at most "
-                         f"{MAX_INPUT_BYTES // 1024} kB")
-    try:
-        with open(path, "rb") as f:
-            data = f.read(MAX_INPUT_BYTES + 1)
-    except OSError as e:
-        raise InputError(path, "", f"cannot be read ({e.strerror or e}); expected a readable {what}") from None
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise InputError(path, "", f"is not UTF-8 text (byte 0x{data[e.start]:02x} at offset {e.start}); "
-                         f"expected a UTF-8 {what} (re-save it as UTF-8)") from None
-
-
-def _expanded_values(root) -> int:
-    """How many nodes the YAML document has once every alias is expanded (linear time)."""
-    sizes: dict = {}
-
-    def size(node):
-        key = id(node)
-        if key not in sizes:
-            sizes[key] = 1   # a recursive alias counts once (PyYAML then reports it)
-            if isinstance(node, yaml.SequenceNode):
-                sizes[key] = 1 + sum(size(n) for n in node.value)
-            elif isinstance(node, yaml.MappingNode):
-                sizes[key] = 1 + sum(size(k) + size(v) for k, v in node.value)
-        return sizes[key]
-    return size(root)
-
-
-def read_untyped(text: str, source) -> typing.Any:
-    """Parses YAML text, turning syntax errors, excessive size and alias bombs into an InputError."""
-    if len(text) > MAX_INPUT_BYTES:
-        raise InputError(source, "", f"is {len(text) / 1024:.0f} kB of YAML; expected at most "
-                         f"{MAX_INPUT_BYTES // 1024} kB")
-    loader = None
-    try:
-        loader = _TagTolerantLoader(text)   # may already reject a control character
-        node = loader.get_single_node()
-        if node is None:
-            return None
-        count = _expanded_values(node)
-        if count > MAX_YAML_VALUES:
-            raise InputError(source, "", f"expands to {count:.3g} values (anchors and aliases repeating each "
-                             f"other?); expected at most {MAX_YAML_VALUES} values")
-        return loader.construct_document(node)
-    except yaml.YAMLError as e:
-        raise InputError(source, "", f"is not valid YAML ({e}); expected a YAML mapping of fields") from None
-    except RecursionError:
-        raise InputError(source, "", "is nested too deeply; expected a YAML mapping of fields") from None
-    finally:
-        if loader is not None:
-            loader.dispose()
+from drake_mm.errors import InputError, one_line_error, raising_as
+from drake_mm.yaml_input import MAX_INPUT_BYTES, plain, read_input_file, read_untyped  # noqa: F401 (re-export)
 
 
 def _is_number(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
+# Scalar fields: what fits each (YAML's true is a bool, not the number 1) and how to say it.
+_PRIMITIVES = {
+    float: (_is_number, "a number"),
+    int: (lambda x: isinstance(x, int) and not isinstance(x, bool), "an integer"),
+    str: (lambda x: isinstance(x, str), "a string"),
+    bool: (lambda x: isinstance(x, bool), "true or false"),
+}
+
+
 def _describe(x) -> str:
-    text = repr(x)
-    if isinstance(x, (_Mapping, _Sequence, _Scalar)):
-        text = repr(type(x).__mro__[1](x))
+    text = repr(plain(x))
     return text if len(text) < 60 else text[:57] + "..."
 
 
@@ -193,12 +62,12 @@ def _is_drake_struct(schema) -> bool:
 
 
 def _tag_of(cls) -> str:
-    # 'DeterministicVector𝓣3𝓤' is written !DeterministicVector in YAML.
-    return cls.__name__.split("𝓣")[0]
+    # DeterministicVector[3] is written !DeterministicVector: the base name, as Drake's loader matches tags.
+    return pretty_class_name(cls).split("[", 1)[0]
 
 
 def _vector_size(cls) -> int | None:
-    match = re.search(r"𝓣(\d+)𝓤", cls.__name__)
+    match = re.fullmatch(r"[^\[]*\[(\d+)\]", pretty_class_name(cls))
     return int(match.group(1)) if match else None
 
 
@@ -215,7 +84,7 @@ def check_structure(data, schema, source, path: str = "", vector_size: int | Non
     """Raises InputError at the first place where `data` does not fit `schema`.
 
     Args:
-        vector_size: the size of an np.ndarray field, from Drake's 'Vector𝓣3𝓤' class names.
+        vector_size: the size of an np.ndarray field, from its variant's class (DeterministicVector[3]).
         tag_checked: the data's tag already chose this schema (a variant alternative).
     """
     origin = typing.get_origin(schema)
@@ -272,21 +141,10 @@ def check_structure(data, schema, source, path: str = "", vector_size: int | Non
         if vector_size is not None and len(data) != vector_size:
             raise InputError(source, where, f"has {len(data)} values; expected {vector_size} values")
         return
-    if schema is float:
-        if not _is_number(data):
-            raise InputError(source, where, f"is {_describe(data)}; expected a number")
-        return
-    if schema is int:
-        if not isinstance(data, int) or isinstance(data, bool):
-            raise InputError(source, where, f"is {_describe(data)}; expected an integer")
-        return
-    if schema is str:
-        if not isinstance(data, str):
-            raise InputError(source, where, f"is {_describe(data)}; expected a string")
-        return
-    if schema is bool:
-        if not isinstance(data, bool):
-            raise InputError(source, where, f"is {_describe(data)}; expected true or false")
+    if schema in _PRIMITIVES:
+        fits, expected = _PRIMITIVES[schema]
+        if not fits(data):
+            raise InputError(source, where, f"is {_describe(data)}; expected {expected}")
 
 
 def _check_variant(data, choices, tag, source, path, vector_size) -> None:
@@ -330,3 +188,25 @@ def require_finite(values, source, field: str, size: int | None = None, positive
         if max_abs is not None and abs(x) > max_abs:
             raise InputError(source, name, f"is {x!r}{unit}; expected at most {max_abs:g}{unit} "
                              f"in magnitude{hint}")
+
+
+def load_typed(schema, text: str, source, error: type[InputError], example: str, defaults=None):
+    """`text` loaded into `schema` by Drake's typed loader after check_structure, or `error` in one line.
+
+    Args:
+        example: a file to model one on, named in the message of what only Drake's loader refuses.
+        defaults: the object the file's fields are merged into (e.g. a scenario's first pass).
+
+    Returns:
+        the loaded object, or `defaults` (None without them) for an empty document.
+    """
+    with raising_as(error):
+        data = read_untyped(text, source)
+        if data is None and defaults is not None:
+            return defaults
+        check_structure(data, schema, source)
+    try:
+        return yaml_load_typed(schema=schema, data=text, defaults=defaults, allow_yaml_with_no_schema=False)
+    except (RuntimeError, ValueError, yaml.YAMLError) as e:   # what the walk does not know of Drake's rules
+        raise error(source, "", f"could not be loaded by Drake's YAML loader ({one_line_error(e)}); expected "
+                    f"a file like {example}") from None
