@@ -17,29 +17,10 @@ that layer imports description_types and its neighbours directly.
 from drake_mm.arm_file import configure_parser
 from drake_mm.description_checks import validate
 from drake_mm.description_paths import MODELS_DIR, bundled_robot_names, bundled_robot_path, resolve_robot_path
-from drake_mm.description_types import (
-    ANGLE_UNITS,
-    BASE_CONSTRAINTS,
-    BASE_KINDS,
-    DH_CONVENTIONS,
-    JOINT_TYPES,
-    LENGTH_UNITS,
-    PACKAGE_NAME,
-    TASK_KINDS,
-    Actuators,
-    ArmFileNote,
-    ArmModel,
-    ArmPackage,
-    Base,
-    DescriptionError,
-    DhJoint,
-    Link,
-    LockedJoint,
-    RobotDescription,
-    RobotFile,
-    Task,
-    Visual,
-)
+from drake_mm.description_types import (ANGLE_UNITS, BASE_CONSTRAINTS, BASE_KINDS, DH_CONVENTIONS, JOINT_TYPES,
+                                        LENGTH_UNITS, PACKAGE_NAME, TASK_KINDS, Actuators, ArmFileNote, ArmModel,
+                                        ArmPackage, Base, DescriptionError, DhJoint, Link, LockedJoint,
+                                        RobotDescription, RobotFile, Task, Visual)
 from drake_mm.description_values import parse_angle_expression, to_si
 from drake_mm.errors import one_line_error
 from drake_mm.robot_loader import load_description

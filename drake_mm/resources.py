@@ -65,12 +65,17 @@ def package_xml() -> Path:
     return models_dir() / "package.xml"
 
 
+def names_a_path(text: str) -> bool:
+    """Whether a command line's robot or scenario names a file (else a bundled name): a .yaml or
+    .yml suffix, a '/', or an existing path."""
+    return Path(text).suffix in (".yaml", ".yml") or "/" in text or Path(text).exists()
+
+
 def resolve_bundled_or_path(name_or_path: str | Path, directory: Path, bundled_names: typing.Callable[[], list[str]],
                             kind: str, error: type[InputError] = InputError) -> Path:
     """A bundled file's name ('paper_5dof': `directory`/paper_5dof.yaml) or a path to one.
 
-    Text that looks like a path (a .yaml/.yml suffix, a '/', or an existing file) is one;
-    anything else is a bundled name. A path that exists but is a directory, FIFO, ... is
+    Text that `names_a_path` is a path; anything else is a bundled name. A path that exists but is a directory, FIFO, ... is
     returned: read_input_file names what is wrong with it.
 
     Args:
@@ -80,7 +85,7 @@ def resolve_bundled_or_path(name_or_path: str | Path, directory: Path, bundled_n
     """
     text = str(name_or_path)
     path = Path(text)
-    if path.suffix in (".yaml", ".yml") or "/" in text or path.exists():
+    if names_a_path(text):
         if not path.exists():
             raise error(text, "", f"file does not exist; expected a {kind} .yaml or a bundled name "
                         f"{bundled_names()}")

@@ -42,7 +42,8 @@ def load_description(name_or_path: str | Path | None = None, *, text: str | None
         with raising_as(DescriptionError):
             text = read_input_file(path, "robot description .yaml")
     source = source or "<robot description>"
-    raw = load_typed(RobotDescription, text, source, DescriptionError, "models/paper_5dof.yaml")
+    raw = load_typed(RobotDescription, text, source, DescriptionError,
+                     "a robot description like models/paper_5dof.yaml")
     raw.source = source
     with raising_as(DescriptionError):   # require_finite's checks raise plain InputErrors
         if raw.robot_file is not None:

@@ -194,7 +194,8 @@ def load_typed(schema, text: str, source, error: type[InputError], example: str,
     """`text` loaded into `schema` by Drake's typed loader after check_structure, or `error` in one line.
 
     Args:
-        example: a file to model one on, named in the message of what only Drake's loader refuses.
+        example: what the file should be like, for what only Drake's loader refuses, e.g.
+            'a robot description like models/paper_5dof.yaml'.
         defaults: the object the file's fields are merged into (e.g. a scenario's first pass).
 
     Returns:
@@ -209,4 +210,4 @@ def load_typed(schema, text: str, source, error: type[InputError], example: str,
         return yaml_load_typed(schema=schema, data=text, defaults=defaults, allow_yaml_with_no_schema=False)
     except (RuntimeError, ValueError, yaml.YAMLError) as e:   # what the walk does not know of Drake's rules
         raise error(source, "", f"could not be loaded by Drake's YAML loader ({one_line_error(e)}); expected "
-                    f"a file like {example}") from None
+                    f"{example}") from None

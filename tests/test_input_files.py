@@ -11,7 +11,7 @@ import pytest
 from drake_mm.description import DescriptionError, bundled_robot_path, load_description
 from drake_mm.scenario import ScenarioError, load_scenario
 from drake_mm.errors import InputError
-from drake_mm.schema_check import MAX_INPUT_BYTES, read_untyped
+from drake_mm.yaml_input import MAX_INPUT_BYTES, read_untyped
 
 
 def _bomb(levels=8, width=10):
