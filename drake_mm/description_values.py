@@ -15,6 +15,7 @@ import math
 import operator
 
 import numpy as np
+from pydrake.common.schema import Gaussian, GaussianVector
 
 from drake_mm.description_types import (
     ANGLE_UNITS,
@@ -95,6 +96,12 @@ def check_fixed_pose(d: RobotDescription, X, field: str, base_frames=(None, ""),
     if not X.IsDeterministic():
         raise err(d, field, "is random (!Uniform, !Gaussian, ...); expected a fixed pose "
                   f"such as {{translation: [0, 0, 0], rotation: !Rpy {{deg: {example}}}}}")
+    angles = X.rotation.value
+    angles = getattr(angles, "deg", getattr(angles, "angle_deg", None))
+    if isinstance(angles, (Gaussian, GaussianVector[3])):
+        # Drake counts a Gaussian of zero stddev as fixed, but its deg2rad aborts the process on one.
+        raise err(d, f"{field}.rotation", "has a !Gaussian angle (of zero stddev: fixed, but Drake cannot turn it "
+                  f"into radians); expected plain angles such as !Rpy {{deg: {example}}}")
     try:
         pose = X.GetDeterministicValue()
     except RuntimeError as e:   # e.g. NaN angles ("NaN is detected during Symbolic computation")
