@@ -148,7 +148,11 @@ def to_si(d: RobotDescription) -> RobotDescription:
         angle(d, a, "") for a in offset[3:]])
     arm = d.arm_model
     if arm is not None:
-        arm = dataclasses.replace(arm, mount_pose=_pose_in_metres(arm.mount_pose, s), joints=list(arm.joints),
+        # locked_joints in m and rad too, so that checking the SI copy again (validate) reads the same positions.
+        locked = [dataclasses.replace(lock, position=value) for lock, (_, value) in zip(arm.locked_joints,
+                                                                                        arm.resolved_locked)]
+        arm = dataclasses.replace(arm, mount_pose=_pose_in_metres(arm.mount_pose, s), locked_joints=locked,
+                                  joints=list(arm.joints),
                                   notes=list(arm.notes), resolved_packages=list(arm.resolved_packages),
                                   resolved_locked=list(arm.resolved_locked))
     return dataclasses.replace(d, length_unit="m", angle_unit="rad", joints=joints, links=links, base=base,

@@ -94,6 +94,20 @@ def test_a_mimic_joint_is_locked_and_said_so(tmp_path):
     assert robot.mass_matrix(q)[4, 4] > paper.mass_matrix(q)[4, 4]
 
 
+def test_a_loaded_description_checks_again_with_the_same_locked_positions(tmp_path):
+    """The SI copy holds locked_joints in rad: validate (as model_mismatch runs it) reads 30 deg as 30 deg."""
+    from drake_mm.description import validate
+    path = _robot_with_arm(tmp_path, URDF_TEXT, **{
+        "angle_unit: rad": "angle_unit: deg", "alpha: -pi/2": "alpha: -90", "alpha: pi/2": "alpha: 90",
+        "theta: -pi/2": "theta: -90",
+        "end_effector_frame: end_effector": "end_effector_frame: end_effector\n  locked_joints: "
+                                            "[{name: theta5, position: 30}]"})
+    d = load_description(path)
+    assert d.arm_model.resolved_locked == [("theta5", pytest.approx(math.pi / 6, abs=1e-15))]
+    validate(d)
+    assert d.arm_model.resolved_locked == [("theta5", pytest.approx(math.pi / 6, abs=1e-15))]
+
+
 MASSLESS_LINK2 = URDF_TEXT.replace('<mass value="0.1"/>\n      <inertia ixx="4.166666666666668e-05" '
                                    'iyy="0.00025603333333333334" izz="0.00025603333333333334"',
                                    '<mass value="0"/>\n      <inertia ixx="0" iyy="0" izz="0"')
