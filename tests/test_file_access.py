@@ -1,5 +1,6 @@
-"""Issue 11, cases 7 and 8: a description reads only files under its own directory and the
-packages it names, and every mesh it reaches exists (drake_mm/file_access.py)."""
+"""A description reads only files under its own directory and the packages it names (a mesh's
+material library must not publish ~/.ssh through Meshcat), and every mesh it reaches exists
+(drake_mm/file_access.py)."""
 
 from pathlib import Path
 

@@ -1,5 +1,5 @@
-"""Issue 11, cases 9 and 11: files that are not what they should be, and inputs that would
-never finish, are refused in one line within seconds."""
+"""Files that are not what they should be (not UTF-8, a directory, a FIFO, too large, unreadable),
+alias bombs, and inputs that would never finish are refused in one line within seconds."""
 
 import os
 import subprocess
