@@ -76,12 +76,15 @@ def _locked_joints(d: RobotDescription, arm: ArmModel, path: Path) -> list[tuple
             raise err(d, f"{f}.name", f"is {lock.name!r}, not a revolute, continuous or prismatic joint of "
                       f"{arm.file!r}; expected one of {movable}")
         seen.add(lock.name)
-        if types[lock.name] == "prismatic":
-            if isinstance(lock.position, str):
-                raise err(d, f"{f}.position", f"is {lock.position!r}; expected a number in {d.length_unit}")
-            lengths(d, lock.position, f"{f}.position")
-            value = float(lock.position) / LENGTH_UNITS[d.length_unit]
-        else:
-            value = angle(d, lock.position, f"{f}.position")
-        pairs.append((lock.name, value))
+        pairs.append((lock.name, locked_position(d, lock.position, types[lock.name], f"{f}.position")))
     return pairs
+
+
+def locked_position(d: RobotDescription, position, joint_type: str, field: str) -> float:
+    """A locked joint's position in m (a prismatic joint: length_unit) or rad (else: angle_unit)."""
+    if joint_type != "prismatic":
+        return angle(d, position, field)
+    if isinstance(position, str):
+        raise err(d, field, f"is {position!r}; expected a number in {d.length_unit}")
+    lengths(d, position, field)
+    return float(position) / LENGTH_UNITS[d.length_unit]

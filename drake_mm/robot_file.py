@@ -34,7 +34,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_mm.arm_model_check import parse_model_file
-from drake_mm.description_arm import check_packages
+from drake_mm.description_arm import check_packages, locked_position
 from drake_mm.description_paths import resolve_model_file
 from drake_mm.description_types import (
     ANGLE_UNITS,
@@ -48,7 +48,6 @@ from drake_mm.description_types import (
     LockedJoint,
     RobotDescription,
 )
-from drake_mm.description_values import parse_angle_expression
 from drake_mm.model_file_text import ArmFileError, read_joint_types
 from drake_mm.plant_builder import welded_group
 
@@ -226,18 +225,10 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
     if unknown:
         raise _err(d, "locked_joints", f"names {unknown}, not 1-dof joints of {rf.file!r}; expected some of "
                    f"{sorted(joints)}")
-    si_locked = {}
-    for lock in locked:
-        value = lock.position
-        if types.get(lock.name) == "prismatic":
-            si_locked[lock.name] = float(value) / LENGTH_UNITS[d.length_unit]
-        else:
-            try:
-                angle = parse_angle_expression(value) if isinstance(value, str) else float(value)
-            except ValueError:
-                raise _err(d, "locked_joints", f"{lock.name!r}: cannot read position {value!r}; expected a number "
-                           "or an expression such as pi/4") from None
-            si_locked[lock.name] = angle * ANGLE_UNITS[d.angle_unit]
+    index = {lock.name: i for i, lock in enumerate(rf.locked_joints)}
+    si_locked = {lock.name: locked_position(d, lock.position, types.get(lock.name, ""),
+                                            f"robot_file.locked_joints[{index.get(lock.name)}].position")
+                 for lock in locked}
     plant, parts = _parse(d, path, packages, si_locked)
     base = plant.GetBodyByName(rf.base_link)
     root = plant.GetBodyByName(parts.root.name())

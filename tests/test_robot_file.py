@@ -242,6 +242,8 @@ def test_mesh_packages_through_the_model_files_package_xml(small):
     ("end_effector_frame: tool", "robot_file.end_effector_frame", "end_effector_frame: toll"),
     ("locked_joints: [{name: head_pan, position: 0.4}]", "robot_file.locked_joints",
      "locked_joints: [{name: head_tilt, position: 0.4}]"),
+    ("locked_joints: [{name: head_pan, position: 0.4}]", r"robot_file.locked_joints\[0\].position: cannot read angle",
+     "locked_joints: [{name: head_pan, position: tau/2}]"),
     ("task:", "joints", "joints: [{name: a, type: revolute}]\ntask:"),
     ("task:", "world_from_frame0", "world_from_frame0: {translation: [0, 0, 1]}\ntask:"),
     ("wheel_joints: [wheel_left_joint, wheel_right_joint]", "robot_file.wheel_coordinates",
