@@ -36,9 +36,18 @@ def rng():
     return np.random.default_rng(20261213)
 
 
-def random_state(rng, robot):
-    q = rng.uniform(-np.pi, np.pi, robot.num_positions)
+def random_q(rng, n, steer=None):
+    """A configuration: angles in (−π, π), the base position in (−2, 2)²; a steering angle at index
+    `steer` kept to |δ| < 1 rad (57°), away from tan δ's pole."""
+    q = rng.uniform(-np.pi, np.pi, n)
     q[:2] = rng.uniform(-2, 2, 2)
+    if steer is not None:
+        q[steer] = rng.uniform(-1.0, 1.0)
+    return q
+
+
+def random_state(rng, robot):
+    q = random_q(rng, robot.num_positions)
     eta = rng.uniform(-1, 1, robot.num_actuators)
     return q, eta
 

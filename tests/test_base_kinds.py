@@ -5,7 +5,7 @@ and the differential drive's wheel speeds and torques."""
 import re
 
 import numpy as np
-from conftest import coast
+from conftest import coast, random_q
 import pytest
 from pydrake.symbolic import Expression, Variable, Evaluate
 from pydrake.systems.analysis import Simulator
@@ -39,21 +39,13 @@ def car_robot():
     return drake_mm.load_robot("car_like_6dof")
 
 
-def _random_q(rng, n, steer=None):
-    q = rng.uniform(-np.pi, np.pi, n)
-    q[:2] = rng.uniform(-2, 2, 2)
-    if steer is not None:
-        q[steer] = rng.uniform(-1.0, 1.0)   # |δ| < 57°, away from tan δ's pole
-    return q
-
-
 def _fd_along(fun, q, qdot, h=1e-6):
     return (fun(q + h * qdot) - fun(q - h * qdot)) / (2 * h)
 
 
 def _check_model_against_finite_differences(robot, rng, steer=None):
     for _ in range(8):
-        q = _random_q(rng, robot.num_positions, steer)
+        q = random_q(rng, robot.num_positions, steer)
         eta = rng.uniform(-1, 1, robot.num_actuators)
         S = robot.configuration_kinematics(q)
         A = robot.constraint_matrix(q)
@@ -97,7 +89,7 @@ def _assert_energy_conserved(robot, q, qdot, constraint=None):
 def test_omnidirectional_model(omni_robot, rng):
     assert omni_robot.num_constraints == 0 and omni_robot.num_actuators == 5
     assert omni_robot.velocity_names == ["d1_dot", "d2_dot", "theta3_dot", "theta4_dot", "theta5_dot"]
-    q = _random_q(rng, 5)
+    q = random_q(rng, 5)
     assert omni_robot.constraint_matrix(q).shape == (5, 0)
     np.testing.assert_array_equal(omni_robot.configuration_kinematics(q), np.eye(5))
     np.testing.assert_array_equal(omni_robot.reduced_mass_matrix(q), omni_robot.mass_matrix(q))
@@ -152,7 +144,7 @@ def test_car_like_constraint_annihilates_S_symbolically_and_numerically(rng):
     # Drake does not simplify trig identities; the front entry is sin δ − L cos δ tan δ / L.
     assert str(AtS[1, 0]).count("sin") + str(AtS[1, 0]).count("tan") > 0
     for _ in range(20):
-        q = _random_q(rng, 6, steer=3)
+        q = random_q(rng, 6, steer=3)
         env = dict(zip(v, q))
         np.testing.assert_allclose(Evaluate(AtS, env), 0.0, atol=1e-15)
         np.testing.assert_allclose(c.constraint_matrix(q).T @ c.configuration_kinematics(q), 0.0, atol=1e-15)
@@ -170,7 +162,7 @@ def test_car_like_model(car_robot, rng):
 def test_car_like_kinematics_of_the_steering_branch(car_robot, rng):
     car_dh = drake_mm.load_robot("car_like_6dof", plant="dh")
     for _ in range(10):
-        q = _random_q(rng, 6, steer=3)
+        q = random_q(rng, 6, steer=3)
         x, y, phi, delta = q[:4]
         # The front wheel: at the front axle, turned by φ + δ; it does not move the arm.
         wheel = car_robot.plant.GetBodyByName("link_delta")
@@ -260,7 +252,7 @@ def test_custom_constraint_matches_differential_drive(paper_robot, rng, basis):
     assert robot.num_constraints == 1 and robot.num_actuators == 4
     dd = paper_robot
     for _ in range(10):
-        q = _random_q(rng, 5)
+        q = random_q(rng, 5)
         if basis == "default":
             q[2] = rng.uniform(-1.2, 1.2)   # a fixed reference basis covers headings away from ±π/2
         S, S0 = robot.configuration_kinematics(q), dd.configuration_kinematics(q)

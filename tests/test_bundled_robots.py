@@ -8,7 +8,7 @@ kinetic + potential energy, with the potential from the same plant
 
 import numpy as np
 import pytest
-from conftest import coast
+from conftest import coast, random_q
 
 import drake_mm
 from drake_mm.model import rotation_log
@@ -26,14 +26,6 @@ ROBOTS = {
 @pytest.fixture(scope="module", params=sorted(ROBOTS))
 def robot(request):
     return drake_mm.load_robot(request.param)
-
-
-def _random_q(rng, n, steer):
-    q = rng.uniform(-np.pi, np.pi, n)
-    q[:2] = rng.uniform(-2, 2, 2)
-    if steer is not None:
-        q[steer] = rng.uniform(-1.0, 1.0)   # away from tan δ's pole
-    return q
 
 
 def _along(fun, q, dq, h=1e-6):
@@ -60,7 +52,7 @@ def test_model_against_finite_differences(robot, rng):
     steer = ROBOTS[robot.name][0]
     n = robot.num_positions
     for _ in range(6):
-        q = _random_q(rng, n, steer)
+        q = random_q(rng, n, steer)
         eta = rng.uniform(-1, 1, robot.num_actuators)
         S, A = robot.configuration_kinematics(q), robot.constraint_matrix(q)
         np.testing.assert_allclose(A.T @ S, 0.0, atol=1e-15)

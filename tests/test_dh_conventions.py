@@ -12,6 +12,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import random_q
 
 from drake_mm.description import bundled_robot_path, load_description, validate
 from drake_mm.dh import rot_x
@@ -80,18 +81,12 @@ def _puma_on_paper_base():
                                task=dataclasses.replace(d.task, kind="position", end_effector_offset=[0, 0, 0.05]))
 
 
-def _random_q(rng, n):
-    q = rng.uniform(-np.pi, np.pi, n)
-    q[:2] = rng.uniform(-2, 2, 2)
-    return q
-
-
 def _same_robot(standard, modified, rng, X_tool=None):
     validate(modified)   # an SI description validates as it stands
     planar_base_frames(standard), planar_base_frames(modified)   # both bases are planar
     pairs = [(Robot(standard, kind), Robot(modified, kind)) for kind in ("planar", "dh")]
     for _ in range(20):
-        q = _random_q(rng, standard.num_positions)
+        q = random_q(rng, standard.num_positions)
         for a, b in pairs:
             X_a, X_b = a.end_effector_pose(q), b.end_effector_pose(q)
             np.testing.assert_allclose(X_a.translation(), X_b.translation(), atol=1e-12)

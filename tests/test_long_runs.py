@@ -1,6 +1,7 @@
 """600 s runs: the constraint holds, the logs are decimated, memory stays bounded."""
 
 import numpy as np
+import pytest
 
 from drake_mm.scenario import load_scenario
 from drake_mm.simulate import run_scenario
@@ -27,6 +28,7 @@ def _check_long_run(result, rss_before):
     assert growth < 50.0
 
 
+@pytest.mark.slow
 def test_holding_a_pose_for_600_s(paper_robot):
     rss = _rss_mb()
     goal = paper_robot.task_pose(Q0) + np.array([0.05, 0.02, 0.0])
@@ -37,6 +39,7 @@ def test_holding_a_pose_for_600_s(paper_robot):
     assert result.summary["final_task_error_norm"] < 1e-9
 
 
+@pytest.mark.slow
 def test_cycling_through_waypoints_for_600_s(paper_robot):
     """Fifteen laps of a square with turns. Turning all the time, the base drifts more per step
     than in the paper example: runge_kutta3 at 2e-7 (not the default 1e-6, 5.3e-8) keeps the

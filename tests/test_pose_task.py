@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import random_q
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RollPitchYaw, RotationMatrix
 
@@ -19,12 +20,6 @@ def puma():
     return drake_mm.load_robot("puma560_diffdrive")
 
 
-def _random_q(rng, n):
-    q = rng.uniform(-np.pi, np.pi, n)
-    q[:2] = rng.uniform(-2, 2, 2)
-    return q
-
-
 def _rotation(robot, q):
     return robot.end_effector_pose(q).rotation()
 
@@ -33,7 +28,7 @@ def test_sizes_and_names(puma):
     assert puma.terms.task_size == 6
     assert puma.task_names == ["x_e", "y_e", "z_e", "roll_e", "pitch_e", "yaw_e"]
     assert puma.task_units == ["m", "m", "m", "rad", "rad", "rad"]
-    q = _random_q(np.random.default_rng(1), 9)
+    q = random_q(np.random.default_rng(1), 9)
     X = puma.end_effector_pose(q)
     r = puma.task_pose(q)
     np.testing.assert_allclose(r[:3], X.translation(), atol=1e-15)
@@ -44,7 +39,7 @@ def test_pose_jacobian_against_finite_differences(puma, rng):
     """Translational rows: ∂p/∂q; rotational rows: log(R(q + h e_i) R(q − h e_i)ᵀ) / 2h."""
     h = 1e-6
     for _ in range(8):
-        q = _random_q(rng, 9)
+        q = random_q(rng, 9)
         J = puma.task_jacobian(q)
         assert J.shape == (6, 9)
         for i in range(9):
@@ -60,7 +55,7 @@ def test_pose_bias_acceleration_against_finite_differences(puma, rng):
     """J̇q̇ = d/dt (J(q) q̇) at constant q̇, and Ḃη = d/dt (B η) along q̇ = S η."""
     h = 1e-6
     for _ in range(8):
-        q = _random_q(rng, 9)
+        q = random_q(rng, 9)
         eta = rng.uniform(-1, 1, puma.num_actuators)
         qdot = puma.configuration_kinematics(q) @ eta
         puma._set(q, qdot)
