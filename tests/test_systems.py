@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
 from conftest import random_state
+from test_model import L4, L5, hand_end_effector, hand_mass_matrix
 
 from drake_mm.controllers import ControllerConfig, InverseDynamicsController, ResolvedAccelerationController
 from drake_mm.model_evaluator import ModelEvaluator
@@ -55,47 +56,81 @@ def test_constraint_projection_matches_saddle_point_solution(paper_robot, plant_
         np.testing.assert_allclose(A.T @ vdot + Adot.T @ qdot, -gamma * A.T @ qdot, atol=1e-9)
 
 
-def test_model_evaluator_matches_the_model_api(paper_robot, plant_and_terms, rng):
+def _paper_model(q, eta):
+    """ModelValues of the paper robot, none of it from drake_mm: r, J (eq. 4-5) and S (eq. 13) in
+    the paper's closed form, D from Table 2 by hand (test_model.hand_mass_matrix), h = C q̇ from D's
+    Christoffel identity C q̇ = Ḋ q̇ − ½ ∂(q̇ᵀDq̇)/∂q (g = 0 on the flat floor), Ṡη and Ḃη by central
+    differences of S and B = J S along q̇ = S η. Returns a dict keyed like ModelValues' fields."""
+    def S_of(x):
+        S = np.zeros((5, 4))
+        S[0, 0], S[1, 0] = np.cos(x[2]), np.sin(x[2])
+        S[2:, 1:] = np.eye(3)
+        return S
+
+    def J_of(x):
+        a4, a5 = x[2] + x[3], x[2] + x[3] + x[4]
+        sx, cy = -L4 * np.sin(a4) - L5 * np.sin(a5), L4 * np.cos(a4) + L5 * np.cos(a5)
+        return np.array([[1, 0, sx, sx, -L5 * np.sin(a5)], [0, 1, cy, cy, L5 * np.cos(a5)], [0, 0, 1, 1, 1]])
+
+    S = S_of(q)
+    qdot = S @ eta
+    D = hand_mass_matrix(q)
+    grad_kinetic = np.array([_fd_rate(lambda x: qdot @ hand_mass_matrix(x) @ qdot, q, e) for e in np.eye(5)])
+    h = _fd_rate(hand_mass_matrix, q, qdot) @ qdot - 0.5 * grad_kinetic
+    B = J_of(q) @ S
+    return {"q": q, "qdot": qdot, "eta": eta, "S": S, "Sdot_eta": _fd_rate(S_of, q, qdot) @ eta, "D": D, "h": h,
+            "r": np.array([*hand_end_effector(q)[:2], q[2] + q[3] + q[4]]), "B": B,
+            "Bdot_eta": _fd_rate(lambda x: J_of(x) @ S_of(x), q, qdot) @ eta}
+
+
+def _paper_reduced(expected):
+    """(M, m) of eq. 8 from the independent values, in numpy."""
+    S, D = expected["S"], expected["D"]
+    return S.T @ D @ S, S.T @ (D @ expected["Sdot_eta"] + expected["h"])
+
+
+def test_model_evaluator_matches_the_paper_closed_form(paper_robot, plant_and_terms, rng):
     plant, terms = plant_and_terms
     for kind in ("plant", "reduced"):
         system = ModelEvaluator(plant, terms, kind)
         ctx = system.CreateDefaultContext()
-        q, eta = random_state(rng, paper_robot)
-        qdot = paper_robot.configuration_kinematics(q) @ eta
-        system.GetInputPort("state").FixValue(ctx, np.concatenate([q, qdot if kind == "plant" else eta]))
-        np.testing.assert_allclose(system.GetOutputPort("estimated_state").Eval(ctx), np.concatenate([q, eta]),
-                                   atol=1e-15)
-        v = system.GetOutputPort("model_values").Eval(ctx).values
-        np.testing.assert_allclose(v.D, paper_robot.mass_matrix(q), atol=1e-14)
-        np.testing.assert_allclose(v.h, paper_robot.coriolis(q, qdot) + paper_robot.gravity(q), atol=1e-13)
-        np.testing.assert_allclose(v.B, paper_robot.posture_kinematics(q), atol=1e-14)
-        np.testing.assert_allclose(v.Bdot_eta, paper_robot.posture_kinematics_bias(q, eta), atol=1e-13)
-        np.testing.assert_allclose(v.r, paper_robot.task_pose(q), atol=1e-15)
-        M, m = v.reduced()
-        np.testing.assert_allclose(M, paper_robot.reduced_mass_matrix(q), atol=1e-14)
-        np.testing.assert_allclose(m, paper_robot.reduced_bias(q, eta), atol=1e-13)
+        for _ in range(3):
+            q, eta = random_state(rng, paper_robot)
+            expected = _paper_model(q, eta)
+            system.GetInputPort("state").FixValue(ctx, np.concatenate([q, expected["qdot" if kind == "plant" else "eta"]]))
+            np.testing.assert_allclose(system.GetOutputPort("estimated_state").Eval(ctx), np.concatenate([q, eta]),
+                                       atol=1e-14)
+            v = system.GetOutputPort("model_values").Eval(ctx).values
+            for name, value in expected.items():
+                np.testing.assert_allclose(getattr(v, name), value, atol=1e-8, err_msg=f"{kind}: {name}")
+            for got, want, name in zip(v.reduced(), _paper_reduced(expected), ("M", "m")):
+                np.testing.assert_allclose(got, want, atol=1e-8, err_msg=f"{kind}: {name}")
 
 
-def test_shared_model_values_give_the_same_outputs(paper_robot, plant_and_terms, rng):
-    """A controller reading the ModelEvaluator's values computes what it computes on its own."""
+def test_shared_model_values_are_the_ones_used(paper_robot, plant_and_terms, rng):
+    """A controller reading the ModelEvaluator's values computes eq. 9 from them, not from its own
+    state input: shared values of another state give that state's τ."""
     plant, terms = plant_and_terms
     evaluator = ModelEvaluator(plant, terms, "reduced")
     ectx = evaluator.CreateDefaultContext()
-    q, eta = random_state(rng, paper_robot)
-    x = np.concatenate([q, eta])
-    evaluator.GetInputPort("state").FixValue(ectx, x)
+    (q, eta), (q_other, eta_other) = random_state(rng, paper_robot), random_state(rng, paper_robot)
+    evaluator.GetInputPort("state").FixValue(ectx, np.concatenate([q_other, eta_other]))
     shared = evaluator.GetOutputPort("model_values").Eval(ectx)   # a slot holding .values
     a = rng.uniform(-1, 1, 4)
-    outputs = []
-    for use_shared in (False, True):
-        idc = InverseDynamicsController(plant, terms)
-        ctx = idc.CreateDefaultContext()
-        idc.GetInputPort("estimated_state").FixValue(ctx, x)
-        if use_shared:
-            idc.GetInputPort("model_values").FixValue(ctx, AbstractValue.Make(shared))
-        idc.GetInputPort("desired_acceleration").FixValue(ctx, a)
-        outputs.append(idc.GetOutputPort("actuation").Eval(ctx))
-    np.testing.assert_array_equal(outputs[0], outputs[1])
+
+    def eq9(q, eta):
+        expected = _paper_model(q, eta)
+        M, m = _paper_reduced(expected)
+        S = expected["S"]
+        return np.linalg.solve(S.T @ S, m + M @ a)
+
+    idc = InverseDynamicsController(plant, terms)
+    ctx = idc.CreateDefaultContext()
+    idc.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, eta]))
+    idc.GetInputPort("desired_acceleration").FixValue(ctx, a)
+    np.testing.assert_allclose(idc.GetOutputPort("actuation").Eval(ctx), eq9(q, eta), atol=1e-8)
+    idc.GetInputPort("model_values").FixValue(ctx, AbstractValue.Make(shared))
+    np.testing.assert_allclose(idc.GetOutputPort("actuation").Eval(ctx), eq9(q_other, eta_other), atol=1e-8)
 
 
 def test_reduced_plant_derivatives_match_eq8_and_the_constrained_plant(paper_robot, plant_and_terms, rng):
