@@ -56,31 +56,35 @@ def test_constraint_projection_matches_saddle_point_solution(paper_robot, plant_
         np.testing.assert_allclose(A.T @ vdot + Adot.T @ qdot, -gamma * A.T @ qdot, atol=1e-9)
 
 
+def _paper_S(q):
+    """S(q) of the unicycle base (eq. 13): η = (v, φ̇, θ̇4, θ̇5)."""
+    S = np.zeros((5, 4))
+    S[0, 0], S[1, 0] = np.cos(q[2]), np.sin(q[2])
+    S[2:, 1:] = np.eye(3)
+    return S
+
+
+def _paper_B(q):
+    """B = J S (eq. 6) with J = ∂(x_e, y_e, ψ_e)/∂q of the paper's closed form."""
+    a4, a5 = q[2] + q[3], q[2] + q[3] + q[4]
+    sx, cy = -L4 * np.sin(a4) - L5 * np.sin(a5), L4 * np.cos(a4) + L5 * np.cos(a5)
+    J = np.array([[1, 0, sx, sx, -L5 * np.sin(a5)], [0, 1, cy, cy, L5 * np.cos(a5)], [0, 0, 1, 1, 1]])
+    return J @ _paper_S(q)
+
+
 def _paper_model(q, eta):
-    """ModelValues of the paper robot, none of it from drake_mm: r, J (eq. 4-5) and S (eq. 13) in
+    """ModelValues of the paper robot, none of it from drake_mm: r, B (eq. 4-6) and S (eq. 13) in
     the paper's closed form, D from Table 2 by hand (test_model.hand_mass_matrix), h = C q̇ from D's
     Christoffel identity C q̇ = Ḋ q̇ − ½ ∂(q̇ᵀDq̇)/∂q (g = 0 on the flat floor), Ṡη and Ḃη by central
-    differences of S and B = J S along q̇ = S η. Returns a dict keyed like ModelValues' fields."""
-    def S_of(x):
-        S = np.zeros((5, 4))
-        S[0, 0], S[1, 0] = np.cos(x[2]), np.sin(x[2])
-        S[2:, 1:] = np.eye(3)
-        return S
-
-    def J_of(x):
-        a4, a5 = x[2] + x[3], x[2] + x[3] + x[4]
-        sx, cy = -L4 * np.sin(a4) - L5 * np.sin(a5), L4 * np.cos(a4) + L5 * np.cos(a5)
-        return np.array([[1, 0, sx, sx, -L5 * np.sin(a5)], [0, 1, cy, cy, L5 * np.cos(a5)], [0, 0, 1, 1, 1]])
-
-    S = S_of(q)
+    differences of S and B along q̇ = S η. Returns a dict keyed like ModelValues' fields."""
+    S = _paper_S(q)
     qdot = S @ eta
     D = hand_mass_matrix(q)
     grad_kinetic = np.array([_fd_rate(lambda x: qdot @ hand_mass_matrix(x) @ qdot, q, e) for e in np.eye(5)])
     h = _fd_rate(hand_mass_matrix, q, qdot) @ qdot - 0.5 * grad_kinetic
-    B = J_of(q) @ S
-    return {"q": q, "qdot": qdot, "eta": eta, "S": S, "Sdot_eta": _fd_rate(S_of, q, qdot) @ eta, "D": D, "h": h,
-            "r": np.array([*hand_end_effector(q)[:2], q[2] + q[3] + q[4]]), "B": B,
-            "Bdot_eta": _fd_rate(lambda x: J_of(x) @ S_of(x), q, qdot) @ eta}
+    return {"q": q, "qdot": qdot, "eta": eta, "S": S, "Sdot_eta": _fd_rate(_paper_S, q, qdot) @ eta, "D": D, "h": h,
+            "r": np.array([*hand_end_effector(q)[:2], q[2] + q[3] + q[4]]), "B": _paper_B(q),
+            "Bdot_eta": _fd_rate(_paper_B, q, qdot) @ eta}
 
 
 def _paper_reduced(expected):
@@ -217,29 +221,32 @@ def test_rac_imposes_the_error_dynamics(paper_robot, plant_and_terms, rng):
 
 
 def test_rac_null_space_objectives(paper_robot, plant_and_terms):
-    """The posture objective pulls the arm to its preferred posture; manipulability climbs √det(BBᵀ)."""
+    """At rest on the reference only the null-space motion acts: a = N k ∇_η w with N = I − B⁺B,
+    ∇_η = Sᵀ ∇_q and w = −½|q_arm − q_pref|² (posture: k ∇_η w = −k Sᵀ(q − q_pref), arm rows) or √det(BBᵀ)
+    (manipulability: its gradient by central differences), all from the paper's closed form."""
     plant, terms = plant_and_terms
     q = np.array([0.0, 0.0, 0.2, 0.9, 0.4])
-    eta = np.zeros(4)
+    q_pref = np.array([0, 0, 0, 0.3, 0.4])
+    gain = 25.0   # NullSpaceConfig's default
     ref_here = np.concatenate([paper_robot.task_pose(q), np.zeros(6)])
-    for objective, check in (("posture", lambda dq: dq[3] < 0),   # θ4 = 0.9 pulled towards 0.3
-                             ("manipulability", None)):
-        rac = _rac(plant, terms, np.array([0, 0, 0, 0.3, 0.4]), objective=objective, damping=0.0)
+    B, S = _paper_B(q), _paper_S(q)
+    N = np.eye(4) - np.linalg.pinv(B) @ B
+
+    def manipulability(x):
+        Bx = _paper_B(x)
+        return np.sqrt(np.linalg.det(Bx @ Bx.T))
+
+    arm_offset = np.concatenate([np.zeros(3), q[3:] - q_pref[3:]])   # w sees the arm joints only
+    gradients = {"posture": -S.T @ arm_offset,
+                 "manipulability": S.T @ np.array([_fd_rate(manipulability, q, e) for e in np.eye(5)])}
+    for objective, gradient in gradients.items():
+        rac = _rac(plant, terms, q_pref, objective=objective, damping=0.0)
         ctx = rac.CreateDefaultContext()
-        rac.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, eta]))
+        rac.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, np.zeros(4)]))
         rac.GetInputPort("task_reference").FixValue(ctx, ref_here)
         a = rac.GetOutputPort("desired_acceleration").Eval(ctx)
-        B = paper_robot.posture_kinematics(q)
-        np.testing.assert_allclose(B @ a, 0.0, atol=1e-12)   # at rest on the reference: null motion only
-        assert np.linalg.norm(a) > 1e-3
-        dq = paper_robot.configuration_kinematics(q) @ a
-        if check is not None:
-            assert check(dq)
-        else:
-            def w(x):
-                Bx = paper_robot.posture_kinematics(x)
-                return np.sqrt(np.linalg.det(Bx @ Bx.T))
-            assert w(q + 1e-4 * dq) > w(q)
+        assert np.linalg.norm(N @ gradient) > 1e-2, objective   # a motion to see
+        np.testing.assert_allclose(a, gain * N @ gradient, atol=1e-8, err_msg=objective)
 
 
 def test_rac_damped_least_squares_near_singularity(paper_robot, plant_and_terms):
