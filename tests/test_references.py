@@ -42,6 +42,28 @@ def test_quintic_is_rest_to_rest_and_smooth():
     np.testing.assert_allclose(traj.derivative(1).value(tau * T)[:, 0], sdot * (GOAL - START), atol=1e-13)
 
 
+def test_quintic_reference_rates_are_the_derivatives_of_r_d():
+    """The `task_reference` port's ṙ_d and r̈_d are the time derivatives of its r_d (central
+    differences inside each segment of a two-segment quintic), and r_d is the trajectory's."""
+    traj = references.waypoints([START, GOAL, np.array([0.0, 0.3, 0.1])], [2.0, 1.5], "quintic", start_time=0.5)
+    source = references.TaskReferenceSource(traj)
+    context = source.CreateDefaultContext()
+
+    def port(t):
+        context.SetTime(t)
+        context.SetDiscreteState([source.segment_at(t)])
+        return source.get_output_port().Eval(context).reshape(3, 3)   # rows r_d, ṙ_d, r̈_d
+
+    h = 1e-5
+    for t in (0.6, 1.1, 1.9, 2.7, 3.3, 3.9):
+        r, rdot, rddot = port(t)
+        np.testing.assert_allclose(r, traj.value(t)[:, 0], atol=1e-14)
+        below, above = port(t - h), port(t + h)
+        np.testing.assert_allclose(rdot, (above[0] - below[0]) / (2 * h), atol=1e-8, err_msg=f"ṙ_d at {t}")
+        np.testing.assert_allclose(rddot, (above[1] - below[1]) / (2 * h), atol=1e-8, err_msg=f"r̈_d at {t}")
+        assert np.linalg.norm(rddot) > 0.1   # a point where r̈_d is not trivially zero
+
+
 @pytest.mark.parametrize("interpolation", ["line", "quintic"])
 def test_waypoints_pass_through_every_point(interpolation):
     points = [START, GOAL, np.array([0.0, 0.0, 0.0]), np.array([1.0, 1.0, 1.0])]
