@@ -3,17 +3,29 @@
 import subprocess
 import sys
 import warnings
+from pathlib import Path
 
 import pytest
+import yaml
+from pydrake.common.yaml import yaml_dump_typed
 
-from drake_mm.scenario import ScenarioError, ScenarioWarning, load_scenario
+from drake_mm.scenario import Scenario, ScenarioError, ScenarioWarning, load_scenario
 
 
-def test_bundled_paper_scenario():
-    s = load_scenario("paper_5dof")
-    assert s.robot == "paper_5dof" and s.formulation == "projection"
-    assert s.reference.kind == "line" and s.reference.goal == [1.2, 0.6, 1.2]
-    assert s.controller.K0 == [16.0, 16.0, 16.0]
+def _deep_update(base: dict, changes: dict) -> dict:
+    for key, value in changes.items():
+        base[key] = _deep_update(base.get(key) or {}, value) if isinstance(value, dict) else value
+    return base
+
+
+def test_bundled_paper_scenario_is_its_file_over_the_defaults():
+    """Every field of the loaded scenario, read back through Drake's serializer, is the file's
+    value (the file read here with PyYAML) where the file sets it and the default elsewhere."""
+    file_data = yaml.safe_load((Path(__file__).parents[1] / "diagrams" / "paper_5dof.yaml").read_text())
+    expected = _deep_update(yaml.safe_load(yaml_dump_typed(Scenario())), file_data)
+    loaded = yaml.safe_load(yaml_dump_typed(load_scenario("paper_5dof")))
+    loaded.pop("source")   # where it came from, not a YAML field
+    assert loaded == expected
 
 
 def test_scenario_text_overrides_fields_and_keeps_the_rest():
