@@ -80,5 +80,33 @@ def test_actuator_limits_saturate_without_nan(limited_robot):
     assert s["final_task_error_norm"] < 1e-3
 
 
-def test_unlimited_robot_reports_no_saturation():
-    assert run_scenario(load_scenario("paper_5dof", "{duration: 1.0}")).summary["saturation_time_s"] == 0.0
+def test_saturation_time_is_measured_against_the_robots_limits(tmp_path):
+    """No limits: 0 s. Limits above anything the run asks for: still 0 s. A torque limit at half
+    the unlimited run's peak: the time the log's τ spends on it, which must be positive; so a
+    report that skipped the measurement, or a run that lost the robot's limits, fails here."""
+    scenario = "{duration: 1.0}"
+    unlimited = run_scenario(load_scenario("paper_5dof", scenario))
+    assert unlimited.summary["saturation_time_s"] == 0.0
+    peak_tau = np.max(np.abs(unlimited.log["tau"]), axis=0)
+    peak_eta = np.max(np.abs(unlimited.log["eta"]), axis=0)
+
+    def limited_run(name, torque_limits, velocity_limits):
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(bundled_robot_path("paper_5dof").read_text()
+                        + f"\nactuators:\n  torque_limits: {list(map(float, torque_limits))}\n"
+                          f"  velocity_limits: {list(map(float, velocity_limits))}\n")
+        return run_scenario(load_scenario("paper_5dof", f"{{robot: {path}, duration: 1.0}}"))
+
+    loose = limited_run("loose", 10 * peak_tau + 1.0, 10 * peak_eta + 1.0)
+    assert loose.summary["saturation_time_s"] == 0.0
+    np.testing.assert_allclose(loose.log["tau"], unlimited.log["tau"], atol=1e-9)   # limits far away change nothing
+
+    torque_limits = np.concatenate([[0.5 * peak_tau[0]], 10 * peak_tau[1:] + 1.0])
+    tight = limited_run("tight", torque_limits, 10 * peak_eta + 1.0)
+    t, tau = tight.log["t"], tight.log["tau"]
+    assert np.max(np.abs(tau[:, 0])) == pytest.approx(torque_limits[0], rel=1e-9)   # clipped at the limit
+    on_limit = np.abs(tau[:-1, 0]) >= torque_limits[0] * (1 - 1e-6)
+    expected = float(np.sum(np.diff(t)[on_limit]))
+    assert expected > 0.05
+    assert tight.summary["saturation_time_s"] == pytest.approx(expected)
+    assert tight.summary["torque_saturation_time_s"] == pytest.approx(expected)
