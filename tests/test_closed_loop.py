@@ -124,5 +124,9 @@ def test_plain_pseudo_inverse_fails_on_a_lateral_goal(paper_robot):
     result = run_scenario(load_scenario("paper_5dof", f"{{reference: {{goal: {goal.tolist()}}}, controller: "
                                                       "{null_space: {objective: none}, "
                                                       "damped_least_squares: {threshold: 0.0}}}"))
-    assert np.max(result.log["q"][:, 3]) > 1.4
-    assert result.summary["status"] == "failed" or np.max(np.abs(result.log["tau"])) > 1000
+    s, q = result.summary, result.log["q"]
+    # The run stops during the line (5 s), as the integrator's step collapses at cos θ4 = 0.
+    assert s["status"] == "failed" and "step smaller than minimum" in s["reason"], s["reason"]
+    assert s["failure_time_s"] < 5.0
+    assert abs(q[-1, 3] - np.pi / 2) < 0.01
+    assert np.linalg.svd(paper_robot.posture_kinematics(q[-1]), compute_uv=False)[-1] < 0.01
