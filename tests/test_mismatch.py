@@ -52,19 +52,56 @@ def test_only_fields_that_change_the_robot_count_as_mismatch(fields, expected):
     assert describe(mismatch) == {"model_mismatch": bool(expected), "model_mismatch_fields": ",".join(expected)}
 
 
-def test_heavier_true_base_gives_larger_error_in_both_formulations():
-    nominal = _run().summary["peak_task_error_norm"]
+def _linear_error_peak(c, speed, K0, K1):
+    """max e(t) of ë + (K1/c) ė + (K0/c) e = 0, e(0) = 0, ė(0) = speed.
+
+    With every mass and inertia c times the controller's (g = 0), the true plant turns the
+    computed torque into η̇ = a/c + (1/c − 1) M⁻¹m, so away from the small velocity-squared
+    terms in m the task error of the line (a velocity step ṙ_d at t = 0) follows eq. 11 with
+    the gains divided by c."""
+    t = np.linspace(0.0, 3.0, 300001)
+    a, b = K1 / c, K0 / c
+    disc = a * a / 4 - b
+    if abs(disc) < 1e-12:
+        e = t * np.exp(-a / 2 * t)
+    elif disc < 0:
+        w = np.sqrt(-disc)
+        e = np.exp(-a / 2 * t) * np.sin(w * t) / w
+    else:
+        r1, r2 = -a / 2 + np.sqrt(disc), -a / 2 - np.sqrt(disc)
+        e = (np.exp(r1 * t) - np.exp(r2 * t)) / (r1 - r2)
+    return speed * e.max()
+
+
+@pytest.mark.parametrize("formulation", ["projection", "reduced"])
+def test_uniformly_scaled_true_masses_divide_the_gains(paper_robot, formulation):
+    """The peak task error of the paper line is the linear error dynamics' peak: ‖ṙ_d‖/(4e) for
+    the nominal robot (K0 = 16, K1 = 8: critically damped), and with K0/c, K1/c when the true
+    robot is c times heavier (mass_scale scales each box's inertia with its mass)."""
+    scenario = load_scenario("paper_5dof")
+    speed = np.linalg.norm(np.array(scenario.reference.goal) - paper_robot.task_pose(scenario.initial_positions)) \
+        / scenario.reference.duration
+    gains = {"K0": scenario.controller.K0[0], "K1": scenario.controller.K1[0]}
+    assert len(set(scenario.controller.K0)) == len(set(scenario.controller.K1)) == 1   # one scalar ODE for all rows
+    nominal = _run(formulation).summary["peak_task_error_norm"]
+    assert nominal == pytest.approx(speed / (4 * np.e), rel=1e-5)
+    assert _linear_error_peak(1.0, speed, **gains) == pytest.approx(speed / (4 * np.e), rel=1e-6)
+    for c in (2.0, 0.5):
+        s = _run(formulation, f", model_mismatch: {{mass_scale: [{c}]}}").summary
+        assert s["status"] == "ok" and s["model_mismatch"] is True and s["model_mismatch_fields"] == "mass_scale"
+        # 2 % covers the neglected (1 − 1/c) M⁻¹m terms (velocities ~0.2 m/s); c = 2 vs 0.5 differ by 3×.
+        assert s["peak_task_error_norm"] == pytest.approx(_linear_error_peak(c, speed, **gains), rel=2e-2), c
+
+
+def test_heavier_true_base_gives_the_same_motion_in_both_formulations():
     peaks = {}
     for formulation in ("projection", "reduced"):
         s = _run(formulation, ", model_mismatch: {mass_scale: [2.0, 1.0, 1.0]}").summary
         assert s["status"] == "ok" and s["model_mismatch"] is True and s["model_mismatch_fields"] == "mass_scale"
         peaks[formulation] = s["peak_task_error_norm"]
-        assert s["peak_task_error_norm"] > 3 * nominal
         assert s["max_constraint_residual"] < 1e-6   # the projection keeps the TRUE constraint
     # Both formulations simulate the same (true) physics.
     assert peaks["projection"] == pytest.approx(peaks["reduced"], rel=1e-4)
-    lighter = _run("projection", ", model_mismatch: {mass_scale: [0.5, 1.0, 1.0]}").summary
-    assert lighter["peak_task_error_norm"] > 2 * nominal
 
 
 def test_station_wiring_under_mismatch():
