@@ -8,6 +8,9 @@ text and inserts random characters. The only acceptable outcomes are:
 - exactly one InputError of the loader's type (DescriptionError / ScenarioError)
   whose message starts with the file path (or "--scenario_text") and is one line.
 Any other exception (RuntimeError from Drake, ValueError from numpy, ...) fails.
+And edits that change nothing or stay in range (keys reordered, comments added, a link
+mass, the duration or the gains changed within range) must load, to the same model or
+with exactly the value given.
 """
 
 import copy
@@ -17,6 +20,7 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from pydrake.common.yaml import yaml_dump_typed
 
 from drake_mm.description import DescriptionError, bundled_robot_path, load_description
 from drake_mm.model import Robot
@@ -268,3 +272,105 @@ def test_mutated_scenarios_load_or_fail_with_one_clear_error(workdir, data):
             build_station(scenario)
         except ScenarioError as e:
             _assert_one_clear_error(e, ScenarioError, str(path) if as_file else "--scenario_text")
+
+
+# --- and harmless edits still load, to the same thing -----------------------------------------
+# A validator that rejected every file would pass the properties above; these fail it.
+HARMLESS = settings(max_examples=30, deadline=None, derandomize=True, database=None,
+                    suppress_health_check=[HealthCheck.too_slow])
+
+
+def _shuffled_keys(data, node):
+    """The same tree with every mapping's keys in a drawn order (lists keep theirs)."""
+    if isinstance(node, Tagged):
+        return Tagged(node.tag, _shuffled_keys(data, node.value))
+    if isinstance(node, list):
+        return [_shuffled_keys(data, x) for x in node]
+    if isinstance(node, dict):
+        keys = data.draw(st.permutations(list(node)), label="key order")
+        return {k: _shuffled_keys(data, node[k]) for k in keys}
+    return node
+
+
+def _commented(data, text):
+    """The same text with comment lines and end-of-line comments added at drawn places."""
+    lines = text.splitlines()
+    for _ in range(data.draw(st.integers(1, 5), label="comments")):
+        i = data.draw(st.integers(0, len(lines) - 1), label="line")
+        note = data.draw(st.text(st.characters(categories=["L", "N", "P", "S", "Zs"]), max_size=10),
+                         label="note")   # printable: YAML allows no control characters, even in comments
+        if data.draw(st.booleans(), label="own line"):
+            lines.insert(i, data.draw(st.sampled_from(["", "  ", "    "])) + "#" + note)
+        elif lines[i].strip():
+            lines[i] += " #" + note
+    return "\n".join(lines) + "\n"
+
+
+def _harmless(data, original):
+    kind = data.draw(st.sampled_from(["reorder", "comment", "both"]), label="edit")
+    text = original
+    if kind != "comment":
+        text = _dump(_shuffled_keys(data, yaml.load(text, Loader=_Loader)))
+    if kind != "reorder":
+        text = _commented(data, text)
+    return text
+
+
+def _description(workdir, text):
+    path = workdir / "harmless_robot.yaml"
+    path.write_text(text, encoding="utf-8")
+    return load_description(path)
+
+
+def _scenario_dump(workdir, text):
+    path = workdir / "harmless_scenario.yaml"
+    path.write_text(text, encoding="utf-8")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ScenarioWarning)
+        scenario = load_scenario(path)
+    build_station(scenario)
+    return yaml_dump_typed(scenario)
+
+
+@HARMLESS
+@given(data=st.data())
+def test_reordered_and_commented_descriptions_load_the_same_robot(workdir, data):
+    original = data.draw(st.sampled_from([PAPER_ROBOT, FULL_ROBOT]), label="starting file")
+    expected = repr(_description(workdir, original))
+    edited = _description(workdir, _harmless(data, original))
+    assert repr(edited) == expected
+    Robot(edited)
+
+
+@HARMLESS
+@given(data=st.data())
+def test_reordered_and_commented_scenarios_load_the_same_scenario(workdir, data):
+    original = data.draw(st.sampled_from([PAPER_SCENARIO, FULL_SCENARIO]), label="starting file")
+    assert _scenario_dump(workdir, _harmless(data, original)) == _scenario_dump(workdir, original)
+
+
+@HARMLESS
+@given(data=st.data())
+def test_a_link_mass_within_range_loads_as_given(workdir, data):
+    original = data.draw(st.sampled_from([PAPER_ROBOT, FULL_ROBOT]), label="starting file")
+    tree = yaml.load(original, Loader=_Loader)
+    i = data.draw(st.integers(0, len(tree["links"]) - 1), label="link")
+    mass = data.draw(st.floats(0.5, 2.0), label="scale") * tree["links"][i]["mass"]
+    tree["links"][i]["mass"] = mass
+    description = _description(workdir, _dump(tree))
+    assert description.links[i].mass == mass
+    Robot(description)
+
+
+@HARMLESS
+@given(data=st.data())
+def test_a_duration_and_gains_within_range_load_as_given(workdir, data):
+    original = data.draw(st.sampled_from([PAPER_SCENARIO, FULL_SCENARIO]), label="starting file")
+    tree = yaml.load(original, Loader=_Loader)
+    tree["duration"] = data.draw(st.floats(1.0, 600.0), label="duration")   # past FULL's start_time 0.5
+    K0 = data.draw(st.lists(st.floats(0.5, 400.0), min_size=3, max_size=3), label="K0")
+    K1 = data.draw(st.lists(st.floats(0.5, 40.0), min_size=3, max_size=3), label="K1")
+    tree["controller"].update(K0=K0, K1=K1)
+    loaded = yaml.safe_load(_scenario_dump(workdir, _dump(tree)))
+    assert loaded["duration"] == tree["duration"]
+    assert loaded["controller"]["K0"] == K0 and loaded["controller"]["K1"] == K1
