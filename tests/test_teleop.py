@@ -70,14 +70,19 @@ def test_an_endless_run_stops_cleanly(meshcat):
 
 
 def test_unfiltered_reference_is_the_target(meshcat):
+    """filter_omega 0: r_d is the slider target itself from the first update on (t = 0), at rest."""
     _clear(meshcat)
     teleop = Teleop(load_teleop_scenario("paper_5dof", "{formulation: reduced}"), meshcat, filter_omega=0.0)
-    source: TeleopReference = teleop.reference
+    assert isinstance(teleop.reference, TeleopReference)
     name = teleop.slider_names[1]
-    meshcat.SetSliderValue(name, meshcat.GetSliderValue(name) + 0.02)
+    y0 = meshcat.GetSliderValue(name)
+    meshcat.SetSliderValue(name, y0 + 0.02)
     result = teleop.run(duration=0.1, realtime_rate=0.0)
-    ref = result.log["r_des"][-1]
-    assert ref[1] == pytest.approx(result.target[1]) and source is teleop.reference
+    assert result.target[1] == pytest.approx(y0 + 0.02, abs=1e-4)   # the slider step rounds to 1e-4
+    t, r_des = result.log["t"], result.log["r_des"]
+    assert len(t) > 2
+    np.testing.assert_allclose(r_des[t > 0], np.tile(result.target, (np.count_nonzero(t > 0), 1)), atol=1e-12)
+    np.testing.assert_array_equal(result.log["rdot_des"], 0.0)   # a step, not a filtered ramp
 
 
 def test_cli_teleop_runs_headless_and_exits(meshcat, capsys):
