@@ -6,6 +6,7 @@ import re
 
 import numpy as np
 from conftest import coast, random_q
+from paper_by_hand import hand_S   # a reference basis that turns with the heading (what a user knows)
 import pytest
 from pydrake.symbolic import Expression, Variable, Evaluate
 from pydrake.systems.analysis import Simulator
@@ -234,20 +235,12 @@ def _unicycle_A(q):
     return A
 
 
-def _heading_basis(q):
-    """A reference basis that turns with the heading (what a user knows of the robot)."""
-    E = np.zeros((5, 4))
-    E[0, 0], E[1, 0] = np.cos(q[2]), np.sin(q[2])
-    E[2:, 1:] = np.eye(3)
-    return E
-
-
 @pytest.mark.parametrize("basis", ["default", "heading"])
 def test_custom_constraint_matches_differential_drive(paper_robot, rng, basis):
     desc = paper_robot.description
     custom = (CustomConstraint(_unicycle_A, 5) if basis == "default"
               else CustomConstraint(_unicycle_A, 5, velocity_names=paper_robot.velocity_names,
-                                    reference_basis=_heading_basis))
+                                    reference_basis=hand_S))
     robot = Robot(desc, constraint=custom)
     assert robot.num_constraints == 1 and robot.num_actuators == 4
     dd = paper_robot
@@ -289,7 +282,7 @@ def test_custom_constraint_refuses_a_basis_orthogonal_to_the_null_space():
 
 @pytest.mark.parametrize("formulation", ["projection", "reduced"])
 def test_custom_constraint_conserves_energy(paper_robot, formulation):
-    custom = CustomConstraint(_unicycle_A, 5, reference_basis=_heading_basis)
+    custom = CustomConstraint(_unicycle_A, 5, reference_basis=hand_S)
     q0 = np.array([0.1, -0.2, 0.4, 0.3, 0.6])
     q, qdot = _coast(paper_robot.description, q0, np.array([0.4, -0.6, 0.8, -0.5]), formulation,
                      duration=0.5, constraint=custom)

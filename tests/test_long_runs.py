@@ -9,6 +9,14 @@ from drake_mm.simulate import run_scenario
 Q0 = np.array([0.0, 0.0, 0.0, 0.3, 0.6])
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _warmed_up():
+    """The first run in a process loads the compiled kernels and Drake's libraries (~200 MB of
+    RSS, seen when these tests run alone with -m slow); that happens here, before any growth
+    is measured."""
+    run_scenario(load_scenario("paper_5dof", "{duration: 0.5}"))
+
+
 def _rss_mb() -> float:
     with open("/proc/self/status") as f:
         return next(int(line.split()[1]) for line in f if line.startswith("VmRSS")) / 1024

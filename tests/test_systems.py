@@ -1,10 +1,11 @@
-"""Each LeafSystem with fixed inputs against an independent oracle (the Robot model API)."""
+"""Each LeafSystem with fixed inputs against an independent oracle: the paper's closed form
+(paper_by_hand), a KKT solve, the plant's own forward dynamics."""
 
 import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
 from conftest import random_state
-from test_model import L4, L5, hand_end_effector, hand_mass_matrix
+from paper_by_hand import hand_B, hand_S, hand_end_effector, hand_mass_matrix
 
 from drake_mm.controllers import ControllerConfig, InverseDynamicsController, ResolvedAccelerationController
 from drake_mm.model_evaluator import ModelEvaluator
@@ -56,35 +57,19 @@ def test_constraint_projection_matches_saddle_point_solution(paper_robot, plant_
         np.testing.assert_allclose(A.T @ vdot + Adot.T @ qdot, -gamma * A.T @ qdot, atol=1e-9)
 
 
-def _paper_S(q):
-    """S(q) of the unicycle base (eq. 13): η = (v, φ̇, θ̇4, θ̇5)."""
-    S = np.zeros((5, 4))
-    S[0, 0], S[1, 0] = np.cos(q[2]), np.sin(q[2])
-    S[2:, 1:] = np.eye(3)
-    return S
-
-
-def _paper_B(q):
-    """B = J S (eq. 6) with J = ∂(x_e, y_e, ψ_e)/∂q of the paper's closed form."""
-    a4, a5 = q[2] + q[3], q[2] + q[3] + q[4]
-    sx, cy = -L4 * np.sin(a4) - L5 * np.sin(a5), L4 * np.cos(a4) + L5 * np.cos(a5)
-    J = np.array([[1, 0, sx, sx, -L5 * np.sin(a5)], [0, 1, cy, cy, L5 * np.cos(a5)], [0, 0, 1, 1, 1]])
-    return J @ _paper_S(q)
-
-
 def _paper_model(q, eta):
     """ModelValues of the paper robot, none of it from drake_mm: r, B (eq. 4-6) and S (eq. 13) in
-    the paper's closed form, D from Table 2 by hand (test_model.hand_mass_matrix), h = C q̇ from D's
+    the paper's closed form, D from Table 2 by hand (paper_by_hand), h = C q̇ from D's
     Christoffel identity C q̇ = Ḋ q̇ − ½ ∂(q̇ᵀDq̇)/∂q (g = 0 on the flat floor), Ṡη and Ḃη by central
     differences of S and B along q̇ = S η. Returns a dict keyed like ModelValues' fields."""
-    S = _paper_S(q)
+    S = hand_S(q)
     qdot = S @ eta
     D = hand_mass_matrix(q)
     grad_kinetic = np.array([_fd_rate(lambda x: qdot @ hand_mass_matrix(x) @ qdot, q, e) for e in np.eye(5)])
     h = _fd_rate(hand_mass_matrix, q, qdot) @ qdot - 0.5 * grad_kinetic
-    return {"q": q, "qdot": qdot, "eta": eta, "S": S, "Sdot_eta": _fd_rate(_paper_S, q, qdot) @ eta, "D": D, "h": h,
-            "r": np.array([*hand_end_effector(q)[:2], q[2] + q[3] + q[4]]), "B": _paper_B(q),
-            "Bdot_eta": _fd_rate(_paper_B, q, qdot) @ eta}
+    return {"q": q, "qdot": qdot, "eta": eta, "S": S, "Sdot_eta": _fd_rate(hand_S, q, qdot) @ eta, "D": D, "h": h,
+            "r": np.array([*hand_end_effector(q)[:2], q[2] + q[3] + q[4]]), "B": hand_B(q),
+            "Bdot_eta": _fd_rate(hand_B, q, qdot) @ eta}
 
 
 def _paper_reduced(expected):
@@ -101,7 +86,8 @@ def test_model_evaluator_matches_the_paper_closed_form(paper_robot, plant_and_te
         for _ in range(3):
             q, eta = random_state(rng, paper_robot)
             expected = _paper_model(q, eta)
-            system.GetInputPort("state").FixValue(ctx, np.concatenate([q, expected["qdot" if kind == "plant" else "eta"]]))
+            rates = expected["qdot"] if kind == "plant" else eta
+            system.GetInputPort("state").FixValue(ctx, np.concatenate([q, rates]))
             np.testing.assert_allclose(system.GetOutputPort("estimated_state").Eval(ctx), np.concatenate([q, eta]),
                                        atol=1e-14)
             v = system.GetOutputPort("model_values").Eval(ctx).values
@@ -229,11 +215,11 @@ def test_rac_null_space_objectives(paper_robot, plant_and_terms):
     q_pref = np.array([0, 0, 0, 0.3, 0.4])
     gain = 25.0   # NullSpaceConfig's default
     ref_here = np.concatenate([paper_robot.task_pose(q), np.zeros(6)])
-    B, S = _paper_B(q), _paper_S(q)
+    B, S = hand_B(q), hand_S(q)
     N = np.eye(4) - np.linalg.pinv(B) @ B
 
     def manipulability(x):
-        Bx = _paper_B(x)
+        Bx = hand_B(x)
         return np.sqrt(np.linalg.det(Bx @ Bx.T))
 
     arm_offset = np.concatenate([np.zeros(3), q[3:] - q_pref[3:]])   # w sees the arm joints only

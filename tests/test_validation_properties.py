@@ -276,7 +276,7 @@ def test_mutated_scenarios_load_or_fail_with_one_clear_error(workdir, data):
 
 # --- and harmless edits still load, to the same thing -----------------------------------------
 # A validator that rejected every file would pass the properties above; these fail it.
-HARMLESS = settings(max_examples=30, deadline=None, derandomize=True, database=None,
+HARMLESS = settings(max_examples=50, deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -316,61 +316,51 @@ def _harmless(data, original):
     return text
 
 
-def _description(workdir, text):
-    path = workdir / "harmless_robot.yaml"
+def _load(workdir, kind, text):
+    """(what `text` loads to, a value to compare: its repr or YAML dump); its robot or station builds."""
+    path = workdir / f"harmless_{kind}.yaml"
     path.write_text(text, encoding="utf-8")
-    return load_description(path)
-
-
-def _scenario_dump(workdir, text):
-    path = workdir / "harmless_scenario.yaml"
-    path.write_text(text, encoding="utf-8")
+    if kind == "description":
+        description = load_description(path)
+        Robot(description)
+        return description, repr(description)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ScenarioWarning)
         scenario = load_scenario(path)
     build_station(scenario)
-    return yaml_dump_typed(scenario)
+    return scenario, yaml_dump_typed(scenario)
 
 
-@HARMLESS
-@given(data=st.data())
-def test_reordered_and_commented_descriptions_load_the_same_robot(workdir, data):
-    original = data.draw(st.sampled_from([PAPER_ROBOT, FULL_ROBOT]), label="starting file")
-    expected = repr(_description(workdir, original))
-    edited = _description(workdir, _harmless(data, original))
-    assert repr(edited) == expected
-    Robot(edited)
-
-
-@HARMLESS
-@given(data=st.data())
-def test_reordered_and_commented_scenarios_load_the_same_scenario(workdir, data):
-    original = data.draw(st.sampled_from([PAPER_SCENARIO, FULL_SCENARIO]), label="starting file")
-    assert _scenario_dump(workdir, _harmless(data, original)) == _scenario_dump(workdir, original)
-
-
-@HARMLESS
-@given(data=st.data())
-def test_a_link_mass_within_range_loads_as_given(workdir, data):
-    original = data.draw(st.sampled_from([PAPER_ROBOT, FULL_ROBOT]), label="starting file")
-    tree = yaml.load(original, Loader=_Loader)
+def _mass_in_range(data, tree):
+    """A link mass scaled within [0.5, 2]: (the edited tree, a check of the loaded description)."""
     i = data.draw(st.integers(0, len(tree["links"]) - 1), label="link")
-    mass = data.draw(st.floats(0.5, 2.0), label="scale") * tree["links"][i]["mass"]
-    tree["links"][i]["mass"] = mass
-    description = _description(workdir, _dump(tree))
-    assert description.links[i].mass == mass
-    Robot(description)
+    mass = tree["links"][i]["mass"] = tree["links"][i]["mass"] * data.draw(st.floats(0.5, 2.0), label="scale")
+    return tree, lambda description: description.links[i].mass == mass
 
 
+def _duration_and_gains_in_range(data, tree):
+    """A duration past FULL_SCENARIO's start_time 0.5 and positive gains (any positive K0, K1 is Hurwitz)."""
+    duration = tree["duration"] = data.draw(st.floats(1.0, 600.0), label="duration")
+    K0, K1 = (data.draw(st.lists(st.floats(0.5, top), min_size=3, max_size=3), label=name)
+              for name, top in (("K0", 400.0), ("K1", 40.0)))
+    tree["controller"].update(K0=K0, K1=K1)
+    return tree, lambda s: (s.duration, s.controller.K0, s.controller.K1) == (duration, K0, K1)
+
+
+HARMLESS_CASES = {   # the starting files and a change within range
+    "description": ([PAPER_ROBOT, FULL_ROBOT], _mass_in_range),
+    "scenario": ([PAPER_SCENARIO, FULL_SCENARIO], _duration_and_gains_in_range),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(HARMLESS_CASES))
 @HARMLESS
 @given(data=st.data())
-def test_a_duration_and_gains_within_range_load_as_given(workdir, data):
-    original = data.draw(st.sampled_from([PAPER_SCENARIO, FULL_SCENARIO]), label="starting file")
-    tree = yaml.load(original, Loader=_Loader)
-    tree["duration"] = data.draw(st.floats(1.0, 600.0), label="duration")   # past FULL's start_time 0.5
-    K0 = data.draw(st.lists(st.floats(0.5, 400.0), min_size=3, max_size=3), label="K0")
-    K1 = data.draw(st.lists(st.floats(0.5, 40.0), min_size=3, max_size=3), label="K1")
-    tree["controller"].update(K0=K0, K1=K1)
-    loaded = yaml.safe_load(_scenario_dump(workdir, _dump(tree)))
-    assert loaded["duration"] == tree["duration"]
-    assert loaded["controller"]["K0"] == K0 and loaded["controller"]["K1"] == K1
+def test_harmless_edits_load_the_same_or_the_value_given(workdir, data, kind):
+    originals, in_range = HARMLESS_CASES[kind]
+    original = data.draw(st.sampled_from(originals), label="starting file")
+    if data.draw(st.booleans(), label="a value within range (else keys reordered, comments added)"):
+        tree, holds_the_value = in_range(data, yaml.load(original, Loader=_Loader))
+        assert holds_the_value(_load(workdir, kind, _dump(tree))[0])
+    else:
+        assert _load(workdir, kind, _harmless(data, original))[1] == _load(workdir, kind, original)[1]
