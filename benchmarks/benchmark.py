@@ -30,7 +30,7 @@ from drake_mm.benchmarks.peer_pinocchio import PinocchioClosedLoop
 from drake_mm.description import load_description
 from drake_mm.plant_builder import add_robot
 from drake_mm.scenario import load_scenario
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 from drake_mm.station import build_station, set_initial_state
 
 TOLERANCES = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]

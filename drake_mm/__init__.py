@@ -10,8 +10,9 @@ from drake_mm.description import DescriptionError, RobotDescription, load_descri
 from drake_mm.model import Robot, load_robot
 from drake_mm.scenario import Scenario, ScenarioError, load_scenario
 from drake_mm.errors import InputError
-from drake_mm.simulate import RunResult, run_scenario
+from drake_mm.run import RunResult, run_scenario, run_station
 from drake_mm.station import Station, build_station
 
 __all__ = ["DescriptionError", "InputError", "Robot", "RobotDescription", "RunResult", "Scenario", "ScenarioError",
-           "Station", "build_station", "load_description", "load_robot", "load_scenario", "run_scenario"]
+           "Station", "build_station", "load_description", "load_robot", "load_scenario", "run_scenario",
+           "run_station"]

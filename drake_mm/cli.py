@@ -12,7 +12,7 @@ import argparse
 import json
 import sys
 
-from drake_mm.errors import InputError
+from drake_mm.errors import InputError, one_line
 
 
 def _cmd_model(args) -> int:
@@ -99,8 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", default="out/benchmark.json", help="where to write the results")
     p.add_argument("--quick", action="store_true", help="fewer calls and links (a smoke run)")
     p.set_defaults(func=_cmd_bench)
-    from drake_mm import plots   # noqa: E402
-    plots.add_command(sub)
+    from drake_mm import cli_plot   # noqa: E402
+    cli_plot.add_command(sub)
     return parser
 
 
@@ -111,8 +111,14 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 def main(argv=None) -> int:
     import warnings
-    warnings.showwarning = _one_line_warning
+    with warnings.catch_warnings():   # the one-line form for this command only, restored after it
+        warnings.showwarning = _one_line_warning
+        return _main(argv)
+
+
+def _main(argv) -> int:
     from drake_mm import interrupts
+    from drake_mm.run_outcome import traceback_path
     args = build_parser().parse_args(argv)
     interrupts.install()   # SIGTERM as Ctrl-C; never twice, never while results are written
     try:
@@ -126,6 +132,14 @@ def main(argv=None) -> int:
         return 130
     except OSError as e:   # e.g. the disk filled up while summary.json itself was written
         print(f"drake-mm: error: {' '.join(str(e).split())}", file=sys.stderr)
+        return 1
+    except Exception as e:
+        path = traceback_path(e)
+        if path is None:   # not a run's: the interpreter shows the traceback
+            raise
+        # A bug that ended a run (run_outcome): the results are written, the traceback is beside them.
+        print(f"drake-mm: error: {type(e).__name__} (a bug, not the physics): {one_line(e)}; the results so far "
+              f"and the full traceback are in {path.parent}/ (see {path.name})", file=sys.stderr)
         return 1
     finally:
         interrupts.uninstall()

@@ -5,17 +5,13 @@ import sys
 from pathlib import Path
 
 
-def _make_meshcat(args, live: bool):
-    from drake_mm.meshcat_setup import is_loopback, network_url, start_meshcat
-
+def start_viewer(args, live: bool):
+    """The Meshcat of a command: live as --meshcat-host/--meshcat-port/--meshcat-open say (its URL
+    on stderr), or (not `live`) a recording-only one for replay.html."""
+    from drake_mm.meshcat_setup import start_live_meshcat, start_recording_meshcat
     if not live:
-        # Recording only (for replay.html): localhost, an ephemeral port, no "listening" line.
-        return start_meshcat(host="localhost", port=0, quiet=True)
-    meshcat = start_meshcat(host=args.meshcat_host, port=args.meshcat_port, open_to_network=args.meshcat_open)
-    extra = "" if is_loopback(args.meshcat_host) and not args.meshcat_open else \
-        f" (from other machines: {network_url(meshcat)})"
-    print(f"drake-mm: Meshcat is live at {meshcat.web_url()}{extra}", file=sys.stderr, flush=True)
-    return meshcat
+        return start_recording_meshcat()
+    return start_live_meshcat(host=args.meshcat_host, port=args.meshcat_port, open_to_network=args.meshcat_open)
 
 
 def _load_target(target: str, scenario_text: str):
@@ -40,7 +36,7 @@ def _load_target(target: str, scenario_text: str):
 
 def cmd_simulate(args) -> int:
     from drake_mm.atomic_io import OutputDir
-    from drake_mm.simulate import run_scenario
+    from drake_mm.run import run_scenario
 
     scenario = _load_target(args.scenario, args.scenario_text or "")   # validated: fail before Meshcat starts
     out_dir = Path(args.out) if args.out else Path("out") / Path(str(args.scenario)).stem
@@ -51,8 +47,7 @@ def cmd_simulate(args) -> int:
     rate = args.realtime_rate if args.realtime_rate is not None else (1.0 if live else None)
     with OutputDir(out_dir) as out:   # writable and ours alone, checked before anything is computed
         try:
-            meshcat = _make_meshcat(args, live=True) if live else None if args.no_replay else \
-                _make_meshcat(args, live=False)
+            meshcat = None if args.no_replay and not live else start_viewer(args, live)
         except BaseException:   # e.g. every Meshcat port busy: leave no empty --out behind
             out.discard()
             raise
@@ -101,14 +96,19 @@ def add_commands(sub) -> None:
     p.add_argument("--no-meshcat", action="store_true",
                    help="no live viewer (the default; overrides --live); replay.html is still written")
     p.add_argument("--no-replay", action="store_true", help="skip replay.html (no Meshcat at all without --live)")
-    g = p.add_argument_group("live Meshcat (any of these implies --live)")
-    g.add_argument("--meshcat-port", type=int, default=None, metavar="N",
-                   help="http port; if N is busy the next free one (up to N+99) is used and named on stderr; "
-                        "0: any free port (default: the first free port from 7000)")
-    g.add_argument("--meshcat-host", default="localhost", metavar="HOST",
-                   help="interface to listen on (default: localhost, reachable from this machine only); "
-                        "0.0.0.0 or '*' opens it to the network, with a warning")
-    g.add_argument("--meshcat-open", action="store_true",
-                   help="listen on all interfaces (same as --meshcat-host '*'): anyone who can reach this "
-                        "machine can connect to the viewer; prints a warning")
+    add_meshcat_arguments(p.add_argument_group("live Meshcat (any of these implies --live)"))
     p.set_defaults(func=cmd_simulate)
+
+
+def add_meshcat_arguments(group) -> None:
+    """--meshcat-port, --meshcat-host and --meshcat-open (start_viewer reads them), for every
+    command with a live viewer."""
+    group.add_argument("--meshcat-port", type=int, default=None, metavar="N",
+                       help="http port; if N is busy the next free one (up to N+99) is used and named on stderr; "
+                            "0: any free port (default: the first free port from 7000)")
+    group.add_argument("--meshcat-host", default="localhost", metavar="HOST",
+                       help="interface to listen on (default: localhost, reachable from this machine only); "
+                            "0.0.0.0 or '*' opens it to the network, with a warning")
+    group.add_argument("--meshcat-open", action="store_true",
+                       help="listen on all interfaces (same as --meshcat-host '*'): anyone who can reach this "
+                            "machine can connect to the viewer; prints a warning")

@@ -131,3 +131,21 @@ def start_meshcat(host: str = "localhost", port: int | None = None, open_to_netw
 def network_url(meshcat) -> str:
     """The URL another machine would use (this machine's hostname instead of localhost)."""
     return f"http://{socket.gethostname()}:{meshcat.port()}"
+
+
+def start_recording_meshcat():
+    """A Meshcat nobody watches, to record a replay.html: localhost, an ephemeral port, no
+    "listening" line."""
+    return start_meshcat(host="localhost", port=0, quiet=True)
+
+
+def start_live_meshcat(host: str = "localhost", port: int | None = None, open_to_network: bool = False,
+                       stderr=None):
+    """start_meshcat for a live viewer, saying on stderr where to open it (and, when it listens
+    beyond this machine, the URL other machines use)."""
+    meshcat = start_meshcat(host=host, port=port, open_to_network=open_to_network, stderr=stderr)
+    extra = "" if is_loopback(host) and not open_to_network else f" (from other machines: {network_url(meshcat)})"
+    print(f"drake-mm: Meshcat is live at {meshcat.web_url()}{extra}", file=stderr if stderr is not None else sys.stderr,
+          flush=True)
+    return meshcat
+

@@ -1,4 +1,4 @@
-"""What a run leaves behind: summary.json, log.npz, posture_error.png, replay.html.
+"""The data files a run leaves behind: summary.json, log.npz, replay.html (the plots: plots.py).
 
 Each file is written atomically (drake_mm.atomic_io): a temporary name in the
 output directory, then a rename, so a full disk or an interruption never leaves
@@ -42,47 +42,6 @@ def write_log(out_dir: Path, log: dict) -> Path:
     with atomic_io.atomic_path(path) as tmp, open(tmp, "wb") as f:   # a file object: numpy adds no suffix
         np.savez_compressed(f, **log)
     return path
-
-
-def _figure(rows: int, height: float):
-    """A Matplotlib Figure on no backend (plots.save_png draws it with Agg): nothing global is selected."""
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(7, height))
-    return fig, np.atleast_1d(fig.subplots(rows, 1, sharex=True))
-
-
-def plot_posture_error(out_dir: Path, t, error, names, units, title: str) -> Path:
-    """The paper's Figure 2: each task-error component r̃ = r_d − r over time."""
-    from drake_mm.plots import save_png
-
-    fig, axes = _figure(len(names), 1.9 * len(names) + 0.6)
-    for k, ax in enumerate(axes):
-        ax.plot(t, error[:, k] if len(t) else [], color="C0")
-        ax.axhline(0.0, color="0.6", lw=0.8)
-        ax.set_ylabel(f"{names[k]} error [{units[k]}]")
-        ax.grid(True, alpha=0.3)
-    axes[-1].set_xlabel("t [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    return save_png(fig, Path(out_dir) / "posture_error.png")
-
-
-def plot_wheel_slip(out_dir: Path, t, lateral, longitudinal, title: str) -> Path:
-    """Formulation contact: each wheel's contact-point slip velocity, across and along its rolling."""
-    from drake_mm.plots import save_png
-
-    fig, axes = _figure(2, 4.4)
-    for ax, values, what in zip(axes, (lateral, longitudinal), ("lateral", "longitudinal")):
-        for k, side in enumerate(("left", "right")):
-            ax.plot(t, values[:, k] if len(t) else [], color=f"C{k}", label=f"{side} wheel")
-        ax.axhline(0.0, color="0.6", lw=0.8)
-        ax.set_ylabel(f"{what} slip [m/s]")
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=8)
-    axes[-1].set_xlabel("t [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    return save_png(fig, Path(out_dir) / "wheel_slip.png")
 
 
 def write_replay(out_dir: Path, meshcat) -> Path:

@@ -466,7 +466,7 @@ def scenario_for(run: RunSpec, base=None):
 
 def run_one(run: RunSpec) -> dict:
     """One row: ids, varied values, status, reason and the summary's numbers. Never raises."""
-    from drake_mm.simulate import run_scenario
+    from drake_mm.run import run_scenario
     start = time.perf_counter()
     row = {"run_id": run.run_id, "index": run.index, "sample": run.sample, "seed": run.seed}
     row.update({p: json.dumps(v) if isinstance(v, list) else v for p, v in run.values.items()})
@@ -489,7 +489,7 @@ def run_one(run: RunSpec) -> dict:
 
 def _worker_init():
     """Once per worker: import Drake and drake_mm (robot descriptions are then cached per process)."""
-    import drake_mm.simulate  # noqa: F401
+    import drake_mm.run  # noqa: F401
     warnings.simplefilter("ignore")
 
 

@@ -90,6 +90,10 @@ class TeleopReference(LeafSystem):
     def meshcat(self):
         return self._meshcat
 
+    def target(self, context) -> np.ndarray:
+        """The target read at the last update (the filter's input), in this system's context."""
+        return context.get_discrete_state(self._target).get_value()
+
     def _show_marker(self, target):
         xyz = np.zeros(3)
         k = min(self._position_rows, 3)
@@ -122,14 +126,14 @@ class TeleopReference(LeafSystem):
         p, w = self._p, self._omega
         if w <= 0.0:
             return np.zeros(p)
-        target = context.get_discrete_state(self._target).get_value()
+        target = self.target(context)
         return w * w * (target - x[:p]) - 2.0 * w * x[p:]
 
     def _calc(self, context, output):
         x = context.get_continuous_state_vector().CopyToVector()
         p = self._p
         if self._omega <= 0.0:
-            target = context.get_discrete_state(self._target).get_value()
+            target = self.target(context)
             output.SetFromVector(np.concatenate([target, np.zeros(2 * p)]))
             return
         output.SetFromVector(np.concatenate([x, self._acceleration(context, x)]))
@@ -137,7 +141,7 @@ class TeleopReference(LeafSystem):
 
 @dataclasses.dataclass
 class TeleopResult:
-    status: str        # ok | interrupted | stopped (the Meshcat button) | failed
+    status: str        # ok | interrupted | stopped (the Meshcat button) | failed (run_outcome)
     reason: str
     sim_time: float
     wall_time: float
@@ -184,34 +188,29 @@ class Teleop:
             callback: called as callback(t) on this thread every `chunk` s of simulated time
                 (Meshcat may only be used from the thread that made it); returning False stops.
         """
+        from drake_mm.run_outcome import guarded
         from drake_mm.simulate import prepare_simulator
         station = self.station
         # Drawn live from the run's monitor (throttled by wall time): no viewer events in the diagram.
         simulator, monitor = prepare_simulator(station, live=True, realtime_rate=realtime_rate)
         context = simulator.get_mutable_context()
         clicks = self.meshcat.GetButtonClicks(STOP_BUTTON)
-        status, reason = "ok", ""
         start = time.perf_counter()
         end = math.inf if duration is None else float(duration)
-        try:
+        with guarded() as outcome:   # a singular target fails the run; a bug is raised below
             simulator.Initialize()
             while context.get_time() < end:
                 simulator.AdvanceTo(min(context.get_time() + chunk, end))
                 if self.meshcat.GetButtonClicks(STOP_BUTTON) > clicks:
-                    status, reason = "stopped", f"the {STOP_BUTTON!r} button"
+                    outcome.status, outcome.reason = "stopped", f"the {STOP_BUTTON!r} button"
                     break
                 if callback is not None and callback(context.get_time()) is False:
-                    status, reason = "stopped", "by the callback"
+                    outcome.status, outcome.reason = "stopped", "by the callback"
                     break
-        except KeyboardInterrupt:
-            status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
-        except Exception as e:   # the integrator gave up (e.g. a singular target), a value became non-finite
-            text = str(e).strip()
-            status, reason = "failed", (text.splitlines()[0] if text else type(e).__name__)
+        outcome.raise_if_bug()
         wall = time.perf_counter() - start
-        ref_context = self.reference.GetMyContextFromRoot(context)
-        target = ref_context.get_discrete_state(self.reference._target).get_value().copy()
-        return TeleopResult(status, reason, context.get_time(), wall, target, monitor.log())
+        target = self.reference.target(self.reference.GetMyContextFromRoot(context)).copy()
+        return TeleopResult(outcome.status, outcome.reason, context.get_time(), wall, target, monitor.log())
 
 
 def load_teleop_scenario(target: str, scenario_text: str = ""):
@@ -252,10 +251,10 @@ def check_arguments(args) -> None:
 
 
 def cmd_teleop(args) -> int:
-    from drake_mm.cli_simulate import _make_meshcat
+    from drake_mm.cli_simulate import start_viewer
     check_arguments(args)   # before a Meshcat starts
     scenario = load_teleop_scenario(args.robot, args.scenario_text or "")
-    meshcat = _make_meshcat(args, live=True)
+    meshcat = start_viewer(args, live=True)
     teleop = Teleop(scenario, meshcat, filter_omega=args.filter_omega)
     print(f"drake-mm: teleop: open {meshcat.web_url()} and move the sliders {teleop.slider_names} "
           f"(or a gamepad); Ctrl-C or the {STOP_BUTTON!r} button stops", file=sys.stderr, flush=True)
@@ -265,6 +264,7 @@ def cmd_teleop(args) -> int:
 
 
 def add_command(sub) -> None:
+    from drake_mm.cli_simulate import add_meshcat_arguments
     p = sub.add_parser("teleop", help="move the task-space target live from Meshcat sliders or a gamepad",
                        description=__doc__.split("\n\n")[0])
     p.add_argument("robot", metavar="scenario_or_robot",
@@ -278,9 +278,5 @@ def add_command(sub) -> None:
     p.add_argument("--filter-omega", type=float, default=4.0, metavar="W",
                    help="ω (rad/s) of the critically damped filter from the slider target to r_d "
                         "(default 4; 0: no filter, r_d jumps to the target)")
-    p.add_argument("--meshcat-port", type=int, default=None, metavar="N",
-                   help="http port (busy: the next free one; 0: any free port)")
-    p.add_argument("--meshcat-host", default="localhost", metavar="HOST",
-                   help="interface to listen on (default localhost; '*' opens it to the network, with a warning)")
-    p.add_argument("--meshcat-open", action="store_true", help="listen on all interfaces (prints a warning)")
+    add_meshcat_arguments(p)
     p.set_defaults(func=cmd_teleop)

@@ -12,7 +12,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from drake_mm.description import MODELS_DIR, ArmFileNote, DescriptionError, load_description
 from drake_mm.model import Robot, load_robot
 from drake_mm.scenario import load_scenario
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 
 URDF_ROBOT = MODELS_DIR / "paper_5dof_urdf_arm.yaml"
 URDF_TEXT = (MODELS_DIR / "paper_arm_2link.urdf").read_text()

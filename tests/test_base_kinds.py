@@ -17,7 +17,7 @@ from drake_mm.description import DescriptionError, bundled_robot_path, load_desc
 from drake_mm.model import Robot
 from drake_mm.plant_builder import literal_chain_pose
 from drake_mm.scenario import load_scenario
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 
 PAPER = bundled_robot_path("paper_5dof").read_text()
 

@@ -13,7 +13,7 @@ from conftest import coast, random_q
 import drake_mm
 from drake_mm.model import rotation_log
 from drake_mm.scenario import load_scenario
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 
 # name -> (steering index or None, a start state q0 for the energy test, its task kind)
 ROBOTS = {

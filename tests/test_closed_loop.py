@@ -6,7 +6,7 @@ import pytest
 from conftest import coast
 
 from drake_mm.scenario import load_scenario
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 
 Q0 = np.array([0.1, -0.2, 0.4, 0.3, 0.6])
 ETA0 = np.array([0.4, -0.6, 0.8, -0.5])

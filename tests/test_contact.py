@@ -24,7 +24,7 @@ from drake_mm.contact_plant import (CASTER_STIFFNESS_FRACTION, NUM_CASTERS, Cont
 from drake_mm.meshcat_setup import start_meshcat
 from drake_mm.description_cache import cached_description
 from drake_mm.scenario import ScenarioError, load_scenario
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 
 PAPER = "paper_5dof"
 # A 0.5 m/s² class reference: the paper example's line as a quintic over 3.5 s (peak 0.49 m/s²).

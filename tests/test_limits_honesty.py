@@ -11,7 +11,7 @@ import pytest
 from drake_mm.description import bundled_robot_path
 from drake_mm.scenario import load_scenario
 from drake_mm.actuator_limits import VELOCITY_LIMIT_TOLERANCE
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 
 
 def _robot(tmp_path, actuators):

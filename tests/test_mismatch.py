@@ -8,7 +8,7 @@ import pytest
 from drake_mm.description import load_description
 from drake_mm.mismatch import ModelMismatch, perturbed_description
 from drake_mm.scenario import ScenarioError, load_scenario
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 from drake_mm.station import build_station
 
 SHORT = "{duration: 1.0, formulation: %s%s}"

@@ -13,7 +13,7 @@ import pytest
 from drake_mm.description import MODELS_DIR, DescriptionError, load_description
 from drake_mm.model import Robot
 from drake_mm.scenario import load_scenario
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 
 URDF_ROBOT = MODELS_DIR / "paper_5dof_urdf_arm.yaml"
 TOL = 1e-12

@@ -14,7 +14,8 @@ from drake_mm.cli import main
 from drake_mm.meshcat_setup import start_meshcat
 from drake_mm.run_log import peak_error_norm, sample_times
 from drake_mm.scenario import bundled_scenario_names, load_scenario
-from drake_mm.simulate import RunMonitor, run_scenario
+from drake_mm.run import run_scenario
+from drake_mm.simulate import RunMonitor
 from drake_mm.viewer import MAX_REPLAY_FRAMES, RobotView
 
 def _has_example_robot_data() -> bool:

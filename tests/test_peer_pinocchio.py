@@ -6,7 +6,7 @@ import pytest
 import drake_mm
 from drake_mm.description import load_description
 from drake_mm.scenario import load_scenario, with_overrides
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 from drake_mm.station import build_station
 
 pin = pytest.importorskip("pinocchio")   # the `bench` extra; setup.sh and CI install it

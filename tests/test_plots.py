@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_mm import plots
+from drake_mm import plot_data, plot_figures, plots
 from drake_mm.cli import main
 from drake_mm.model import load_robot
 
@@ -55,7 +55,7 @@ def _appears(column, data, as_x=False):
 
 @pytest.mark.parametrize("name", ["paper", "omni"])
 def test_every_logged_array_appears_in_some_plot(runs, name):
-    run = plots.load_run(runs[name])
+    run = plot_data.load_run(runs[name])
     figures = [f for f in (make([run]) for make in plots.FIGURES.values()) if f is not None]
     data = _plotted(figures)
     checked = 0
@@ -78,11 +78,11 @@ def test_every_logged_array_appears_in_some_plot(runs, name):
 
 
 def test_units_follow_the_joints_and_the_base():
-    units = plots.run_units(load_robot("paper_5dof"))
+    units = plot_data.run_units(load_robot("paper_5dof"))
     assert units["q_units"] == ["m", "m", "rad", "rad", "rad"]
     assert units["eta_units"] == ["m/s", "rad/s", "rad/s", "rad/s"]
     assert units["tau_units"] == ["N", "N·m", "N·m", "N·m"]
-    omni = plots.run_units(load_robot("puma560_omni"))
+    omni = plot_data.run_units(load_robot("puma560_omni"))
     assert omni["eta_units"][:3] == ["m/s", "m/s", "rad/s"] and omni["tau_units"][:3] == ["N", "N", "N·m"]
 
 
@@ -93,8 +93,8 @@ def test_plot_command_overlays_runs_labelled_by_their_names(runs, capsys):
     assert f"in {target}/" in capsys.readouterr().err
     for name in PER_RUN + ["wheels.png", "constraint.png"]:
         assert (target / name).exists(), name
-    loaded = [plots.load_run(d) for d in dirs]
-    fig = plots.task_figure(loaded)
+    loaded = [plot_data.load_run(d) for d in dirs]
+    fig = plot_figures.task_figure(loaded)
     labels = {t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()}
     assert {"paper: x_e", "paper_reduced: x_e", "omni: z_e", "omni: yaw_e"} <= labels
     # Columns are matched by name: the omni run's x_e line is its own r[:, 0], not the paper's.
@@ -133,8 +133,8 @@ def test_save_png_is_atomic_and_never_follows_a_symlink(tmp_path):
 
 
 def test_plots_module_selects_no_backend(tmp_path, runs):
-    code = ("import sys; from drake_mm import plots; "
-            f"plots.write_plots({str(tmp_path)!r}, [plots.load_run({str(runs['paper'])!r})]); "
+    code = ("import sys; from drake_mm import plot_data, plots; "
+            f"plots.write_plots({str(tmp_path)!r}, [plot_data.load_run({str(runs['paper'])!r})]); "
             "import matplotlib; print('matplotlib.pyplot' in sys.modules, matplotlib.rcParams._get_backend_or_none())")
     env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}   # (CI sets it: that would be a choice)
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120,

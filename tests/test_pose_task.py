@@ -12,7 +12,7 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 import drake_mm
 from drake_mm.model import orientation_error, rotation_log, rpy_rate_matrix
 from drake_mm.scenario import ScenarioError, load_scenario
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 
 
 @pytest.fixture(scope="module")
@@ -145,17 +145,17 @@ def test_closed_loop_reaches_a_pose_goal_from_a_large_orientation_error():
 
 def test_pose_error_rows_are_labelled_as_the_axis_angle_they_are(tmp_path, monkeypatch):
     """r holds roll/pitch/yaw, but r̃'s last rows are log(R_d R_eᵀ): the plot and summary say so."""
-    from drake_mm import results
+    from drake_mm import plots
     robot = drake_mm.load_robot("puma560_diffdrive")
     assert robot.task_error_names == ["x_e", "y_e", "z_e", "axis_angle_x", "axis_angle_y", "axis_angle_z"]
     assert drake_mm.load_robot("paper_5dof").task_error_names == ["x_e", "y_e", "psi_e"]
     labels = {}
-    plot = results.plot_posture_error
+    plot = plots.plot_posture_error
 
     def spy(out_dir, t, error, names, units, title):
         labels["names"] = list(names)
         return plot(out_dir, t, error, names, units, title)
-    monkeypatch.setattr(results, "plot_posture_error", spy)
+    monkeypatch.setattr(plots, "plot_posture_error", spy)
     result = run_scenario(load_scenario("puma560_diffdrive", "{duration: 0.05}"), tmp_path, replay=False)
     assert labels["names"] == robot.task_error_names
     assert result.summary["task_error_names"] == robot.task_error_names

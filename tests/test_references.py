@@ -104,7 +104,7 @@ def test_a_run_starting_late_outputs_the_segment_it_starts_in(start_time):
 
 def test_a_scenario_starting_late_tracks_the_segment_it_starts_in():
     from drake_mm.scenario import load_scenario
-    from drake_mm.simulate import run_scenario
+    from drake_mm.run import run_scenario
     text = ("{simulator_config: {start_time: 2.0}, duration: 2.5, reference: {kind: waypoints, "
             "points: [[0.6, 0.2, 0.3], [1.0, 0.6, 0.6]], durations: [1.0, 2.0]}}")
     result = run_scenario(load_scenario("paper_5dof", text))

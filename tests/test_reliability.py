@@ -11,7 +11,7 @@ import pytest
 
 from drake_mm.description import bundled_robot_path
 from drake_mm.scenario import load_scenario
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 
 
 def test_integrator_failure_keeps_everything_up_to_the_failure(tmp_path):

@@ -118,7 +118,7 @@ def test_links_without_visuals_get_stand_ins_said_once(tmp_path):
 
 def test_record_draws_paths_targets_and_trail():
     from drake_mm.scenario import load_scenario
-    from drake_mm.simulate import run_scenario
+    from drake_mm.run import run_scenario
     meshcat = start_meshcat(port=0, quiet=True)
     run_scenario(load_scenario("paper_5dof", "{duration: 1.0}"), meshcat=meshcat)
     for part in ("reference/segment_0", "reference/goal", "r_des/point", "r_des/heading",
@@ -190,7 +190,7 @@ def test_replay_frames_the_robot_and_draws_its_trail_in_chromium(tmp_path):
 
 def test_a_run_that_turns_non_finite_is_replayed_up_to_there():
     from drake_mm.scenario import load_scenario
-    from drake_mm.simulate import run_scenario
+    from drake_mm.run import run_scenario
     result = run_scenario(load_scenario("paper_5dof", "{duration: 0.5}"))
     log = {k: v.copy() for k, v in result.log.items()}
     log["q"][-3:] = np.nan   # as a diverging run's last rows

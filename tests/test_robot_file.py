@@ -17,7 +17,7 @@ import drake_mm
 from drake_mm.description import DescriptionError, load_description
 from drake_mm.model import Robot
 from drake_mm.scenario import load_scenario
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -6,7 +6,7 @@ from conftest import random_state
 
 from drake_mm.model import wrap_angle
 from drake_mm.scenario import load_scenario
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 from drake_mm.station import build_station
 from drake_mm.task_priority import (PriorityResolvedAccelerationController, PriorityTask, heading_task,
                                     paper_hierarchy, priority_controller_factory)

@@ -5,7 +5,7 @@ import numpy as np
 from drake_mm.constraints import DifferentialDrive
 from drake_mm.meshcat_setup import start_meshcat
 from drake_mm.scenario import load_scenario
-from drake_mm.simulate import run_scenario
+from drake_mm.run import run_scenario
 from drake_mm.viewer import WHEELS_PATH, wheel_angles
 
 
