@@ -32,11 +32,11 @@ def _cmd_plot(args) -> int:
 
 
 def add_command(sub) -> None:
-    p = sub.add_parser("plot", help="redraw a run's plots, or overlay several runs",
-                       description="Redraw the plots of a run directory (log.npz) in place, or overlay several "
-                                   "runs (labelled by their directory names) to compare formulations, gains or "
-                                   "robots: " + ", ".join(plots.PLOT_FILES) + ".")
+    from drake_mm.cli_simulate import add_subcommand
+    p = add_subcommand(sub, "plot", _cmd_plot, "redraw a run's plots, or overlay several runs",
+                       "Redraw the plots of a run directory (log.npz) in place, or overlay several runs (labelled "
+                       "by their directory names) to compare formulations, gains or robots: "
+                       + ", ".join(plots.PLOT_FILES) + ".")
     p.add_argument("out_dirs", nargs="+", metavar="OUT_DIR", help="output directories of `drake-mm simulate`")
     p.add_argument("--out", help="where the plots go (default: the run's directory; for several runs "
                                  "compare_<names>/ beside the first)")
-    p.set_defaults(func=_cmd_plot)

@@ -76,10 +76,18 @@ def cmd_simulate(args) -> int:
     return 0 if s["status"] == "ok" else 1
 
 
+def add_subcommand(sub, name: str, func, summary: str, description: str | None = None):
+    """The parser of `drake-mm NAME`, which runs `func(args)`: `summary` in drake-mm's command list,
+    `description` (default: the summary) atop its own --help. Every subcommand is made this way."""
+    p = sub.add_parser(name, help=summary, description=description or summary)
+    p.set_defaults(func=func)
+    return p
+
+
 def add_commands(sub) -> None:
-    p = sub.add_parser("simulate", help="run a scenario (closed loop) and write its results",
-                       description="Run a scenario and write summary.json, log.npz, posture_error.png and "
-                                   "replay.html (Meshcat's self-contained playback) to --out.")
+    p = add_subcommand(sub, "simulate", cmd_simulate, "run a scenario (closed loop) and write its results",
+                       "Run a scenario and write summary.json, log.npz, the plots and replay.html (Meshcat's "
+                       "self-contained playback) to --out.")
     p.add_argument("scenario", help="bundled scenario name (paper_5dof) or path to a scenario .yaml")
     p.add_argument("--scenario_text", default="",
                    help="YAML merged over the scenario, e.g. '{duration: 2.0, formulation: reduced}'")
@@ -90,25 +98,23 @@ def add_commands(sub) -> None:
     p.add_argument("--realtime-rate", type=float, default=None, metavar="R",
                    help="pace the run at R × real time (Drake's target_realtime_rate; 0: as fast as possible; "
                         "default: 1 with --live, else the scenario's simulator_config)")
-    p.add_argument("--wait", action="store_true",
-                   help="with --live: keep the viewer serving after the run (its animation player replays it) "
-                        "until Ctrl-C")
+    p.add_argument("--wait", action="store_true", help="with --live: keep the viewer (its player replays the run) "
+                                                       "serving after the run, until Ctrl-C")
     p.add_argument("--no-meshcat", action="store_true",
                    help="no live viewer (the default; overrides --live); replay.html is still written")
     p.add_argument("--no-replay", action="store_true", help="skip replay.html (no Meshcat at all without --live)")
     add_meshcat_arguments(p.add_argument_group("live Meshcat (any of these implies --live)"))
-    p.set_defaults(func=cmd_simulate)
 
 
 def add_meshcat_arguments(group) -> None:
     """--meshcat-port, --meshcat-host and --meshcat-open (start_viewer reads them), for every
     command with a live viewer."""
-    group.add_argument("--meshcat-port", type=int, default=None, metavar="N",
-                       help="http port; if N is busy the next free one (up to N+99) is used and named on stderr; "
-                            "0: any free port (default: the first free port from 7000)")
-    group.add_argument("--meshcat-host", default="localhost", metavar="HOST",
-                       help="interface to listen on (default: localhost, reachable from this machine only); "
-                            "0.0.0.0 or '*' opens it to the network, with a warning")
+    group.add_argument("--meshcat-port", type=int, metavar="N", help=(
+        "http port; if N is busy the next free one (up to N+99) is used and named on stderr; 0: any free port "
+        "(default: the first free port from 7000)"))
+    group.add_argument("--meshcat-host", default="localhost", metavar="HOST", help=(
+        "interface to listen on (default: localhost, reachable from this machine only); 0.0.0.0 or '*' opens it "
+        "to the network, with a warning"))
+    everyone = "anyone who can reach this machine can connect to the viewer; prints a warning"
     group.add_argument("--meshcat-open", action="store_true",
-                       help="listen on all interfaces (same as --meshcat-host '*'): anyone who can reach this "
-                            "machine can connect to the viewer; prints a warning")
+                       help=f"listen on all interfaces (same as --meshcat-host '*'): {everyone}")

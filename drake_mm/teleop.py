@@ -264,9 +264,9 @@ def cmd_teleop(args) -> int:
 
 
 def add_command(sub) -> None:
-    from drake_mm.cli_simulate import add_meshcat_arguments
-    p = sub.add_parser("teleop", help="move the task-space target live from Meshcat sliders or a gamepad",
-                       description=__doc__.split("\n\n")[0])
+    from drake_mm.cli_simulate import add_meshcat_arguments, add_subcommand
+    p = add_subcommand(sub, "teleop", cmd_teleop, "move the task-space target live from Meshcat sliders or a gamepad",
+                       __doc__.split("\n\n")[0])
     p.add_argument("robot", metavar="scenario_or_robot",
                    help="bundled scenario or robot name (paper_5dof), a scenario .yaml (as for simulate; its "
                         "reference is replaced by the sliders) or a robot description .yaml")
@@ -279,4 +279,3 @@ def add_command(sub) -> None:
                    help="ω (rad/s) of the critically damped filter from the slider target to r_d "
                         "(default 4; 0: no filter, r_d jumps to the target)")
     add_meshcat_arguments(p)
-    p.set_defaults(func=cmd_teleop)

@@ -78,3 +78,18 @@ def test_a_whole_robot_file_is_a_robot_not_a_scenario():
     from drake_mm.scenario import target_kind
     assert target_kind(str(models_dir() / "tiago.yaml")) == "robot"      # robot_file, no DH table
     assert target_kind(str(models_dir() / "paper_5dof.yaml")) == "robot"
+
+
+def test_main_shows_warnings_in_one_line_and_leaves_showwarning_as_it_was(tmp_path, monkeypatch, capsys):
+    import warnings
+
+    from drake_mm import cli_plot
+    before = warnings.showwarning
+
+    def warn_then_fail(args):
+        warnings.warn("a far goal\nbeyond reach", UserWarning)
+        return 3
+    monkeypatch.setattr(cli_plot, "_cmd_plot", warn_then_fail)
+    assert main(["plot", str(tmp_path)]) == 3
+    assert "drake-mm: warning: a far goal beyond reach\n" in capsys.readouterr().err
+    assert warnings.showwarning is before
