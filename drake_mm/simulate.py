@@ -59,7 +59,7 @@ class RunMonitor:
             return EventStatus.Failed(self.station.diagram,
                                       f"the state became non-finite at t = {context.get_time():.6g} s")
         if self._plant_context is not False:
-            self._check_constraint(x)
+            self._check_constraint()
         self.recorder.record(context)
         if self._live:
             self.station.view.draw_live(context.get_time(), self.recorder.last_q(), self.recorder.last_eta())
@@ -80,11 +80,11 @@ class RunMonitor:
         self._last_contacts = now
         visualizer.ForcedPublish(visualizer.GetMyContextFromRoot(self.simulator.get_context()))
 
-    def _check_constraint(self, x):
-        """x: the diagram's continuous state, which in this formulation is the plant's (q, q̇)."""
+    def _check_constraint(self):
+        """Read from the plant's context: the diagram's state may hold more than the plant's (q, q̇),
+        e.g. teleop's reference filter."""
         plant, ctx, constraint = self.station.plant, self._plant_context, self.station.terms.constraint
-        n = constraint.n
-        q, v = x[:n], x[n:]
+        q, v = plant.GetPositions(ctx), plant.GetVelocities(ctx)
         A = constraint.constraint_matrix(q)
         residual = A.T @ v
         size = float(np.max(np.abs(residual), initial=0.0))

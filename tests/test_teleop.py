@@ -141,3 +141,28 @@ def test_teleop_target_kinds_and_errors(tmp_path, capsys):
         assert cli.main(["teleop", bad, "--duration", "0.1"]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and bad in err
+
+
+def test_the_projection_formulation_runs_with_the_filter_state_in_the_diagram(meshcat):
+    """The diagram's state holds the reference filter's (r_d, ṙ_d) after the plant's (q, q̇): the
+    monitor's constraint check reads the plant's own state (it once took the whole vector)."""
+    _clear(meshcat)
+    teleop = Teleop(load_teleop_scenario("paper_5dof", "{formulation: projection}"), meshcat)
+    result = teleop.run(duration=0.3, realtime_rate=0.0)
+    assert result.status == "ok" and result.sim_time == pytest.approx(0.3)
+    assert np.max(np.abs(result.log["constraint_residual"])) < 1e-6
+
+
+def test_a_singular_target_fails_the_run_and_a_bug_is_raised(meshcat):
+    _clear(meshcat)
+    # A plain pseudo-inverse towards a lateral target drives B singular: the integrator gives up.
+    text = "{controller: {null_space: {objective: none}, damped_least_squares: {threshold: 0.0}}}"
+    teleop = Teleop(load_teleop_scenario("paper_5dof", text), meshcat)
+    for name, value in zip(teleop.slider_names, [0.248, 0.676, 0.9]):
+        meshcat.SetSliderValue(name, value)
+    result = teleop.run(duration=10.0, realtime_rate=0.0)
+    assert result.status == "failed" and "step" in result.reason and 0 < result.sim_time < 10.0
+    _clear(meshcat)
+    teleop = Teleop(load_teleop_scenario("paper_5dof", "{formulation: reduced}"), meshcat)
+    with pytest.raises(TypeError):   # not a "failed" run: a bug in the code the loop calls
+        teleop.run(duration=1.0, realtime_rate=0.0, callback=lambda t: t + None)
