@@ -1,4 +1,4 @@
-"""Wires one scenario into one Drake diagram (the design card's shape).
+"""Wires one scenario into one Drake diagram: physics, model evaluator, controllers, reference.
 
 projection:  TrajectorySource ─► RAC ─► InverseDynamics ─► ConstraintProjection ─► MultibodyPlant
                                   ▲           ▲                      ▲                   │
@@ -16,6 +16,7 @@ nominal one, fed with the simulated state.
 """
 
 import dataclasses
+import typing
 
 import numpy as np
 from pydrake.geometry import SceneGraph
@@ -93,45 +94,10 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
 
     builder = DiagramBuilder()
     systems = {}
-    if scenario.formulation == "projection":
-        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-        handles = add_robot(plant, true_description)
-        plant.Finalize()
-        terms = ModelTerms(plant, handles, true_description)
-        controller_plant, controller_terms = (_controller_model(description) if mismatch else (plant, terms))
-        evaluator = builder.AddSystem(ModelEvaluator(controller_plant, controller_terms, "plant"))
-        projection = builder.AddSystem(ConstraintProjection(plant, terms, scenario.constraint_stabilization))
-        builder.Connect(plant.get_state_output_port(), evaluator.GetInputPort("state"))
-        builder.Connect(plant.get_state_output_port(), projection.GetInputPort("state"))
-        if not mismatch:   # else the projection computes the true model from its own state port
-            builder.Connect(evaluator.GetOutputPort("model_values"), projection.GetInputPort("model_values"))
-        builder.Connect(projection.GetOutputPort("generalized_force"),
-                        plant.get_applied_generalized_force_input_port())
-        plant_state_port = plant.get_state_output_port()
-        actuation_input = projection.GetInputPort("actuation")
-        systems.update(projection=projection)
-    elif scenario.formulation == "reduced":
-        scene_graph = builder.AddSystem(SceneGraph())
-        plant = MultibodyPlant(time_step=0.0)   # not in the diagram: a model and a geometry source
-        plant.RegisterAsSourceForSceneGraph(scene_graph)
-        handles = add_robot(plant, true_description)
-        plant.Finalize()
-        terms = ModelTerms(plant, handles, true_description)
-        controller_plant, controller_terms = (_controller_model(description) if mismatch else (plant, terms))
-        evaluator = builder.AddSystem(ModelEvaluator(controller_plant, controller_terms, "reduced"))
-        reduced = builder.AddSystem(ReducedOrderPlant(plant, terms))
-        to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant))
-        builder.Connect(reduced.GetOutputPort("state"), evaluator.GetInputPort("state"))
-        if not mismatch:   # else the reduced plant computes the true model from its own state
-            builder.Connect(evaluator.GetOutputPort("model_values"), reduced.GetInputPort("model_values"))
-        builder.Connect(reduced.GetOutputPort("positions"), to_pose.get_input_port())
-        builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
-        plant_state_port = reduced.GetOutputPort("plant_state")
-        actuation_input = reduced.GetInputPort("actuation")
-        systems.update(reduced=reduced)
-    else:
-        plant, terms, controller_plant, controller_terms, evaluator, plant_state_port, actuation_input = (
-            _add_contact_plant(builder, scenario, description, true_description, systems, meshcat))
+    add_physics = _add_contact_plant if scenario.formulation == "contact" else _add_continuous_plant
+    physics = add_physics(builder, scenario, description, true_description, systems, meshcat)
+    plant, terms, evaluator = physics.plant, physics.terms, physics.evaluator
+    controller_plant, controller_terms = physics.controller_plant, physics.controller_terms
     # One evaluation of the model per state, shared by every consumer through Drake's cache.
     state_port = evaluator.GetOutputPort("estimated_state")
     model_values = evaluator.GetOutputPort("model_values")
@@ -156,12 +122,12 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
         builder.Connect(state_port, controller.GetInputPort("estimated_state"))
         builder.Connect(model_values, controller.GetInputPort("model_values"))
     builder.Connect(rac.GetOutputPort("desired_acceleration"), idc.GetInputPort("desired_acceleration"))
-    builder.Connect(idc.GetOutputPort("actuation"), actuation_input)
+    builder.Connect(idc.GetOutputPort("actuation"), physics.actuation)
     systems.update(reference=source, rac=rac, idc=idc)
 
     # Logged by the runner's monitor once per step (run_log.StepRecorder), not by periodic loggers:
     # a periodic event would end integrator steps and change the numbers.
-    log_ports = {"plant_state": plant_state_port, "estimated_state": state_port,
+    log_ports = {"plant_state": physics.plant_state, "estimated_state": state_port,
                  "tau": idc.GetOutputPort("actuation"), "reference": source.GetOutputPort("task_reference")}
     if "converter" in systems:   # formulation contact: each wheel's slip (run_log.SLIP_FIELDS)
         log_ports.update({f"wheel_{k}": systems["converter"].GetOutputPort(k)
@@ -179,14 +145,60 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
                    controller_terms=controller_terms, mismatch=describe(scenario.model_mismatch))
 
 
-def _add_contact_plant(builder, scenario, description, true_description, systems, meshcat=None):
+class _Physics(typing.NamedTuple):
+    """What a formulation adds to the diagram, as the controllers and the logs see it."""
+    plant: MultibodyPlant          # the simulated plant
+    terms: ModelTerms              # its model (formulation contact: of its planar model)
+    controller_plant: MultibodyPlant
+    controller_terms: ModelTerms
+    evaluator: ModelEvaluator      # the controller's model values, once per state
+    plant_state: object            # output port: the simulated state (logged as plant_state)
+    actuation: object              # input port: the controllers' τ
+
+
+def _add_continuous_plant(builder, scenario, description, true_description, systems, meshcat=None) -> _Physics:
+    """formulations projection and reduced: a continuous plant of the simulated robot and the
+    physics system around it (ConstraintProjection, or ReducedOrderPlant eq. 8); the two differ
+    only in where the plant sits (in the diagram, or a model that drives the geometry) and in
+    which state feeds the evaluator. With mismatch the controllers get a standalone nominal plant
+    and the physics system computes the true model from its own state port."""
+    mismatch = true_description is not description
+    projection = scenario.formulation == "projection"
+    if projection:
+        plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    else:
+        scene_graph = builder.AddSystem(SceneGraph())
+        plant = MultibodyPlant(time_step=0.0)   # not in the diagram: a model and a geometry source
+        plant.RegisterAsSourceForSceneGraph(scene_graph)
+    terms = _finalized_terms(plant, true_description)
+    controller_plant, controller_terms = _controller_model(description) if mismatch else (plant, terms)
+    evaluator = builder.AddSystem(ModelEvaluator(controller_plant, controller_terms,
+                                                 "plant" if projection else "reduced"))
+    if projection:
+        physics = builder.AddSystem(ConstraintProjection(plant, terms, scenario.constraint_stabilization))
+        builder.Connect(plant.get_state_output_port(), physics.GetInputPort("state"))
+        builder.Connect(physics.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
+        state = plant_state = plant.get_state_output_port()
+    else:
+        physics = builder.AddSystem(ReducedOrderPlant(plant, terms))
+        to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant))
+        builder.Connect(physics.GetOutputPort("positions"), to_pose.get_input_port())
+        builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
+        state, plant_state = physics.GetOutputPort("state"), physics.GetOutputPort("plant_state")
+    builder.Connect(state, evaluator.GetInputPort("state"))
+    if not mismatch:
+        builder.Connect(evaluator.GetOutputPort("model_values"), physics.GetInputPort("model_values"))
+    systems[scenario.formulation] = physics
+    return _Physics(plant, terms, controller_plant, controller_terms, evaluator, plant_state,
+                    physics.GetInputPort("actuation"))
+
+
+def _add_contact_plant(builder, scenario, description, true_description, systems, meshcat=None) -> _Physics:
     """formulation contact (contact_plant.py): the discrete contact plant of the simulated robot, its
     state converted to the planar model's for the controllers (which always use a standalone
     planar plant of the nominal robot), their τ mapped to wheel and arm torques.
 
-    Returns:
-        (plant, terms of the simulated robot's planar model, controller plant, controller terms,
-        evaluator, planar state port, actuation input)
+    `terms` is the simulated robot's planar model; `plant_state` the planar state.
     """
     from drake_mm.contact_plant import ContactStateConverter, WheelTorqueMapper, build_contact_plant
 
@@ -206,16 +218,21 @@ def _add_contact_plant(builder, scenario, description, true_description, systems
         params = ContactVisualizerParams()
         params.publish_period = 1e12   # s: never within a run (Drake needs a finite period)
         systems["contact_visualizer"] = ContactVisualizer.AddToBuilder(builder, plant, meshcat, params)
-    return (plant, terms, controller_plant, controller_terms, evaluator, converter.GetOutputPort("state"),
-            mapper.GetInputPort("generalized_force"))
+    return _Physics(plant, terms, controller_plant, controller_terms, evaluator, converter.GetOutputPort("state"),
+                    mapper.GetInputPort("generalized_force"))
 
 
 def _controller_model(description):
     """A standalone plant (not in the diagram) and its terms: the controller's nominal model."""
     plant = MultibodyPlant(time_step=0.0)
+    return plant, _finalized_terms(plant, description)
+
+
+def _finalized_terms(plant, description) -> ModelTerms:
+    """Adds the robot to `plant`, finalizes it and returns its model terms."""
     handles = add_robot(plant, description)
     plant.Finalize()
-    return plant, ModelTerms(plant, handles, description)
+    return ModelTerms(plant, handles, description)
 
 
 def set_initial_state(station: Station, context) -> None:
