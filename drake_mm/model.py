@@ -487,11 +487,11 @@ class Robot:
         return kernels.reduced_model(D, h, S, self.constraint.configuration_kinematics_rate(q, eta))[1]
 
 
-def load_robot(name_or_path: str | Path, plant: str = "planar") -> Robot:
+def load_robot(name_or_path: str | Path, plant_kind: str = "planar") -> Robot:
     """Loads a bundled robot ("paper_5dof") or a description file.
 
     Args:
-        plant: "planar" (PlanarJoint base, the default) or "dh" (the paper's
+        plant_kind: "planar" (PlanarJoint base, the default) or "dh" (the paper's
             literal prismatic-prismatic-revolute chain).
     """
-    return Robot(load_description(name_or_path), plant)
+    return Robot(load_description(name_or_path), plant_kind)

@@ -43,7 +43,7 @@ PLANT_KINDS = ("planar", "dh")
 class RobotHandles:
     """What a plant builder added; frames looked up once, by name."""
     plant: MultibodyPlant
-    kind: str
+    plant_kind: str         # "planar" or "dh" (PLANT_KINDS)
     model_instance: object
     bodies: list            # bodies[i] carries DH frame {i+1}; None for no body
     joints: list            # Drake joints in plant order
@@ -163,16 +163,16 @@ def steering_parent_offset(description: RobotDescription) -> RigidTransform:
     return RigidTransform([description.base.wheelbase, 0.0, 0.0])
 
 
-def add_robot(plant: MultibodyPlant, description: RobotDescription, kind: str = "planar",
+def add_robot(plant: MultibodyPlant, description: RobotDescription, plant_kind: str = "planar",
               model_instance_name: str | None = None) -> RobotHandles:
     """Adds the robot to an unfinalized plant; registers visuals if the plant has a SceneGraph.
 
     Args:
         plant: continuous-time plant; gravity is Drake's default (-9.81 m/s² along world z).
-        kind: "planar" (PlanarJoint base) or "dh" (literal DH chain).
+        plant_kind: "planar" (PlanarJoint base) or "dh" (literal DH chain).
     """
-    if kind not in PLANT_KINDS:
-        raise ValueError(f"plant kind {kind!r}: expected one of {PLANT_KINDS}")
+    if plant_kind not in PLANT_KINDS:
+        raise ValueError(f"plant kind {plant_kind!r}: expected one of {PLANT_KINDS}")
     d = description
     instance = plant.AddModelInstance(model_instance_name or d.name)
     rows = d.joints
@@ -191,7 +191,7 @@ def add_robot(plant: MultibodyPlant, description: RobotDescription, kind: str = 
         bodies.append(body)
         return body.body_frame()
 
-    if kind == "dh":
+    if plant_kind == "dh":
         parent = plant.AddFrame(FixedOffsetFrame("frame0", plant.world_frame(), world_from_frame0(d)))
         for i, row in enumerate(rows):
             parent = add_arm_row(i, row, parent)
@@ -208,7 +208,7 @@ def add_robot(plant: MultibodyPlant, description: RobotDescription, kind: str = 
     if d.arm_model is not None:
         parent = _add_arm_model(plant, d, bodies, joints, instance)
     ee = plant.AddFrame(FixedOffsetFrame("end_effector", parent, tool_frame(d), instance))
-    return RobotHandles(plant=plant, kind=kind, model_instance=instance, bodies=bodies,
+    return RobotHandles(plant=plant, plant_kind=plant_kind, model_instance=instance, bodies=bodies,
                         joints=joints, end_effector_frame=ee, base_body=bodies[2])
 
 

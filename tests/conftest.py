@@ -19,7 +19,7 @@ def paper_robot():
 
 @pytest.fixture(scope="session")
 def paper_robot_dh():
-    return drake_mm.load_robot("paper_5dof", plant="dh")
+    return drake_mm.load_robot("paper_5dof", plant_kind="dh")
 
 
 @pytest.fixture(scope="session")

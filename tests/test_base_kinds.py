@@ -161,7 +161,7 @@ def test_car_like_model(car_robot, rng):
 
 
 def test_car_like_kinematics_of_the_steering_branch(car_robot, rng):
-    car_dh = drake_mm.load_robot("car_like_6dof", plant="dh")
+    car_dh = drake_mm.load_robot("car_like_6dof", plant_kind="dh")
     for _ in range(10):
         q = random_q(rng, 6, steer=3)
         x, y, phi, delta = q[:4]

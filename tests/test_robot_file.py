@@ -328,7 +328,7 @@ def test_tiago_matches_pinocchio(tiago, rng):
 
 
 def test_tiago_literal_chain_plant_is_the_same(tiago, rng):
-    dh = drake_mm.load_robot("tiago", plant="dh")
+    dh = drake_mm.load_robot("tiago", plant_kind="dh")
     for q, eta in _states(tiago, rng, 2):
         np.testing.assert_allclose(dh.mass_matrix(q), tiago.mass_matrix(q), atol=1e-12)
         np.testing.assert_allclose(dh.task_jacobian(q), tiago.task_jacobian(q), atol=1e-12)
