@@ -56,9 +56,6 @@ def waypoints(points, durations, interpolation: str = "line", start_time: float 
     raise ValueError(f"interpolation: expected 'line' or 'quintic', got {interpolation!r}")
 
 
-
-
-
 class TaskReferenceSource(LeafSystemWithoutContinuousState):
     """Outputs `task_reference` = (r_d, ṙ_d, r̈_d) of a trajectory, holding its end points.
 

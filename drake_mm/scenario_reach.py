@@ -9,6 +9,7 @@ import warnings
 import numpy as np
 
 from drake_mm.description_cache import cached_description
+from drake_mm.model import Robot
 from drake_mm.scenario_config import Scenario, ScenarioWarning
 
 # For the goal warning: an average speed a wheeled base plausibly reaches (m/s).
@@ -31,8 +32,6 @@ def warn_if_goal_looks_unreachable(scenario: Scenario, source: str | None = None
     The start is reference.start, or the pose f(q0) the run starts from.
     `source` names the file (or --scenario_text) in the message.
     """
-    from drake_mm.model import Robot
-
     ref = scenario.reference
     src = source or scenario.source or "<scenario>"
     description = cached_description(scenario.robot)

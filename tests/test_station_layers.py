@@ -1,0 +1,91 @@
+"""The scenario/station layer's own structure: imports only downwards, one definition of the
+default gains, one check of a task hierarchy (used by the scenario loader and from code)."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+from drake_mm.controller_defaults import DEFAULT_K0, DEFAULT_K1, default_gains
+from drake_mm.controllers import ControllerConfig, PriorityTask
+from drake_mm.errors import InputError
+from drake_mm.priority_tasks import check_priority_tasks, task_gains
+
+PACKAGE = Path(__file__).resolve().parents[1] / "drake_mm"
+# Modules above each module's layer (a module may import its own layer and the ones below).
+ABOVE_SYSTEMS = {"scenario", "scenario_config", "scenario_validation", "scenario_reach", "station",
+                 "simulate", "run_log", "viewer", "run_overlays", "meshcat_setup", "results", "plots",
+                 "sweep", "cli", "cli_simulate", "teleop"}
+ABOVE_STATION = ABOVE_SYSTEMS - {"scenario", "scenario_config", "scenario_validation", "scenario_reach", "station"}
+
+
+def _drake_mm_imports(module: str) -> set[str]:
+    """The drake_mm modules `module` imports, at the top or inside functions."""
+    tree = ast.parse((PACKAGE / f"{module}.py").read_text())
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("drake_mm"):
+            if node.module == "drake_mm":
+                found |= {a.name for a in node.names}
+            else:
+                found.add(node.module.split(".")[1])
+        elif isinstance(node, ast.Import):
+            found |= {a.name.split(".")[1] for a in node.names if a.name.startswith("drake_mm.")}
+    return found
+
+
+@pytest.mark.parametrize("module", ["mismatch", "references", "priority_tasks", "controller_defaults"])
+def test_systems_modules_import_nothing_above_them(module):
+    assert not _drake_mm_imports(module) & ABOVE_SYSTEMS
+
+
+@pytest.mark.parametrize("module", ["scenario", "scenario_config", "scenario_validation", "scenario_reach"])
+def test_scenario_modules_import_nothing_above_them(module):
+    assert not _drake_mm_imports(module) & ABOVE_STATION
+
+
+def test_the_scenario_modules_import_without_a_cycle():
+    # scenario_config is the bottom of the layer, scenario the top: no module of it imports scenario.
+    for module in ("scenario_config", "scenario_validation", "scenario_reach"):
+        assert "scenario" not in _drake_mm_imports(module), module
+    assert not _drake_mm_imports("scenario_config") & {"scenario_validation", "scenario_reach"}
+
+
+def test_the_default_gains_are_the_critically_damped_pair():
+    # s² + K1 s + K0 has a double root exactly when K1² = 4 K0.
+    assert DEFAULT_K1 ** 2 == 4 * DEFAULT_K0 and DEFAULT_K0 > 0
+    assert default_gains(6) == {"K0": [DEFAULT_K0] * 6, "K1": [DEFAULT_K1] * 6}
+    config = ControllerConfig()
+    assert {"K0": config.K0, "K1": config.K1} == default_gains(3)
+
+
+def test_task_gains_default_per_index_and_keep_given_ones():
+    K0, K1 = task_gains(PriorityTask("a", [0, 2]))
+    assert K0.tolist() == [DEFAULT_K0] * 2 and K1.tolist() == [DEFAULT_K1] * 2
+    K0, K1 = task_gains(PriorityTask("a", [0, 2], K0=[1.0, 2.0], K1=[3.0, 4.0]))
+    assert K0.tolist() == [1.0, 2.0] and K1.tolist() == [3.0, 4.0]
+
+
+@pytest.mark.parametrize("tasks,field,words", [
+    ([PriorityTask("a", [0]), PriorityTask("a", [1])], "tasks[1].name", "unique"),
+    ([PriorityTask("", [0])], "tasks[0].name", "non-empty"),
+    ([PriorityTask("a", [0], source="joint")], "tasks[0].source", "expected one of ['task', 'configuration']"),
+    ([PriorityTask("a", [])], "tasks[0].indices", "0..2"),
+    ([PriorityTask("a", [0, 0])], "tasks[0].indices", "distinct"),
+    ([PriorityTask("a", [3])], "tasks[0].indices", "rows of the task vector r in 0..2"),
+    ([PriorityTask("a", [-1], source="configuration")], "tasks[0].indices", "coordinates of q in 0..4"),
+    ([PriorityTask("a", [5], source="configuration")], "tasks[0].indices", "0..4"),
+    ([PriorityTask("a", [0, 1], K0=[1.0])], "tasks[0].K0", "expected 2 values"),
+    ([PriorityTask("a", [0], K1=[0.0])], "tasks[0].K1[0]", "positive"),
+    ([PriorityTask("a", [4], source="configuration", target=[float("nan")])], "tasks[0].target[0]", "finite"),
+])
+def test_a_bad_hierarchy_is_named_by_field(tasks, field, words):
+    with pytest.raises(InputError) as info:
+        check_priority_tasks(tasks, n=5, p=3, source="here", field="tasks")
+    assert info.value.source == "here" and info.value.field == field and words in info.value.problem, str(info.value)
+
+
+def test_a_good_hierarchy_passes():
+    check_priority_tasks([], n=5, p=3)
+    check_priority_tasks([PriorityTask("position", [0, 1], K0=[4.0, 4.0]),
+                          PriorityTask("arm", [3, 4], source="configuration", target=[0.1, 0.2])], n=5, p=3)
