@@ -60,6 +60,8 @@ class Station:
 
 
 def make_reference(scenario: Scenario, r0: np.ndarray):
+    """r_d(t) of the scenario's reference (a PiecewisePolynomial), from `reference.start`, or from
+    r0 = f(q0), the pose the run starts in, when no start is given."""
     ref = scenario.reference
     start = r0 if ref.start is None else np.asarray(ref.start, float)
     if ref.kind == "line":
