@@ -76,7 +76,7 @@ def perturbed_description(nominal, mismatch: ModelMismatch | None, load=None):
     Args:
         nominal: the controller's RobotDescription (SI, as load_description returns it).
         mismatch: a ModelMismatch, or None (then a deep copy of nominal).
-        load: loads `mismatch.robot` (default drake_mm.description.load_description).
+        load: loads `mismatch.robot` (default description_cache.cached_description).
     """
     if mismatch is not None and mismatch.robot is not None:
         if load is None:
