@@ -42,7 +42,14 @@ def task_size_of(description) -> int:
 
 def validate_scenario(scenario: Scenario) -> None:
     """Checks types, sizes against the robot (n positions, m = n − k actuators, p task
-    coordinates: 3, or 6 for a 'pose' task), finiteness and ranges. (load_scenario also warns about unreachable goals.)"""
+    coordinates: 3, or 6 for a 'pose' task), finiteness and ranges.
+
+    (load_scenario also warns about unreachable goals: scenario_reach.)
+
+    Raises:
+        ScenarioError naming the scenario's source and the field; a problem inside the robot
+        file names that file and its field.
+    """
     src = scenario.source or "<scenario>"
     description = _robot_description(scenario.robot, src, "robot")
     n = description.num_positions
