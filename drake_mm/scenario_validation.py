@@ -204,15 +204,12 @@ def _validate_mismatch(scenario: Scenario, nominal) -> None:
                                     "robot_file is an edited copy of the file)")
     L, n = len(base.links), len(base.joints)
     links_hint = f" (one per link, {L}: {[link.joint for link in base.links]}, or a single value)"
-    for field in ("mass_scale", "inertia_scale"):
+    for field, count, hint in (("mass_scale", L, links_hint), ("inertia_scale", L, links_hint),
+                               ("length_scale", n, f" (one per DH row, {n}, or a single value; scales a and d)")):
         value = getattr(mm, field)
         if value is not None:
-            require_finite(value, src, f"model_mismatch.{field}", size=len(value) if len(value) in (1, L) else L,
-                           positive=True, hint=links_hint)
-    if mm.length_scale is not None:
-        value = mm.length_scale
-        require_finite(value, src, "model_mismatch.length_scale", size=len(value) if len(value) in (1, n) else n,
-                       positive=True, hint=f" (one per DH row, {n}, or a single value; scales a and d)")
+            size = len(value) if len(value) in (1, count) else count
+            require_finite(value, src, f"model_mismatch.{field}", size=size, positive=True, hint=hint)
     if mm.center_of_mass_offset is not None:
         offsets = mm.center_of_mass_offset
         if len(offsets) not in (1, L):
@@ -243,9 +240,7 @@ def _validate_contact(scenario: Scenario, description) -> None:
     if c.friction.dynamic is not None and c.friction.dynamic > c.friction.static:
         raise ScenarioError(src, "contact.friction.dynamic", f"is {c.friction.dynamic:g}, more than "
                             f"contact.friction.static = {c.friction.static:g}; expected dynamic ≤ static")
-    if c.wheel_contact not in WHEEL_CONTACTS:
-        raise ScenarioError(src, "contact.wheel_contact", f"unknown wheel contact {c.wheel_contact!r}; "
-                            f"expected one of {list(WHEEL_CONTACTS)}")
+    _one_of(c.wheel_contact, WHEEL_CONTACTS, src, "contact.wheel_contact", "wheel contact")
     for field, unit in (("wheel_mass", "kg"), ("wheel_width", "m"), ("wheel_stall_torque", "N·m"),
                         ("wheel_no_load_speed", "rad/s"), ("wheel_stiffness", "N/m"), ("hydroelastic_modulus", "Pa")):
         require_finite(getattr(c, field), src, f"contact.{field}", positive=True, hint=f" ({unit})")
