@@ -11,24 +11,17 @@ import copy
 import dataclasses
 from pathlib import Path
 
-import yaml
-from pydrake.common.yaml import yaml_load_typed
-
 from drake_mm.description import bundled_robot_names
 from drake_mm.errors import raising_as
-from drake_mm.resources import diagrams_dir, resolve_bundled_or_path
+from drake_mm.resources import diagrams_dir, names_a_path, resolve_bundled_or_path
 from drake_mm.scenario_config import (FORMULATIONS, REFERENCE_KINDS, ReferenceConfig, Scenario,  # noqa: F401
                                       ScenarioError, ScenarioWarning)
 from drake_mm.scenario_reach import REACH_FIELDS, warn_if_goal_looks_unreachable
 from drake_mm.scenario_validation import task_size_of, validate_scenario  # noqa: F401 (re-exported)
-from drake_mm.schema_check import check_structure, read_input_file, read_untyped
+from drake_mm.schema_check import load_typed
+from drake_mm.yaml_input import read_input_file, read_untyped
 
 DIAGRAMS_DIR = diagrams_dir()   # diagrams/ in a checkout, drake_mm.diagrams when installed
-# What Drake's typed loader raises for data it cannot load (check_structure names most such
-# problems first): RuntimeError (unknown fields, a list for a number), ValueError (a string
-# for a number), TypeError (a number for a list), yaml.YAMLError (tags). Anything else is a
-# bug, not a bad scenario, and keeps its own traceback.
-_LOADER_ERRORS = (RuntimeError, ValueError, TypeError, yaml.YAMLError)
 
 
 def bundled_scenario_names() -> list[str]:
@@ -41,15 +34,8 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
 
 
 def _merge(text: str, source: str, defaults: Scenario) -> Scenario:
-    data = read_untyped(text, source)
-    if data is None:
-        return defaults
-    check_structure(data, Scenario, source)
-    try:
-        return yaml_load_typed(schema=Scenario, data=text, defaults=defaults, allow_yaml_with_no_schema=False)
-    except _LOADER_ERRORS as e:   # Drake's loader, e.g. an unknown SimulatorConfig field
-        raise ScenarioError(source, "", f"could not be loaded by Drake's YAML loader ({e}); expected a "
-                            "scenario like diagrams/paper_5dof.yaml") from e
+    """`text` merged over `defaults` by Drake's typed loader (an empty text: `defaults`)."""
+    return load_typed(Scenario, text, source, ScenarioError, "a scenario like diagrams/paper_5dof.yaml", defaults)
 
 
 def target_kind(target: str) -> str:
@@ -63,18 +49,17 @@ def target_kind(target: str) -> str:
         ScenarioError naming TARGET if it is neither.
     """
     text = str(target)
-    path = Path(text)
-    if path.suffix in (".yaml", ".yml") or "/" in text or path.exists():
-        if not path.is_file():
-            raise ScenarioError(text, "", "file does not exist; expected a scenario or robot description .yaml")
-        data = read_untyped(read_input_file(path, "scenario or robot description"), text)
-        return "robot" if isinstance(data, dict) and ("joints" in data or "robot_file" in data) else "scenario"
-    if text in bundled_scenario_names():
-        return "scenario"
-    if text in bundled_robot_names():
-        return "robot"
-    raise ScenarioError(text, "", f"is neither a file nor a bundled scenario {bundled_scenario_names()} or robot "
-                        f"{bundled_robot_names()}; expected one of them or a path")
+    if not names_a_path(text):
+        if text in bundled_scenario_names():
+            return "scenario"
+        if text in bundled_robot_names():
+            return "robot"
+        raise ScenarioError(text, "", f"is neither a file nor a bundled scenario {bundled_scenario_names()} or robot "
+                            f"{bundled_robot_names()}; expected one of them or a path")
+    if not Path(text).is_file():
+        raise ScenarioError(text, "", "file does not exist; expected a scenario or robot description .yaml")
+    data = read_untyped(read_input_file(Path(text), "scenario or robot description"), text)
+    return "robot" if isinstance(data, dict) and ("joints" in data or "robot_file" in data) else "scenario"
 
 
 def load_scenario(name_or_path: str | Path | None = None, scenario_text: str = "") -> Scenario:
