@@ -131,20 +131,26 @@ def error_figure(table: dict, param: str, color_by: str | None) -> Figure:
     return fig
 
 
-def _key(value):
-    return json.dumps(value) if isinstance(value, list) else value
+def _cell_key(column: np.ndarray, value):
+    """A grid value as `column` (load_table's) holds it: a number in a number column, else the
+    text results.csv wrote (lists as JSON); None when it cannot be there."""
+    if column.dtype.kind in "fiu":
+        return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+    if column.dtype.kind == "b":
+        return bool(value) if isinstance(value, bool) else None
+    return json.dumps(value) if isinstance(value, list) else "" if value is None else str(value)
 
 
 def heatmap_values(table: dict, pa: str, va: list, pb: str, vb: list, metric: str = "peak_task_error_norm"):
     """(geometric mean of `metric` over the ok runs of each cell, runs per cell, failed per cell)."""
-    from drake_mm.sweep import _typed
-    keys_a, keys_b = [_key(v) for v in va], [_key(v) for v in vb]
+    col_a, col_b = np.asarray(table[pa]), np.asarray(table[pb])
+    keys_a, keys_b = [_cell_key(col_a, v) for v in va], [_cell_key(col_b, v) for v in vb]
     logs = [[[] for _ in vb] for _ in va]
     runs, failed = np.zeros((len(va), len(vb)), int), np.zeros((len(va), len(vb)), int)
     status = np.asarray(table["status"], str)
     y = np.asarray(table[metric], float)
     for i in range(len(status)):
-        a, b = _typed(str(table[pa][i])), _typed(str(table[pb][i]))
+        a, b = col_a[i].item(), col_b[i].item()
         if a not in keys_a or b not in keys_b:
             continue
         ia, ib = keys_a.index(a), keys_b.index(b)
@@ -193,8 +199,8 @@ def plot_sweep(out_dir, spec, table: dict, save=save_png) -> list[Path]:
     """error_vs_<parameter>.png for every parameter, heatmap.png for a grid over two.
 
     Args:
-        spec: the sweep.SweepSpec (its parameters, and the grid's values for the heat map).
-        table: sweep.load_table's columns.
+        spec: the SweepSpec (its parameters, and the grid's values for the heat map).
+        table: load_table's columns (sweep_table.py).
         save: `save(fig, path)` writes one PNG (default: plots.save_png, atomic).
     """
     out_dir = Path(out_dir)

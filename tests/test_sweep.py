@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from drake_mm import sweep
+from drake_mm import sweep, sweep_executors
 from drake_mm.cli import main as cli_main
 from drake_mm.sweep import SweepError, build_override, expand, load_sweep, run_sweep
 
@@ -74,7 +74,7 @@ random:
     assert scenario.initial_positions[:4] == [0.0, 0.0, 0.0, 0.3]  # the rest from the base scenario
     assert scenario.initial_positions[4] == runs[0].values["initial_positions[4]"]
     assert scenario.controller.K0[0] == 16.0 and scenario.controller.K0[1] == runs[0].values["controller.K0[1]"]
-    base = sweep._base_scenario("paper_5dof", "")
+    base = sweep.base_scenario("paper_5dof", "")
     assert build_override(base, {"model_mismatch.inertia_scale[2]": 2.0}) == \
         {"model_mismatch": {"inertia_scale": [1.0, 1.0, 2.0]}}
     with pytest.raises(SweepError, match="grid.reference"):
@@ -124,8 +124,8 @@ def test_resume_runs_only_the_missing_rows(tmp_path, monkeypatch):
     with open(out / "results.csv", "a") as f:
         f.write("deadbeef0000,3,0,0,[16.0")                        # a row torn by the interruption
     calls = []
-    real = sweep.run_one
-    monkeypatch.setattr(sweep, "run_one", lambda run: calls.append(run.run_id) or real(run))
+    real = sweep_executors.run_one
+    monkeypatch.setattr(sweep_executors, "run_one", lambda run: calls.append(run.run_id) or real(run))
     table = run_sweep(spec, out, plots=False, quiet=True)
     assert len(calls) == 2 and not set(calls) & set(first["run_id"])
     assert sorted(table["run_id"]) == sorted(r.run_id for r in expand(spec))
