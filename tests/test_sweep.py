@@ -151,3 +151,59 @@ def test_an_index_into_default_velocities_has_one_entry_per_actuator(robot):
     assert override["initial_velocities"][1] == 0.25
     merged = merge_scenario_text(base, json.dumps(override))   # a valid run, not an invalid row
     assert merged.initial_velocities[1] == 0.25
+
+
+def test_a_run_that_raises_is_a_failed_row_with_its_traceback_beside_the_table(tmp_path, monkeypatch):
+    """A bug (here a TypeError out of the run) names its type in the row, and its traceback is kept."""
+    import drake_mm.simulate
+
+    def broken(scenario):
+        raise TypeError("a port of the wrong size")
+    monkeypatch.setattr(drake_mm.simulate, "run_scenario", broken)
+    spec = load_sweep("s", text="{scenario: paper_5dof, grid: {duration: [0.1, 0.2]}}")
+    table = run_sweep(spec, tmp_path, plots=False, quiet=True)
+    assert list(table["status"]) == ["failed", "failed"]
+    for run_id, reason in zip(table["run_id"], table["reason"]):
+        assert reason.startswith("TypeError: a port of the wrong size") and f"tracebacks/{run_id}.txt" in reason
+        text = (tmp_path / "tracebacks" / f"{run_id}.txt").read_text()
+        assert text.startswith("Traceback") and "in broken" in text and "TypeError" in text
+    assert "traceback" not in table
+
+
+def test_the_base_scenario_cache_is_bounded():
+    from drake_mm import sweep_overrides
+    for k in range(sweep_overrides.BASE_CACHE_SIZE + 3):
+        sweep.base_scenario("paper_5dof", f"{{duration: {1.0 + k}}}")
+    assert sweep_overrides._load_base.cache_info().currsize == sweep_overrides.BASE_CACHE_SIZE
+    assert sweep.base_scenario("paper_5dof", "{duration: 1.0}") is sweep.base_scenario("paper_5dof", "{duration: 1.0}")
+
+
+def test_the_spec_is_typed_data():
+    spec = load_sweep("x", text="{scenario: paper_5dof, seed: 5, scenario_text: {duration: 1.0}, "
+                                "grid: {formulation: [projection, reduced], velocity_projection: [true]}, "
+                                "random: {'initial_positions[3]': {normal: [0, 1e-3]}}}")
+    assert isinstance(spec, sweep.SweepSpec) and spec.seed == 5 and spec.samples == 1
+    assert spec.random == {"initial_positions[3]": sweep.Distribution(normal=[0.0, 1e-3])}
+    assert spec.grid == {"formulation": ["projection", "reduced"], "velocity_projection": [True]}
+    assert json.loads(spec.scenario_text) == {"duration": 1.0}   # a mapping is YAML text too
+
+
+def test_sweep_bench_reports_runs_per_second(tmp_path):
+    pytest.importorskip("drake_mm.benchmarks")
+    pytest.importorskip("distributed")
+    from drake_mm.benchmarks import sweep_bench
+    spec = load_sweep("s", text="{scenario: paper_5dof, scenario_text: '{duration: 0.1}', "
+                                "grid: {'controller.K0[0]': [4.0, 8.0, 16.0]}}")
+    result = sweep_bench.bench(spec, tmp_path, runs=3)
+    for name, _ in sweep_bench.CASES:
+        assert result[name]["runs"] == 3 and result[name]["runs_per_s"] > 0
+    assert json.loads((tmp_path / "sweep_bench.json").read_text()) == result
+
+
+def test_sweep_bench_without_the_benchmarks_is_one_line(tmp_path, monkeypatch, capsys):
+    import sys
+    monkeypatch.setitem(sys.modules, "drake_mm.benchmarks", None)   # as if not installed
+    (tmp_path / "s.yaml").write_text("{scenario: paper_5dof, grid: {duration: [0.1]}}")
+    assert cli_main(["sweep", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "out"), "--bench"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--bench" in err and "pip install drake_mm[bench]" in err

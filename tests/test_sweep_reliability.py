@@ -1,6 +1,7 @@
 """Issue 11, cases 10 and 12-17: sweeps refuse what they cannot do up front, stop promptly
 and resume, key rows by content, read YAML as scenarios do, and type their columns."""
 
+import re
 import signal
 import subprocess
 import sys
@@ -237,7 +238,17 @@ def test_case13_a_signal_stops_the_sweep_promptly_ends_workers_and_resume_retrie
     ("scenario: paper_5dof\nseed: 100000000000000000000000000\nrandom: {duration: {uniform: [1, 2]}}\n", "2**63"),
     ("scenario: !foo paper_5dof\ngrid: {duration: [1]}\n", "tag !foo"),
     ("scenario: paper_5dof\nscenario: paper_5dof\ngrid: {duration: [1]}\n", "given twice"),
+    ("scenario: paper_5dof\nsed: 3\ngrid: {duration: [1]}\n", "sed: unknown field; expected one of"),
+    ("scenario: paper_5dof\nseed: three\ngrid: {duration: [1]}\n", "seed: is 'three'; expected an integer"),
+    ("scenario: paper_5dof\nsamples: 2.5\nrandom: {duration: {uniform: [1, 2]}}\n", "samples: is 2.5"),
+    ("scenario: [paper_5dof]\ngrid: {duration: [1]}\n", "scenario: is ['paper_5dof']; expected a string"),
+    ("scenario: paper_5dof\nrandom: {duration: {uniform: [a, 2]}}\n", r"random.duration.uniform[0]: is 'a'"),
+    ("scenario: paper_5dof\nrandom: {duration: {uniform: [1, 2], normal: [0, 1]}}\n", "expected {uniform"),
+    ("scenario: paper_5dof\nrandom: {duration: {uniform: [1, 2, 3]}}\n", "expected two finite numbers"),
+    ("scenario: paper_5dof\nrandom: [duration]\n", "random: is ['duration']; expected a mapping"),
+    ("scenario: paper_5dof\ngrid: {duration: 1.0}\n", "grid.duration: expected a non-empty list"),
+    ("grid: {duration: [1]}\n", "scenario: missing"),
 ])
 def test_odd_sweep_files_are_one_line(tmp_path, text, needle):
-    with pytest.raises(SweepError, match=needle.replace("*", r"\*")):
+    with pytest.raises(SweepError, match=re.escape(needle)):
         load_sweep(_write(tmp_path, text))
