@@ -1,4 +1,4 @@
-"""Sweep plots that read across decades (issue 14, item 3): log axes, colour by the other
+"""Sweep plots that read across decades: log axes, colour by the other
 parameter, runs without an error marked on their own, heat maps averaging random draws,
 category axes for text parameters."""
 

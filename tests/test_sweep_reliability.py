@@ -1,4 +1,4 @@
-"""Issue 11, cases 10 and 12-17: sweeps refuse what they cannot do up front, stop promptly
+"""Sweeps refuse what they cannot do up front (huge, malformed or unreachable), stop promptly
 and resume, key rows by content, read YAML as scenarios do, and type their columns."""
 
 import re
