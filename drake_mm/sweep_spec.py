@@ -69,6 +69,7 @@ class Distribution:
 
 
 DISTRIBUTIONS = tuple(f.name for f in dataclasses.fields(Distribution))
+NULL_AS_DEFAULT = ("scenario", "scenario_text", "grid", "random")
 
 
 @dataclasses.dataclass
@@ -112,9 +113,8 @@ def load_sweep(path_or_text, text: str | None = None) -> SweepSpec:
 def _typed(data, source: str) -> SweepSpec:
     """The checked YAML data as a SweepSpec, through Drake's loader (the grid kept as it is)."""
     if isinstance(data, dict):
-        # Left out, these take their defaults (an empty scenario is reported as missing).
-        data = {k: v for k, v in data.items() if v is not None or k not in ("scenario", "scenario_text", "grid",
-                                                                          "random")}
+        # A null one is as if left out: its default (a missing scenario is reported as such).
+        data = {k: v for k, v in data.items() if v is not None or k not in NULL_AS_DEFAULT}
         if isinstance(data.get("scenario_text"), dict):
             data["scenario_text"] = json.dumps(data["scenario_text"])   # a mapping is YAML text too
     check_structure(data, SweepSpec, source)
