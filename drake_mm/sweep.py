@@ -13,8 +13,9 @@ in this process, on a local pool or on Dask (sweep_executors.py).
 Rows are appended to <out>/results.csv as runs finish (sweep_table.py), keyed by
 run_id, a hash of the run's content. A rerun skips the rows already there and
 retries interrupted ones; a sweep whose spec or base files changed since is refused
-in that --out (sweep.json holds the fingerprint). A run that raised is a "failed"
-row naming the exception, its traceback in <out>/tracebacks/<run_id>.txt. At the
+in that --out (sweep.json holds the fingerprint). A run that raised (a bug, not
+physics) is an "error" row naming the exception, its traceback in
+<out>/tracebacks/<run_id>.txt. At the
 end the table is also written as results.npz and results.parquet, and plotted
 (sweep_plots.py).
 
@@ -202,7 +203,7 @@ def _cmd_sweep(args) -> int:
         return 1
     status = table.get("status", np.array([]))
     print(f"sweep: {len(status)} rows in {out / 'results.csv'} ({int(np.sum(status == 'ok'))} ok, "
-          f"{int(np.sum(status != 'ok'))} failed or invalid); columns also in results.npz")
+          f"{int(np.sum(status != 'ok'))} failed, invalid or error); columns also in results.npz")
     return 0
 
 

@@ -2,9 +2,10 @@
 
 Each executor keeps at most two runs per worker in flight, so a sweep of any size is
 streamed, and hands each row back as its run ends. A run never raises: a scenario
-that does not validate is an "invalid" row, and a run that raised is a "failed" row
-naming the exception, with the traceback carried back (under TRACEBACK) for the
-sweep to write beside the table, so that a bug is not mistaken for a hard run.
+that does not validate is an "invalid" row, one that the physics or the integrator
+gave up on is "failed" (the run's own summary says so), and one that raised is an
+"error" row naming the exception, with the traceback carried back (under TRACEBACK)
+for the sweep to write beside the table: a bug is not mistaken for a hard run.
 """
 
 import itertools
@@ -39,7 +40,7 @@ def run_one(run: RunSpec) -> dict:
     except InputError as e:   # the run's values do not make a valid scenario
         row.update(status="invalid", reason=str(e))
     except Exception as e:   # a bug in building the override: recorded, the sweep goes on
-        _failed(row, run, e)
+        _raised(row, run, e)
     else:
         try:
             with warnings.catch_warnings():
@@ -47,15 +48,15 @@ def run_one(run: RunSpec) -> dict:
                 summary = run_scenario(scenario).summary
             row.update(status=summary["status"], reason=summary["reason"])
             row.update({k: summary.get(k) for k in SUMMARY_COLUMNS})
-        except Exception as e:   # a build or a system that raised: recorded, the sweep goes on
-            _failed(row, run, e)
+        except Exception as e:   # a build that raised (the run reports its own failures): recorded
+            _raised(row, run, e)
     row["run_wall_s"] = time.perf_counter() - start
     return row
 
 
-def _failed(row: dict, run: RunSpec, error: Exception) -> None:
-    """A "failed" row naming the exception; its traceback rides along for the sweep to write."""
-    row.update(status="failed", reason=f"{type(error).__name__}: {' '.join(str(error).split())} "
+def _raised(row: dict, run: RunSpec, error: Exception) -> None:
+    """An "error" row naming the exception; its traceback rides along for the sweep to write."""
+    row.update(status="error", reason=f"{type(error).__name__}: {' '.join(str(error).split())} "
                f"(traceback in tracebacks/{run.run_id}.txt)")
     row[TRACEBACK] = traceback.format_exc()
 

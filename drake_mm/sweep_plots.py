@@ -5,7 +5,7 @@
   and so is a positive numeric parameter that spans one.
 - Each point is coloured by the other parameter (the first one that is not on the
   x axis): a legend for a few values, a colour bar for many (random draws).
-- A run without an error to show (failed, invalid, interrupted, ...) is a marker of its
+- A run without an error to show (failed, error, invalid, interrupted, ...) is a marker of its
   own on the top edge of the axes, one kind per status, counted in the legend: never at
   y = 0, where it would read as no error at all.
 - A text parameter (or a list that is not a number) is a category axis, with the runs of
@@ -30,8 +30,8 @@ from matplotlib.transforms import blended_transform_factory
 from drake_mm.plots import save_png
 
 METRICS = (("final_task_error_norm", "o", "final"), ("peak_task_error_norm", "^", "peak"))
-STATUS_MARKERS = {"failed": ("x", "tab:red"), "invalid": ("D", "0.45"), "interrupted": ("s", "tab:orange"),
-                  "limit_exceeded": ("P", "tab:purple")}
+STATUS_MARKERS = {"failed": ("x", "tab:red"), "error": ("X", "k"), "invalid": ("D", "0.45"),
+                  "interrupted": ("s", "tab:orange"), "limit_exceeded": ("P", "tab:purple")}
 MAX_LEGEND_VALUES = 8   # more values of the colouring parameter get a colour bar
 
 

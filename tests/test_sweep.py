@@ -153,7 +153,7 @@ def test_an_index_into_default_velocities_has_one_entry_per_actuator(robot):
     assert merged.initial_velocities[1] == 0.25
 
 
-def test_a_run_that_raises_is_a_failed_row_with_its_traceback_beside_the_table(tmp_path, monkeypatch):
+def test_a_run_that_raises_is_an_error_row_with_its_traceback_beside_the_table(tmp_path, monkeypatch):
     """A bug (here a TypeError out of the run) names its type in the row, and its traceback is kept."""
     import drake_mm.simulate
 
@@ -161,8 +161,9 @@ def test_a_run_that_raises_is_a_failed_row_with_its_traceback_beside_the_table(t
         raise TypeError("a port of the wrong size")
     monkeypatch.setattr(drake_mm.simulate, "run_scenario", broken)
     spec = load_sweep("s", text="{scenario: paper_5dof, grid: {duration: [0.1, 0.2]}}")
-    table = run_sweep(spec, tmp_path, plots=False, quiet=True)
-    assert list(table["status"]) == ["failed", "failed"]
+    table = run_sweep(spec, tmp_path, plots=True, quiet=True)
+    assert list(table["status"]) == ["error", "error"]
+    assert (tmp_path / "error_vs_duration.png").stat().st_size > 1000   # drawn on the top edge
     for run_id, reason in zip(table["run_id"], table["reason"]):
         assert reason.startswith("TypeError: a port of the wrong size") and f"tracebacks/{run_id}.txt" in reason
         text = (tmp_path / "tracebacks" / f"{run_id}.txt").read_text()
