@@ -12,7 +12,7 @@ from drake_mm.cli import BENCH_EXTRA, main
 
 PACKAGE = Path(drake_mm.__file__).parent
 # The commands that run a benchmark, each importing it inside the command's function.
-BENCH_COMMANDS = {"cli.py"}
+BENCH_COMMANDS = {"cli.py", "sweep.py"}
 
 
 def _imported_modules(path: Path):

@@ -190,9 +190,10 @@ def test_the_spec_is_typed_data():
 
 
 def test_sweep_bench_reports_runs_per_second(tmp_path):
-    pytest.importorskip("drake_mm.benchmarks")
+    # The module itself: an editable install of another checkout may map drake_mm.benchmarks
+    # to benchmarks/ without this one's sweep_bench.py.
+    sweep_bench = pytest.importorskip("drake_mm.benchmarks.sweep_bench")
     pytest.importorskip("distributed")
-    from drake_mm.benchmarks import sweep_bench
     spec = load_sweep("s", text="{scenario: paper_5dof, scenario_text: '{duration: 0.1}', "
                                 "grid: {'controller.K0[0]': [4.0, 8.0, 16.0]}}")
     result = sweep_bench.bench(spec, tmp_path, runs=3)
