@@ -12,9 +12,10 @@ A sweep file (YAML):
     random:                              # uniform: [low, high] or normal: [mean, std]
       initial_positions[3]: {uniform: [0.3, 0.6]}
 
-The file passes the scenarios' guards (size, alias bombs, deep nesting, tags, keys
-given twice; YAML 1.2 numbers: 1e-6 is a number), then `schema_check` names the
-first field that does not fit `SweepSpec` and Drake's `yaml_load_typed` loads it.
+The file passes the scenarios' guards (yaml_input: size, alias bombs, deep nesting;
+YAML 1.2 numbers: 1e-6 is a number; here also no tags or keys given twice anywhere),
+then `schema_check.load_typed` names the first field that does not fit `SweepSpec`
+and loads it with Drake's `yaml_load_typed`, as scenarios and robot descriptions are.
 A grid's values are scenario values: their type is the scenario field's at the
 path, so they stay plain YAML here and are typed when a run's override is merged
 into the base scenario (sweep_overrides), which is also where a bad value becomes
@@ -28,10 +29,10 @@ import typing
 from pathlib import Path
 
 import yaml
-from pydrake.common.yaml import yaml_load_typed
 
 from drake_mm.errors import InputError, raising_as
-from drake_mm.schema_check import check_structure, read_input_file, read_untyped
+from drake_mm.schema_check import check_structure, load_typed
+from drake_mm.yaml_input import read_input_file, read_untyped
 
 # Refused above this many runs unless --max-runs raises it: counted from the spec, before expansion.
 DEFAULT_MAX_RUNS = 10_000
@@ -111,27 +112,24 @@ def load_sweep(path_or_text, text: str | None = None) -> SweepSpec:
 
 
 def _typed(data, source: str) -> SweepSpec:
-    """The checked YAML data as a SweepSpec, through Drake's loader (the grid kept as it is)."""
+    """The YAML data as a SweepSpec, through Drake's typed loader (the grid kept as it is)."""
+    grid = {}
     if isinstance(data, dict):
         # A null one is as if left out: its default (a missing scenario is reported as such).
         data = {k: v for k, v in data.items() if v is not None or k not in NULL_AS_DEFAULT}
         if isinstance(data.get("scenario_text"), dict):
             data["scenario_text"] = json.dumps(data["scenario_text"])   # a mapping is YAML text too
-    check_structure(data, SweepSpec, source)
-    random = data.get("random", {})
-    if not isinstance(random, dict):
-        raise SweepError(source, "random", f"is {random!r}; expected a mapping path -> {{uniform|normal: [a, b]}}")
-    for path, dist in random.items():
-        check_structure(dist, Distribution, source, f"random.{path}")
-    # What Drake reads is what was checked: the guarded parse, dumped again (PyYAML writes
-    # floats so that they read back as numbers). The grid is scenario data, typed per run.
-    typed = yaml.safe_dump({k: v for k, v in data.items() if k != "grid"})
-    try:
-        spec = yaml_load_typed(schema=SweepSpec, data=typed, allow_yaml_with_no_schema=False)
-    except (RuntimeError, ValueError) as e:
-        raise SweepError(source, "", f"could not be loaded by Drake's YAML loader ({e}); expected a sweep "
-                         "like diagrams/sweep_gains.yaml") from None
-    spec.grid, spec.source = data.get("grid", {}), source
+        random = data.get("random", {})
+        if not isinstance(random, dict):
+            raise SweepError(source, "random", f"is {random!r}; expected a mapping path -> "
+                             "{uniform|normal: [a, b]}")
+        for path, dist in random.items():   # (check_structure leaves a mapping's values to us)
+            check_structure(dist, Distribution, source, f"random.{path}")
+        grid = data.pop("grid", {})
+    # What Drake reads is what was checked: the guarded parse, written again (PyYAML writes
+    # floats so that they read back as numbers), without the grid: scenario data, typed per run.
+    spec = load_typed(SweepSpec, yaml.safe_dump(data), source, SweepError, "a sweep like diagrams/sweep_gains.yaml")
+    spec.grid, spec.source = grid, source
     return spec
 
 
