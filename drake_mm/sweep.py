@@ -155,22 +155,25 @@ def plot_table(out_dir, spec: SweepSpec) -> list[Path]:
 
 # ---------------------------------------------------------------- CLI
 
+SUMMARY = "run a grid / Monte Carlo sweep of a scenario (local pool or Dask)"
+DESCRIPTION = ("Runs every scenario of a sweep file; results.csv/.npz and plots in --out. Rerunning resumes: "
+               "rows already in results.csv are skipped.")
+
+
 def add_command(sub) -> None:
-    p = sub.add_parser("sweep", help="run a grid / Monte Carlo sweep of a scenario (local pool or Dask)",
-                       description="Runs every scenario of a sweep file; results.csv/.npz and plots in --out. "
-                                   "Rerunning resumes: rows already in results.csv are skipped.")
+    from drake_mm.cli_simulate import add_subcommand
+    p = add_subcommand(sub, "sweep", _cmd_sweep, SUMMARY, DESCRIPTION)
     p.add_argument("spec", help="sweep .yaml (see drake_mm/sweep_spec.py, diagrams/sweep_gains.yaml)")
     p.add_argument("--out", help="output directory (default out/sweep_<spec name>)")
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1: in process)")
     p.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://127.0.0.1:8786")
-    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--no-plots", action="store_true", help="skip error_vs_<parameter>.png and heatmap.png")
     p.add_argument("--bench", action="store_true",
                    help="measure runs/s for 1 and 2 local workers and a 2-worker Dask LocalCluster "
                         "(benchmarks/sweep_bench.py: needs drake_mm[bench])")
     p.add_argument("--bench-runs", type=int, default=None, help="runs per executor for --bench (default all)")
     p.add_argument("--max-runs", type=int, default=DEFAULT_MAX_RUNS, metavar="N",
                    help=f"refuse a sweep of more than N runs, counted from the spec (default {DEFAULT_MAX_RUNS})")
-    p.set_defaults(func=_cmd_sweep)
 
 
 def _bench_module():

@@ -155,11 +155,11 @@ def test_an_index_into_default_velocities_has_one_entry_per_actuator(robot):
 
 def test_a_run_that_raises_is_an_error_row_with_its_traceback_beside_the_table(tmp_path, monkeypatch):
     """A bug (here a TypeError out of the run) names its type in the row, and its traceback is kept."""
-    import drake_mm.simulate
+    import drake_mm.run
 
     def broken(scenario):
         raise TypeError("a port of the wrong size")
-    monkeypatch.setattr(drake_mm.simulate, "run_scenario", broken)
+    monkeypatch.setattr(drake_mm.run, "run_scenario", broken)
     spec = load_sweep("s", text="{scenario: paper_5dof, grid: {duration: [0.1, 0.2]}}")
     table = run_sweep(spec, tmp_path, plots=True, quiet=True)
     assert list(table["status"]) == ["error", "error"]
