@@ -20,68 +20,54 @@ def _is_float(*arrays) -> bool:
     return not any(getattr(a, "dtype", None) == object for a in arrays)
 
 
-def _float(x):
-    """A float64 C-contiguous vector: the layout the kernels are compiled for (another one would
-    compile a new specialization at run time)."""
-    return x if isinstance(x, np.ndarray) and x.dtype == float and x.flags.c_contiguous else np.ascontiguousarray(x, float)
-
-
 class _KernelBase:
-    """A built-in base kind: its formulas are the leaf kernels of `drake_mm.kernels`.
+    """A built-in base kind: its formulas are the leaf kernel `kernels.LEAVES[code]`.
 
-    Float arrays go through the compiled kernels (by kind code, one call each); object arrays
-    (AutoDiffXd, symbolic Expression) through the same leaf functions run as Python."""
+    Float arrays go through the compiled entry points by kind code (`kernels.base_matrix`,
+    `kernels.base_vector`, one call each); object arrays (AutoDiffXd, symbolic Expression)
+    through the same leaf run as Python."""
     code: int
     wheelbase = 0.0
-    _leaves: tuple   # the leaf kernels of A, S, Ṡη, Ȧᵀq̇ and η, in this order
 
-    def _leaf_args(self):
-        return ()
-
-    def _fill(self, leaf, shape, *inputs):
-        out = kernels.zeros_for(shape, *inputs)
-        leaf.py_func(*inputs, *self._leaf_args(), out)
+    def _term(self, term, q, x=None):
+        """One of the kind's formulas (a `kernels` term code) at q (and x = η or q̇)."""
+        if _is_float(q, x):
+            if term in kernels.MATRIX_TERMS:
+                return kernels.base_matrix(term, self.code, self.wheelbase, *kernels.floats(q))
+            return kernels.base_vector(term, self.code, self.wheelbase, *kernels.floats(q, x))
+        size = kernels.term_size(term, self.n, self.num_constraints)
+        matrix = term in kernels.MATRIX_TERMS
+        out = kernels.zeros_for((self.n, size) if matrix else size, q, x)
+        empty = kernels.zeros_for(0 if matrix else (0, 0), q, x)
+        kernels.LEAVES[self.code].py_func(term, q, q if x is None else x, self.wheelbase,
+                                          *((out, empty) if matrix else (empty, out)))
         return out
 
     def constraint_matrix(self, q):
         """A(q), n×k (eq. 3): the constraints are Aᵀq̇ = 0."""
-        if _is_float(q):
-            return kernels.constraint_matrix(self.code, self.wheelbase, _float(q))
-        return self._fill(self._leaves[0], (self.n, self.num_constraints), q)
+        return self._term(kernels.CONSTRAINT_MATRIX, q)
 
     def configuration_kinematics(self, q):
         """S(q), n×(n−k) (eq. 2): q̇ = S(q) η."""
-        if _is_float(q):
-            return kernels.configuration_kinematics(self.code, self.wheelbase, _float(q))
-        return self._fill(self._leaves[1], (self.n, self.num_actuators), q)
+        return self._term(kernels.CONFIGURATION_KINEMATICS, q)
 
     def configuration_kinematics_rate(self, q, eta):
         """Ṡ(q, q̇) η with q̇ = S η."""
-        if _is_float(q, eta):
-            return kernels.configuration_kinematics_rate(self.code, self.wheelbase, _float(q), _float(eta))
-        return self._fill(self._leaves[2], self.n, q, eta)
+        return self._term(kernels.CONFIGURATION_KINEMATICS_RATE, q, eta)
 
     def constraint_rate_term(self, q, qdot):
         """Ȧ(q, q̇)ᵀ q̇, the velocity-product term of d/dt (Aᵀq̇)."""
-        if _is_float(q, qdot):
-            return kernels.constraint_rate_term(self.code, self.wheelbase, _float(q), _float(qdot))
-        return self._fill(self._leaves[3], self.num_constraints, q, qdot)
+        return self._term(kernels.CONSTRAINT_RATE_TERM, q, qdot)
 
     def actuator_velocities(self, q, qdot):
         """η from q̇: exact when Aᵀq̇ = 0, least squares otherwise."""
-        if _is_float(q, qdot):
-            return kernels.actuator_velocities(self.code, self.wheelbase, _float(q), _float(qdot))
-        return self._fill(self._leaves[4], self.num_actuators, q, qdot)
+        return self._term(kernels.ACTUATOR_VELOCITIES, q, qdot)
 
     def configuration_velocities(self, q, eta):
         """q̇ = S(q) η."""
         if _is_float(q, eta):
-            return kernels.configuration_velocities(self.code, self.wheelbase, _float(q), _float(eta))
+            return kernels.configuration_velocities(self.code, self.wheelbase, *kernels.floats(q, eta))
         return self.configuration_kinematics(q) @ eta
-
-
-def _no_op(*args):
-    """A leaf with nothing to write (the output stays zero)."""
 
 
 class DifferentialDrive(_KernelBase):
@@ -94,9 +80,6 @@ class DifferentialDrive(_KernelBase):
     code = kernels.DIFFERENTIAL_DRIVE
     num_constraints = 1
     orthonormal_columns = True   # SᵀS = I, so eq. 9 needs no solve
-    _leaves = (kernels.differential_drive_constraint_matrix, kernels.differential_drive_configuration_kinematics,
-               kernels.differential_drive_configuration_kinematics_rate,
-               kernels.differential_drive_constraint_rate_term, kernels.differential_drive_actuator_velocities)
 
     def __init__(self, num_positions: int, position_names: list[str]):
         self.n = num_positions
@@ -130,21 +113,12 @@ class DifferentialDrive(_KernelBase):
         return common - differential, common + differential
 
 
-class _Leaf:
-    """A leaf without a compiled twin (nothing to compute): `py_func` is itself."""
-
-    def __init__(self, fn):
-        self.py_func = fn
-
-
 class Omnidirectional(_KernelBase):
     """A base with no wheel constraint (k = 0): S = I, η = q̇."""
     kind = "omnidirectional"
     code = kernels.OMNIDIRECTIONAL
     num_constraints = 0
     orthonormal_columns = True
-    _leaves = (_Leaf(_no_op), kernels.omnidirectional_configuration_kinematics, _Leaf(_no_op), _Leaf(_no_op),
-               kernels.omnidirectional_actuator_velocities)
 
     def __init__(self, num_positions: int, position_names: list[str]):
         self.n = num_positions
@@ -170,9 +144,6 @@ class CarLike(_KernelBase):
     code = kernels.CAR_LIKE
     num_constraints = 2
     orthonormal_columns = False
-    _leaves = (kernels.car_like_constraint_matrix, kernels.car_like_configuration_kinematics,
-               kernels.car_like_configuration_kinematics_rate, kernels.car_like_constraint_rate_term,
-               kernels.car_like_actuator_velocities)
 
     def __init__(self, num_positions: int, position_names: list[str], wheelbase: float):
         if num_positions < 4:
@@ -186,9 +157,6 @@ class CarLike(_KernelBase):
     @property
     def num_actuators(self) -> int:
         return self.n - 2
-
-    def _leaf_args(self):
-        return (self.wheelbase,)
 
 
 class CustomConstraint:
