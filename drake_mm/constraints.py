@@ -6,11 +6,11 @@ AutoDiffXd and symbolic Expression arrays, so the closed-form models
 (`closed_form`) use the same code as the simulation: their formulas are the
 leaf kernels of `drake_mm.kernels` (compiled for floats, run as Python for
 object arrays). `CustomConstraint` takes
-a user's A(q) (a Python callable, float only) and derives S and the rates
-numerically.
+a user's A(q) (a Python callable) and derives S and, through AutoDiffXd, the rates.
 """
 
 import numpy as np
+from pydrake.autodiffutils import AutoDiffXd, InitializeAutoDiff
 
 from drake_mm import kernels
 from drake_mm.description import RobotDescription
@@ -28,6 +28,13 @@ class _KernelBase:
     through the same leaf run as Python."""
     code: int
     wheelbase = 0.0
+    n: int
+    num_constraints: int
+
+    @property
+    def num_actuators(self) -> int:
+        """m = n − k, the size of η and τ."""
+        return self.n - self.num_constraints
 
     def _term(self, term, q, x=None):
         """One of the kind's formulas (a `kernels` term code) at q (and x = η or q̇)."""
@@ -85,10 +92,6 @@ class DifferentialDrive(_KernelBase):
         self.n = num_positions
         self.velocity_names = ["v", f"{position_names[2]}_dot"] + [f"{p}_dot" for p in position_names[3:]]
 
-    @property
-    def num_actuators(self) -> int:
-        return self.n - 1
-
     # --- wheels ---------------------------------------------------------------
     @staticmethod
     def wheel_speeds(eta, wheel_radius: float, axle_track: float):
@@ -124,10 +127,6 @@ class Omnidirectional(_KernelBase):
         self.n = num_positions
         self.velocity_names = [f"{p}_dot" for p in position_names]
 
-    @property
-    def num_actuators(self) -> int:
-        return self.n
-
 
 class CarLike(_KernelBase):
     """Bicycle (Ackermann) base: rear axle midpoint (x, y), heading φ, steering angle δ = q[3].
@@ -154,13 +153,9 @@ class CarLike(_KernelBase):
         self.wheelbase = float(wheelbase)
         self.velocity_names = ["v", f"{position_names[3]}_dot"] + [f"{p}_dot" for p in position_names[4:]]
 
-    @property
-    def num_actuators(self) -> int:
-        return self.n - 2
-
 
 class CustomConstraint:
-    """A user-supplied constraint matrix A(q) (n×k, a Python callable on float arrays).
+    """A user-supplied constraint matrix A(q) (n×k, a Python callable).
 
     S(q) is the orthonormal basis of the null space of Aᵀ closest to a reference
     basis E (Löwdin / polar orthonormalization of the projection P(q) E, with
@@ -173,11 +168,14 @@ class CustomConstraint:
     unicycle's forward direction over a full turn of the heading). A near-singular
     Eᵀ P E (σ_min < 1e-6) raises instead of returning a jumping basis.
 
-    Ṡη and Ȧᵀq̇ are central finite differences along q̇ (step h = 1e-5 / max(1, |q̇|)):
-    truncation error O(h² |q̇|³ ∂³S) and rounding O(1e-16/h), about 1e-9 relative.
-    Float only: no AutoDiffXd or symbolic (closed-form models, the manipulability
-    null-space objective). Use with `Robot(description, constraint=...)` or
-    `ModelTerms(..., constraint=...)`.
+    Ṡη and Ȧᵀq̇ come from the derivatives of A and E along q̇ through the chain rule of
+    S = P E (Eᵀ P E)^(−1/2) (`_basis_and_rate`). Those derivatives are exact, through Drake's
+    AutoDiffXd, when A_fn (and a callable reference basis) accept AutoDiffXd arrays (build
+    arrays with `dtype=q.dtype`); a callable that only takes floats (it raises TypeError on
+    AutoDiffXd) gets central differences along q̇ instead (step 1e-5 / max(1, |q̇|), about 1e-9
+    relative). `exact_rates` says which. The model itself is float only (no closed form, no
+    manipulability objective). Use with `Robot(description, constraint=...)` or
+    `PlantModel(..., constraint=...)`.
     """
     kind = "custom"
     orthonormal_columns = True
@@ -206,48 +204,72 @@ class CustomConstraint:
                                else [f"eta_{i + 1}" for i in range(m)])
         if len(self.velocity_names) != m:
             raise ValueError(f"velocity_names: expected {m} names (n − k), got {len(self.velocity_names)}")
+        self._A_rate = _DirectionalDerivative(self._A_fn, q_ref, self.FD_STEP)
+        self._E_rate = _DirectionalDerivative(self._E, q_ref, self.FD_STEP)
+        self.exact_rates = self._A_rate.exact and self._E_rate.exact
 
     @property
     def num_actuators(self) -> int:
         return self.n - self.num_constraints
 
-    def constraint_matrix(self, q):
-        A = np.asarray(self._A_fn(np.asarray(q, dtype=float)), dtype=float)
+    def _checked(self, A):
+        A = np.asarray(A, dtype=float)
         if A.ndim == 1:
             A = A.reshape(self.n, -1)
         if A.shape[0] != self.n or not np.all(np.isfinite(A)):
             raise ValueError(f"A_fn(q): expected a finite {self.n}×k array, got shape {A.shape}")
         return A
 
-    def configuration_kinematics(self, q):
-        q = np.asarray(q, dtype=float)
-        A = self.constraint_matrix(q)
-        E = np.asarray(self._E(q), dtype=float)
-        if A.shape[1]:
-            # P E = E − A (AᵀA)⁻¹ Aᵀ E, through least squares (A of full column rank)
-            PE = E - A @ np.linalg.lstsq(A, E, rcond=None)[0]
-        else:
-            PE = E
+    def constraint_matrix(self, q):
+        return self._checked(self._A_fn(np.asarray(q, dtype=float)))
+
+    def _projected_basis(self, q, A, E):
+        """(P E, X = (AᵀA)⁻¹ Aᵀ E, and (w, V), the eigen-decomposition of G = Eᵀ P E), P E = E − A X."""
+        X = np.linalg.lstsq(A, E, rcond=None)[0] if A.shape[1] else np.zeros((0, E.shape[1]))
+        PE = E - A @ X
         G = E.T @ PE   # = (PE)ᵀ(PE), symmetric positive semi-definite
         w, V = np.linalg.eigh(0.5 * (G + G.T))
         if w[0] < self.MIN_SINGULAR_VALUE ** 2:
             raise ValueError(f"CustomConstraint: the reference basis is (nearly) orthogonal to the null space of "
                              f"A(q)ᵀ at q = {q} (σ_min² = {w[0]:.3g}); pass a reference_basis that follows it")
+        return PE, X, w, V
+
+    def configuration_kinematics(self, q):
+        q = np.asarray(q, dtype=float)
+        PE, _, w, V = self._projected_basis(q, self.constraint_matrix(q), np.asarray(self._E(q), dtype=float))
         return PE @ (V @ np.diag(w ** -0.5) @ V.T)
 
-    def _step(self, qdot):
-        return self.FD_STEP / max(1.0, float(np.max(np.abs(qdot))))
+    def _basis_and_rate(self, q, qdot):
+        """(S, Ṡ) with Ṡ = dS/dt along q̇, by the chain rule through S = P E R, R = G^(−1/2),
+        G = Eᵀ P E: d(PE) from dA and dE; dR from R² = G⁻¹ in G's eigenbasis V,
+        (Vᵀ dR V)_ij = −(Vᵀ dG V)_ij / (w_i w_j (r_i + r_j)) with r = w^(−1/2)."""
+        A, dA = self._A_rate(q, qdot)
+        A = self._checked(A)
+        dA = dA.reshape(A.shape)
+        E, dE = self._E_rate(q, qdot)
+        PE, X, w, V = self._projected_basis(q, A, E)
+        if A.shape[1]:
+            dK = dA.T @ A + A.T @ dA   # K = AᵀA, X = K⁻¹ Aᵀ E
+            dX = np.linalg.solve(A.T @ A, dA.T @ E + A.T @ dE - dK @ X)
+            dPE = dE - dA @ X - A @ dX
+        else:
+            dPE = dE
+        dG = dE.T @ PE + E.T @ dPE
+        r = w ** -0.5
+        C = -(V.T @ (0.5 * (dG + dG.T)) @ V) / np.outer(w, w)
+        R = V @ np.diag(r) @ V.T
+        dR = V @ (C / np.add.outer(r, r)) @ V.T
+        return PE @ R, dPE @ R + PE @ dR
 
     def configuration_kinematics_rate(self, q, eta):
-        q = np.asarray(q, dtype=float)
+        q, eta = np.asarray(q, dtype=float), np.asarray(eta, dtype=float)
         qdot = self.configuration_kinematics(q) @ eta
-        h = self._step(qdot)
-        return (self.configuration_kinematics(q + h * qdot) - self.configuration_kinematics(q - h * qdot)) @ eta / (2 * h)
+        return self._basis_and_rate(q, qdot)[1] @ eta
 
     def constraint_rate_term(self, q, qdot):
         q, qdot = np.asarray(q, dtype=float), np.asarray(qdot, dtype=float)
-        h = self._step(qdot)
-        return (self.constraint_matrix(q + h * qdot) - self.constraint_matrix(q - h * qdot)).T @ qdot / (2 * h)
+        A, dA = self._A_rate(q, qdot)
+        return dA.reshape(self._checked(A).shape).T @ qdot
 
     def actuator_velocities(self, q, qdot):
         """η = Sᵀ q̇ (least squares, S orthonormal)."""
@@ -256,6 +278,34 @@ class CustomConstraint:
     def configuration_velocities(self, q, eta):
         """q̇ = S(q) η."""
         return self.configuration_kinematics(q) @ np.asarray(eta, dtype=float)
+
+
+class _DirectionalDerivative:
+    """(f(q), d/dt f(q + t q̇) at t = 0) of a matrix function f: exact through AutoDiffXd (q seeded
+    with q̇) when f accepts AutoDiffXd arrays, else (f raises TypeError on them) central differences
+    with step `fd_step` / max(1, |q̇|)."""
+
+    def __init__(self, fn, q_probe, fd_step: float):
+        self._fn, self._step = fn, fd_step
+        try:
+            fn(InitializeAutoDiff(q_probe, np.ones((q_probe.size, 1)))[:, 0])
+            self.exact = True
+        except TypeError:
+            self.exact = False
+
+    def __call__(self, q, qdot):
+        if self.exact:
+            out = np.asarray(self._fn(InitializeAutoDiff(q, qdot.reshape(-1, 1))[:, 0]))
+            return _values(out), _first_derivatives(out)
+        h = self._step / max(1.0, float(np.max(np.abs(qdot), initial=0.0)))
+        ahead, behind = (np.asarray(self._fn(q + s * qdot), dtype=float) for s in (h, -h))
+        return np.asarray(self._fn(q), dtype=float), (ahead - behind) / (2 * h)
+
+
+# AutoDiffXd entries' values and first derivatives; plain numbers (constant entries) have none.
+_values = np.vectorize(lambda x: x.value() if isinstance(x, AutoDiffXd) else float(x), otypes=[float])
+_first_derivatives = np.vectorize(lambda x: x.derivatives()[0] if isinstance(x, AutoDiffXd) and x.derivatives().size
+                                  else 0.0, otypes=[float])
 
 
 _KINDS = {cls.kind: cls for cls in (DifferentialDrive, Omnidirectional, CarLike)}

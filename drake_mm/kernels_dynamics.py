@@ -12,7 +12,7 @@ from numba import njit
 from drake_mm import kernels_cache  # noqa: F401 (drops numba's cache when any kernel source changed)
 from drake_mm.kernels_base_kinds import CONFIGURATION_KINEMATICS, CONSTRAINT_MATRIX, CONSTRAINT_RATE_TERM, \
     base_matrix, base_vector
-from drake_mm.kernels_linalg import cholesky, cholesky_solve, matmul, matTmat, matTvec, matvec, spd_solve
+from drake_mm.kernels_linalg import cholesky, cholesky_solve, matmul, matTvec, matvec, spd_solve
 
 
 @njit(cache=True)
@@ -41,14 +41,14 @@ def constraint_force_from(S, A, rate, gamma, qdot, D, h, tau):
         X[:, c] = cholesky_solve(L, A[:, c].copy())
     y = cholesky_solve(L, f - h)   # D⁻¹ (S τ − h)
     rhs = -rate - matTvec(A, gamma * qdot + y)
-    lam = spd_solve(matTmat(A, X), rhs)   # λ, the constraint force of eq. 7
+    lam = spd_solve(matmul(A.T, X), rhs)   # λ, the constraint force of eq. 7
     return f + matvec(A, lam)
 
 
 @njit(cache=True)
 def reduced_model(D, h, S, Sdot_eta):
     """(M, m) of eq. 8: M = SᵀDS, m = Sᵀ(D Ṡη + h)."""
-    return matTmat(S, matmul(D, S)), matTvec(S, matvec(D, Sdot_eta) + h)
+    return matmul(S.T, matmul(D, S)), matTvec(S, matvec(D, Sdot_eta) + h)
 
 
 @njit(cache=True)
@@ -70,7 +70,7 @@ def inverse_dynamics(D, h, S, Sdot_eta, a, orthonormal_columns, limits):
     qddot = Sdot_eta + matvec(S, a)
     tau = matTvec(S, matvec(D, qddot) + h)
     if not orthonormal_columns:
-        tau = spd_solve(matTmat(S, S), tau)
+        tau = spd_solve(matmul(S.T, S), tau)
     if not np.all(np.isfinite(tau)):
         raise FloatingPointError("the actuation τ became non-finite")
     if limits.shape[0]:

@@ -39,23 +39,11 @@ def matTvec(M, x):
 
 @njit(cache=True)
 def matmul(X, Y):
-    """X Y."""
+    """X Y (Xᵀ Y as matmul(X.T, Y))."""
     out = np.zeros((X.shape[0], Y.shape[1]))
     for i in range(X.shape[0]):
         for k in range(X.shape[1]):
             x = X[i, k]
-            for j in range(Y.shape[1]):
-                out[i, j] += x * Y[k, j]
-    return out
-
-
-@njit(cache=True)
-def matTmat(X, Y):
-    """Xᵀ Y."""
-    out = np.zeros((X.shape[1], Y.shape[1]))
-    for k in range(X.shape[0]):
-        for i in range(X.shape[1]):
-            x = X[k, i]
             for j in range(Y.shape[1]):
                 out[i, j] += x * Y[k, j]
     return out

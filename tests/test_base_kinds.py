@@ -272,6 +272,45 @@ def test_custom_constraint_matches_differential_drive(paper_robot, rng, basis):
                                    dd.constraint.constraint_rate_term(q, qdot), atol=1e-8)
 
 
+def _unicycle_A_any_scalar(q):
+    """_unicycle_A for float and AutoDiffXd arrays alike (dtype=q.dtype), so its rates are exact."""
+    A = np.zeros((5, 1), dtype=q.dtype)
+    A[0, 0], A[1, 0] = np.sin(q[2]), -np.cos(q[2])
+    return A
+
+
+@pytest.mark.parametrize("basis", ["default", "heading"])
+def test_custom_constraint_rates_are_exact_through_autodiff(paper_robot, rng, basis):
+    """With an A(q) that takes AutoDiffXd, Ṡη and Ȧᵀq̇ are exact: equal to the differential drive's
+    analytic formulas to 1e-12 (same S for the heading basis) and to central differences of S(q)
+    and A(q) along q̇ (the rule CustomConstraint used before) to 1e-6; a float-only A(q) falls back
+    to differences and agrees too."""
+    # The heading basis: the differential drive's own S(q), which runs on AutoDiffXd (a float-only
+    # basis such as hand_S would send E's rate through differences).
+    basis_kw = {} if basis == "default" else {"reference_basis": paper_robot.constraint.configuration_kinematics}
+    exact = CustomConstraint(_unicycle_A_any_scalar, 5, **basis_kw)
+    float_only = CustomConstraint(_unicycle_A, 5, **basis_kw)
+    assert exact.exact_rates and not float_only.exact_rates
+    dd = paper_robot.constraint
+    for _ in range(10):
+        q = _random_q(rng, 5)
+        if basis == "default":
+            q[2] = rng.uniform(-1.2, 1.2)
+        eta = rng.uniform(-1, 1, 4)
+        S = exact.configuration_kinematics(q)
+        qdot = S @ eta + 0.05 * exact.constraint_matrix(q)[:, 0]   # off the constraint too
+        h = 1e-6
+        S_fd = (exact.configuration_kinematics(q + h * S @ eta) - exact.configuration_kinematics(q - h * S @ eta)) / (2 * h)
+        A_fd = (exact.constraint_matrix(q + h * qdot) - exact.constraint_matrix(q - h * qdot)) / (2 * h)
+        Sdot_eta = exact.configuration_kinematics_rate(q, eta)
+        np.testing.assert_allclose(Sdot_eta, S_fd @ eta, atol=1e-6)
+        np.testing.assert_allclose(exact.constraint_rate_term(q, qdot), A_fd.T @ qdot, atol=1e-6)
+        np.testing.assert_allclose(exact.constraint_rate_term(q, qdot), dd.constraint_rate_term(q, qdot), atol=1e-12)
+        np.testing.assert_allclose(float_only.configuration_kinematics_rate(q, eta), Sdot_eta, atol=1e-7)
+        if basis == "heading":   # S = the differential drive's S: the analytic Ṡη
+            np.testing.assert_allclose(Sdot_eta, dd.configuration_kinematics_rate(q, eta), atol=1e-12)
+
+
 def test_custom_constraint_refuses_a_basis_orthogonal_to_the_null_space():
     custom = CustomConstraint(_unicycle_A, 5)   # reference at φ = 0: forward is world x
     with pytest.raises(ValueError, match="reference basis"):

@@ -278,7 +278,7 @@ def test_a_custom_constraint_uses_the_same_force_formula(paper_robot, rng):
         a = kernels.constraint_force(kernels.DIFFERENTIAL_DRIVE, 0.0, 5.0, q, qdot, D, h, tau)
         b = kernels.constraint_force_from(custom.configuration_kinematics(q), custom.constraint_matrix(q),
                                           custom.constraint_rate_term(q, qdot), 5.0, qdot, D, h, tau)
-        np.testing.assert_allclose(b, a, atol=1e-8)   # the custom rates are finite differences
+        np.testing.assert_allclose(b, a, atol=1e-11)   # the custom rates are exact (AutoDiffXd through A)
 
 
 def test_model_evaluator_outputs_for_every_base_kind(robot, plant_terms, rng):
