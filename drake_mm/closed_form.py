@@ -1,6 +1,6 @@
 """The models in closed form, as the paper obtains them (Section 5).
 
-The same `ModelTerms` code runs on the plant converted to Drake's symbolic scalar
+The same `PlantModel` code runs on the plant converted to Drake's symbolic scalar
 type, so A(q), S(q), J(q), D(q) and g(q) come out as expressions in q; each entry is
 then read into its canonical trigonometric form (`trig_series`), and B = J S and
 M = SᵀDS are formed in that form. Printing is in `closed_form_print`.
@@ -22,7 +22,8 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.symbolic import Expression, Variable
 
 from drake_mm.description import DescriptionError
-from drake_mm.model import ModelTerms, Robot
+from drake_mm.model import Robot
+from drake_mm.plant_model import PlantModel
 from drake_mm.trig_series import TrigBasis, TrigSeries, evaluate_atoms
 
 MATRICES = ("A", "S", "B", "D", "M", "g")
@@ -70,7 +71,7 @@ class ClosedFormModel:
     def _derive(self, plant, context, robot):
         q = np.array([Expression(v) for v in self.q])
         plant.SetPositions(context, q)
-        terms = ModelTerms(plant, robot.handles, robot.description)
+        terms = PlantModel(plant, robot.handles, robot.description)
         memo = {}
         with np.errstate(invalid="ignore"):   # numpy flags object-array products spuriously
             read = np.vectorize(lambda e: TrigSeries.from_expression(self.basis, e, memo), otypes=[object])

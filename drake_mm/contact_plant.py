@@ -20,7 +20,7 @@ that touch a floor with Coulomb friction, so the base rolls only as far as frict
       arm           as plant_builder.add_robot builds it, its joints actuated; gravity on
 
 `ContactStateConverter` maps the contact plant's state to the planar model's (q, q̇) (what the
-unchanged ModelEvaluator, RAC and inverse dynamics read) and measures each wheel's slip;
+unchanged ModelAtStateEvaluator, RAC and inverse dynamics read) and measures each wheel's slip;
 `WheelTorqueMapper` turns the controller's τ = (F, T_φ, arm torques) into wheel torques with the
 differential drive's mapping (DifferentialDrive.wheel_torques) and the arm's joint torques.
 """

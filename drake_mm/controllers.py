@@ -27,11 +27,15 @@ from pydrake.autodiffutils import InitializeAutoDiff
 
 from drake_mm import kernels
 from drake_mm.leaf_system import LeafSystemWithoutContinuousState, input_vector
-from drake_mm.model import ModelTerms
-from drake_mm.model_evaluator import ModelValuesInput
+from drake_mm.model_evaluator import ModelAtStateInput
+from drake_mm.plant_model import PlantModel
 from drake_mm.plant_cache import declare_plant_context_cache
 
 NULL_SPACE_OBJECTIVES = ("none", "posture", "manipulability")
+# Default gains of ë + K1 ė + K0 e = 0 per task row: the poles of s² + 8 s + 16, a double pole at
+# −4 rad/s: critically damped, settling (2 %) in about 1.5 s.
+DEFAULT_K0 = 16.0
+DEFAULT_K1 = 8.0
 
 
 @dataclasses.dataclass
@@ -66,8 +70,8 @@ class PriorityTask:
     name: str = ""
     indices: typing.List[int] = dataclasses.field(default_factory=list)
     source: str = "task"
-    K0: typing.Optional[typing.List[float]] = None   # default 16 per row
-    K1: typing.Optional[typing.List[float]] = None   # default 8 per row
+    K0: typing.Optional[typing.List[float]] = None   # default DEFAULT_K0 per row
+    K1: typing.Optional[typing.List[float]] = None   # default DEFAULT_K1 per row
     wrap: bool = False
     target: typing.Optional[typing.List[float]] = None
 
@@ -78,8 +82,8 @@ class PriorityTask:
 @dataclasses.dataclass
 class ControllerConfig:
     """Gains of ë + K1 ė + K0 e = 0 (eq. 10) as diagonals, and redundancy resolution."""
-    K0: typing.List[float] = dataclasses.field(default_factory=lambda: [16.0, 16.0, 16.0])
-    K1: typing.List[float] = dataclasses.field(default_factory=lambda: [8.0, 8.0, 8.0])
+    K0: typing.List[float] = dataclasses.field(default_factory=lambda: [DEFAULT_K0] * 3)
+    K1: typing.List[float] = dataclasses.field(default_factory=lambda: [DEFAULT_K1] * 3)
     damped_least_squares: DampedLeastSquaresConfig = dataclasses.field(
         default_factory=DampedLeastSquaresConfig)
     null_space: NullSpaceConfig = dataclasses.field(default_factory=NullSpaceConfig)
@@ -87,21 +91,24 @@ class ControllerConfig:
     priority: typing.List[PriorityTask] = dataclasses.field(default_factory=list)
 
 
-class InverseDynamicsController(LeafSystemWithoutContinuousState):
-    """eq. 9: inputs `estimated_state` (q, η) (or the shared `model_values`) and
-    `desired_acceleration` a; output `actuation` τ = (SᵀS)⁻¹(m + M a).
+class ReducedInverseDynamicsController(LeafSystemWithoutContinuousState):
+    """eq. 9, the inverse dynamics of the reduced model (eq. 8): inputs `reduced_state` (q, η)
+    (or the shared `model_values`) and `desired_acceleration` a = η̇_d; output `actuation`
+    τ = (SᵀS)⁻¹(m + M a), so that η̇ = a.
 
-    Computed as (SᵀS)⁻¹Sᵀ(D q̈_d + h) with q̈_d = Ṡη + S a, which is the same
+    Not Drake's InverseDynamicsController (a PID on (q, v) through τ = M(q) v̇_d + C(q, v) v − τ_g(q)): here
+    the state is (q, η), the acceleration is η̇ with η the n − k actuator velocities, and τ
+    drives S τ. Computed as (SᵀS)⁻¹Sᵀ(D q̈_d + h) with q̈_d = Ṡη + S a, which is the same
     thing (m + M a = Sᵀ(D Ṡη + h + D S a)) without forming M and m.
     """
 
-    def __init__(self, plant, terms: ModelTerms, torque_limits=None):
+    def __init__(self, plant, terms: PlantModel, torque_limits=None):
         """Args:
             torque_limits: optional |τ_i| bounds; τ is clipped to them (exact cancellation is then lost)."""
         super().__init__()
         self._orthonormal = bool(terms.constraint.orthonormal_columns)
         self._limits = np.zeros(0) if torque_limits is None else np.asarray(torque_limits, float)
-        self._model = ModelValuesInput(self, plant, terms)
+        self._model = ModelAtStateInput(self, plant, terms)
         self._accel = self.DeclareVectorInputPort(name="desired_acceleration", size=terms.constraint.num_actuators)
         self.DeclareVectorOutputPort("actuation", terms.constraint.num_actuators, self._calc)
 
@@ -116,15 +123,15 @@ class InverseDynamicsController(LeafSystemWithoutContinuousState):
 
 
 class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
-    """eq. 10-11: inputs `estimated_state` (q, η) (or the shared `model_values`) and
+    """eq. 10-11: inputs `reduced_state` (q, η) (or the shared `model_values`) and
     `task_reference` (r_d, ṙ_d, r̈_d); output `desired_acceleration` a
     (= η̇ once the inner loop cancels the dynamics)."""
 
     # Velocity limits act as a damper: a is bounded so that η would reach its
     # limit in this time (s), never beyond it.
-    VELOCITY_LIMIT_TIME_CONSTANT = 0.05
+    VELOCITY_LIMIT_TIME_CONSTANT = kernels.VELOCITY_LIMIT_TIME_CONSTANT
 
-    def __init__(self, plant, terms: ModelTerms, config: ControllerConfig, initial_positions,
+    def __init__(self, plant, terms: PlantModel, config: ControllerConfig, initial_positions,
                  velocity_limits=None):
         super().__init__()
         n, m, p = terms.n, terms.constraint.num_actuators, terms.task_size
@@ -147,13 +154,13 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
         self._preferred = np.asarray(initial_positions[3:] if preferred is None else preferred, float)
         # Coordinates without a preferred value (wheel angles in q, drake_mm/wheel_rolling.py).
         self._unposed = np.asarray(getattr(terms.constraint, "unposed_positions", ()), dtype=int)
-        self._model = ModelValuesInput(self, plant, terms)
+        self._model = ModelAtStateInput(self, plant, terms)
         self._no_gradient = np.zeros(m)
         self._task_code = terms.task_code
         self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
         if self._null.objective == "manipulability":
             # Exact ∇w through AutoDiff of the same plant, kept in its own cache entry.
-            self._ad_terms = ModelTerms(plant.ToAutoDiffXd(), terms.handles, terms.description)
+            self._ad_terms = PlantModel(plant.ToAutoDiffXd(), terms.handles, terms.description)
             self._ad_context = declare_plant_context_cache(
                 self, self._ad_terms.plant, [self.all_input_ports_ticket()], self._set_ad_positions)
         self.DeclareVectorOutputPort("desired_acceleration", m, self._calc)
@@ -217,3 +224,7 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
             ref, v.r, self._task_code, v.B, v.Bdot_eta, v.eta, self._posture_q(v.q), v.S, self._preferred, gradient,
             self._gains,
             self._settings, self._velocity_limits))
+
+
+# The name it had before (README, tutorial and tests use it); Drake's class of that name differs.
+InverseDynamicsController = ReducedInverseDynamicsController

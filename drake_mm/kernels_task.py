@@ -4,7 +4,7 @@ The task is a planar posture (x_e, y_e, ψ_e), a position (x, y, z) or a pose (p
 roll-pitch-yaw) of the end effector. The leaves fill caller-allocated outputs (which arrive
 zeroed) in the subset of Python that numba and plain Python both run, so the AutoDiffXd and
 symbolic models run the same source (`kernels.run`). `model_kinematics` is what
-ModelEvaluator calls once per state: S, Ṡη, B = J S, Ḃη and r from the plant's spatial
+ModelAtStateEvaluator calls once per state: S, Ṡη, B = J S, Ḃη and r from the plant's spatial
 Jacobian, bias acceleration and end-effector position.
 """
 

@@ -1,7 +1,9 @@
-"""The design card's plant interface: actuation τ → generalized force S τ + A λ.
+"""The wheels as a force on the MultibodyPlant: actuation τ → generalized force S τ + A λ.
 
-The MultibodyPlant (PlanarJoint base) knows nothing of the wheels. This system
-adds the constraint force A λ of eq. 7 with λ chosen so that the plant's
+The MultibodyPlant (PlanarJoint base) knows nothing of the wheels; they enter through its
+applied generalized-force input, so the plant, its integrators and its visualization are
+Drake's own, unchanged. Eq. 7 is D q̈ + C q̇ + g = A λ + S τ: this system adds A λ, the
+constraint force, with λ (one multiplier per column of A) chosen so that the plant's
 acceleration keeps Aᵀq̇ = 0, with Baumgarte-style drift correction:
 
     Aᵀq̈ + Ȧᵀq̇ = −γ Aᵀq̇,    q̈ = D⁻¹(S τ + A λ − C q̇ − g)
@@ -16,25 +18,25 @@ import numpy as np
 
 from drake_mm import kernels
 from drake_mm.leaf_system import LeafSystemWithoutContinuousState, input_vector
-from drake_mm.model import ModelTerms
-from drake_mm.model_evaluator import ModelValuesInput
+from drake_mm.model_evaluator import ModelAtStateInput
+from drake_mm.plant_model import PlantModel
 
 
 class ConstraintProjection(LeafSystemWithoutContinuousState):
     """Input ports `state` (q, q̇) (or the shared `model_values`) and `actuation` τ;
-    output `generalized_force` S τ + A λ."""
+    output `generalized_force` S τ + A λ, the actuation plus the constraint force (eq. 7)."""
 
-    def __init__(self, plant, terms: ModelTerms, stabilization: float = 20.0):
+    def __init__(self, plant, terms: PlantModel, stabilization: float = 20.0):
         super().__init__()
         self._constraint = terms.constraint
         self._gamma = float(stabilization)
         self._compiled = hasattr(terms.constraint, "code")   # a built-in base kind: drake_mm.kernels
-        self._model = ModelValuesInput(self, plant, terms, port_name="state", kind="plant")
+        self._model = ModelAtStateInput(self, plant, terms, port_name="state", kind="plant")
         self._actuation = self.DeclareVectorInputPort(name="actuation", size=terms.constraint.num_actuators)
         self.DeclareVectorOutputPort("generalized_force", terms.n, self._calc_force)
 
     def constraint_force(self, q, qdot, D, h, tau):
-        """S τ + A λ for the given state, D and h = C q̇ + g."""
+        """S τ + A λ for the given state, D and h = C q̇ + g: λ from the module doc's equation."""
         c = self._constraint
         if self._compiled:
             return kernels.constraint_force(c.code, c.wheelbase, self._gamma, q, qdot, D, h, tau)

@@ -3,7 +3,7 @@
     q̇ = S(q) η,    M(q) η̇ = SᵀS τ − m(q, η)
 
 q̇ = S η holds by construction, so Aᵀq̇ = 0 exactly. D, C, g come from the
-same MultibodyPlant as the projection formulation (through `ModelTerms`).
+same MultibodyPlant as the projection formulation (through `PlantModel`).
 The `positions` output drives Drake's MultibodyPositionToGeometryPose so the
 robot shows in Meshcat like the MultibodyPlant does.
 """
@@ -13,15 +13,15 @@ from pydrake.systems.framework import ContinuousStateIndex, LeafSystem
 
 from drake_mm import kernels
 from drake_mm.leaf_system import input_vector
-from drake_mm.model import ModelTerms
 from drake_mm.model_evaluator import placeholder
+from drake_mm.plant_model import PlantModel
 from drake_mm.plant_cache import declare_plant_context_cache
 
 
 class ReducedOrderPlant(LeafSystem):
     """Input `actuation` τ; outputs `state` (q, η), `plant_state` (q, Sη), `positions` q."""
 
-    def __init__(self, plant, terms: ModelTerms):
+    def __init__(self, plant, terms: PlantModel):
         super().__init__()
         n, m = terms.n, terms.constraint.num_actuators
         self._n, self._m = n, m
@@ -29,7 +29,7 @@ class ReducedOrderPlant(LeafSystem):
         self._constraint = terms.constraint
         self.DeclareContinuousState(n + m)   # x = (q, η); q̇ ≠ η, so no second-order structure
         self._actuation = self.DeclareVectorInputPort(name="actuation", size=m)
-        # Optional: the ModelEvaluator's values at this plant's own state (saves recomputing D, h).
+        # Optional: the ModelAtStateEvaluator's values at this plant's own state (saves recomputing D, h).
         self._shared = self.DeclareAbstractInputPort("model_values", placeholder())
         self._plant_context = declare_plant_context_cache(
             self, plant, [self.xc_ticket()], self._set_plant_state)

@@ -83,7 +83,7 @@ class StepRecorder:
         ports, ctx = self._ports, self._contexts
         # Every value is evaluated before the row is stored: a row is whole or absent.
         row = np.concatenate([[root_context.get_time()], ports["plant_state"].Eval(ctx["plant_state"]),
-                              ports["estimated_state"].Eval(ctx["estimated_state"])[self._n:],
+                              ports["reduced_state"].Eval(ctx["reduced_state"])[self._n:],
                               ports["tau"].Eval(ctx["tau"]), ports["reference"].Eval(ctx["reference"])]
                              + [ports[k].Eval(ctx[k]) for k in self._extra])
         self._rows.append(row)

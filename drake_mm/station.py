@@ -49,7 +49,7 @@ class Station:
     reference: object            # PiecewisePolynomial r_d(t)
     q0: np.ndarray
     eta0: np.ndarray
-    log_ports: dict              # plant_state, estimated_state, tau, reference (run_log.StepRecorder)
+    log_ports: dict              # plant_state, reduced_state, tau, reference (run_log.StepRecorder)
     systems: dict
     view: RobotView = None       # with a Meshcat: draws the robot live and records the replay
     # With model mismatch: the controller's model (else the same objects as robot, plant, terms).
@@ -77,7 +77,7 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
     Args:
         controller_factory: optional `f(plant, terms, scenario, q0, velocity_limits)` returning the
             outer-loop LeafSystem used instead of the ResolvedAccelerationController; it needs the
-            same ports (`estimated_state`, `model_values`, `task_reference`, `desired_acceleration`),
+            same ports (`reduced_state`, `model_values`, `task_reference`, `desired_acceleration`),
             e.g. task_priority.PriorityResolvedAccelerationController.
         reference_factory: optional `f(robot, q0, trajectory)` returning the system whose
             `task_reference` output (r_d, ṙ_d, r̈_d) drives the controller instead of the
@@ -101,7 +101,7 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
     plant, terms, evaluator = physics.plant, physics.terms, physics.evaluator
     controller_plant, controller_terms = physics.controller_plant, physics.controller_terms
     # One evaluation of the model per state, shared by every consumer through Drake's cache.
-    state_port = evaluator.GetOutputPort("estimated_state")
+    state_port = evaluator.GetOutputPort("reduced_state")
     model_values = evaluator.GetOutputPort("model_values")
     systems.update(evaluator=evaluator)
 
@@ -121,7 +121,7 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
                                                       torque_limits=limits.torque_limits))
     builder.Connect(source.GetOutputPort("task_reference"), rac.GetInputPort("task_reference"))
     for controller in (rac, idc):
-        builder.Connect(state_port, controller.GetInputPort("estimated_state"))
+        builder.Connect(state_port, controller.GetInputPort("reduced_state"))
         builder.Connect(model_values, controller.GetInputPort("model_values"))
     builder.Connect(rac.GetOutputPort("desired_acceleration"), idc.GetInputPort("desired_acceleration"))
     builder.Connect(idc.GetOutputPort("actuation"), physics.actuation)
@@ -129,7 +129,7 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
 
     # Logged by the runner's monitor once per step (run_log.StepRecorder), not by periodic loggers:
     # a periodic event would end integrator steps and change the numbers.
-    log_ports = {"plant_state": physics.plant_state, "estimated_state": state_port,
+    log_ports = {"plant_state": physics.plant_state, "reduced_state": state_port,
                  "tau": idc.GetOutputPort("actuation"), "reference": source.GetOutputPort("task_reference")}
     if "converter" in systems:   # formulation contact: each wheel's slip (run_log.SLIP_FIELDS)
         log_ports.update({f"wheel_{k}": systems["converter"].GetOutputPort(k)

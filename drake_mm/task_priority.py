@@ -1,4 +1,4 @@
-"""Task priority at acceleration level (the paper's future work, issue "Beyond the paper" item 4).
+"""Task priority at acceleration level (the paper names it as future work).
 
 A strict hierarchy of tasks T_1 > T_2 > ... > T_K, each a few rows of the robot's
 task vector r (e.g. the end-effector position (x_e, y_e), then the orientation ψ_e)
@@ -24,34 +24,34 @@ any i < k, damped or not. While B_1 has full row rank, task 1's error therefore 
 ë_1 + K1_1 ė_1 + K0_1 e_1 = 0 whatever the lower tasks ask (tests/test_task_priority.py).
 (Velocity limits, when given, clip a afterwards and can break this, as in the RAC.)
 
-Ports: `estimated_state` (q, η), `model_values` (the shared ModelValues, optional),
+Ports: `reduced_state` (q, η), `model_values` (the shared ModelAtState, optional),
 `task_reference` (r_d, ṙ_d, r̈_d) of the whole robot task vector r (size 3p, the RAC's
 port; present when some task selects rows of r), one `<name>_reference` (3 × its size)
 per configuration task (optional: unconnected, the task holds its `target` at rest), and
 the output `desired_acceleration` a.
 """
 
-import math
 import typing
 
 import numpy as np
 
 from drake_mm import kernels
-from drake_mm.controllers import TASK_SOURCES, DampedLeastSquaresConfig, PriorityTask  # noqa: F401 (re-exported)
+from drake_mm.controllers import DEFAULT_K0, DEFAULT_K1, TASK_SOURCES, DampedLeastSquaresConfig, \
+    PriorityTask  # noqa: F401 (re-exported)
 from drake_mm.leaf_system import LeafSystemWithoutContinuousState
-from drake_mm.model import ModelTerms
-from drake_mm.model_evaluator import ModelValuesInput
+from drake_mm.model_evaluator import ModelAtStateInput
+from drake_mm.plant_model import PlantModel
 
 RANK_TOLERANCE = 1e-9   # singular values below this × max(1, σ_max) count as zero in the projectors
 
 
-def paper_hierarchy(K0=16.0, K1=8.0) -> typing.List[PriorityTask]:
+def paper_hierarchy(K0=DEFAULT_K0, K1=DEFAULT_K1) -> typing.List[PriorityTask]:
     """The planar-posture example: position (x_e, y_e) first, then the orientation ψ_e."""
     return [PriorityTask("position", [0, 1], K0=[K0] * 2, K1=[K1] * 2),
             PriorityTask("orientation", [2], K0=[K0], K1=[K1])]
 
 
-def heading_task(target: float = 0.0, K0=16.0, K1=8.0, heading_index: int = 2) -> PriorityTask:
+def heading_task(target: float = 0.0, K0=DEFAULT_K0, K1=DEFAULT_K1, heading_index: int = 2) -> PriorityTask:
     """A task on the base heading q[2] (wrapped)."""
     return PriorityTask("heading", [heading_index], source="configuration", K0=[K0], K1=[K1], wrap=True,
                         target=[target])
@@ -60,7 +60,7 @@ def heading_task(target: float = 0.0, K0=16.0, K1=8.0, heading_index: int = 2) -
 class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
     """Strict task priority (see the module doc); same ports as ResolvedAccelerationController."""
 
-    def __init__(self, plant, terms: ModelTerms, tasks: typing.Sequence[PriorityTask],
+    def __init__(self, plant, terms: PlantModel, tasks: typing.Sequence[PriorityTask],
                  damped_least_squares: DampedLeastSquaresConfig | None = None,
                  null_space_damping: float = 10.0, velocity_limits=None):
         super().__init__()
@@ -71,9 +71,9 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
         self._n, self._m, self._p = n, m, p
         self._dls = damped_least_squares or DampedLeastSquaresConfig()
         self._null_damping = float(null_space_damping)
-        self._velocity_limits = None if velocity_limits is None else np.asarray(velocity_limits, float)
+        self._velocity_limits = np.zeros(0) if velocity_limits is None else np.asarray(velocity_limits, float)
         self._tasks = []
-        self._model = ModelValuesInput(self, plant, terms)
+        self._model = ModelAtStateInput(self, plant, terms)
         names = set()
         for task in tasks:
             if task.source not in TASK_SOURCES:
@@ -86,8 +86,8 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
             if idx.size == 0 or idx.min() < 0 or idx.max() >= bound or len(set(idx.tolist())) != idx.size:
                 raise ValueError(f"task {task.name!r}: indices must be distinct, in 0..{bound - 1}")
             k = idx.size
-            K0 = np.full(k, 16.0) if task.K0 is None else np.broadcast_to(np.asarray(task.K0, float), (k,)).copy()
-            K1 = np.full(k, 8.0) if task.K1 is None else np.broadcast_to(np.asarray(task.K1, float), (k,)).copy()
+            K0, K1 = (np.full(k, default) if gains is None else np.broadcast_to(np.asarray(gains, float), (k,)).copy()
+                      for gains, default in ((task.K0, DEFAULT_K0), (task.K1, DEFAULT_K1)))
             port = None
             if task.source == "configuration":
                 port = self.DeclareVectorInputPort(name=f"{task.name}_reference", size=3 * k)
@@ -129,7 +129,7 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
                 Bi, bias = v.S[idx], v.Sdot_eta[idx]
                 e = r_d - v.q[idx]
                 if task.wrap:
-                    e = (e + math.pi) % (2 * math.pi) - math.pi
+                    e = kernels.wrap_angle(e)
                 edot = rdot_d - Bi @ v.eta
             out.append((Bi, bias, acc + K1 * edot + K0 * e - bias))
         return out
@@ -146,10 +146,8 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
         v = self._model.eval(context)
         a, N, _ = self.resolve(self.task_terms(context, v))
         a = a + N @ (-self._null_damping * v.eta)
-        if self._velocity_limits is not None:
-            T = 0.05   # as ResolvedAccelerationController.VELOCITY_LIMIT_TIME_CONSTANT
-            a = np.clip(a, (-self._velocity_limits - v.eta) / T, (self._velocity_limits - v.eta) / T)
-        output.SetFromVector(a)
+        output.SetFromVector(kernels.bound_by_velocity_limits(a, *kernels.floats(v.eta, self._velocity_limits),
+                                                              kernels.VELOCITY_LIMIT_TIME_CONSTANT))
 
 
 def priority_controller_factory(tasks, null_space_damping=None, use_velocity_limits=True):

@@ -16,8 +16,8 @@ from pydrake.multibody.tree import JacobianWrtVariable
 import drake_mm
 from drake_mm import kernels
 from drake_mm.constraints import CustomConstraint
-from drake_mm.controllers import ControllerConfig, InverseDynamicsController, ResolvedAccelerationController
-from drake_mm.model_evaluator import ModelEvaluator
+from drake_mm.controllers import ControllerConfig, ReducedInverseDynamicsController, ResolvedAccelerationController
+from drake_mm.model_evaluator import ModelAtStateEvaluator
 from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
 
@@ -86,7 +86,7 @@ def test_model_kinematics_against_the_plant_and_autodiff(robot, rng):
     """B = J S and Ḃη from the evaluator's kernel against the plant's translational/rotational
     Jacobians, and Ḃη against d/dt (B(q)) η through the AutoDiff plant; r against the pose."""
     ad_plant = robot.plant.ToAutoDiffXd()
-    ad_terms = drake_mm.model.ModelTerms(ad_plant, robot.handles, robot.description)
+    ad_terms = drake_mm.plant_model.PlantModel(ad_plant, robot.handles, robot.description)
     ad_ctx = ad_plant.CreateDefaultContext()
     pc = robot.plant.CreateDefaultContext()
     for q, eta in _states(robot, rng, 3):
@@ -154,7 +154,7 @@ def test_inverse_dynamics_and_reduced_plant_against_the_robot_api(robot, plant_t
     """τ = (SᵀS)⁻¹(M a + m) (eq. 9) and η̇ = M⁻¹(SᵀSτ − m) (eq. 8), with M, m of the Robot API
     (m through CalcBiasTerm + gravity, not the inverse-dynamics pass the kernels get)."""
     plant, terms = plant_terms
-    idc = InverseDynamicsController(plant, terms)
+    idc = ReducedInverseDynamicsController(plant, terms)
     reduced = ReducedOrderPlant(plant, terms)
     rctx = reduced.CreateDefaultContext()
     m_act = robot.num_actuators
@@ -163,7 +163,7 @@ def test_inverse_dynamics_and_reduced_plant_against_the_robot_api(robot, plant_t
         S = robot.configuration_kinematics(q)
         M, m = robot.reduced_mass_matrix(q), robot.reduced_bias(q, eta)
         np.testing.assert_allclose(M, S.T @ robot.mass_matrix(q) @ S, atol=1e-13)
-        ctx = _system_with_state(idc, "estimated_state", np.concatenate([q, eta]))
+        ctx = _system_with_state(idc, "reduced_state", np.concatenate([q, eta]))
         idc.GetInputPort("desired_acceleration").FixValue(ctx, a)
         tau = idc.GetOutputPort("actuation").Eval(ctx)
         expected = np.linalg.solve(S.T @ S, m + M @ a)
@@ -202,10 +202,13 @@ def test_damped_least_squares_matches_numpy_svd(rng):
 
 
 def test_orientation_error_and_rates_against_drake(rng):
-    """log(R_d R_eᵀ) of the kernel against Drake's RotationMatrix/AngleAxis (model.rotation_log),
-    also within 1e-9 of a half turn; E and Ė against Drake's RollPitchYaw rate maps."""
+    """log(R_d R_eᵀ) of the kernel against Drake's RotationMatrix/AngleAxis, also within 1e-9 of a
+    half turn; E and Ė against Drake's RollPitchYaw rate maps."""
     from pydrake.math import RollPitchYaw
-    from drake_mm.model import rotation_log
+
+    def rotation_log(R):
+        aa = R.ToAngleAxis()
+        return aa.axis() * aa.angle()
     cases = [rng.uniform(-3, 3, (2, 3)) for _ in range(50)]
     for angle in (np.pi - 1e-9, np.pi - 1e-6, 1e-9, 0.0):
         axis = rng.standard_normal(3)
@@ -245,7 +248,7 @@ def test_rac_law_in_both_branches(paper_robot, rng):
         rac = ResolvedAccelerationController(plant, terms, config, q0)
         for q, eta in _states(paper_robot, rng, 3):
             ref = rng.uniform(-1, 1, 9)
-            ctx = _system_with_state(rac, "estimated_state", np.concatenate([q, eta]))
+            ctx = _system_with_state(rac, "reduced_state", np.concatenate([q, eta]))
             rac.GetInputPort("task_reference").FixValue(ctx, ref)
             a = rac.GetOutputPort("desired_acceleration").Eval(ctx)
             B = paper_robot.posture_kinematics(q)
@@ -285,7 +288,7 @@ def test_model_evaluator_outputs_for_every_base_kind(robot, plant_terms, rng):
     """The evaluator's shared values equal the Robot API for plant and reduced states."""
     plant, terms = plant_terms
     for kind in ("plant", "reduced"):
-        system = ModelEvaluator(plant, terms, kind)
+        system = ModelAtStateEvaluator(plant, terms, kind)
         q, eta = next(_states(robot, rng, 1))
         qdot = robot.configuration_kinematics(q) @ eta
         ctx = _system_with_state(system, "state", np.concatenate([q, qdot if kind == "plant" else eta]))

@@ -28,7 +28,8 @@ def test_every_python_system_defines_its_derivatives():
     its own (continuous state) or the no-op of LeafSystemWithoutContinuousState."""
     classes = list(_leaf_system_classes())
     assert {c.__name__ for c in classes} >= {
-        "ModelEvaluator", "ConstraintProjection", "InverseDynamicsController", "ResolvedAccelerationController",
+        "ModelAtStateEvaluator", "ConstraintProjection", "ReducedInverseDynamicsController",
+        "ResolvedAccelerationController",
         "PriorityResolvedAccelerationController", "TaskReferenceSource", "ReducedOrderPlant",
         "TeleopReference"}
     for cls in classes:

@@ -10,7 +10,7 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RollPitchYaw, RotationMatrix
 
 import drake_mm
-from drake_mm.model import orientation_error, rotation_log, rpy_rate_matrix
+from drake_mm.model import orientation_error, rotation_log
 from drake_mm.scenario import ScenarioError, load_scenario
 from drake_mm.run import run_scenario
 
@@ -108,7 +108,8 @@ def test_reference_rates_are_world_angular_velocity_and_acceleration(puma, rng):
         np.testing.assert_allclose(v[3:], RollPitchYaw(r[3:]).CalcAngularVelocityInParentFromRpyDt(rdot[3:]),
                                    atol=1e-15)
         # α_d = d/dt ω_d along rpy(t) = rpy + t ṙpy + t²/2 r̈py
-        w = [rpy_rate_matrix(r[3:] + s * rdot[3:]) @ (rdot[3:] + s * rddot[3:]) for s in (h, -h)]
+        w = [RollPitchYaw(r[3:] + s * rdot[3:]).CalcAngularVelocityInParentFromRpyDt(rdot[3:] + s * rddot[3:])
+             for s in (h, -h)]
         np.testing.assert_allclose(a[3:], (w[0] - w[1]) / (2 * h), atol=1e-8)
 
 

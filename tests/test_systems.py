@@ -88,7 +88,7 @@ def test_model_evaluator_matches_the_paper_closed_form(paper_robot, plant_and_te
             expected = _paper_model(q, eta)
             rates = expected["qdot"] if kind == "plant" else eta
             system.GetInputPort("state").FixValue(ctx, np.concatenate([q, rates]))
-            np.testing.assert_allclose(system.GetOutputPort("estimated_state").Eval(ctx), np.concatenate([q, eta]),
+            np.testing.assert_allclose(system.GetOutputPort("reduced_state").Eval(ctx), np.concatenate([q, eta]),
                                        atol=1e-14)
             v = system.GetOutputPort("model_values").Eval(ctx).values
             for name, value in expected.items():
@@ -116,7 +116,7 @@ def test_shared_model_values_are_the_ones_used(paper_robot, plant_and_terms, rng
 
     idc = InverseDynamicsController(plant, terms)
     ctx = idc.CreateDefaultContext()
-    idc.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, eta]))
+    idc.GetInputPort("reduced_state").FixValue(ctx, np.concatenate([q, eta]))
     idc.GetInputPort("desired_acceleration").FixValue(ctx, a)
     np.testing.assert_allclose(idc.GetOutputPort("actuation").Eval(ctx), eq9(q, eta), atol=1e-8)
     idc.GetInputPort("model_values").FixValue(ctx, AbstractValue.Make(shared))
@@ -163,7 +163,7 @@ def test_inverse_dynamics_cancels_the_reduced_dynamics(paper_robot, plant_and_te
     for _ in range(5):
         q, eta = random_state(rng, paper_robot)
         a = rng.uniform(-2, 2, 4)
-        idc.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, eta]))
+        idc.GetInputPort("reduced_state").FixValue(ctx, np.concatenate([q, eta]))
         idc.GetInputPort("desired_acceleration").FixValue(ctx, a)
         tau = idc.GetOutputPort("actuation").Eval(ctx)
         S = paper_robot.configuration_kinematics(q)
@@ -191,7 +191,7 @@ def test_rac_imposes_the_error_dynamics(paper_robot, plant_and_terms, rng):
             q, eta = random_state(rng, paper_robot)
             q[3] = rng.uniform(-1.0, 1.0)   # away from cos θ4 = 0
             ref = rng.uniform(-1, 1, 9)
-            rac.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, eta]))
+            rac.GetInputPort("reduced_state").FixValue(ctx, np.concatenate([q, eta]))
             rac.GetInputPort("task_reference").FixValue(ctx, ref)
             a = rac.GetOutputPort("desired_acceleration").Eval(ctx)
             B = paper_robot.posture_kinematics(q)
@@ -228,7 +228,7 @@ def test_rac_null_space_objectives(paper_robot, plant_and_terms):
     for objective, gradient in gradients.items():
         rac = _rac(plant, terms, q_pref, objective=objective, damping=0.0)
         ctx = rac.CreateDefaultContext()
-        rac.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, np.zeros(4)]))
+        rac.GetInputPort("reduced_state").FixValue(ctx, np.concatenate([q, np.zeros(4)]))
         rac.GetInputPort("task_reference").FixValue(ctx, ref_here)
         a = rac.GetOutputPort("desired_acceleration").Eval(ctx)
         assert np.linalg.norm(N @ gradient) > 1e-2, objective   # a motion to see

@@ -29,7 +29,7 @@ def _commanded(robot, q, eta, ref, K0, K1):
 
 
 def _output(controller, ctx, q, eta, ref, heading=None):
-    controller.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, eta]))
+    controller.GetInputPort("reduced_state").FixValue(ctx, np.concatenate([q, eta]))
     controller.GetInputPort("task_reference").FixValue(ctx, ref)
     if heading is not None:
         controller.GetInputPort("heading_reference").FixValue(ctx, heading)
