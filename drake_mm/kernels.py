@@ -36,7 +36,7 @@ from drake_mm.kernels_control import (  # noqa: F401
 from drake_mm.kernels_dynamics import (  # noqa: F401
     constraint_force, constraint_force_from, inverse_dynamics, reduced_derivatives, reduced_model)
 from drake_mm.kernels_linalg import (  # noqa: F401
-    RANK_TOLERANCE, cholesky, cholesky_solve, gram, matmul, matTvec, matvec, smallest_singular_value,
+    RANK_TOLERANCE, cholesky, cholesky_solve, gram, matmul, matvec, smallest_singular_value,
     spd_solve, svd_rows)
 from drake_mm.kernels_orientation import (  # noqa: F401
     orientation_error, pose_reference_rates, rotation_log, rpy_rate_matrix, rpy_rate_matrix_dot, rpy_rotation)

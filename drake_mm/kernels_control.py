@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from drake_mm import kernels_cache  # noqa: F401 (drops numba's cache when any kernel source changed)
-from drake_mm.kernels_linalg import cholesky, cholesky_solve, gram, matmul, matTvec, matvec, \
+from drake_mm.kernels_linalg import cholesky, cholesky_solve, gram, matmul, matvec, \
     smallest_singular_value, svd_rows
 from drake_mm.kernels_task import POSE, pose_error_reference, task_error
 
@@ -71,7 +71,7 @@ def null_space_motion(objective, gain, damping, eta, q, S, preferred, gradient):
         grad_q = np.zeros(q.shape[0])
         for i in range(3, q.shape[0]):
             grad_q[i] = -(q[i] - preferred[i - 3])
-        z += gain * matTvec(S, grad_q)
+        z += gain * matvec(S.T, grad_q)
     elif objective == OBJECTIVE_GIVEN:
         z += gain * gradient
     return z
@@ -112,7 +112,7 @@ def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, q, S, preferred, gradi
     L, det = cholesky(G)
     lam2 = damping_from_gram(G, det, B, settings[0], settings[1])
     if lam2 == 0.0 and det > 0.0:
-        a = z + matTvec(B, cholesky_solve(L, w - matvec(B, z)))
+        a = z + matvec(B.T, cholesky_solve(L, w - matvec(B, z)))
     else:
         B_sharp, N = damped_inverse(B, lam2)
         a = matvec(B_sharp, w) + matvec(N, z)

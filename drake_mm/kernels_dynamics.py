@@ -12,7 +12,7 @@ from numba import njit
 from drake_mm import kernels_cache  # noqa: F401 (drops numba's cache when any kernel source changed)
 from drake_mm.kernels_base_kinds import CONFIGURATION_KINEMATICS, CONSTRAINT_MATRIX, CONSTRAINT_RATE_TERM, \
     base_matrix, base_vector
-from drake_mm.kernels_linalg import cholesky, cholesky_solve, matmul, matTvec, matvec, spd_solve
+from drake_mm.kernels_linalg import cholesky, cholesky_solve, matmul, matvec, spd_solve
 
 
 @njit(cache=True)
@@ -40,7 +40,7 @@ def constraint_force_from(S, A, rate, gamma, qdot, D, h, tau):
     for c in range(k):
         X[:, c] = cholesky_solve(L, A[:, c].copy())
     y = cholesky_solve(L, f - h)   # D⁻¹ (S τ − h)
-    rhs = -rate - matTvec(A, gamma * qdot + y)
+    rhs = -rate - matvec(A.T, gamma * qdot + y)
     lam = spd_solve(matmul(A.T, X), rhs)   # λ, the constraint force of eq. 7
     return f + matvec(A, lam)
 
@@ -48,14 +48,14 @@ def constraint_force_from(S, A, rate, gamma, qdot, D, h, tau):
 @njit(cache=True)
 def reduced_model(D, h, S, Sdot_eta):
     """(M, m) of eq. 8: M = SᵀDS, m = Sᵀ(D Ṡη + h)."""
-    return matmul(S.T, matmul(D, S)), matTvec(S, matvec(D, Sdot_eta) + h)
+    return matmul(S.T, matmul(D, S)), matvec(S.T, matvec(D, Sdot_eta) + h)
 
 
 @njit(cache=True)
 def reduced_derivatives(D, h, S, Sdot_eta, eta, tau):
     """(q̇, η̇) = (S η, M⁻¹(SᵀS τ − m)) of the reduced plant (eq. 8)."""
     M, m = reduced_model(D, h, S, Sdot_eta)
-    rhs = matTvec(S, matvec(S, tau)) - m
+    rhs = matvec(S.T, matvec(S, tau)) - m
     n = S.shape[0]
     out = np.zeros(n + eta.shape[0])
     out[:n] = matvec(S, eta)
@@ -68,7 +68,7 @@ def inverse_dynamics(D, h, S, Sdot_eta, a, orthonormal_columns, limits):
     """τ = (SᵀS)⁻¹ Sᵀ (D (Ṡη + S a) + h) (eq. 9: = (SᵀS)⁻¹(m + M a) without forming M, m), clipped
     to ±limits when limits is not empty; a non-finite τ raises FloatingPointError."""
     qddot = Sdot_eta + matvec(S, a)
-    tau = matTvec(S, matvec(D, qddot) + h)
+    tau = matvec(S.T, matvec(D, qddot) + h)
     if not orthonormal_columns:
         tau = spd_solve(matmul(S.T, S), tau)
     if not np.all(np.isfinite(tau)):

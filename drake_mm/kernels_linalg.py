@@ -17,23 +17,13 @@ RANK_TOLERANCE = 1e-13   # singular values below this × σ_max are rounding noi
 
 @njit(cache=True)
 def matvec(M, x):
-    """M x."""
+    """M x (Mᵀ x as matvec(M.T, x))."""
     out = np.zeros(M.shape[0])
     for i in range(M.shape[0]):
         acc = 0.0
         for j in range(M.shape[1]):
             acc += M[i, j] * x[j]
         out[i] = acc
-    return out
-
-
-@njit(cache=True)
-def matTvec(M, x):
-    """Mᵀ x."""
-    out = np.zeros(M.shape[1])
-    for i in range(M.shape[0]):
-        for j in range(M.shape[1]):
-            out[j] += M[i, j] * x[i]
     return out
 
 
@@ -115,6 +105,15 @@ def spd_solve(G, b):
 
 
 @njit(cache=True)
+def _rotate_rows(X, i, j, cs, sn):
+    """Rows (x_i, x_j) ← (cs x_i − sn x_j, sn x_i + cs x_j), a Givens rotation, in place."""
+    for k in range(X.shape[1]):
+        xi, xj = X[i, k], X[j, k]
+        X[i, k] = cs * xi - sn * xj
+        X[j, k] = sn * xi + cs * xj
+
+
+@njit(cache=True)
 def svd_rows(B):
     """Thin SVD B = U diag(s) Vᵀ of a p×m matrix with p ≤ m, by one-sided Jacobi (Hestenes) on the
     rows: returns (U p×p, s descending, Vt p×m). A row of Vt whose s is rounding noise
@@ -122,7 +121,7 @@ def svd_rows(B):
     null-space projector I − VᵀV keeps it (B rank deficient)."""
     p, m = B.shape
     W = B.copy()           # rows are rotated until mutually orthogonal: W = Uᵀ B
-    U = np.eye(p)
+    Ut = np.eye(p)
     for _ in range(60):
         rotated = False
         for i in range(p - 1):
@@ -141,14 +140,8 @@ def svd_rows(B):
                 t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
                 cs = 1.0 / math.sqrt(1.0 + t * t)
                 sn = cs * t
-                for k in range(m):
-                    wi, wj = W[i, k], W[j, k]
-                    W[i, k] = cs * wi - sn * wj
-                    W[j, k] = sn * wi + cs * wj
-                for k in range(p):
-                    ui, uj = U[k, i], U[k, j]
-                    U[k, i] = cs * ui - sn * uj
-                    U[k, j] = sn * ui + cs * uj
+                _rotate_rows(W, i, j, cs, sn)
+                _rotate_rows(Ut, i, j, cs, sn)
         if not rotated:
             break
     s = np.zeros(p)
@@ -165,7 +158,7 @@ def svd_rows(B):
         i = order[r]
         ss[r] = s[i]
         for k in range(p):
-            Us[k, r] = U[k, i]
+            Us[k, r] = Ut[i, k]
         if s[i] > RANK_TOLERANCE * s[order[0]]:
             for k in range(m):
                 Vt[r, k] = W[i, k] / s[i]

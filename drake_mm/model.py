@@ -13,6 +13,7 @@ It takes and returns numpy arrays; every quantity comes from `plant_model.PlantM
 same code the LeafSystems run. Units are SI; q is in the description's order.
 """
 
+import operator
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +50,16 @@ def _as_vector(x, size: int, name: str, what: str) -> np.ndarray:
     return v
 
 
+def _forwarded(path: str, doc: str, convert=None, call: bool = False) -> property:
+    """A read-only property that reads `path` (dotted attributes) of the Robot, called when `call`."""
+    get = operator.attrgetter(path)
+
+    def fget(self):
+        value = get(self)() if call else get(self)
+        return convert(value) if convert else value
+    return property(fget, doc=doc)
+
+
 class Robot:
     """A wheeled mobile manipulator: the model API of the paper (eq. 1-8).
 
@@ -75,43 +86,16 @@ class Robot:
         self._context = plant.CreateDefaultContext()
 
     # --- sizes and names ------------------------------------------------------
-    @property
-    def name(self) -> str:
-        return self.description.name
-
-    @property
-    def position_names(self) -> list[str]:
-        return self.description.position_names
-
-    @property
-    def velocity_names(self) -> list[str]:
-        """Names of η, the actuator velocities."""
-        return list(self.constraint.velocity_names)
-
-    @property
-    def num_positions(self) -> int:
-        return self.description.num_positions
-
-    @property
-    def num_constraints(self) -> int:
-        return self.constraint.num_constraints
-
-    @property
-    def num_actuators(self) -> int:
-        return self.constraint.num_actuators
-
-    @property
-    def task_names(self) -> list[str]:
-        return self.terms.task_names()
-
-    @property
-    def task_units(self) -> list[str]:
-        return self.terms.task_units()
-
-    @property
-    def task_error_names(self) -> list[str]:
-        """The rows of task_error (for a pose: position, then the axis·angle rotation error)."""
-        return self.terms.task_error_names()
+    name = _forwarded("description.name", "The description's name.")
+    position_names = _forwarded("description.position_names", "Names of q, in the description's order.")
+    velocity_names = _forwarded("constraint.velocity_names", "Names of η, the actuator velocities.", list)
+    num_positions = _forwarded("description.num_positions", "n, the size of q.")
+    num_constraints = _forwarded("constraint.num_constraints", "k, the columns of A(q).")
+    num_actuators = _forwarded("constraint.num_actuators", "m = n − k, the size of η and τ.")
+    task_names = _forwarded("terms.task_names", "Names of r's rows.", call=True)
+    task_units = _forwarded("terms.task_units", "Units of r's rows (and of task_error's).", call=True)
+    task_error_names = _forwarded("terms.task_error_names", "The rows of task_error (for a pose: position, "
+                                  "then the axis·angle rotation error).", call=True)
 
     # --- state helpers --------------------------------------------------------
     def _q(self, q):
@@ -119,6 +103,11 @@ class Robot:
 
     def _eta(self, eta):
         return _as_vector(eta, self.num_actuators, "eta", ", ".join(self.velocity_names))
+
+    def _context_at(self, q, qdot=None):
+        """The Robot's plant context at (q, q̇) (q̇ = 0 when not given)."""
+        self._set(q, qdot)
+        return self._context
 
     def _set(self, q, qdot=None):
         q = self._q(q)
@@ -129,8 +118,7 @@ class Robot:
     # --- kinematics -----------------------------------------------------------
     def end_effector_pose(self, q) -> RigidTransform:
         """X_WE, the end-effector frame in the world."""
-        self._set(q)
-        return self.terms.end_effector_pose(self._context)
+        return self.terms.end_effector_pose(self._context_at(q))
 
     def task_pose(self, q) -> np.ndarray:
         """r = f(q) (eq. 4); for a planar posture (x_e, y_e, ψ_e), ψ_e unwrapped; for a pose
@@ -140,8 +128,7 @@ class Robot:
 
     def task_jacobian(self, q) -> np.ndarray:
         """J = ∂f/∂q (eq. 5), p×n; for a pose (J_v; J_ω), so J q̇ = (v, ω) of the end effector in world."""
-        self._set(q)
-        return self.terms.task_jacobian(self._context)
+        return self.terms.task_jacobian(self._context_at(q))
 
     def task_error(self, r_desired, r) -> np.ndarray:
         return self.terms.task_error(r_desired, r)
@@ -203,18 +190,15 @@ class Robot:
     # --- dynamics -------------------------------------------------------------
     def mass_matrix(self, q) -> np.ndarray:
         """D(q), n×n (eq. 7)."""
-        self._set(q)
-        return self.terms.mass_matrix(self._context)
+        return self.terms.mass_matrix(self._context_at(q))
 
     def coriolis(self, q, qdot) -> np.ndarray:
         """C(q, q̇) q̇ (eq. 7)."""
-        self._set(q, _as_vector(qdot, self.num_positions, "qdot", ""))
-        return self.terms.coriolis(self._context)
+        return self.terms.coriolis(self._context_at(q, _as_vector(qdot, self.num_positions, "qdot", "")))
 
     def gravity(self, q) -> np.ndarray:
         """g(q) (eq. 7)."""
-        self._set(q)
-        return self.terms.gravity(self._context)
+        return self.terms.gravity(self._context_at(q))
 
     def kinetic_energy(self, q, qdot) -> float:
         qdot = _as_vector(qdot, self.num_positions, "qdot", "")

@@ -25,6 +25,13 @@ from drake_mm.description import DescriptionError, RobotDescription
 from drake_mm.plant_builder import RobotHandles, steering_index
 
 _kV = JacobianWrtVariable.kV
+# Per task kind: the names of r's rows, their units, and the names of the error r̃'s rows.
+TASK_ROWS = {
+    "planar_posture": (("x_e", "y_e", "psi_e"), ("m", "m", "rad"), ("x_e", "y_e", "psi_e")),
+    "position": (("x_e", "y_e", "z_e"), ("m",) * 3, ("x_e", "y_e", "z_e")),
+    "pose": (("x_e", "y_e", "z_e", "roll_e", "pitch_e", "yaw_e"), ("m",) * 3 + ("rad",) * 3,
+             ("x_e", "y_e", "z_e", "axis_angle_x", "axis_angle_y", "axis_angle_z")),
+}
 SCALAR_TYPES = (float, AutoDiffXd, Expression)
 
 
@@ -101,24 +108,18 @@ class PlantModel:
     @property
     def task_size(self) -> int:
         """p: 3 (planar_posture, position) or 6 (pose)."""
-        return 6 if self.task_kind == "pose" else 3
+        return len(TASK_ROWS[self.task_kind][0])
 
     def task_names(self) -> list[str]:
-        if self.task_kind == "pose":
-            return ["x_e", "y_e", "z_e", "roll_e", "pitch_e", "yaw_e"]
-        return ["x_e", "y_e", "psi_e"] if self.task_kind == "planar_posture" else ["x_e", "y_e", "z_e"]
+        return list(TASK_ROWS[self.task_kind][0])
 
     def task_units(self) -> list[str]:
-        if self.task_kind == "pose":
-            return ["m", "m", "m", "rad", "rad", "rad"]
-        return ["m", "m", "rad"] if self.task_kind == "planar_posture" else ["m", "m", "m"]
+        return list(TASK_ROWS[self.task_kind][1])
 
     def task_error_names(self) -> list[str]:
         """Names of r̃'s rows (task_error); for a pose its last three are not RPY differences
         but the rotation error log(R_d R_eᵀ) as an axis·angle vector in world (units: task_units)."""
-        if self.task_kind == "pose":
-            return ["x_e", "y_e", "z_e", "axis_angle_x", "axis_angle_y", "axis_angle_z"]
-        return self.task_names()
+        return list(TASK_ROWS[self.task_kind][2])
 
     def task_error(self, r_desired, r):
         """r̃ = r_d − r (eq. 10): the yaw difference wrapped to [-π, π) (planar_posture);

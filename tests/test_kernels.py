@@ -383,3 +383,24 @@ def test_priority_resolution_matches_numpy(rng):
         np.testing.assert_allclose(a, a_ref, atol=1e-10)
         np.testing.assert_allclose(N, N_ref, atol=1e-10)
         np.testing.assert_allclose(damping, damping_ref, atol=1e-15)
+
+
+def test_the_rac_and_the_priority_resolution_damp_alike(rng):
+    """One damping rule (kernels.damping_rule) on one σ_min (kernels.smallest_singular_value): the
+    RAC's λ² (a cheap bound from BBᵀ first, else the Jacobi SVD) equals the priority resolution's for
+    a single task (C = B N_0 = B), and both equal λ_max² (1 − (σ_min/threshold)²) with numpy's σ_min:
+    full rank, near and at singularity, and more rows than actuators (σ_min = 0)."""
+    threshold, lam_max = 0.02, 0.05
+    for p, m in ((3, 4), (3, 5), (2, 3), (6, 4), (4, 4)):
+        for sigma_min in (0.5, 0.03, 0.019, 1e-3, 0.0):
+            U, s, Vt = np.linalg.svd(rng.standard_normal((p, m)), full_matrices=False)
+            s = np.linspace(1.0, 0.6, s.size)
+            s[-1] = sigma_min
+            B = U @ np.diag(s) @ Vt
+            numpy_sigma_min = 0.0 if p > m else np.linalg.svd(B, compute_uv=False)[-1]
+            expected = lam_max ** 2 * (1 - (numpy_sigma_min / threshold) ** 2) if numpy_sigma_min < threshold else 0.0
+            G = B @ B.T
+            rac = kernels.damping_from_gram(G, np.linalg.det(G), B, threshold, lam_max)
+            priority = kernels.priority_resolve(B, np.zeros(p), np.array([p]), threshold, lam_max, 1e-9)[2][0]
+            assert rac == pytest.approx(expected, rel=1e-9, abs=1e-15), (p, m, sigma_min)
+            assert priority == pytest.approx(rac, rel=1e-9, abs=1e-15), (p, m, sigma_min)
