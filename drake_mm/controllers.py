@@ -79,6 +79,27 @@ class PriorityTask:
         return len(self.indices)
 
 
+def priority_task_problem(tasks: typing.Sequence[PriorityTask], n: int, p: int):
+    """The first thing wrong with a task hierarchy, as (task index, field, problem), or None.
+
+    Names are unique and non-empty (they name the configuration tasks' reference ports), the
+    source is one of TASK_SOURCES, and the indices are distinct rows of r (0..p−1, source "task")
+    or coordinates of q (0..n−1, source "configuration")."""
+    names = set()
+    for i, task in enumerate(tasks):
+        if not task.name or task.name in names:
+            return i, "name", f"expected a unique, non-empty name, got {task.name!r}"
+        names.add(task.name)
+        if task.source not in TASK_SOURCES:
+            return i, "source", f"unknown source {task.source!r}; expected one of {list(TASK_SOURCES)}"
+        bound = p if task.source == "task" else n
+        what = "rows of the task vector r" if task.source == "task" else "coordinates of q"
+        if (not task.indices or len(set(task.indices)) != len(task.indices)
+                or min(task.indices) < 0 or max(task.indices) >= bound):
+            return i, "indices", f"expected distinct {what} in 0..{bound - 1}, got {task.indices}"
+    return None
+
+
 @dataclasses.dataclass
 class ControllerConfig:
     """Gains of ë + K1 ė + K0 e = 0 (eq. 10) as diagonals, and redundancy resolution."""

@@ -52,4 +52,4 @@ def drop_stale_cache() -> bool:
     return True
 
 
-drop_stale_cache()
+DROPPED_AT_IMPORT = drop_stale_cache()   # whether this process found (and dropped) a stale cache

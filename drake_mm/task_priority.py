@@ -37,7 +37,7 @@ import numpy as np
 
 from drake_mm import kernels
 from drake_mm.controllers import DEFAULT_K0, DEFAULT_K1, TASK_SOURCES, DampedLeastSquaresConfig, \
-    PriorityTask  # noqa: F401 (re-exported)
+    PriorityTask, priority_task_problem  # noqa: F401 (TASK_SOURCES, PriorityTask re-exported)
 from drake_mm.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.model_evaluator import ModelAtStateInput
 from drake_mm.plant_model import PlantModel
@@ -74,17 +74,12 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
         self._velocity_limits = np.zeros(0) if velocity_limits is None else np.asarray(velocity_limits, float)
         self._tasks = []
         self._model = ModelAtStateInput(self, plant, terms)
-        names = set()
+        problem = priority_task_problem(tasks, n, p)
+        if problem is not None:
+            i, field, what = problem
+            raise ValueError(f"tasks[{i}].{field} (task {tasks[i].name!r}): {what}")
         for task in tasks:
-            if task.source not in TASK_SOURCES:
-                raise ValueError(f"task {task.name!r}: source must be one of {TASK_SOURCES}, got {task.source!r}")
-            if task.name in names:
-                raise ValueError(f"task {task.name!r}: duplicate name")
-            names.add(task.name)
             idx = np.asarray(task.indices, int)
-            bound = p if task.source == "task" else n
-            if idx.size == 0 or idx.min() < 0 or idx.max() >= bound or len(set(idx.tolist())) != idx.size:
-                raise ValueError(f"task {task.name!r}: indices must be distinct, in 0..{bound - 1}")
             k = idx.size
             K0, K1 = (np.full(k, default) if gains is None else np.broadcast_to(np.asarray(gains, float), (k,)).copy()
                       for gains, default in ((task.K0, DEFAULT_K0), (task.K1, DEFAULT_K1)))
