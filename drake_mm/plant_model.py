@@ -55,6 +55,7 @@ class PlantModel:
 
     def __init__(self, plant, handles: RobotHandles, description: RobotDescription, constraint=None):
         self.plant = plant
+        self.scalar_type = scalar_type_of(plant)
         self.handles = handles
         self.description = description
         self.task_kind = description.task.kind
@@ -66,7 +67,7 @@ class PlantModel:
             raise ValueError(f"constraint: built for {self.constraint.n} positions, the robot has {self.n}")
         self._zero_acceleration = np.zeros(plant.num_velocities())
         self._origin = np.zeros(3)   # the end-effector point in its frame
-        self._no_forces = MultibodyForces_[scalar_type_of(plant)](plant)
+        self._no_forces = MultibodyForces_[self.scalar_type](plant)
         if self.task_kind == "planar_posture":
             self.yaw_offset, self.yaw_signs = self._planar_yaw_model(handles)
         # g(q) ≡ 0 when the base rows are horizontal translations and a vertical turn and every
@@ -80,7 +81,7 @@ class PlantModel:
             self.yaw_offset, self.yaw_signs = 0.0, np.zeros(self.n)   # unused: r has no yaw entry
         self._no_eta = np.zeros(0)
         # Float plant and a built-in base kind: `evaluate` runs as one compiled kernel after the plant calls.
-        self._compiled = scalar_type_of(plant) is float and hasattr(self.constraint, "code")
+        self._compiled = self.scalar_type is float and hasattr(self.constraint, "code")
 
     def _planar_yaw_model(self, handles):
         """ψ = ψ0 + Σ s_i q_i: exact and unwrapped when every revolute axis is vertical."""
@@ -144,7 +145,7 @@ class PlantModel:
     def task_pose(self, context, q):
         X = self.ee.CalcPoseInWorld(context)
         if self.task_kind == "pose":
-            rpy = RollPitchYaw_[scalar_type_of(self.plant)](X.rotation()).vector()
+            rpy = RollPitchYaw_[self.scalar_type](X.rotation()).vector()
             return np.concatenate([X.translation(), rpy])
         r = kernels.zeros_for(3, q, X.translation())
         kernels.run(kernels.task_position_part, self.task_code, X.translation(), q, self.yaw_offset,

@@ -138,3 +138,16 @@ def test_bad_sizes_and_values_are_named(paper_robot):
         paper_robot.mass_matrix([0, 0, np.nan, 0, 0])
     with pytest.raises(ValueError, match=r"eta: expected 4 values"):
         paper_robot.reduced_bias(np.zeros(5), np.zeros(5))
+
+
+def test_scalar_type_of_a_plant_is_drakes_template_argument(paper_robot):
+    """By isinstance against MultibodyPlant_[T] (not the class name): float, AutoDiffXd, Expression."""
+    from pydrake.autodiffutils import AutoDiffXd
+    from pydrake.symbolic import Expression
+    from drake_mm.plant_model import scalar_type_of
+    plant = paper_robot.plant
+    assert scalar_type_of(plant) is float
+    assert scalar_type_of(plant.ToAutoDiffXd()) is AutoDiffXd
+    assert scalar_type_of(plant.ToSymbolic()) is Expression
+    with pytest.raises(TypeError, match="MultibodyPlant_"):
+        scalar_type_of(paper_robot.plant.CreateDefaultContext())
