@@ -230,7 +230,8 @@ def test_car_like_description_is_validated():
 # --- a user's A(q) --------------------------------------------------------------------------
 
 def _unicycle_A(q):
-    A = np.zeros((5, 1))
+    """A(q) of the unicycle for float and AutoDiffXd arrays alike (dtype=q.dtype): exact rates."""
+    A = np.zeros((5, 1), dtype=q.dtype)
     A[0, 0], A[1, 0] = np.sin(q[2]), -np.cos(q[2])
     return A
 
@@ -272,11 +273,9 @@ def test_custom_constraint_matches_differential_drive(paper_robot, rng, basis):
                                    dd.constraint.constraint_rate_term(q, qdot), atol=1e-8)
 
 
-def _unicycle_A_any_scalar(q):
-    """_unicycle_A for float and AutoDiffXd arrays alike (dtype=q.dtype), so its rates are exact."""
-    A = np.zeros((5, 1), dtype=q.dtype)
-    A[0, 0], A[1, 0] = np.sin(q[2]), -np.cos(q[2])
-    return A
+def _unicycle_A_float_only(q):
+    """_unicycle_A as a callable written for floats only (it raises TypeError on AutoDiffXd)."""
+    return _unicycle_A(np.asarray(q, dtype=float))
 
 
 @pytest.mark.parametrize("basis", ["default", "heading"])
@@ -288,12 +287,12 @@ def test_custom_constraint_rates_are_exact_through_autodiff(paper_robot, rng, ba
     # The heading basis: the differential drive's own S(q), which runs on AutoDiffXd (a float-only
     # basis such as hand_S would send E's rate through differences).
     basis_kw = {} if basis == "default" else {"reference_basis": paper_robot.constraint.configuration_kinematics}
-    exact = CustomConstraint(_unicycle_A_any_scalar, 5, **basis_kw)
-    float_only = CustomConstraint(_unicycle_A, 5, **basis_kw)
+    exact = CustomConstraint(_unicycle_A, 5, **basis_kw)
+    float_only = CustomConstraint(_unicycle_A_float_only, 5, **basis_kw)
     assert exact.exact_rates and not float_only.exact_rates
     dd = paper_robot.constraint
     for _ in range(10):
-        q = _random_q(rng, 5)
+        q = random_q(rng, 5)
         if basis == "default":
             q[2] = rng.uniform(-1.2, 1.2)
         eta = rng.uniform(-1, 1, 4)
