@@ -26,16 +26,13 @@ import numpy as np
 from pydrake.autodiffutils import InitializeAutoDiff
 
 from drake_mm import kernels
+from drake_mm.controller_defaults import DEFAULT_K0, DEFAULT_K1
 from drake_mm.leaf_system import LeafSystemWithoutContinuousState, input_vector
 from drake_mm.model_evaluator import ModelAtStateInput
 from drake_mm.plant_model import PlantModel
 from drake_mm.plant_cache import declare_plant_context_cache
 
 NULL_SPACE_OBJECTIVES = ("none", "posture", "manipulability")
-# Default gains of ë + K1 ė + K0 e = 0 per task row: the poles of s² + 8 s + 16, a double pole at
-# −4 rad/s: critically damped, settling (2 %) in about 1.5 s.
-DEFAULT_K0 = 16.0
-DEFAULT_K1 = 8.0
 
 
 @dataclasses.dataclass
@@ -77,27 +74,6 @@ class PriorityTask:
 
     def size(self) -> int:
         return len(self.indices)
-
-
-def priority_task_problem(tasks: typing.Sequence[PriorityTask], n: int, p: int):
-    """The first thing wrong with a task hierarchy, as (task index, field, problem), or None.
-
-    Names are unique and non-empty (they name the configuration tasks' reference ports), the
-    source is one of TASK_SOURCES, and the indices are distinct rows of r (0..p−1, source "task")
-    or coordinates of q (0..n−1, source "configuration")."""
-    names = set()
-    for i, task in enumerate(tasks):
-        if not task.name or task.name in names:
-            return i, "name", f"expected a unique, non-empty name, got {task.name!r}"
-        names.add(task.name)
-        if task.source not in TASK_SOURCES:
-            return i, "source", f"unknown source {task.source!r}; expected one of {list(TASK_SOURCES)}"
-        bound = p if task.source == "task" else n
-        what = "rows of the task vector r" if task.source == "task" else "coordinates of q"
-        if (not task.indices or len(set(task.indices)) != len(task.indices)
-                or min(task.indices) < 0 or max(task.indices) >= bound):
-            return i, "indices", f"expected distinct {what} in 0..{bound - 1}, got {task.indices}"
-    return None
 
 
 @dataclasses.dataclass

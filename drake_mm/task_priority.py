@@ -36,11 +36,12 @@ import typing
 import numpy as np
 
 from drake_mm import kernels
-from drake_mm.controllers import DEFAULT_K0, DEFAULT_K1, TASK_SOURCES, DampedLeastSquaresConfig, \
-    PriorityTask, priority_task_problem  # noqa: F401 (TASK_SOURCES, PriorityTask re-exported)
+from drake_mm.controller_defaults import DEFAULT_K0, DEFAULT_K1
+from drake_mm.controllers import TASK_SOURCES, DampedLeastSquaresConfig, PriorityTask  # noqa: F401 (re-exported)
 from drake_mm.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.model_evaluator import ModelAtStateInput
 from drake_mm.plant_model import PlantModel
+from drake_mm.priority_tasks import check_priority_tasks, task_gains
 
 RANK_TOLERANCE = 1e-9   # singular values below this × max(1, σ_max) count as zero in the projectors
 
@@ -74,15 +75,11 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
         self._velocity_limits = np.zeros(0) if velocity_limits is None else np.asarray(velocity_limits, float)
         self._tasks = []
         self._model = ModelAtStateInput(self, plant, terms)
-        problem = priority_task_problem(tasks, n, p)
-        if problem is not None:
-            i, field, what = problem
-            raise ValueError(f"tasks[{i}].{field} (task {tasks[i].name!r}): {what}")
+        check_priority_tasks(tasks, n, p, field="tasks")   # raises InputError, a ValueError
         for task in tasks:
             idx = np.asarray(task.indices, int)
             k = idx.size
-            K0, K1 = (np.full(k, default) if gains is None else np.broadcast_to(np.asarray(gains, float), (k,)).copy()
-                      for gains, default in ((task.K0, DEFAULT_K0), (task.K1, DEFAULT_K1)))
+            K0, K1 = task_gains(task)
             port = None
             if task.source == "configuration":
                 port = self.DeclareVectorInputPort(name=f"{task.name}_reference", size=3 * k)

@@ -96,11 +96,11 @@ def test_bad_tasks_are_rejected(plant_and_terms):
         PriorityResolvedAccelerationController(plant, terms, [PriorityTask("x", [3])])
     with pytest.raises(ValueError, match="source"):
         PriorityResolvedAccelerationController(plant, terms, [PriorityTask("x", [0], source="joint")])
-    with pytest.raises(ValueError, match=r"tasks\[1\]\.name .*unique"):
+    with pytest.raises(ValueError, match=r"tasks\[1\]\.name: .*unique"):
         PriorityResolvedAccelerationController(plant, terms, [PriorityTask("x", [0]), PriorityTask("x", [1])])
-    with pytest.raises(ValueError, match=r"tasks\[0\]\.indices .*distinct"):
+    with pytest.raises(ValueError, match=r"tasks\[0\]\.indices: .*distinct"):
         PriorityResolvedAccelerationController(plant, terms, [PriorityTask("x", [1, 1])])
-    with pytest.raises(ValueError, match=r"indices .*coordinates of q in 0\.\.4"):
+    with pytest.raises(ValueError, match=r"indices: .*coordinates of q in 0\.\.4"):
         PriorityResolvedAccelerationController(plant, terms, [PriorityTask("h", [5], source="configuration")])
 
 
