@@ -102,7 +102,7 @@ class PinocchioClosedLoop:
                      else np.asarray(scenario.initial_velocities, float))
 
         if self.task_kind == "planar_posture":
-            # ψ_e = ψ0 + Σ s_i q_i (exact for vertical revolute axes), as ModelTerms._planar_yaw_model.
+            # ψ_e = ψ0 + Σ s_i q_i (exact for vertical revolute axes), as PlantModel._planar_yaw_model.
             pin.framesForwardKinematics(self.model, self.data, np.zeros(n))
             self.yaw_signs = np.zeros(n)
             self.yaw_signs[2] = 1.0

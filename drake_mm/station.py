@@ -11,7 +11,7 @@ contact:     the same controllers (on a standalone planar plant of the nominal r
 
 With scenario.model_mismatch active, the simulated plant (and the projection or
 the reduced plant, which are physics) is built from the perturbed description;
-the ModelEvaluator and the controllers use a standalone controller plant of the
+the ModelAtStateEvaluator and the controllers use a standalone controller plant of the
 nominal one, fed with the simulated state.
 """
 
@@ -25,11 +25,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from drake_mm import references
-from drake_mm.controllers import InverseDynamicsController, ResolvedAccelerationController
-from drake_mm.model import ModelTerms, Robot
+from drake_mm.controllers import ReducedInverseDynamicsController, ResolvedAccelerationController
+from drake_mm.model import PlantModel, Robot
 from drake_mm.plant_builder import add_robot
 from drake_mm.mismatch import describe, perturbed_description
-from drake_mm.model_evaluator import ModelEvaluator
+from drake_mm.model_evaluator import ModelAtStateEvaluator
 from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
 from drake_mm.task_priority import priority_controller_factory
@@ -45,7 +45,7 @@ class Station:
     robot: Robot                 # the model API (own plant) of the simulated robot, for post-processing
     diagram: object
     plant: MultibodyPlant        # the simulated plant (in the diagram for "projection" and "contact")
-    terms: ModelTerms            # of `plant` ("contact": of the simulated robot's planar model)
+    terms: PlantModel            # of `plant` ("contact": of the simulated robot's planar model)
     reference: object            # PiecewisePolynomial r_d(t)
     q0: np.ndarray
     eta0: np.ndarray
@@ -55,7 +55,7 @@ class Station:
     # With model mismatch: the controller's model (else the same objects as robot, plant, terms).
     controller_robot: Robot = None
     controller_plant: MultibodyPlant = None
-    controller_terms: ModelTerms = None
+    controller_terms: PlantModel = None
     mismatch: dict = dataclasses.field(default_factory=lambda: describe(None))   # for the summary
 
 
@@ -117,7 +117,7 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
     else:
         rac = builder.AddSystem(controller_factory(controller_plant, controller_terms, scenario, q0,
                                                    limits.velocity_limits))
-    idc = builder.AddSystem(InverseDynamicsController(controller_plant, controller_terms,
+    idc = builder.AddSystem(ReducedInverseDynamicsController(controller_plant, controller_terms,
                                                       torque_limits=limits.torque_limits))
     builder.Connect(source.GetOutputPort("task_reference"), rac.GetInputPort("task_reference"))
     for controller in (rac, idc):
@@ -150,10 +150,10 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
 class _Physics(typing.NamedTuple):
     """What a formulation adds to the diagram, as the controllers and the logs see it."""
     plant: MultibodyPlant          # the simulated plant
-    terms: ModelTerms              # its model (formulation contact: of its planar model)
+    terms: PlantModel              # its model (formulation contact: of its planar model)
     controller_plant: MultibodyPlant
-    controller_terms: ModelTerms
-    evaluator: ModelEvaluator      # the controller's model values, once per state
+    controller_terms: PlantModel
+    evaluator: ModelAtStateEvaluator      # the controller's model values, once per state
     plant_state: object            # output port: the simulated state (logged as plant_state)
     actuation: object              # input port: the controllers' τ
 
@@ -174,7 +174,7 @@ def _add_continuous_plant(builder, scenario, description, true_description, syst
         plant.RegisterAsSourceForSceneGraph(scene_graph)
     terms = _finalized_terms(plant, true_description)
     controller_plant, controller_terms = _controller_model(description) if mismatch else (plant, terms)
-    evaluator = builder.AddSystem(ModelEvaluator(controller_plant, controller_terms,
+    evaluator = builder.AddSystem(ModelAtStateEvaluator(controller_plant, controller_terms,
                                                  "plant" if projection else "reduced"))
     if projection:
         physics = builder.AddSystem(ConstraintProjection(plant, terms, scenario.constraint_stabilization))
@@ -209,7 +209,7 @@ def _add_contact_plant(builder, scenario, description, true_description, systems
     terms = _controller_model(true_description)[1] if true_description is not description else controller_terms
     converter = builder.AddSystem(ContactStateConverter(handles))
     mapper = builder.AddSystem(WheelTorqueMapper(handles, scenario.contact))
-    evaluator = builder.AddSystem(ModelEvaluator(controller_plant, controller_terms, "plant"))
+    evaluator = builder.AddSystem(ModelAtStateEvaluator(controller_plant, controller_terms, "plant"))
     for system in (converter, mapper):
         builder.Connect(plant.get_state_output_port(), system.GetInputPort("contact_state"))
     builder.Connect(converter.GetOutputPort("state"), evaluator.GetInputPort("state"))
@@ -230,11 +230,11 @@ def _controller_model(description):
     return plant, _finalized_terms(plant, description)
 
 
-def _finalized_terms(plant, description) -> ModelTerms:
+def _finalized_terms(plant, description) -> PlantModel:
     """Adds the robot to `plant`, finalizes it and returns its model terms."""
     handles = add_robot(plant, description)
     plant.Finalize()
-    return ModelTerms(plant, handles, description)
+    return PlantModel(plant, handles, description)
 
 
 def set_initial_state(station: Station, context) -> None:

@@ -6,7 +6,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 import drake_mm
-from drake_mm.model import ModelTerms
+from drake_mm.model import PlantModel
 from drake_mm.plant_builder import add_robot
 from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
@@ -24,11 +24,11 @@ def paper_robot_dh():
 
 @pytest.fixture(scope="session")
 def plant_and_terms(paper_robot):
-    """A standalone MultibodyPlant of the paper robot and its ModelTerms, for LeafSystem tests."""
+    """A standalone MultibodyPlant of the paper robot and its PlantModel, for LeafSystem tests."""
     plant = MultibodyPlant(time_step=0.0)
     handles = add_robot(plant, paper_robot.description)
     plant.Finalize()
-    return plant, ModelTerms(plant, handles, paper_robot.description)
+    return plant, PlantModel(plant, handles, paper_robot.description)
 
 
 @pytest.fixture
@@ -61,7 +61,7 @@ def coast(description, q0, eta0, formulation, duration=2.0, constraint=None):
         plant = MultibodyPlant(0.0)
     handles = add_robot(plant, description)
     plant.Finalize()
-    terms = ModelTerms(plant, handles, description, constraint)
+    terms = PlantModel(plant, handles, description, constraint)
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(terms.constraint.num_actuators)))
     if formulation == "projection":
         proj = builder.AddSystem(ConstraintProjection(plant, terms, stabilization=20.0))

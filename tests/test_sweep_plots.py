@@ -106,25 +106,3 @@ def test_sweep_writes_its_plots(tmp_path):
     table = sweep.load_table(tmp_path)
     assert sorted(set(table["status"])) == ["invalid", "ok"]
     assert plot_sweep(tmp_path, spec, {}) == []
-
-
-def _imports(module: str) -> set[str]:
-    """Every module `module` imports, at the top or inside a function."""
-    import ast
-    import importlib.util
-    tree = ast.parse(Path(importlib.util.find_spec(module).origin).read_text())
-    names = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names.update(a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            names.add(node.module)
-            names.update(f"{node.module}.{a.name}" for a in node.names)
-    return names
-
-
-def test_the_plots_sit_below_the_sweep_app_and_the_app_below_the_cli():
-    assert not {m for m in _imports("drake_mm.sweep_plots") if m.startswith("drake_mm.sweep")}
-    for module in ("sweep", "sweep_spec", "sweep_overrides", "sweep_runs", "sweep_table", "sweep_executors"):
-        assert not {m for m in _imports(f"drake_mm.{module}") if m == "drake_mm.cli" or m.startswith("drake_mm.cli.")}, \
-            module   # (the cli imports the sweep; cli_simulate's helpers are the sweep's own layer)

@@ -7,8 +7,8 @@ from pydrake.common.value import AbstractValue
 from conftest import random_state
 from paper_by_hand import hand_B, hand_S, hand_end_effector, hand_mass_matrix
 
-from drake_mm.controllers import ControllerConfig, InverseDynamicsController, ResolvedAccelerationController
-from drake_mm.model_evaluator import ModelEvaluator
+from drake_mm.controllers import ControllerConfig, ReducedInverseDynamicsController, ResolvedAccelerationController
+from drake_mm.model_evaluator import ModelAtStateEvaluator
 from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
 
@@ -58,10 +58,10 @@ def test_constraint_projection_matches_saddle_point_solution(paper_robot, plant_
 
 
 def _paper_model(q, eta):
-    """ModelValues of the paper robot, none of it from drake_mm: r, B (eq. 4-6) and S (eq. 13) in
+    """ModelAtState of the paper robot, none of it from drake_mm: r, B (eq. 4-6) and S (eq. 13) in
     the paper's closed form, D from Table 2 by hand (paper_by_hand), h = C q̇ from D's
     Christoffel identity C q̇ = Ḋ q̇ − ½ ∂(q̇ᵀDq̇)/∂q (g = 0 on the flat floor), Ṡη and Ḃη by central
-    differences of S and B along q̇ = S η. Returns a dict keyed like ModelValues' fields."""
+    differences of S and B along q̇ = S η. Returns a dict keyed like ModelAtState' fields."""
     S = hand_S(q)
     qdot = S @ eta
     D = hand_mass_matrix(q)
@@ -81,7 +81,7 @@ def _paper_reduced(expected):
 def test_model_evaluator_matches_the_paper_closed_form(paper_robot, plant_and_terms, rng):
     plant, terms = plant_and_terms
     for kind in ("plant", "reduced"):
-        system = ModelEvaluator(plant, terms, kind)
+        system = ModelAtStateEvaluator(plant, terms, kind)
         ctx = system.CreateDefaultContext()
         for _ in range(3):
             q, eta = random_state(rng, paper_robot)
@@ -98,10 +98,10 @@ def test_model_evaluator_matches_the_paper_closed_form(paper_robot, plant_and_te
 
 
 def test_shared_model_values_are_the_ones_used(paper_robot, plant_and_terms, rng):
-    """A controller reading the ModelEvaluator's values computes eq. 9 from them, not from its own
+    """A controller reading the ModelAtStateEvaluator's values computes eq. 9 from them, not from its own
     state input: shared values of another state give that state's τ."""
     plant, terms = plant_and_terms
-    evaluator = ModelEvaluator(plant, terms, "reduced")
+    evaluator = ModelAtStateEvaluator(plant, terms, "reduced")
     ectx = evaluator.CreateDefaultContext()
     (q, eta), (q_other, eta_other) = random_state(rng, paper_robot), random_state(rng, paper_robot)
     evaluator.GetInputPort("state").FixValue(ectx, np.concatenate([q_other, eta_other]))
@@ -114,7 +114,7 @@ def test_shared_model_values_are_the_ones_used(paper_robot, plant_and_terms, rng
         S = expected["S"]
         return np.linalg.solve(S.T @ S, m + M @ a)
 
-    idc = InverseDynamicsController(plant, terms)
+    idc = ReducedInverseDynamicsController(plant, terms)
     ctx = idc.CreateDefaultContext()
     idc.GetInputPort("reduced_state").FixValue(ctx, np.concatenate([q, eta]))
     idc.GetInputPort("desired_acceleration").FixValue(ctx, a)
@@ -156,7 +156,7 @@ def test_reduced_plant_derivatives_match_eq8_and_the_constrained_plant(paper_rob
 
 def test_inverse_dynamics_cancels_the_reduced_dynamics(paper_robot, plant_and_terms, rng):
     plant, terms = plant_and_terms
-    idc = InverseDynamicsController(plant, terms)
+    idc = ReducedInverseDynamicsController(plant, terms)
     ctx = idc.CreateDefaultContext()
     reduced = ReducedOrderPlant(plant, terms)
     rctx = reduced.CreateDefaultContext()

@@ -1,8 +1,5 @@
-"""The scenario/station layer's own structure: imports only downwards, one definition of the
-default gains, one check of a task hierarchy (used by the scenario loader and from code)."""
-
-import ast
-from pathlib import Path
+"""One definition of the default gains, one check of a task hierarchy (used by the scenario
+loader and from code). The layers' imports: tests/test_architecture.py."""
 
 import pytest
 
@@ -10,45 +7,6 @@ from drake_mm.controller_defaults import DEFAULT_K0, DEFAULT_K1, default_gains
 from drake_mm.controllers import ControllerConfig, PriorityTask
 from drake_mm.errors import InputError
 from drake_mm.priority_tasks import check_priority_tasks, task_gains
-
-PACKAGE = Path(__file__).resolve().parents[1] / "drake_mm"
-# Modules above each module's layer (a module may import its own layer and the ones below).
-ABOVE_SYSTEMS = {"scenario", "scenario_config", "scenario_validation", "scenario_reach", "station",
-                 "simulate", "run_log", "viewer", "run_overlays", "meshcat_setup", "results", "plots",
-                 "sweep", "cli", "cli_simulate", "teleop"}
-ABOVE_STATION = ABOVE_SYSTEMS - {"scenario", "scenario_config", "scenario_validation", "scenario_reach", "station"}
-
-
-def _drake_mm_imports(module: str) -> set[str]:
-    """The drake_mm modules `module` imports, at the top or inside functions."""
-    tree = ast.parse((PACKAGE / f"{module}.py").read_text())
-    found = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("drake_mm"):
-            if node.module == "drake_mm":
-                found |= {a.name for a in node.names}
-            else:
-                found.add(node.module.split(".")[1])
-        elif isinstance(node, ast.Import):
-            found |= {a.name.split(".")[1] for a in node.names if a.name.startswith("drake_mm.")}
-    return found
-
-
-@pytest.mark.parametrize("module", ["mismatch", "references", "priority_tasks", "controller_defaults"])
-def test_systems_modules_import_nothing_above_them(module):
-    assert not _drake_mm_imports(module) & ABOVE_SYSTEMS
-
-
-@pytest.mark.parametrize("module", ["scenario", "scenario_config", "scenario_validation", "scenario_reach"])
-def test_scenario_modules_import_nothing_above_them(module):
-    assert not _drake_mm_imports(module) & ABOVE_STATION
-
-
-def test_the_scenario_modules_import_without_a_cycle():
-    # scenario_config is the bottom of the layer, scenario the top: no module of it imports scenario.
-    for module in ("scenario_config", "scenario_validation", "scenario_reach"):
-        assert "scenario" not in _drake_mm_imports(module), module
-    assert not _drake_mm_imports("scenario_config") & {"scenario_validation", "scenario_reach"}
 
 
 def test_the_default_gains_are_the_critically_damped_pair():
