@@ -6,7 +6,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 import drake_mm
-from drake_mm.model import PlantModel
+from drake_mm.model import PlantModel, rotation_log
 from drake_mm.plant_builder import add_robot
 from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
@@ -52,6 +52,12 @@ def random_state(rng, robot):
     return q, eta
 
 
+def random_states(rng, robot, count):
+    """`count` draws of random_state, for the tests that check a formula at several states."""
+    for _ in range(count):
+        yield random_state(rng, robot)
+
+
 def coast(description, q0, eta0, formulation, duration=2.0, constraint=None):
     """τ = 0 from a moving start in a small diagram at accuracy 1e-10; returns (t, q, q̇) logged every step."""
     builder = DiagramBuilder()
@@ -87,3 +93,33 @@ def coast(description, q0, eta0, formulation, duration=2.0, constraint=None):
     x = log.data().T
     n = description.num_positions
     return log.sample_times(), x[:, :n], x[:, n:]
+
+
+def along(fun, q, dq, h=1e-6):
+    """d/ds fun(q + s dq) at s = 0 by central differences: the independent reference for rate terms."""
+    return (fun(q + h * dq) - fun(q - h * dq)) / (2 * h)
+
+
+def pose_derivative(robot, q, dq, h=1e-6):
+    """d/ds of the end-effector pose along q + s dq in a pose task's coordinates: (velocity,
+    angular velocity in world), the latter as log(R(q + h dq) R(q − h dq)ᵀ) / 2h."""
+    a, b = robot.end_effector_pose(q + h * dq), robot.end_effector_pose(q - h * dq)
+    return np.concatenate([(a.translation() - b.translation()) / (2 * h),
+                           rotation_log(a.rotation() @ b.rotation().inverse()) / (2 * h)])
+
+
+def evaluate(system, context, output, **inputs):
+    """Fix the named input ports of `system` in `context`, then evaluate the output port `output`."""
+    for port, value in inputs.items():
+        system.GetInputPort(port).FixValue(context, value)
+    return system.GetOutputPort(output).Eval(context)
+
+
+def assert_converged(robot, scenario, result):
+    """A closed-loop run that ended ok, on the goal and on the constraint."""
+    s = result.summary
+    assert s["status"] == "ok", s["reason"]
+    assert s["final_task_error_norm"] < 1e-6
+    assert s["max_constraint_residual"] < 1e-8
+    np.testing.assert_allclose(robot.task_error(np.asarray(scenario.reference.goal), result.log["r"][-1]), 0.0,
+                               atol=1e-6)

@@ -8,10 +8,9 @@ kinetic + potential energy, with the potential from the same plant
 
 import numpy as np
 import pytest
-from conftest import coast, random_q
+from conftest import along, assert_converged, coast, pose_derivative, random_q
 
 import drake_mm
-from drake_mm.model import rotation_log
 from drake_mm.scenario import load_scenario
 from drake_mm.run import run_scenario
 
@@ -28,17 +27,11 @@ def robot(request):
     return drake_mm.load_robot(request.param)
 
 
-def _along(fun, q, dq, h=1e-6):
-    return (fun(q + h * dq) - fun(q - h * dq)) / (2 * h)
-
-
-def _task_derivative(robot, q, dq, h=1e-6):
+def _task_derivative(robot, q, dq):
     """d/ds of the task along q + s dq in J's coordinates (a pose: velocity and angular velocity)."""
     if robot.description.task.kind != "pose":
-        return _along(robot.task_pose, q, dq, h)
-    a, b = robot.end_effector_pose(q + h * dq), robot.end_effector_pose(q - h * dq)
-    return np.concatenate([(a.translation() - b.translation()) / (2 * h),
-                           rotation_log(a.rotation() @ b.rotation().inverse()) / (2 * h)])
+        return along(robot.task_pose, q, dq)
+    return pose_derivative(robot, q, dq)
 
 
 def test_description_and_sizes(robot):
@@ -60,13 +53,13 @@ def test_model_against_finite_differences(robot, rng):
         J = robot.task_jacobian(q)
         J_fd = np.stack([_task_derivative(robot, q, e) for e in np.eye(n)], axis=-1)
         np.testing.assert_allclose(J, J_fd, atol=1e-8)
-        dB = _along(robot.posture_kinematics, q, qdot)
+        dB = along(robot.posture_kinematics, q, qdot)
         np.testing.assert_allclose(robot.posture_kinematics_bias(q, eta), dB @ eta, atol=1e-7)
         # m = Sᵀ(D Ṡη + C q̇ + g), and g = ∂V/∂q (the plant's potential energy)
-        Sdot_eta = _along(robot.configuration_kinematics, q, qdot) @ eta
+        Sdot_eta = along(robot.configuration_kinematics, q, qdot) @ eta
         m = S.T @ (robot.mass_matrix(q) @ Sdot_eta + robot.coriolis(q, qdot) + robot.gravity(q))
         np.testing.assert_allclose(robot.reduced_bias(q, eta), m, atol=1e-7)
-        np.testing.assert_allclose(robot.gravity(q), [_along(lambda x: _potential(robot, x), q, e) for e in np.eye(n)],
+        np.testing.assert_allclose(robot.gravity(q), [along(lambda x: _potential(robot, x), q, e) for e in np.eye(n)],
                                    atol=1e-6)
 
 
@@ -102,9 +95,4 @@ def test_bundled_scenario_converges(robot):
     scenario = load_scenario(robot.name, f"{{duration: {DURATIONS[robot.name]}}}")
     assert scenario.robot == robot.name
     result = run_scenario(scenario)
-    s = result.summary
-    assert s["status"] == "ok", s["reason"]
-    assert s["final_task_error_norm"] < 1e-6
-    assert s["max_constraint_residual"] < 1e-8
-    goal = np.asarray(scenario.reference.goal)
-    np.testing.assert_allclose(robot.task_error(goal, result.log["r"][-1]), 0.0, atol=1e-6)
+    assert_converged(robot, scenario, result)

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import random_state
+from conftest import along, random_state, random_states
 from paper_by_hand import hand_S, hand_end_effector, hand_mass_matrix
 
 from drake_mm.plant_builder import literal_chain_pose
@@ -17,8 +17,7 @@ def test_sizes_and_names(paper_robot):
 
 
 def test_end_effector_matches_hand_derivation(paper_robot, rng):
-    for _ in range(20):
-        q, _ = random_state(rng, paper_robot)
+    for q, _ in random_states(rng, paper_robot, 20):
         X_WE = paper_robot.end_effector_pose(q)
         np.testing.assert_allclose(X_WE.translation(), hand_end_effector(q), atol=1e-14)
         r = paper_robot.task_pose(q)
@@ -36,8 +35,7 @@ def test_dh_matrix_product_matches_plant(paper_robot, rng):
 
 
 def test_mass_matrix_matches_hand_derivation(paper_robot, rng):
-    for _ in range(20):
-        q, _ = random_state(rng, paper_robot)
+    for q, _ in random_states(rng, paper_robot, 20):
         np.testing.assert_allclose(paper_robot.mass_matrix(q), hand_mass_matrix(q), atol=1e-14)
 
 
@@ -47,8 +45,7 @@ def test_gravity_does_no_work_on_a_flat_floor(paper_robot, rng):
 
 
 def test_paper_constraint_and_kinematic_model(paper_robot, rng):
-    for _ in range(20):
-        q, _ = random_state(rng, paper_robot)
+    for q, _ in random_states(rng, paper_robot, 20):
         A = paper_robot.constraint_matrix(q)
         S = paper_robot.configuration_kinematics(q)
         np.testing.assert_array_equal(A[:, 0], [np.sin(q[2]), -np.cos(q[2]), 0, 0, 0])   # eq. 12
@@ -56,41 +53,30 @@ def test_paper_constraint_and_kinematic_model(paper_robot, rng):
         np.testing.assert_allclose(A.T @ S, 0.0, atol=1e-16)                              # eq. 3
 
 
-def _fd(fun, x, h=1e-6):
-    cols = []
-    for i in range(len(x)):
-        dx = np.zeros_like(x)
-        dx[i] = h
-        cols.append((fun(x + dx) - fun(x - dx)) / (2 * h))
-    return np.stack(cols, axis=-1)
+def _fd(fun, x):
+    return np.stack([along(fun, x, e) for e in np.eye(len(x))], axis=-1)
 
 
 def test_task_jacobian_against_finite_differences(paper_robot, rng):
-    for _ in range(10):
-        q, _ = random_state(rng, paper_robot)
+    for q, _ in random_states(rng, paper_robot, 10):
         np.testing.assert_allclose(paper_robot.task_jacobian(q), _fd(paper_robot.task_pose, q), atol=1e-9)
 
 
 def test_posture_kinematics_bias_against_finite_differences(paper_robot, rng):
     """Ḃη = d/dt (B(q(t)) η) at constant η along q̇ = S η."""
-    for _ in range(10):
-        q, eta = random_state(rng, paper_robot)
+    for q, eta in random_states(rng, paper_robot, 10):
         qdot = paper_robot.configuration_kinematics(q) @ eta
-        h = 1e-6
-        dB = (paper_robot.posture_kinematics(q + h * qdot) - paper_robot.posture_kinematics(q - h * qdot)) / (2 * h)
+        dB = along(paper_robot.posture_kinematics, q, qdot)
         np.testing.assert_allclose(paper_robot.posture_kinematics_bias(q, eta), dB @ eta, atol=1e-8)
 
 
 def test_reduced_model_definitions(paper_robot, rng):
     """M = SᵀDS and m = Sᵀ(D Ṡη + C q̇ + g), with Ṡη by finite differences of S."""
-    for _ in range(10):
-        q, eta = random_state(rng, paper_robot)
+    for q, eta in random_states(rng, paper_robot, 10):
         S = paper_robot.configuration_kinematics(q)
         D = paper_robot.mass_matrix(q)
         qdot = S @ eta
-        h = 1e-6
-        Sdot_eta = (paper_robot.configuration_kinematics(q + h * qdot)
-                    - paper_robot.configuration_kinematics(q - h * qdot)) @ eta / (2 * h)
+        Sdot_eta = along(paper_robot.configuration_kinematics, q, qdot) @ eta
         m = S.T @ (D @ Sdot_eta + paper_robot.coriolis(q, qdot) + paper_robot.gravity(q))
         np.testing.assert_allclose(paper_robot.reduced_mass_matrix(q), S.T @ D @ S, atol=1e-15)
         np.testing.assert_allclose(paper_robot.reduced_bias(q, eta), m, atol=1e-8)
@@ -100,15 +86,13 @@ def test_coriolis_against_finite_differences_of_mass_matrix(paper_robot, rng):
     """C(q, q̇)q̇ = Ḋq̇ − ½ ∂(q̇ᵀDq̇)/∂q, with Ḋ and the gradient by finite differences."""
     q, _ = random_state(rng, paper_robot)
     qdot = rng.uniform(-1, 1, 5)
-    h = 1e-6
-    Ddot = (paper_robot.mass_matrix(q + h * qdot) - paper_robot.mass_matrix(q - h * qdot)) / (2 * h)
+    Ddot = along(paper_robot.mass_matrix, q, qdot)
     grad = _fd(lambda x: np.array([qdot @ paper_robot.mass_matrix(x) @ qdot]), q)[0]
     np.testing.assert_allclose(paper_robot.coriolis(q, qdot), Ddot @ qdot - 0.5 * grad, atol=1e-8)
 
 
 def test_literal_dh_plant_agrees_with_planar_joint_plant(paper_robot, paper_robot_dh, rng):
-    for _ in range(20):
-        q, eta = random_state(rng, paper_robot)
+    for q, eta in random_states(rng, paper_robot, 20):
         qdot = rng.uniform(-2, 2, 5)
         a, b = paper_robot, paper_robot_dh
         assert a.end_effector_pose(q).IsNearlyEqualTo(b.end_effector_pose(q), 1e-12)

@@ -5,12 +5,12 @@ import math
 
 import numpy as np
 import pytest
-from conftest import random_q
+from conftest import along, pose_derivative, random_q, random_states
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RollPitchYaw, RotationMatrix
 
 import drake_mm
-from drake_mm.model import orientation_error, rotation_log
+from drake_mm.model import orientation_error
 from drake_mm.scenario import ScenarioError, load_scenario
 from drake_mm.run import run_scenario
 
@@ -18,10 +18,6 @@ from drake_mm.run import run_scenario
 @pytest.fixture(scope="module")
 def puma():
     return drake_mm.load_robot("puma560_diffdrive")
-
-
-def _rotation(robot, q):
-    return robot.end_effector_pose(q).rotation()
 
 
 def test_sizes_and_names(puma):
@@ -37,32 +33,22 @@ def test_sizes_and_names(puma):
 
 def test_pose_jacobian_against_finite_differences(puma, rng):
     """Translational rows: ∂p/∂q; rotational rows: log(R(q + h e_i) R(q − h e_i)ᵀ) / 2h."""
-    h = 1e-6
     for _ in range(8):
         q = random_q(rng, 9)
         J = puma.task_jacobian(q)
         assert J.shape == (6, 9)
-        for i in range(9):
-            dq = np.zeros(9)
-            dq[i] = h
-            dp = (puma.end_effector_pose(q + dq).translation() - puma.end_effector_pose(q - dq).translation()) / (2 * h)
-            dR = rotation_log(_rotation(puma, q + dq) @ _rotation(puma, q - dq).inverse()) / (2 * h)
-            np.testing.assert_allclose(J[:3, i], dp, atol=1e-8)
-            np.testing.assert_allclose(J[3:, i], dR, atol=1e-8)
+        for i, e in enumerate(np.eye(9)):
+            np.testing.assert_allclose(J[:, i], pose_derivative(puma, q, e), atol=1e-8)
 
 
 def test_pose_bias_acceleration_against_finite_differences(puma, rng):
     """J̇q̇ = d/dt (J(q) q̇) at constant q̇, and Ḃη = d/dt (B η) along q̇ = S η."""
-    h = 1e-6
-    for _ in range(8):
-        q = random_q(rng, 9)
-        eta = rng.uniform(-1, 1, puma.num_actuators)
+    for q, eta in random_states(rng, puma, 8):
         qdot = puma.configuration_kinematics(q) @ eta
         puma._set(q, qdot)
         Jdot_qdot = puma.terms.task_jacobian_rate_term(puma._context)
-        dJ = (puma.task_jacobian(q + h * qdot) - puma.task_jacobian(q - h * qdot)) / (2 * h)
-        np.testing.assert_allclose(Jdot_qdot, dJ @ qdot, atol=1e-7)
-        dB = (puma.posture_kinematics(q + h * qdot) - puma.posture_kinematics(q - h * qdot)) / (2 * h)
+        np.testing.assert_allclose(Jdot_qdot, along(puma.task_jacobian, q, qdot) @ qdot, atol=1e-7)
+        dB = along(puma.posture_kinematics, q, qdot)
         np.testing.assert_allclose(puma.posture_kinematics_bias(q, eta), dB @ eta, atol=1e-7)
 
 

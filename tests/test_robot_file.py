@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import assert_converged, pose_derivative, random_states
 
 import drake_mm
 from drake_mm.description import DescriptionError, load_description
@@ -113,18 +114,11 @@ def small(tmp_path):
     return path, pkg
 
 
-def _states(robot, rng, count=4):
-    for _ in range(count):
-        q = rng.uniform(-np.pi, np.pi, robot.num_positions)
-        q[:2] = rng.uniform(-2, 2, 2)
-        yield q, rng.uniform(-1, 1, robot.num_actuators)
-
-
 def _compare_with_pinocchio(robot, rng, prismatic=()):
     pytest.importorskip("pinocchio")   # the `bench` extra; the rest of this file needs only drake_mm
     from drake_mm.benchmarks.peer_robot_file import PinocchioRobotFile
     peer = PinocchioRobotFile(robot.description)
-    for q, eta in _states(robot, rng):
+    for q, eta in random_states(rng, robot, 4):
         for i in prismatic:
             q[i] = rng.uniform(0.0, 0.3)
         S = robot.configuration_kinematics(q)
@@ -164,7 +158,7 @@ def test_base_frame_is_where_the_wheels_roll(small):
     rng = np.random.default_rng(3)
     left, right = plant.GetBodyByName("wheel_left"), plant.GetBodyByName("wheel_right")
     from pydrake.multibody.tree import JacobianWrtVariable
-    for q, eta in _states(robot, rng, 3):
+    for q, eta in random_states(rng, robot, 3):
         plant.SetPositions(ctx, q)
         p_L = left.EvalPoseInWorld(ctx).translation()
         p_R = right.EvalPoseInWorld(ctx).translation()
@@ -329,24 +323,17 @@ def test_tiago_matches_pinocchio(tiago, rng):
 
 def test_tiago_literal_chain_plant_is_the_same(tiago, rng):
     dh = drake_mm.load_robot("tiago", plant_kind="dh")
-    for q, eta in _states(tiago, rng, 2):
+    for q, eta in random_states(rng, tiago, 2):
         np.testing.assert_allclose(dh.mass_matrix(q), tiago.mass_matrix(q), atol=1e-12)
         np.testing.assert_allclose(dh.task_jacobian(q), tiago.task_jacobian(q), atol=1e-12)
         np.testing.assert_allclose(dh.reduced_bias(q, eta), tiago.reduced_bias(q, eta), atol=1e-12)
 
 
 def test_tiago_model_against_finite_differences(tiago, rng):
-    from pydrake.math import RotationMatrix
-    for q, eta in _states(tiago, rng, 2):
+    for q, eta in random_states(rng, tiago, 2):
         S, A = tiago.configuration_kinematics(q), tiago.constraint_matrix(q)
         np.testing.assert_allclose(A.T @ S, 0.0, atol=1e-15)
-        h = 1e-6
-        J_fd = []
-        for e in np.eye(tiago.num_positions):
-            a, b = tiago.end_effector_pose(q + h * e), tiago.end_effector_pose(q - h * e)
-            R = RotationMatrix(a.rotation().matrix() @ b.rotation().matrix().T)
-            J_fd.append(np.concatenate([(a.translation() - b.translation()) / (2 * h),
-                                        drake_mm.model.rotation_log(R) / (2 * h)]))
+        J_fd = [pose_derivative(tiago, q, e) for e in np.eye(tiago.num_positions)]
         np.testing.assert_allclose(tiago.task_jacobian(q), np.array(J_fd).T, atol=1e-8)
 
 
@@ -354,11 +341,7 @@ def test_tiago_model_against_finite_differences(tiago, rng):
 def test_tiago_pose_scenario_converges(tiago, formulation):
     scenario = load_scenario(ROOT / "diagrams" / "tiago.yaml", f"{{formulation: {formulation}}}")
     result = run_scenario(scenario)
-    s = result.summary
-    assert s["status"] == "ok", s["reason"]
-    assert s["final_task_error_norm"] < 1e-6
-    assert s["max_constraint_residual"] <= 1e-8
-    np.testing.assert_allclose(tiago.task_error(scenario.reference.goal, result.log["r"][-1]), 0.0, atol=1e-6)
+    assert_converged(tiago, scenario, result)
     # the base drove: the goal is 0.8 m ahead and 0.3 m to the left
     assert np.hypot(*result.log["q"][-1, :2]) > 0.3
 
@@ -394,7 +377,7 @@ def _check_held_plus_spin(robot1, robot3, spin_inertia, rng, wheel_angles=None, 
     spin = np.zeros(robot3.num_actuators)
     spin[:2] = spin_inertia
     wheels = [d3.position_names.index(n) for n in d3.robot_file.wheel_joints]
-    for q3, eta3 in _states(robot3, rng, 3):
+    for q3, eta3 in random_states(rng, robot3, 3):
         if wheel_angles is not None:
             q3[wheels] = wheel_angles
         q1 = _held_q(d3, q3)
