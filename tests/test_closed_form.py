@@ -146,28 +146,34 @@ def test_json_reads_back_as_the_model(name, capsys, rng):
         assert_close(np.array(f(*q), dtype=float), expected, 1e-12, key)
 
 
-@pytest.mark.parametrize("name,max_terms", [("paper_5dof", None), ("car_like_6dof", None), ("puma560_omni", 6)])
-def test_latex_parses_as_the_model(name, max_terms, capsys, rng):
-    """Every entry (for the PUMA, those of at most 6 terms: SymPy's LaTeX parser takes
-    seconds on a 50-term line) parses back to the numeric model."""
-    assert main(["model", name, "--latex", "--digits", "17"]) == 0
+def _check_latex_entries(name, flags, max_terms, capsys, rng):
+    """Print `name`'s model as LaTeX and parse back every entry of at most `max_terms` sin/cos
+    (SymPy's LaTeX parser takes seconds on a 50-term line), each equal to the numeric model at a
+    random q; returns the printed text and the right-hand sides checked."""
+    assert main(["model", name, "--latex", *flags, "--digits", "17"]) == 0
     out = capsys.readouterr().out
     robot = drake_mm.load_robot(name)
     q = random_q(rng, robot)
     values = {sympy.Symbol(latex_name(n).replace("\\", "")): x for n, x in zip(robot.position_names, q)}
     expected = numeric(robot, q)
-    seen = 0
-    assert out.count("\\begin{align*}") == out.count("\\end{align*}") > 0
+    checked = []
     for key, i, j, rhs in re.findall(r"^  ([A-Za-z])_\{(\d+),?(\d*)\} &= (.*?)(?: \\\\)?$", out, re.M):
         if max_terms and len(re.findall(r"\\(sin|cos)\{", rhs)) > max_terms:
             continue
         expr = parse_latex(rhs)
-        subs = {s: values[sympy.Symbol(str(s))] for s in expr.free_symbols}
-        value = float(expr.evalf(subs=subs))
+        value = float(expr.evalf(subs={s: values[sympy.Symbol(str(s))] for s in expr.free_symbols}))
         truth = expected[key][int(i) - 1, int(j or 1) - 1]
         assert abs(value - truth) <= 1e-12 * max(np.max(np.abs(expected[key])), 1.0), (key, i, j, rhs)
-        seen += 1
-    assert seen > 10
+        checked.append(rhs)
+    return out, checked
+
+
+@pytest.mark.parametrize("name,max_terms", [("paper_5dof", None), ("car_like_6dof", None), ("puma560_omni", 6)])
+def test_latex_parses_as_the_model(name, max_terms, capsys, rng):
+    """Every entry (for the PUMA, those of at most 6 terms) parses back to the numeric model."""
+    out, checked = _check_latex_entries(name, [], max_terms, capsys, rng)
+    assert out.count("\\begin{align*}") == out.count("\\end{align*}") > 0
+    assert len(checked) > 10
 
 
 def test_trig_series_identities():
@@ -256,23 +262,9 @@ def test_factored_form_is_craigs_for_the_wrist(models):
 
 
 def test_factored_latex_parses_as_the_model(capsys, rng):
-    name = "puma560_omni"
-    assert main(["model", name, "--latex", "--factored", "--digits", "17"]) == 0
-    out = capsys.readouterr().out
-    robot = drake_mm.load_robot(name)
-    q = random_q(rng, robot)
-    values = {sympy.Symbol(latex_name(n).replace("\\", "")): x for n, x in zip(robot.position_names, q)}
-    expected = numeric(robot, q)
-    seen = 0
-    for key, i, j, rhs in re.findall(r"^  ([A-Za-z])_\{(\d+),?(\d*)\} &= (.*?)(?: \\\\)?$", out, re.M):
-        if len(re.findall(r"\\(sin|cos)\{", rhs)) > 5:
-            continue   # SymPy's LaTeX parser takes seconds on long lines
-        expr = parse_latex(rhs)
-        value = float(expr.evalf(subs={s: values[sympy.Symbol(str(s))] for s in expr.free_symbols}))
-        truth = expected[key][int(i) - 1, int(j or 1) - 1]
-        assert abs(value - truth) <= 1e-12 * max(np.max(np.abs(expected[key])), 1.0), (key, i, j, rhs)
-        seen += "right) \\" in rhs or "} \\cos" in rhs or "} \\sin" in rhs   # a product was parsed
-    assert seen > 3
+    _, checked = _check_latex_entries("puma560_omni", ["--factored"], 5, capsys, rng)
+    products = [rhs for rhs in checked if "right) \\" in rhs or "} \\cos" in rhs or "} \\sin" in rhs]
+    assert len(products) > 3   # products were parsed, not only sums
 
 
 @pytest.mark.parametrize("name", ["car_like_6dof", "puma560_diffdrive"])

@@ -96,10 +96,7 @@ BAD = [
 @pytest.mark.parametrize("what,old,new,field,words", BAD, ids=[b[0] for b in BAD])
 def test_malformed_description_names_file_and_field(what, old, new, field, words, tmp_path):
     path = tmp_path / "robot.yaml"
-    path.write_text(_mutated(old, new))
-    with pytest.raises(DescriptionError) as info:
-        _load_and_build(path)
-    message = str(info.value)
+    message = _load_error(path, old, new)
     assert message.startswith(str(path)), message
     assert field in message, message
     assert words in message, message
@@ -112,22 +109,25 @@ def _load_and_build(path):
     return Robot(load_description(path))
 
 
+def _load_error(path, old, new):
+    """The one-line message of the DescriptionError that the paper file with `old` → `new` raises."""
+    path.write_text(_mutated(old, new))
+    with pytest.raises(DescriptionError) as info:
+        _load_and_build(path)
+    return str(info.value)
+
+
 def test_missing_file():
     with pytest.raises(DescriptionError, match=r"nowhere\.yaml: file does not exist"):
         load_description("nowhere.yaml")
 
 
-def test_not_yaml(tmp_path):
+@pytest.mark.parametrize("text,words", [("joints: [unclosed\n", "is not valid YAML"), ("", "is empty")],
+                         ids=["not yaml", "empty"])
+def test_unreadable_file(text, words, tmp_path):
     path = tmp_path / "robot.yaml"
-    path.write_text("joints: [unclosed\n")
-    with pytest.raises(DescriptionError, match=re.escape(str(path)) + ": is not valid YAML"):
-        load_description(path)
-
-
-def test_empty_file(tmp_path):
-    path = tmp_path / "robot.yaml"
-    path.write_text("")
-    with pytest.raises(DescriptionError, match="is empty"):
+    path.write_text(text)
+    with pytest.raises(DescriptionError, match=re.escape(f"{path}: {words}")):
         load_description(path)
 
 
@@ -162,10 +162,7 @@ def test_tagged_deterministic_translation_is_accepted(tmp_path):
 def test_every_message_is_one_line_with_an_expected_value(tmp_path):
     path = tmp_path / "robot.yaml"
     for what, old, new, field, words in BAD:
-        path.write_text(_mutated(old, new))
-        with pytest.raises(DescriptionError) as info:
-            _load_and_build(path)
-        message = str(info.value)
+        message = _load_error(path, old, new)
         assert "\n" not in message, message
         if what != "crooked floor":   # plant_builder's message (not a loader's) names the fix differently
             assert "; expected" in message, message
