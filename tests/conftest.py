@@ -1,3 +1,6 @@
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
@@ -10,6 +13,7 @@ from drake_mm.model import PlantModel, rotation_log
 from drake_mm.plant_builder import add_robot
 from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
+from drake_mm.scenario import ScenarioError, load_scenario
 
 
 @pytest.fixture(scope="session")
@@ -113,6 +117,26 @@ def evaluate(system, context, output, **inputs):
     for port, value in inputs.items():
         system.GetInputPort(port).FixValue(context, value)
     return system.GetOutputPort(output).Eval(context)
+
+
+def reduced_derivatives(reduced, context, q, eta, tau):
+    """(q̇, η̇) of a ReducedOrderPlant at (q, η) under τ; `context` keeps that state for its outputs."""
+    reduced.set_initial_state(context, q, eta)
+    reduced.GetInputPort("actuation").FixValue(context, tau)
+    return reduced.EvalTimeDerivatives(context).CopyToVector()
+
+
+def run_cli(*args, preexec_fn=None, timeout=120):
+    """`drake-mm *args` in a fresh interpreter, as a user runs it; its output captured as text."""
+    return subprocess.run([sys.executable, "-m", "drake_mm.cli", *args], capture_output=True, text=True,
+                          timeout=timeout, preexec_fn=preexec_fn)
+
+
+def scenario_error(robot, text):
+    """The ScenarioError that loading `robot`'s scenario with the override `text` raises."""
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(robot, text)
+    return info.value
 
 
 def assert_converged(robot, scenario, result):

@@ -7,11 +7,10 @@ back by SymPy's LaTeX parser; the trig identities themselves for `TrigSeries`.
 
 import json
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import run_cli
 import sympy
 from pydrake.symbolic import Expression, Variable, cos, sin
 from sympy.parsing.latex import parse_latex
@@ -195,8 +194,7 @@ def test_trig_series_identities():
 def test_model_cli_bad_file_is_one_line_and_nonzero(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(drake_mm.description.bundled_robot_path("paper_5dof").read_text().replace("mass: 9.0", "mass: -1"))
-    result = subprocess.run([sys.executable, "-m", "drake_mm.cli", "model", str(bad)], capture_output=True,
-                            text=True)
+    result = run_cli("model", str(bad), timeout=None)
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1
     assert "links[0].mass" in result.stderr and str(bad) in result.stderr
@@ -205,8 +203,7 @@ def test_model_cli_bad_file_is_one_line_and_nonzero(tmp_path):
 
 def test_model_cli_runs_as_a_command_quickly():
     """The PUMA took 9.7 s and then failed; now the whole command is a few seconds."""
-    result = subprocess.run([sys.executable, "-m", "drake_mm.cli", "model", "puma560_diffdrive"],
-                            capture_output=True, text=True, timeout=120)
+    result = run_cli("model", "puma560_diffdrive")
     assert result.returncode == 0, result.stderr
     assert all(f"{name}[" in result.stdout for name in MATRICES)
     seconds = ClosedFormModel(drake_mm.load_robot("puma560_diffdrive")).seconds

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import scenario_error
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import BodyIndex
@@ -260,9 +261,7 @@ def test_payload_mismatch_reaches_the_contact_plant_only():
     ("{contact: {stiffness: 3}}", "contact.stiffness"),
 ])
 def test_bad_contact_fields_name_the_field(text, field):
-    with pytest.raises(ScenarioError) as e:
-        load_scenario(PAPER, text)
-    assert e.value.field == field
+    assert scenario_error(PAPER, text).field == field
 
 
 @pytest.mark.parametrize("robot", ["puma560_omni", "car_like_6dof"])

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import evaluate, reduced_derivatives
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.multibody.tree import JacobianWrtVariable
 
@@ -115,12 +116,6 @@ def test_model_kinematics_against_the_plant_and_autodiff(robot, rng):
         np.testing.assert_allclose(v.Bdot_eta, B_fd @ eta, atol=1e-7)
 
 
-def _system_with_state(system, port, x):
-    ctx = system.CreateDefaultContext()
-    system.GetInputPort(port).FixValue(ctx, x)
-    return ctx
-
-
 @pytest.fixture(scope="module")
 def plant_terms(robot):
     plant = robot.plant
@@ -137,9 +132,8 @@ def test_constraint_force_matches_the_saddle_point_solve(robot, plant_terms, rng
         A, S = robot.constraint_matrix(q), robot.configuration_kinematics(q)
         qdot = S @ eta + (0.05 * A.sum(axis=1) if A.size else 0.0)
         tau = rng.uniform(-3, 3, robot.num_actuators)
-        ctx = _system_with_state(system, "state", np.concatenate([q, qdot]))
-        system.GetInputPort("actuation").FixValue(ctx, tau)
-        force = system.GetOutputPort("generalized_force").Eval(ctx)
+        force = evaluate(system, system.CreateDefaultContext(), "generalized_force",
+                         state=np.concatenate([q, qdot]), actuation=tau)
         D = robot.mass_matrix(q)
         h = robot.coriolis(q, qdot) + robot.gravity(q)
         n, k = A.shape
@@ -163,14 +157,11 @@ def test_inverse_dynamics_and_reduced_plant_against_the_robot_api(robot, plant_t
         S = robot.configuration_kinematics(q)
         M, m = robot.reduced_mass_matrix(q), robot.reduced_bias(q, eta)
         np.testing.assert_allclose(M, S.T @ robot.mass_matrix(q) @ S, atol=1e-13)
-        ctx = _system_with_state(idc, "reduced_state", np.concatenate([q, eta]))
-        idc.GetInputPort("desired_acceleration").FixValue(ctx, a)
-        tau = idc.GetOutputPort("actuation").Eval(ctx)
+        tau = evaluate(idc, idc.CreateDefaultContext(), "actuation",
+                       reduced_state=np.concatenate([q, eta]), desired_acceleration=a)
         expected = np.linalg.solve(S.T @ S, m + M @ a)
         np.testing.assert_allclose(tau, expected, atol=1e-12 * max(1.0, np.abs(expected).max()))
-        reduced.set_initial_state(rctx, q, eta)
-        reduced.GetInputPort("actuation").FixValue(rctx, tau)
-        xdot = reduced.EvalTimeDerivatives(rctx).CopyToVector()
+        xdot = reduced_derivatives(reduced, rctx, q, eta, tau)
         np.testing.assert_allclose(xdot[:robot.num_positions], S @ eta, atol=1e-15)
         np.testing.assert_allclose(xdot[robot.num_positions:], a, atol=1e-10)   # η̇ = a: eq. 9 cancels eq. 8
 
@@ -248,9 +239,8 @@ def test_rac_law_in_both_branches(paper_robot, rng):
         rac = ResolvedAccelerationController(plant, terms, config, q0)
         for q, eta in _states(paper_robot, rng, 3):
             ref = rng.uniform(-1, 1, 9)
-            ctx = _system_with_state(rac, "reduced_state", np.concatenate([q, eta]))
-            rac.GetInputPort("task_reference").FixValue(ctx, ref)
-            a = rac.GetOutputPort("desired_acceleration").Eval(ctx)
+            a = evaluate(rac, rac.CreateDefaultContext(), "desired_acceleration",
+                         reduced_state=np.concatenate([q, eta]), task_reference=ref)
             B = paper_robot.posture_kinematics(q)
             S = paper_robot.configuration_kinematics(q)
             e = paper_robot.task_error(ref[:3], paper_robot.task_pose(q))
@@ -291,8 +281,8 @@ def test_model_evaluator_outputs_for_every_base_kind(robot, plant_terms, rng):
         system = ModelAtStateEvaluator(plant, terms, kind)
         q, eta = next(_states(robot, rng, 1))
         qdot = robot.configuration_kinematics(q) @ eta
-        ctx = _system_with_state(system, "state", np.concatenate([q, qdot if kind == "plant" else eta]))
-        v = system.GetOutputPort("model_values").Eval(ctx).values
+        v = evaluate(system, system.CreateDefaultContext(), "model_values",
+                     state=np.concatenate([q, qdot if kind == "plant" else eta])).values
         np.testing.assert_allclose(v.D, robot.mass_matrix(q), atol=1e-14)
         np.testing.assert_allclose(v.h, robot.coriolis(q, qdot) + robot.gravity(q), atol=1e-12)
         np.testing.assert_allclose(v.B, robot.posture_kinematics(q), atol=1e-14)

@@ -4,6 +4,7 @@ import copy
 
 import numpy as np
 import pytest
+from conftest import scenario_error
 
 from drake_mm.description import load_description
 from drake_mm.mismatch import ModelMismatch, perturbed_description
@@ -150,9 +151,8 @@ def test_perturbed_description_is_pure_and_scales_what_it_says():
     ("{model_mismatch: {center_of_mass_offset: [[5000.0, 0, 0]]}}", "model_mismatch"),
 ])
 def test_bad_mismatch_names_the_field(text, field):
-    with pytest.raises(ScenarioError) as e:
-        load_scenario("paper_5dof", text)
-    assert e.value.field == field and "expected" in str(e.value)
+    error = scenario_error("paper_5dof", text)
+    assert error.field == field and "expected" in str(error)
 
 
 def test_explicit_plant_robot(tmp_path):

@@ -46,8 +46,7 @@ def test_gravity_does_no_work_on_a_flat_floor(paper_robot, rng):
 
 def test_paper_constraint_and_kinematic_model(paper_robot, rng):
     for q, _ in random_states(rng, paper_robot, 20):
-        A = paper_robot.constraint_matrix(q)
-        S = paper_robot.configuration_kinematics(q)
+        A, S = paper_robot.constraint_matrix(q), paper_robot.configuration_kinematics(q)
         np.testing.assert_array_equal(A[:, 0], [np.sin(q[2]), -np.cos(q[2]), 0, 0, 0])   # eq. 12
         np.testing.assert_array_equal(S, hand_S(q))                                      # eq. 13
         np.testing.assert_allclose(A.T @ S, 0.0, atol=1e-16)                              # eq. 3

@@ -11,16 +11,12 @@ import time
 
 import numpy as np
 import pytest
+from conftest import run_cli
 
 from drake_mm import atomic_io
 from drake_mm.cli import main
 
 SHORT = ["--scenario_text", "{duration: 0.3}", "--no-meshcat", "--no-replay"]
-
-
-def cli(*args, preexec_fn=None, timeout=120):
-    return subprocess.run([sys.executable, "-m", "drake_mm.cli", *args], capture_output=True, text=True,
-                          timeout=timeout, preexec_fn=preexec_fn)
 
 
 def test_case1_a_symlinked_summary_is_replaced_not_followed(tmp_path):
@@ -47,7 +43,7 @@ def test_case2_a_full_disk_leaves_a_consistent_set_and_one_line(tmp_path):
     assert main(["simulate", "paper_5dof", "--out", str(out), *SHORT]) == 0
     old_log = (out / "log.npz").read_bytes()
     # Re-run into the same directory where only ~8 kB fit per file: the summary fits, the log does not.
-    result = cli("simulate", "paper_5dof", "--out", str(out), "--scenario_text", "{duration: 0.4}",
+    result = run_cli("simulate", "paper_5dof", "--out", str(out), "--scenario_text", "{duration: 0.4}",
                  "--no-meshcat", "--no-replay", preexec_fn=_file_size_limit(8000))
     assert result.returncode == 1, result.stderr
     assert "Traceback" not in result.stderr
@@ -62,7 +58,7 @@ def test_case2_a_full_disk_leaves_a_consistent_set_and_one_line(tmp_path):
 
 def test_case2_a_first_run_on_a_full_disk_never_leaves_half_a_log(tmp_path):
     out = tmp_path / "first"
-    result = cli("simulate", "paper_5dof", "--out", str(out), *SHORT, preexec_fn=_file_size_limit(8000))
+    result = run_cli("simulate", "paper_5dof", "--out", str(out), *SHORT, preexec_fn=_file_size_limit(8000))
     assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
     assert json.loads((out / "summary.json").read_text())["status"] == "failed"
     assert not (out / "log.npz").exists()
@@ -89,7 +85,7 @@ def test_case3_a_locked_output_directory_is_refused_up_front(tmp_path):
     out = tmp_path / "shared"
     with atomic_io.OutputDir(out):   # another run holds it
         start = time.perf_counter()
-        result = cli("simulate", "paper_5dof", "--out", str(out), *SHORT)
+        result = run_cli("simulate", "paper_5dof", "--out", str(out), *SHORT)
         assert result.returncode == 2 and "in use by another drake-mm run" in result.stderr
         assert result.stderr.count("\n") == 1 and time.perf_counter() - start < 30
         assert not (out / "summary.json").exists()
@@ -144,7 +140,7 @@ def test_case5_an_unusable_out_is_refused_before_simulating(tmp_path, out, probl
     (tmp_path / "file").write_text("x")
     out = tmp_path / out
     start = time.perf_counter()
-    result = cli("simulate", "paper_5dof", "--out", str(out), "--scenario_text", "{duration: 1000.0}",
+    result = run_cli("simulate", "paper_5dof", "--out", str(out), "--scenario_text", "{duration: 1000.0}",
                  "--no-meshcat", "--no-replay")
     assert result.returncode == 2 and problem in result.stderr and "--out" in result.stderr, result.stderr
     assert result.stderr.count("\n") == 1
@@ -153,7 +149,7 @@ def test_case5_an_unusable_out_is_refused_before_simulating(tmp_path, out, probl
 
 def test_case6_bench_json_under_a_file_is_one_line(tmp_path):
     (tmp_path / "existing_file").write_text("x")
-    result = cli("bench", "--quick", "--json", str(tmp_path / "existing_file" / "x.json"))
+    result = run_cli("bench", "--quick", "--json", str(tmp_path / "existing_file" / "x.json"))
     assert result.returncode == 2 and "--json" in result.stderr and result.stderr.count("\n") == 1, result.stderr
 
 

@@ -1,11 +1,10 @@
 """Scenario files: loading, Drake-style overrides, and malformed input named by field."""
 
-import subprocess
-import sys
 import warnings
 from pathlib import Path
 
 import pytest
+from conftest import run_cli, scenario_error
 import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
@@ -97,12 +96,11 @@ BAD = [
 
 @pytest.mark.parametrize("text,field,words", BAD, ids=[b[1] for b in BAD])
 def test_malformed_scenario_names_the_field(text, field, words):
-    with pytest.raises(ScenarioError) as info:
-        load_scenario("paper_5dof", text)
-    message = str(info.value)
+    error = scenario_error("paper_5dof", text)
+    message = str(error)
     assert message.startswith(f"--scenario_text: {field}"), message
     assert words in message, message
-    assert isinstance(info.value, ScenarioError)
+    assert isinstance(error, ScenarioError)
 
 
 def test_missing_scenario_file():
@@ -140,9 +138,7 @@ def test_every_integration_scheme_drake_knows_is_accepted():
 
 def test_messages_are_one_line_with_an_expected_value():
     for text, field, _ in BAD:
-        with pytest.raises(ScenarioError) as info:
-            load_scenario("paper_5dof", text)
-        message = str(info.value)
+        message = str(scenario_error("paper_5dof", text))
         assert "\n" not in message and "; expected" in message, message
 
 
@@ -180,8 +176,7 @@ def test_cli_bad_scenario_file_exits_2_with_one_line_naming_file_and_field(tmp_p
     path = tmp_path / "bad.yaml"
     path.write_text("robot: paper_5dof\nreference: {goal: [1, 0, 0]}\ncontroller:\n  K0: [16, 0, 16]\n")
     out = tmp_path / "out"
-    run = subprocess.run([sys.executable, "-m", "drake_mm.cli", "simulate", str(path), "--no-meshcat", "--no-replay",
-                          "--out", str(out)], capture_output=True, text=True, timeout=120)
+    run = run_cli("simulate", str(path), "--no-meshcat", "--no-replay", "--out", str(out))
     assert run.returncode == 2, run.stderr
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1, run.stderr

@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
-from conftest import random_state
+from conftest import along, evaluate, random_state, random_states, reduced_derivatives
 from paper_by_hand import hand_B, hand_S, hand_end_effector, hand_mass_matrix
 
 from drake_mm.controllers import ControllerConfig, ReducedInverseDynamicsController, ResolvedAccelerationController
@@ -13,21 +13,25 @@ from drake_mm.projection import ConstraintProjection
 from drake_mm.reduced_plant import ReducedOrderPlant
 
 
-def _fd_rate(fun, q, qdot, h=1e-6):
-    return (fun(q + h * qdot) - fun(q - h * qdot)) / (2 * h)
-
-
 def _kkt_force(robot, q, qdot, tau, gamma):
     """S τ + A λ from the saddle-point system [[D, −A], [Aᵀ, 0]] [q̈; λ] = [S τ − h; −Ȧᵀq̇ − γAᵀq̇]."""
     D = robot.mass_matrix(q)
     h = robot.coriolis(q, qdot) + robot.gravity(q)
     A, S = robot.constraint_matrix(q), robot.configuration_kinematics(q)
-    Adot = _fd_rate(robot.constraint_matrix, q, qdot)
+    Adot = along(robot.constraint_matrix, q, qdot)
     n, k = A.shape
     K = np.block([[D, -A], [A.T, np.zeros((k, k))]])
     rhs = np.concatenate([S @ tau - h, -Adot.T @ qdot - gamma * A.T @ qdot])
     sol = np.linalg.solve(K, rhs)
     return S @ tau + A @ sol[n:], sol[:n]
+
+
+def _plant_accelerations(plant, q, qdot, force):
+    """v̇ of the MultibodyPlant's own forward dynamics at (q, q̇) under the generalized force."""
+    pc = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(pc, np.concatenate([q, qdot]))
+    plant.get_applied_generalized_force_input_port().FixValue(pc, force)
+    return plant.EvalTimeDerivatives(pc).CopyToVector()[plant.num_positions():]
 
 
 @pytest.mark.parametrize("violate", [False, True])
@@ -36,24 +40,18 @@ def test_constraint_projection_matches_saddle_point_solution(paper_robot, plant_
     gamma = 7.0
     system = ConstraintProjection(plant, terms, stabilization=gamma)
     ctx = system.CreateDefaultContext()
-    for _ in range(5):
-        q, eta = random_state(rng, paper_robot)
+    for q, eta in random_states(rng, paper_robot, 5):
         qdot = paper_robot.configuration_kinematics(q) @ eta
         if violate:   # a state off the constraint: the drift correction must act
             qdot = qdot + 0.1 * paper_robot.constraint_matrix(q)[:, 0]
         tau = rng.uniform(-3, 3, 4)
-        system.GetInputPort("state").FixValue(ctx, np.concatenate([q, qdot]))
-        system.GetInputPort("actuation").FixValue(ctx, tau)
-        force = system.GetOutputPort("generalized_force").Eval(ctx)
+        force = evaluate(system, ctx, "generalized_force", state=np.concatenate([q, qdot]), actuation=tau)
         expected, qddot = _kkt_force(paper_robot, q, qdot, tau, gamma)
         np.testing.assert_allclose(force, expected, atol=1e-10)
         # And the plant's own forward dynamics under that force keep d/dt(Aᵀq̇) = −γ Aᵀq̇.
-        pc = plant.CreateDefaultContext()
-        plant.SetPositionsAndVelocities(pc, np.concatenate([q, qdot]))
-        plant.get_applied_generalized_force_input_port().FixValue(pc, force)
-        vdot = plant.EvalTimeDerivatives(pc).CopyToVector()[5:]
+        vdot = _plant_accelerations(plant, q, qdot, force)
         A = paper_robot.constraint_matrix(q)
-        Adot = _fd_rate(paper_robot.constraint_matrix, q, qdot)
+        Adot = along(paper_robot.constraint_matrix, q, qdot)
         np.testing.assert_allclose(A.T @ vdot + Adot.T @ qdot, -gamma * A.T @ qdot, atol=1e-9)
 
 
@@ -65,11 +63,11 @@ def _paper_model(q, eta):
     S = hand_S(q)
     qdot = S @ eta
     D = hand_mass_matrix(q)
-    grad_kinetic = np.array([_fd_rate(lambda x: qdot @ hand_mass_matrix(x) @ qdot, q, e) for e in np.eye(5)])
-    h = _fd_rate(hand_mass_matrix, q, qdot) @ qdot - 0.5 * grad_kinetic
-    return {"q": q, "qdot": qdot, "eta": eta, "S": S, "Sdot_eta": _fd_rate(hand_S, q, qdot) @ eta, "D": D, "h": h,
+    grad_kinetic = np.array([along(lambda x: qdot @ hand_mass_matrix(x) @ qdot, q, e) for e in np.eye(5)])
+    h = along(hand_mass_matrix, q, qdot) @ qdot - 0.5 * grad_kinetic
+    return {"q": q, "qdot": qdot, "eta": eta, "S": S, "Sdot_eta": along(hand_S, q, qdot) @ eta, "D": D, "h": h,
             "r": np.array([*hand_end_effector(q)[:2], q[2] + q[3] + q[4]]), "B": hand_B(q),
-            "Bdot_eta": _fd_rate(hand_B, q, qdot) @ eta}
+            "Bdot_eta": along(hand_B, q, qdot) @ eta}
 
 
 def _paper_reduced(expected):
@@ -78,23 +76,22 @@ def _paper_reduced(expected):
     return S.T @ D @ S, S.T @ (D @ expected["Sdot_eta"] + expected["h"])
 
 
-def test_model_evaluator_matches_the_paper_closed_form(paper_robot, plant_and_terms, rng):
+@pytest.mark.parametrize("kind", ["plant", "reduced"])
+def test_model_evaluator_matches_the_paper_closed_form(paper_robot, plant_and_terms, rng, kind):
     plant, terms = plant_and_terms
-    for kind in ("plant", "reduced"):
-        system = ModelAtStateEvaluator(plant, terms, kind)
-        ctx = system.CreateDefaultContext()
-        for _ in range(3):
-            q, eta = random_state(rng, paper_robot)
-            expected = _paper_model(q, eta)
-            rates = expected["qdot"] if kind == "plant" else eta
-            system.GetInputPort("state").FixValue(ctx, np.concatenate([q, rates]))
-            np.testing.assert_allclose(system.GetOutputPort("reduced_state").Eval(ctx), np.concatenate([q, eta]),
-                                       atol=1e-14)
-            v = system.GetOutputPort("model_values").Eval(ctx).values
-            for name, value in expected.items():
-                np.testing.assert_allclose(getattr(v, name), value, atol=1e-8, err_msg=f"{kind}: {name}")
-            for got, want, name in zip(v.reduced(), _paper_reduced(expected), ("M", "m")):
-                np.testing.assert_allclose(got, want, atol=1e-8, err_msg=f"{kind}: {name}")
+    system = ModelAtStateEvaluator(plant, terms, kind)
+    ctx = system.CreateDefaultContext()
+    for q, eta in random_states(rng, paper_robot, 3):
+        expected = _paper_model(q, eta)
+        rates = expected["qdot"] if kind == "plant" else eta
+        system.GetInputPort("state").FixValue(ctx, np.concatenate([q, rates]))
+        np.testing.assert_allclose(system.GetOutputPort("reduced_state").Eval(ctx), np.concatenate([q, eta]),
+                                   atol=1e-14)
+        v = system.GetOutputPort("model_values").Eval(ctx).values
+        for name, value in expected.items():
+            np.testing.assert_allclose(getattr(v, name), value, atol=1e-8, err_msg=f"{kind}: {name}")
+        for got, want, name in zip(v.reduced(), _paper_reduced(expected), ("M", "m")):
+            np.testing.assert_allclose(got, want, atol=1e-8, err_msg=f"{kind}: {name}")
 
 
 def test_shared_model_values_are_the_ones_used(paper_robot, plant_and_terms, rng):
@@ -104,8 +101,7 @@ def test_shared_model_values_are_the_ones_used(paper_robot, plant_and_terms, rng
     evaluator = ModelAtStateEvaluator(plant, terms, "reduced")
     ectx = evaluator.CreateDefaultContext()
     (q, eta), (q_other, eta_other) = random_state(rng, paper_robot), random_state(rng, paper_robot)
-    evaluator.GetInputPort("state").FixValue(ectx, np.concatenate([q_other, eta_other]))
-    shared = evaluator.GetOutputPort("model_values").Eval(ectx)   # a slot holding .values
+    shared = evaluate(evaluator, ectx, "model_values", state=np.concatenate([q_other, eta_other]))   # holds .values
     a = rng.uniform(-1, 1, 4)
 
     def eq9(q, eta):
@@ -116,9 +112,8 @@ def test_shared_model_values_are_the_ones_used(paper_robot, plant_and_terms, rng
 
     idc = ReducedInverseDynamicsController(plant, terms)
     ctx = idc.CreateDefaultContext()
-    idc.GetInputPort("reduced_state").FixValue(ctx, np.concatenate([q, eta]))
-    idc.GetInputPort("desired_acceleration").FixValue(ctx, a)
-    np.testing.assert_allclose(idc.GetOutputPort("actuation").Eval(ctx), eq9(q, eta), atol=1e-8)
+    tau = evaluate(idc, ctx, "actuation", reduced_state=np.concatenate([q, eta]), desired_acceleration=a)
+    np.testing.assert_allclose(tau, eq9(q, eta), atol=1e-8)
     idc.GetInputPort("model_values").FixValue(ctx, AbstractValue.Make(shared))
     np.testing.assert_allclose(idc.GetOutputPort("actuation").Eval(ctx), eq9(q_other, eta_other), atol=1e-8)
 
@@ -129,12 +124,9 @@ def test_reduced_plant_derivatives_match_eq8_and_the_constrained_plant(paper_rob
     ctx = reduced.CreateDefaultContext()
     projection = ConstraintProjection(plant, terms, stabilization=0.0)
     pctx = projection.CreateDefaultContext()
-    for _ in range(5):
-        q, eta = random_state(rng, paper_robot)
+    for q, eta in random_states(rng, paper_robot, 5):
         tau = rng.uniform(-3, 3, 4)
-        reduced.set_initial_state(ctx, q, eta)
-        reduced.GetInputPort("actuation").FixValue(ctx, tau)
-        xdot = reduced.EvalTimeDerivatives(ctx).CopyToVector()
+        xdot = reduced_derivatives(reduced, ctx, q, eta, tau)
         S = paper_robot.configuration_kinematics(q)
         M, m = paper_robot.reduced_mass_matrix(q), paper_robot.reduced_bias(q, eta)
         eta_dot = np.linalg.solve(M, S.T @ S @ tau - m)
@@ -142,36 +134,24 @@ def test_reduced_plant_derivatives_match_eq8_and_the_constrained_plant(paper_rob
         np.testing.assert_allclose(xdot[5:], eta_dot, atol=1e-10)
         # Two formulations, one motion: q̈ of the plant under S τ + A λ equals d/dt (S η).
         qdot = S @ eta
-        projection.GetInputPort("state").FixValue(pctx, np.concatenate([q, qdot]))
-        projection.GetInputPort("actuation").FixValue(pctx, tau)
-        pc = plant.CreateDefaultContext()
-        plant.SetPositionsAndVelocities(pc, np.concatenate([q, qdot]))
-        plant.get_applied_generalized_force_input_port().FixValue(
-            pc, projection.GetOutputPort("generalized_force").Eval(pctx))
-        qddot = plant.EvalTimeDerivatives(pc).CopyToVector()[5:]
-        Sdot_eta = _fd_rate(paper_robot.configuration_kinematics, q, qdot) @ eta
+        force = evaluate(projection, pctx, "generalized_force", state=np.concatenate([q, qdot]), actuation=tau)
+        qddot = _plant_accelerations(plant, q, qdot, force)
+        Sdot_eta = along(paper_robot.configuration_kinematics, q, qdot) @ eta
         np.testing.assert_allclose(qddot, Sdot_eta + S @ eta_dot, atol=1e-8)
         np.testing.assert_allclose(reduced.GetOutputPort("plant_state").Eval(ctx), np.concatenate([q, qdot]))
 
 
 def test_inverse_dynamics_cancels_the_reduced_dynamics(paper_robot, plant_and_terms, rng):
     plant, terms = plant_and_terms
-    idc = ReducedInverseDynamicsController(plant, terms)
-    ctx = idc.CreateDefaultContext()
-    reduced = ReducedOrderPlant(plant, terms)
-    rctx = reduced.CreateDefaultContext()
-    for _ in range(5):
-        q, eta = random_state(rng, paper_robot)
+    idc, reduced = ReducedInverseDynamicsController(plant, terms), ReducedOrderPlant(plant, terms)
+    ctx, rctx = idc.CreateDefaultContext(), reduced.CreateDefaultContext()
+    for q, eta in random_states(rng, paper_robot, 5):
         a = rng.uniform(-2, 2, 4)
-        idc.GetInputPort("reduced_state").FixValue(ctx, np.concatenate([q, eta]))
-        idc.GetInputPort("desired_acceleration").FixValue(ctx, a)
-        tau = idc.GetOutputPort("actuation").Eval(ctx)
+        tau = evaluate(idc, ctx, "actuation", reduced_state=np.concatenate([q, eta]), desired_acceleration=a)
         S = paper_robot.configuration_kinematics(q)
         expected = np.linalg.solve(S.T @ S, paper_robot.reduced_bias(q, eta) + paper_robot.reduced_mass_matrix(q) @ a)
         np.testing.assert_allclose(tau, expected, atol=1e-12)                       # eq. 9
-        reduced.set_initial_state(rctx, q, eta)
-        reduced.GetInputPort("actuation").FixValue(rctx, tau)
-        np.testing.assert_allclose(reduced.EvalTimeDerivatives(rctx).CopyToVector()[5:], a, atol=1e-9)  # η̇ = a
+        np.testing.assert_allclose(reduced_derivatives(reduced, rctx, q, eta, tau)[5:], a, atol=1e-9)  # η̇ = a
 
 
 def _rac(plant, terms, q0, **null):
@@ -187,13 +167,10 @@ def test_rac_imposes_the_error_dynamics(paper_robot, plant_and_terms, rng):
     for objective in ("none", "posture", "manipulability"):
         rac = _rac(plant, terms, np.zeros(5), objective=objective)
         ctx = rac.CreateDefaultContext()
-        for _ in range(4):
-            q, eta = random_state(rng, paper_robot)
+        for q, eta in random_states(rng, paper_robot, 4):
             q[3] = rng.uniform(-1.0, 1.0)   # away from cos θ4 = 0
             ref = rng.uniform(-1, 1, 9)
-            rac.GetInputPort("reduced_state").FixValue(ctx, np.concatenate([q, eta]))
-            rac.GetInputPort("task_reference").FixValue(ctx, ref)
-            a = rac.GetOutputPort("desired_acceleration").Eval(ctx)
+            a = evaluate(rac, ctx, "desired_acceleration", reduced_state=np.concatenate([q, eta]), task_reference=ref)
             B = paper_robot.posture_kinematics(q)
             e = paper_robot.task_error(ref[:3], paper_robot.task_pose(q))
             edot = ref[3:6] - B @ eta
@@ -224,13 +201,12 @@ def test_rac_null_space_objectives(paper_robot, plant_and_terms):
 
     arm_offset = np.concatenate([np.zeros(3), q[3:] - q_pref[3:]])   # w sees the arm joints only
     gradients = {"posture": -S.T @ arm_offset,
-                 "manipulability": S.T @ np.array([_fd_rate(manipulability, q, e) for e in np.eye(5)])}
+                 "manipulability": S.T @ np.array([along(manipulability, q, e) for e in np.eye(5)])}
     for objective, gradient in gradients.items():
         rac = _rac(plant, terms, q_pref, objective=objective, damping=0.0)
         ctx = rac.CreateDefaultContext()
-        rac.GetInputPort("reduced_state").FixValue(ctx, np.concatenate([q, np.zeros(4)]))
-        rac.GetInputPort("task_reference").FixValue(ctx, ref_here)
-        a = rac.GetOutputPort("desired_acceleration").Eval(ctx)
+        a = evaluate(rac, ctx, "desired_acceleration",
+                     reduced_state=np.concatenate([q, np.zeros(4)]), task_reference=ref_here)
         assert np.linalg.norm(N @ gradient) > 1e-2, objective   # a motion to see
         np.testing.assert_allclose(a, gain * N @ gradient, atol=1e-8, err_msg=objective)
 
