@@ -40,6 +40,12 @@ def rng():
     return np.random.default_rng(20261213)
 
 
+def written(path, text):
+    """`path`, after writing `text` to it (UTF-8): a test's input file in one line."""
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
 def random_q(rng, n, steer=None):
     """A configuration: angles in (−π, π), the base position in (−2, 2)²; a steering angle at index
     `steer` kept to |δ| < 1 rad (57°), away from tan δ's pole."""

@@ -10,8 +10,8 @@ import re
 
 import numpy as np
 import pytest
-from conftest import run_cli
 import sympy
+from conftest import run_cli
 from pydrake.symbolic import Expression, Variable, cos, sin
 from sympy.parsing.latex import parse_latex
 

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import run_cli
+from conftest import run_cli, written
 
 from drake_mm import atomic_io
 from drake_mm.cli import main
@@ -20,8 +20,7 @@ SHORT = ["--scenario_text", "{duration: 0.3}", "--no-meshcat", "--no-replay"]
 
 
 def test_case1_a_symlinked_summary_is_replaced_not_followed(tmp_path):
-    secret = tmp_path / "secret.txt"
-    secret.write_text("keep me\n")
+    secret = written(tmp_path / "secret.txt", "keep me\n")
     out = tmp_path / "run"
     out.mkdir()
     (out / "summary.json").symlink_to(secret)

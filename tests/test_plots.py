@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import written
 
 from drake_mm import plot_data, plot_figures, plots
 from drake_mm.cli import main
@@ -120,8 +121,7 @@ def test_plot_command_without_a_log_is_exit_2_with_one_line(tmp_path, capsys):
 
 def test_save_png_is_atomic_and_never_follows_a_symlink(tmp_path):
     from matplotlib.figure import Figure
-    elsewhere = tmp_path / "elsewhere.txt"
-    elsewhere.write_text("keep me")
+    elsewhere = written(tmp_path / "elsewhere.txt", "keep me")
     link = tmp_path / "plot.png"
     link.symlink_to(elsewhere)
     fig = Figure()

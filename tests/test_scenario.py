@@ -4,8 +4,8 @@ import warnings
 from pathlib import Path
 
 import pytest
-from conftest import run_cli, scenario_error
 import yaml
+from conftest import run_cli, scenario_error, written
 from pydrake.common.yaml import yaml_dump_typed
 
 from drake_mm.scenario import Scenario, ScenarioError, ScenarioWarning, load_scenario
@@ -173,8 +173,8 @@ def test_a_position_goal_above_the_arm_is_a_warning(tmp_path):
 
 
 def test_cli_bad_scenario_file_exits_2_with_one_line_naming_file_and_field(tmp_path):
-    path = tmp_path / "bad.yaml"
-    path.write_text("robot: paper_5dof\nreference: {goal: [1, 0, 0]}\ncontroller:\n  K0: [16, 0, 16]\n")
+    path = written(tmp_path / "bad.yaml",
+                   "robot: paper_5dof\nreference: {goal: [1, 0, 0]}\ncontroller:\n  K0: [16, 0, 16]\n")
     out = tmp_path / "out"
     run = run_cli("simulate", str(path), "--no-meshcat", "--no-replay", "--out", str(out))
     assert run.returncode == 2, run.stderr

@@ -18,6 +18,7 @@ import warnings
 
 import pytest
 import yaml
+from conftest import written
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydrake.common.yaml import yaml_dump_typed
@@ -233,25 +234,19 @@ def workdir(tmp_path_factory):
     return tmp_path_factory.mktemp("mutated")
 
 
-def _write(workdir, name, text):
-    path = workdir / name
-    path.write_text(text, encoding="utf-8")
-    return path
-
-
 @pytest.mark.parametrize("robot", [PAPER_ROBOT, FULL_ROBOT], ids=["bundled", "full"])
 @pytest.mark.parametrize("scenario", [PAPER_SCENARIO, FULL_SCENARIO], ids=["bundled", "full"])
 def test_the_starting_files_are_valid_and_survive_the_round_trip(workdir, robot, scenario):
     for text in (robot, _dump(yaml.load(robot, Loader=_Loader))):
-        Robot(load_description(_write(workdir, "robot.yaml", text)))
+        Robot(load_description(written(workdir / "robot.yaml", text)))
     for text in (scenario, _dump(yaml.load(scenario, Loader=_Loader))):
-        build_station(load_scenario(_write(workdir, "scenario.yaml", text)))
+        build_station(load_scenario(written(workdir / "scenario.yaml", text)))
 
 
 @SETTINGS
 @given(data=st.data())
 def test_mutated_descriptions_load_or_fail_with_one_clear_error(workdir, data):
-    path = _write(workdir, "robot.yaml", _mutated(data, [PAPER_ROBOT, FULL_ROBOT]))
+    path = written(workdir / "robot.yaml", _mutated(data, [PAPER_ROBOT, FULL_ROBOT]))
     try:
         Robot(load_description(path))
     except DescriptionError as e:
@@ -263,7 +258,7 @@ def test_mutated_descriptions_load_or_fail_with_one_clear_error(workdir, data):
 def test_mutated_scenarios_load_or_fail_with_one_clear_error(workdir, data):
     text = _mutated(data, [PAPER_SCENARIO, FULL_SCENARIO])
     as_file = data.draw(st.booleans(), label="as a file (else as --scenario_text)")
-    path = _write(workdir, "scenario.yaml", text)
+    path = written(workdir / "scenario.yaml", text)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ScenarioWarning)
         try:
@@ -317,7 +312,7 @@ def _harmless(data, original):
 
 def _load(workdir, kind, text):
     """(what `text` loads to, a value to compare: its repr or YAML dump); its robot or station builds."""
-    path = _write(workdir, f"harmless_{kind}.yaml", text)
+    path = written(workdir / f"harmless_{kind}.yaml", text)
     if kind == "description":
         description = load_description(path)
         Robot(description)
