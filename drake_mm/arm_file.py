@@ -37,12 +37,11 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform
 
 from drake_mm.description_types import PACKAGE_NAME
-from drake_mm.model_file_text import (  # noqa: F401 (read_joint_types, find_package: re-exported)
+from drake_mm.model_file_text import (
     ArmFileError,
     find_package,
     locked_positions,
     prepared_urdf_text,
-    read_joint_types,
     read_mimics,
 )
 from drake_mm.resources import package_xml

@@ -20,7 +20,7 @@ def _load_target(target: str, scenario_text: str):
     import json as json_module
 
     from drake_mm.scenario import ScenarioError, load_scenario, target_kind
-    from drake_mm.schema_check import read_untyped
+    from drake_mm.yaml_input import read_untyped
     if not (Path(target).suffix in (".yaml", ".yml") and target_kind(target) == "robot"):
         return load_scenario(target, scenario_text)
     extra = read_untyped(scenario_text, "--scenario_text") if scenario_text.strip() else {}

@@ -8,6 +8,7 @@ Every controller, task and scenario default takes these numbers from here.
 
 DEFAULT_K0 = 16.0   # 1/s², stiffness of each task coordinate's error dynamics
 DEFAULT_K1 = 8.0    # 1/s, damping: 2 √K0, critically damped
+DEFAULT_NULL_SPACE_DAMPING = 10.0   # 1/s, on η in the null space of B; 0 lets null-space motion drift
 
 
 def default_gains(size: int) -> dict[str, list[float]]:
@@ -16,4 +17,4 @@ def default_gains(size: int) -> dict[str, list[float]]:
     return {"K0": [DEFAULT_K0] * size, "K1": [DEFAULT_K1] * size}
 
 
-__all__ = ["DEFAULT_K0", "DEFAULT_K1", "default_gains"]
+__all__ = ["DEFAULT_K0", "DEFAULT_K1", "DEFAULT_NULL_SPACE_DAMPING", "default_gains"]

@@ -26,7 +26,7 @@ import numpy as np
 from pydrake.autodiffutils import InitializeAutoDiff
 
 from drake_mm import kernels
-from drake_mm.controller_defaults import DEFAULT_K0, DEFAULT_K1
+from drake_mm.controller_defaults import DEFAULT_K0, DEFAULT_K1, DEFAULT_NULL_SPACE_DAMPING
 from drake_mm.leaf_system import LeafSystemWithoutContinuousState, input_vector
 from drake_mm.model_evaluator import ModelAtStateInput
 from drake_mm.plant_model import PlantModel
@@ -47,7 +47,7 @@ class NullSpaceConfig:
     """The secondary objective, acting only in the null space of B."""
     objective: str = "posture"  # none | posture | manipulability
     gain: float = 25.0          # on the objective's gradient (1/s² for posture)
-    damping: float = 10.0       # on η in the null space (1/s); 0 lets null motion drift
+    damping: float = DEFAULT_NULL_SPACE_DAMPING   # on η in the null space (1/s); 0 lets null motion drift
     # Arm joints q[3:] the posture objective pulls towards; default: the initial ones.
     preferred_arm_positions: typing.Optional[typing.List[float]] = None
 
@@ -90,7 +90,7 @@ class ControllerConfig:
 
 class ReducedInverseDynamicsController(LeafSystemWithoutContinuousState):
     """eq. 9, the inverse dynamics of the reduced model (eq. 8): inputs `reduced_state` (q, η)
-    (or the shared `model_values`) and `desired_acceleration` a = η̇_d; output `actuation`
+    (or the shared `model_at_state`) and `desired_acceleration` a = η̇_d; output `actuation`
     τ = (SᵀS)⁻¹(m + M a), so that η̇ = a.
 
     Not Drake's InverseDynamicsController (a PID on (q, v) through τ = M(q) v̇_d + C(q, v) v − τ_g(q)): here
@@ -120,7 +120,7 @@ class ReducedInverseDynamicsController(LeafSystemWithoutContinuousState):
 
 
 class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
-    """eq. 10-11: inputs `reduced_state` (q, η) (or the shared `model_values`) and
+    """eq. 10-11: inputs `reduced_state` (q, η) (or the shared `model_at_state`) and
     `task_reference` (r_d, ṙ_d, r̈_d); output `desired_acceleration` a
     (= η̇ once the inner loop cancels the dynamics)."""
 

@@ -25,7 +25,7 @@ REDUCED_STATE = "reduced_state"   # the (q, η) port of the evaluator and the co
 
 
 class _NotComputed:
-    """What an abstract `model_values` value holds before its first calculation."""
+    """What an abstract `model_at_state` value holds before its first calculation."""
 
 
 def placeholder() -> AbstractValue:
@@ -48,7 +48,7 @@ def state_size(terms: PlantModel, kind: str) -> int:
 
 
 class _ModelSlot:
-    """Per-context storage behind a `model_values` value: its own plant context
+    """Per-context storage behind a `model_at_state` value: its own plant context
     and the last ModelAtState. Drake clones (deep-copies) it for every context,
     so writing into it inside a calc is as safe as any cache entry."""
 
@@ -91,7 +91,7 @@ class _ModelFromState:
 
 class ModelAtStateEvaluator(LeafSystemWithoutContinuousState):
     """Input `state`: (q, q̇) of the MultibodyPlant ("plant") or (q, η) of the
-    reduced plant ("reduced"). Outputs `model_values` (ModelAtState) and
+    reduced plant ("reduced"). Outputs `model_at_state` (ModelAtState) and
     `reduced_state` (q, η)."""
 
     def __init__(self, plant, terms: PlantModel, state_kind: str = "plant"):
@@ -99,7 +99,7 @@ class ModelAtStateEvaluator(LeafSystemWithoutContinuousState):
         state = self.DeclareVectorInputPort(name="state", size=state_size(terms, state_kind))
         model = _ModelFromState(self, plant, terms, state, state_kind)
         self._values = self.DeclareAbstractOutputPort(
-            "model_values", model.allocate, model.calc, prerequisites_of_calc={model.ticket})
+            "model_at_state", model.allocate, model.calc, prerequisites_of_calc={model.ticket})
         self.DeclareVectorOutputPort(REDUCED_STATE, terms.n + terms.constraint.num_actuators,
                                      self._calc_reduced_state, {model.ticket})
 
@@ -109,7 +109,7 @@ class ModelAtStateEvaluator(LeafSystemWithoutContinuousState):
 
 
 class ModelAtStateInput:
-    """A consumer's view of the model: the shared `model_values` port when it is
+    """A consumer's view of the model: the shared `model_at_state` port when it is
     connected, else its own computation from its state port, so each system
     also works on its own, with fixed inputs.
 
@@ -120,10 +120,10 @@ class ModelAtStateInput:
 
     def __init__(self, system: LeafSystem, plant, terms: PlantModel, port_name=REDUCED_STATE, kind="reduced"):
         self.state = system.DeclareVectorInputPort(name=port_name, size=state_size(terms, kind))
-        self.shared = system.DeclareAbstractInputPort("model_values", placeholder())
+        self.shared = system.DeclareAbstractInputPort("model_at_state", placeholder())
         model = _ModelFromState(system, plant, terms, self.state, kind)
         self._own = system.DeclareCacheEntry(
-            description="own_model_values", value_producer=ValueProducer(allocate=model.allocate, calc=model.calc),
+            description="own_model_at_state", value_producer=ValueProducer(allocate=model.allocate, calc=model.calc),
             prerequisites_of_calc={model.ticket})
 
     def eval(self, context) -> ModelAtState:

@@ -32,7 +32,7 @@ from pydrake.multibody.tree import (
     UnitInertia,
 )
 
-from drake_mm.arm_file import add_arm_file, configure_parser  # noqa: F401 (configure_parser: re-exported)
+from drake_mm.arm_file import add_arm_file, configure_parser
 from drake_mm.description_types import DescriptionError, RobotDescription
 from drake_mm.dh import dh_transform, joint_frames, snap_rotation
 

@@ -23,7 +23,7 @@ from drake_mm.plant_model import PlantModel
 
 
 class ConstraintProjection(LeafSystemWithoutContinuousState):
-    """Input ports `state` (q, q̇) (or the shared `model_values`) and `actuation` τ;
+    """Input ports `state` (q, q̇) (or the shared `model_at_state`) and `actuation` τ;
     output `generalized_force` S τ + A λ, the actuation plus the constraint force (eq. 7)."""
 
     def __init__(self, plant, terms: PlantModel, stabilization: float = 20.0):

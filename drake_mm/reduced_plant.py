@@ -30,7 +30,7 @@ class ReducedOrderPlant(LeafSystem):
         self.DeclareContinuousState(n + m)   # x = (q, η); q̇ ≠ η, so no second-order structure
         self._actuation = self.DeclareVectorInputPort(name="actuation", size=m)
         # Optional: the ModelAtStateEvaluator's values at this plant's own state (saves recomputing D, h).
-        self._shared = self.DeclareAbstractInputPort("model_values", placeholder())
+        self._shared = self.DeclareAbstractInputPort("model_at_state", placeholder())
         self._plant_context = declare_plant_context_cache(
             self, plant, [self.xc_ticket()], self._set_plant_state)
         # The continuous state itself: a C++ output (no Python call when the evaluator reads it).
@@ -52,7 +52,7 @@ class ReducedOrderPlant(LeafSystem):
         context.SetContinuousState(np.concatenate([q0, eta0]))
 
     def _values(self, context):
-        """The model at this plant's state: the shared `model_values` when connected, else its own."""
+        """The model at this plant's state: the shared `model_at_state` when connected, else its own."""
         if self._shared.HasValue(context):
             return self._shared.Eval(context).values
         q, eta = self._split(context)
@@ -60,7 +60,7 @@ class ReducedOrderPlant(LeafSystem):
         return self._terms.evaluate(self._plant_context.Eval(context), q, qdot, eta)
 
     def reduced_dynamics(self, context):
-        """(M, m, SᵀS) at the current state, from the shared `model_values` when connected."""
+        """(M, m, SᵀS) at the current state, from the shared `model_at_state` when connected."""
         values = self._values(context)
         M, m = values.reduced()
         return M, m, values.S.T @ values.S

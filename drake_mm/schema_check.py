@@ -29,7 +29,7 @@ from pydrake.common import pretty_class_name
 from pydrake.common.yaml import yaml_load_typed
 
 from drake_mm.errors import InputError, one_line_error, raising_as
-from drake_mm.yaml_input import MAX_INPUT_BYTES, plain, read_input_file, read_untyped  # noqa: F401 (re-export)
+from drake_mm.yaml_input import plain, read_untyped
 
 
 def _is_number(x) -> bool:

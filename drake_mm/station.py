@@ -77,7 +77,7 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
     Args:
         controller_factory: optional `f(plant, terms, scenario, q0, velocity_limits)` returning the
             outer-loop LeafSystem used instead of the ResolvedAccelerationController; it needs the
-            same ports (`reduced_state`, `model_values`, `task_reference`, `desired_acceleration`),
+            same ports (`reduced_state`, `model_at_state`, `task_reference`, `desired_acceleration`),
             e.g. task_priority.PriorityResolvedAccelerationController.
         reference_factory: optional `f(robot, q0, trajectory)` returning the system whose
             `task_reference` output (r_d, ṙ_d, r̈_d) drives the controller instead of the
@@ -102,7 +102,7 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
     controller_plant, controller_terms = physics.controller_plant, physics.controller_terms
     # One evaluation of the model per state, shared by every consumer through Drake's cache.
     state_port = evaluator.GetOutputPort("reduced_state")
-    model_values = evaluator.GetOutputPort("model_values")
+    model_at_state = evaluator.GetOutputPort("model_at_state")
     systems.update(evaluator=evaluator)
 
     source = builder.AddSystem(references.TaskReferenceSource(trajectory) if reference_factory is None
@@ -122,7 +122,7 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
     builder.Connect(source.GetOutputPort("task_reference"), rac.GetInputPort("task_reference"))
     for controller in (rac, idc):
         builder.Connect(state_port, controller.GetInputPort("reduced_state"))
-        builder.Connect(model_values, controller.GetInputPort("model_values"))
+        builder.Connect(model_at_state, controller.GetInputPort("model_at_state"))
     builder.Connect(rac.GetOutputPort("desired_acceleration"), idc.GetInputPort("desired_acceleration"))
     builder.Connect(idc.GetOutputPort("actuation"), physics.actuation)
     systems.update(reference=source, rac=rac, idc=idc)
@@ -189,7 +189,7 @@ def _add_continuous_plant(builder, scenario, description, true_description, syst
         state, plant_state = physics.GetOutputPort("state"), physics.GetOutputPort("plant_state")
     builder.Connect(state, evaluator.GetInputPort("state"))
     if not mismatch:
-        builder.Connect(evaluator.GetOutputPort("model_values"), physics.GetInputPort("model_values"))
+        builder.Connect(evaluator.GetOutputPort("model_at_state"), physics.GetInputPort("model_at_state"))
     systems[scenario.formulation] = physics
     return _Physics(plant, terms, controller_plant, controller_terms, evaluator, plant_state,
                     physics.GetInputPort("actuation"))

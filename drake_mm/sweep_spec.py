@@ -69,7 +69,6 @@ class Distribution:
         return {self.kind: list(self.args)}
 
 
-DISTRIBUTIONS = tuple(f.name for f in dataclasses.fields(Distribution))
 NULL_AS_DEFAULT = ("scenario", "scenario_text", "grid", "random")
 
 

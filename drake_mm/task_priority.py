@@ -24,7 +24,7 @@ any i < k, damped or not. While B_1 has full row rank, task 1's error therefore 
 ë_1 + K1_1 ė_1 + K0_1 e_1 = 0 whatever the lower tasks ask (tests/test_task_priority.py).
 (Velocity limits, when given, clip a afterwards and can break this, as in the RAC.)
 
-Ports: `reduced_state` (q, η), `model_values` (the shared ModelAtState, optional),
+Ports: `reduced_state` (q, η), `model_at_state` (the shared ModelAtState, optional),
 `task_reference` (r_d, ṙ_d, r̈_d) of the whole robot task vector r (size 3p, the RAC's
 port; present when some task selects rows of r), one `<name>_reference` (3 × its size)
 per configuration task (optional: unconnected, the task holds its `target` at rest), and
@@ -36,8 +36,8 @@ import typing
 import numpy as np
 
 from drake_mm import kernels
-from drake_mm.controller_defaults import DEFAULT_K0, DEFAULT_K1
-from drake_mm.controllers import TASK_SOURCES, DampedLeastSquaresConfig, PriorityTask  # noqa: F401 (re-exported)
+from drake_mm.controller_defaults import DEFAULT_K0, DEFAULT_K1, DEFAULT_NULL_SPACE_DAMPING
+from drake_mm.controllers import DampedLeastSquaresConfig, PriorityTask  # noqa: F401 (PriorityTask: re-exported)
 from drake_mm.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.model_evaluator import ModelAtStateInput
 from drake_mm.plant_model import PlantModel
@@ -63,7 +63,7 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
 
     def __init__(self, plant, terms: PlantModel, tasks: typing.Sequence[PriorityTask],
                  damped_least_squares: DampedLeastSquaresConfig | None = None,
-                 null_space_damping: float = 10.0, velocity_limits=None):
+                 null_space_damping: float = DEFAULT_NULL_SPACE_DAMPING, velocity_limits=None):
         super().__init__()
         if not tasks:
             raise ValueError("tasks: expected at least one task")

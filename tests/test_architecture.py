@@ -145,7 +145,9 @@ FACADES = {
                  "merge_scenario_text", "target_kind", "bundled_scenario_names", "resolve_scenario_path"),
     "sweep": ("load_sweep", "run_sweep", "SweepSpec", "load_table"),
     "kernels": ("run", "warm_up", "compiled_this_process", "svd_rows", "resolved_acceleration"),
-    "model": ("Robot", "load_robot", "ModelTerms", "ModelValues", "wrap_angle"),
+    "model": ("Robot", "load_robot", "PlantModel", "ModelAtState", "ModelTerms", "ModelValues", "wrap_angle"),
+    "model_evaluator": ("ModelAtStateEvaluator", "ModelAtStateInput", "ModelEvaluator", "ModelValuesInput"),
+    "controllers": ("ReducedInverseDynamicsController", "InverseDynamicsController", "ResolvedAccelerationController"),
 }
 
 

@@ -281,7 +281,7 @@ def test_model_evaluator_outputs_for_every_base_kind(robot, plant_terms, rng):
         system = ModelAtStateEvaluator(plant, terms, kind)
         q, eta = next(_states(robot, rng, 1))
         qdot = robot.configuration_kinematics(q) @ eta
-        v = evaluate(system, system.CreateDefaultContext(), "model_values",
+        v = evaluate(system, system.CreateDefaultContext(), "model_at_state",
                      state=np.concatenate([q, qdot if kind == "plant" else eta])).values
         np.testing.assert_allclose(v.D, robot.mass_matrix(q), atol=1e-14)
         np.testing.assert_allclose(v.h, robot.coriolis(q, qdot) + robot.gravity(q), atol=1e-12)

@@ -114,7 +114,7 @@ def test_station_wiring_under_mismatch():
     projection = station.systems["projection"]
     context = station.diagram.CreateDefaultContext()
     # The projection is physics: it computes the true model itself, not the controller's shared values.
-    assert not projection.GetInputPort("model_values").HasValue(projection.GetMyContextFromRoot(context))
+    assert not projection.GetInputPort("model_at_state").HasValue(projection.GetMyContextFromRoot(context))
     evaluator = station.systems["evaluator"]
     assert evaluator.GetInputPort("state").HasValue(evaluator.GetMyContextFromRoot(context))
     plain = build_station(load_scenario("paper_5dof", SHORT % ("reduced", "")))

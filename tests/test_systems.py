@@ -87,7 +87,7 @@ def test_model_evaluator_matches_the_paper_closed_form(paper_robot, plant_and_te
         system.GetInputPort("state").FixValue(ctx, np.concatenate([q, rates]))
         np.testing.assert_allclose(system.GetOutputPort("reduced_state").Eval(ctx), np.concatenate([q, eta]),
                                    atol=1e-14)
-        v = system.GetOutputPort("model_values").Eval(ctx).values
+        v = system.GetOutputPort("model_at_state").Eval(ctx).values
         for name, value in expected.items():
             np.testing.assert_allclose(getattr(v, name), value, atol=1e-8, err_msg=f"{kind}: {name}")
         for got, want, name in zip(v.reduced(), _paper_reduced(expected), ("M", "m")):
@@ -101,7 +101,7 @@ def test_shared_model_values_are_the_ones_used(paper_robot, plant_and_terms, rng
     evaluator = ModelAtStateEvaluator(plant, terms, "reduced")
     ectx = evaluator.CreateDefaultContext()
     (q, eta), (q_other, eta_other) = random_state(rng, paper_robot), random_state(rng, paper_robot)
-    shared = evaluate(evaluator, ectx, "model_values", state=np.concatenate([q_other, eta_other]))   # holds .values
+    shared = evaluate(evaluator, ectx, "model_at_state", state=np.concatenate([q_other, eta_other]))   # holds .values
     a = rng.uniform(-1, 1, 4)
 
     def eq9(q, eta):
@@ -114,7 +114,7 @@ def test_shared_model_values_are_the_ones_used(paper_robot, plant_and_terms, rng
     ctx = idc.CreateDefaultContext()
     tau = evaluate(idc, ctx, "actuation", reduced_state=np.concatenate([q, eta]), desired_acceleration=a)
     np.testing.assert_allclose(tau, eq9(q, eta), atol=1e-8)
-    idc.GetInputPort("model_values").FixValue(ctx, AbstractValue.Make(shared))
+    idc.GetInputPort("model_at_state").FixValue(ctx, AbstractValue.Make(shared))
     np.testing.assert_allclose(idc.GetOutputPort("actuation").Eval(ctx), eq9(q_other, eta_other), atol=1e-8)
 
 
