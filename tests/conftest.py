@@ -1,3 +1,4 @@
+import ast
 import subprocess
 import sys
 
@@ -153,3 +154,14 @@ def assert_converged(robot, scenario, result):
     assert s["max_constraint_residual"] < 1e-8
     np.testing.assert_allclose(robot.task_error(np.asarray(scenario.reference.goal), result.log["r"][-1]), 0.0,
                                atol=1e-6)
+
+
+def imported_modules(path):
+    """Every module a source file imports, at the top or inside functions: `import a.b` gives a.b,
+    `from a import b` gives a and a.b (b may be a module)."""
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            yield node.module
+            yield from (f"{node.module}.{alias.name}" for alias in node.names)

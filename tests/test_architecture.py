@@ -10,6 +10,7 @@ import importlib
 import pathlib
 
 import pytest
+from conftest import imported_modules
 
 PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "drake_mm"
 MAX_MODULE_LINES = 360   # "no module over ~350 lines": one idea a module
@@ -124,16 +125,8 @@ DRAKE_SYSTEMS = ("pydrake.multibody.plant", "pydrake.multibody.parsing", "pydrak
 
 @pytest.mark.parametrize("module", LAYERS["foundation"] + LAYERS["description"])
 def test_the_file_reading_layers_build_no_plant(module):
-    systems = sorted(m for m in _imports_anywhere(PACKAGE / f"{module}.py") if m.startswith(DRAKE_SYSTEMS))
+    systems = sorted(m for m in imported_modules(PACKAGE / f"{module}.py") if m.startswith(DRAKE_SYSTEMS))
     assert not systems, f"{module} imports {systems}: Drake's parser and plants belong to the plant layer"
-
-
-def _imports_anywhere(path):
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.ImportFrom) and node.module:
-            yield node.module
-        elif isinstance(node, ast.Import):
-            yield from (a.name for a in node.names)
 
 
 # Modules split by idea whose old public names users import from one place.

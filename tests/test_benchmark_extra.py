@@ -1,11 +1,11 @@
 """The benchmarks stay outside the product: drake_mm's modules never import them, and
 `drake-mm bench` without the `bench` extra says what to install (this file needs no extra)."""
 
-import ast
 import sys
 from pathlib import Path
 
 import pytest
+from conftest import imported_modules
 
 import drake_mm
 from drake_mm.cli import BENCH_EXTRA, main
@@ -15,19 +15,10 @@ PACKAGE = Path(drake_mm.__file__).parent
 BENCH_COMMANDS = {"cli.py", "sweep.py"}
 
 
-def _imported_modules(path: Path):
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            yield from (alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            yield node.module
-            yield from (f"{node.module}.{alias.name}" for alias in node.names)
-
-
 def test_only_the_bench_commands_import_the_benchmarks():
     importers = {path.name for path in PACKAGE.glob("*.py")
                  if any(m.split(".")[:2] == ["drake_mm", "benchmarks"] or m.split(".")[0] in ("pinocchio", "scipy")
-                        for m in _imported_modules(path))}
+                        for m in imported_modules(path))}
     assert importers <= BENCH_COMMANDS, importers - BENCH_COMMANDS
 
 
