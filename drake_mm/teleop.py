@@ -221,15 +221,13 @@ def load_teleop_scenario(target: str, scenario_text: str = ""):
     and gains of the default size per task row. The scenario's reference is not used
     (the sliders are the reference); for a robot it is a placeholder at r(0).
     """
+    from drake_mm.controller_defaults import default_gains
     from drake_mm.model import load_robot
-    from drake_mm.controllers import ControllerConfig
     from drake_mm.scenario import load_scenario, merge_scenario_text, target_kind
     if target_kind(target) == "scenario":
         return load_scenario(target, scenario_text)
     robot = load_robot(target)
-    p = robot.terms.task_size
-    defaults = ControllerConfig()
-    gains = {"K0": [defaults.K0[0]] * p, "K1": [defaults.K1[0]] * p}
+    gains = default_gains(robot.terms.task_size)
     goal = robot.task_pose(np.zeros(robot.num_positions)).tolist()
     scenario = load_scenario(None, json.dumps({"robot": str(target), "reference": {"goal": goal},
                                                "controller": gains}))
