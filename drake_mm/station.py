@@ -118,7 +118,7 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
         rac = builder.AddSystem(controller_factory(controller_plant, controller_terms, scenario, q0,
                                                    limits.velocity_limits))
     idc = builder.AddSystem(ReducedInverseDynamicsController(controller_plant, controller_terms,
-                                                      torque_limits=limits.torque_limits))
+                                                             torque_limits=limits.torque_limits))
     builder.Connect(source.GetOutputPort("task_reference"), rac.GetInputPort("task_reference"))
     for controller in (rac, idc):
         builder.Connect(state_port, controller.GetInputPort("reduced_state"))
@@ -175,7 +175,7 @@ def _add_continuous_plant(builder, scenario, description, true_description, syst
     terms = _finalized_terms(plant, true_description)
     controller_plant, controller_terms = _controller_model(description) if mismatch else (plant, terms)
     evaluator = builder.AddSystem(ModelAtStateEvaluator(controller_plant, controller_terms,
-                                                 "plant" if projection else "reduced"))
+                                                        "plant" if projection else "reduced"))
     if projection:
         physics = builder.AddSystem(ConstraintProjection(plant, terms, scenario.constraint_stabilization))
         builder.Connect(plant.get_state_output_port(), physics.GetInputPort("state"))
