@@ -25,13 +25,13 @@ from pathlib import Path
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_mm import atomic_io
+from drake_mm.io import atomic_io
 from drake_mm.benchmarks.peer_pinocchio import PinocchioClosedLoop
-from drake_mm.description import load_description
-from drake_mm.plant_builder import add_robot
-from drake_mm.scenario import load_scenario
-from drake_mm.run import run_scenario
-from drake_mm.station import build_station, set_initial_state
+from drake_mm.model.loader import load_description
+from drake_mm.model.plant_builder import add_robot
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
+from drake_mm.station.builder import build_station, set_initial_state
 
 TOLERANCES = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
 
@@ -44,8 +44,8 @@ DEFAULT_CANDIDATES = [(scheme, accuracy) for scheme in ("runge_kutta3", "runge_k
 
 def analytic_peak_error(scenario) -> float:
     """Peak |r̃| of the paper example: on the line r̃ = ė0 t e^{−4t} (K0 = 16, K1 = 8, η0 = 0), peak |ė0|/(4e)."""
-    from drake_mm.model import Robot
-    from drake_mm.description_cache import cached_description
+    from drake_mm.model.robot import Robot
+    from drake_mm.model.description_cache import cached_description
     ref = scenario.reference
     r0 = Robot(cached_description(scenario.robot)).task_pose(np.asarray(scenario.initial_positions, float))
     return float(np.linalg.norm((np.asarray(ref.goal) - r0) / ref.duration) / (4 * np.e))

@@ -2,7 +2,7 @@
 
 This is the loop a user of the paper would write without drake_mm, for the
 benchmark to compare like with like. It computes the same mathematics as the
-"reduced" formulation of `drake_mm.station` (ReducedOrderPlant + inverse
+"reduced" formulation of `drake_mm.station.builder` (ReducedOrderPlant + inverse
 dynamics, eq. 9 + resolved-acceleration control, eq. 10-11):
 
     reference   r_d(t): the scenario's line (start = f(q0) unless given), r̈_d = 0
@@ -27,10 +27,10 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
-from drake_mm.description import load_description
-from drake_mm.dh import joint_frames
-from drake_mm.model import wrap_angle
-from drake_mm.plant_builder import tool_frame, world_from_frame0
+from drake_mm.model.loader import load_description
+from drake_mm.model.dh import joint_frames
+from drake_mm.kernels.task import wrap_angle
+from drake_mm.model.plant_builder import tool_frame, world_from_frame0
 
 
 def _se3(X) -> pin.SE3:

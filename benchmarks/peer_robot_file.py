@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from drake_mm.arm_file import prepared_urdf_text
+from drake_mm.description.file_text import prepared_urdf_text
 
 
 class PinocchioRobotFile:

@@ -14,8 +14,9 @@ import sys
 import time
 from pathlib import Path
 
-from drake_mm import atomic_io
-from drake_mm.sweep import SweepSpec, run_sweep
+from drake_mm.io import atomic_io
+from drake_mm.sweep.spec import SweepSpec
+from drake_mm.sweep.runner import run_sweep
 
 CASES = (("1 worker (in process)", {"workers": 1}), ("2 local workers", {"workers": 2}),
          ("dask LocalCluster, 2 workers", "dask"))

@@ -1,1 +1,1 @@
-"""Bundled scenarios, sweep files and runnable scripts, installed as drake_mm.diagrams; see drake_mm/resources.py."""
+"""Bundled scenarios, sweep files and runnable scripts, installed as drake_mm.diagrams; see drake_mm/io/resources.py."""

@@ -3,7 +3,7 @@
 
 import sys
 
-from drake_mm.cli import main
+from drake_mm.cli.app import main
 
 if __name__ == "__main__":
     sys.exit(main(["bench", *sys.argv[1:]]))

@@ -5,7 +5,7 @@ replay.html to out/paper_5dof (or --out). Same as `drake-mm simulate paper_5dof`
 
 import sys
 
-from drake_mm.cli import main
+from drake_mm.cli.app import main
 
 if __name__ == "__main__":
     sys.exit(main(["simulate", "paper_5dof", *sys.argv[1:]]))

@@ -6,12 +6,14 @@ model, or `run_scenario(load_scenario("paper_5dof"), "out/run")` for a closed-lo
 (`build_station` gives the Drake diagram itself).
 """
 
-from drake_mm.description import DescriptionError, RobotDescription, load_description
-from drake_mm.model import Robot, load_robot
-from drake_mm.scenario import Scenario, ScenarioError, load_scenario
-from drake_mm.errors import InputError
-from drake_mm.run import RunResult, run_scenario, run_station
-from drake_mm.station import Station, build_station
+from drake_mm.description.types import DescriptionError, RobotDescription
+from drake_mm.model.loader import load_description
+from drake_mm.model.robot import Robot, load_robot
+from drake_mm.scenario.config import Scenario, ScenarioError
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.io.errors import InputError
+from drake_mm.sim.run import RunResult, run_scenario, run_station
+from drake_mm.station.builder import Station, build_station
 
 __all__ = ["DescriptionError", "InputError", "Robot", "RobotDescription", "RunResult", "Scenario", "ScenarioError",
            "Station", "build_station", "load_description", "load_robot", "load_scenario", "run_scenario",

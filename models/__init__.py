@@ -1,1 +1,1 @@
-"""Robot descriptions and arm files (data only), installed as drake_mm.models; see drake_mm/resources.py."""
+"""Robot descriptions and arm files (data only), installed as drake_mm.models; see drake_mm/io/resources.py."""

@@ -10,11 +10,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 import drake_mm
-from drake_mm.model import PlantModel, rotation_log
-from drake_mm.plant_builder import add_robot
-from drake_mm.projection import ConstraintProjection
-from drake_mm.reduced_plant import ReducedOrderPlant
-from drake_mm.scenario import ScenarioError, load_scenario
+from drake_mm.model.plant_model import PlantModel
+from drake_mm.model.robot import rotation_log
+from drake_mm.model.plant_builder import add_robot
+from drake_mm.systems.projection import ConstraintProjection
+from drake_mm.systems.reduced_plant import ReducedOrderPlant
+from drake_mm.scenario.config import ScenarioError
+from drake_mm.scenario.loading import load_scenario
 
 
 @pytest.fixture(scope="session")

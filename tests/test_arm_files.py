@@ -1,4 +1,4 @@
-"""Arm files as they come (drake_mm/arm_file.py): a world joint, <mimic> fingers, zero
+"""Arm files as they come (drake_mm/model/arm_file.py): a world joint, <mimic> fingers, zero
 inertias, a rotated tool frame; and a stock UR5 from example-robot-data if installed."""
 
 import math
@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from drake_mm.description import MODELS_DIR, ArmFileNote, DescriptionError, load_description
-from drake_mm.model import Robot, load_robot
-from drake_mm.scenario import load_scenario
-from drake_mm.run import run_scenario
+from drake_mm.description.paths import MODELS_DIR
+from drake_mm.description.types import ArmFileNote, DescriptionError
+from drake_mm.model.loader import load_description
+from drake_mm.model.robot import Robot, load_robot
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
 
 URDF_ROBOT = MODELS_DIR / "paper_5dof_urdf_arm.yaml"
 URDF_TEXT = (MODELS_DIR / "paper_arm_2link.urdf").read_text()
@@ -96,7 +98,7 @@ def test_a_mimic_joint_is_locked_and_said_so(tmp_path):
 
 def test_a_loaded_description_checks_again_with_the_same_locked_positions(tmp_path):
     """The SI copy holds locked_joints in rad: validate (as model_mismatch runs it) reads 30 deg as 30 deg."""
-    from drake_mm.description import validate
+    from drake_mm.description.checks import validate
     path = _robot_with_arm(tmp_path, URDF_TEXT, **{
         "angle_unit: rad": "angle_unit: deg", "alpha: -pi/2": "alpha: -90", "alpha: pi/2": "alpha: 90",
         "theta: -pi/2": "theta: -90",
@@ -221,7 +223,7 @@ def _ur5_fk(q):
 def test_stock_ur5_mounts_and_matches_its_published_dh(tmp_path):
     path = tmp_path / "ur5.yaml"
     urdf = _ur5_urdf()
-    # A description reads only its directory and the packages it names (drake_mm/file_access.py).
+    # A description reads only its directory and the packages it names (drake_mm/io/file_access.py).
     path.write_text(UR5_ON_PIONEER % (urdf, urdf.parents[3]))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

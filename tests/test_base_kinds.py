@@ -12,12 +12,14 @@ from pydrake.symbolic import Expression, Variable, Evaluate
 from pydrake.systems.analysis import Simulator
 
 import drake_mm
-from drake_mm.constraints import CarLike, CustomConstraint, DifferentialDrive
-from drake_mm.description import DescriptionError, bundled_robot_path, load_description
-from drake_mm.model import Robot
-from drake_mm.plant_builder import literal_chain_pose
-from drake_mm.scenario import load_scenario
-from drake_mm.run import run_scenario
+from drake_mm.model.constraints import CarLike, CustomConstraint, DifferentialDrive
+from drake_mm.description.types import DescriptionError
+from drake_mm.description.paths import bundled_robot_path
+from drake_mm.model.loader import load_description
+from drake_mm.model.robot import Robot
+from drake_mm.model.plant_builder import literal_chain_pose
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
 
 PAPER = bundled_robot_path("paper_5dof").read_text()
 
@@ -115,8 +117,8 @@ def _omni_scenario(omni_robot, omni_path):
 
 def test_omnidirectional_closed_loop_converges(omni_robot, omni_path):
     """Through the station and Simulator (run_scenario's summary fails for k = 0, see below)."""
-    from drake_mm.simulate import prepare_simulator
-    from drake_mm.station import build_station
+    from drake_mm.sim.simulator import prepare_simulator
+    from drake_mm.station.builder import build_station
     scenario = _omni_scenario(omni_robot, omni_path)
     station = build_station(scenario)
     sim, monitor = prepare_simulator(station)

@@ -5,8 +5,8 @@ import json
 
 import pytest
 
-from drake_mm.cli import main
-from drake_mm.description import load_description
+from drake_mm.cli.app import main
+from drake_mm.model.loader import load_description
 
 pytest.importorskip("pinocchio")   # the `bench` extra: drake-mm bench needs its peer
 pytest.importorskip("scipy")

@@ -8,15 +8,15 @@ import pytest
 from conftest import imported_modules
 
 import drake_mm
-from drake_mm.cli import BENCH_EXTRA, main
+from drake_mm.cli.app import BENCH_EXTRA, main
 
 PACKAGE = Path(drake_mm.__file__).parent
 # The commands that run a benchmark, each importing it inside the command's function.
-BENCH_COMMANDS = {"cli.py", "sweep.py"}
+BENCH_COMMANDS = {"cli/app.py", "cli/sweep.py"}
 
 
 def test_only_the_bench_commands_import_the_benchmarks():
-    importers = {path.name for path in PACKAGE.glob("*.py")
+    importers = {path.relative_to(PACKAGE).as_posix() for path in PACKAGE.rglob("*.py")
                  if any(m.split(".")[:2] == ["drake_mm", "benchmarks"] or m.split(".")[0] in ("pinocchio", "scipy")
                         for m in imported_modules(path))}
     assert importers <= BENCH_COMMANDS, importers - BENCH_COMMANDS

@@ -11,8 +11,8 @@ import pytest
 from conftest import along, assert_converged, coast, pose_derivative, random_q
 
 import drake_mm
-from drake_mm.scenario import load_scenario
-from drake_mm.run import run_scenario
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
 
 # name -> (steering index or None, a start state q0 for the energy test, its task kind)
 ROBOTS = {

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from drake_mm.cli import main
+from drake_mm.cli.app import main
 
 
 def test_simulate_writes_all_four_files(tmp_path):
@@ -61,7 +61,7 @@ def test_logging_period(tmp_path):
 
 
 def test_simulate_takes_a_robot_file_with_a_goal(tmp_path, capsys):
-    from drake_mm.resources import models_dir
+    from drake_mm.io.resources import models_dir
     robot = str(models_dir() / "paper_5dof.yaml")
     assert main(["simulate", robot, "--out", str(tmp_path / "a"), "--no-replay"]) == 2
     err = capsys.readouterr().err
@@ -74,8 +74,8 @@ def test_simulate_takes_a_robot_file_with_a_goal(tmp_path, capsys):
 
 
 def test_a_whole_robot_file_is_a_robot_not_a_scenario():
-    from drake_mm.resources import models_dir
-    from drake_mm.scenario import target_kind
+    from drake_mm.io.resources import models_dir
+    from drake_mm.scenario.loading import target_kind
     assert target_kind(str(models_dir() / "tiago.yaml")) == "robot"      # robot_file, no DH table
     assert target_kind(str(models_dir() / "paper_5dof.yaml")) == "robot"
 
@@ -83,7 +83,7 @@ def test_a_whole_robot_file_is_a_robot_not_a_scenario():
 def test_main_shows_warnings_in_one_line_and_leaves_showwarning_as_it_was(tmp_path, monkeypatch, capsys):
     import warnings
 
-    from drake_mm import cli_plot
+    from drake_mm.cli import plot as cli_plot
     before = warnings.showwarning
 
     def warn_then_fail(args):

@@ -16,11 +16,11 @@ from pydrake.symbolic import Expression, Variable, cos, sin
 from sympy.parsing.latex import parse_latex
 
 import drake_mm
-from drake_mm.cli import main
-from drake_mm.closed_form import MATRICES, ClosedFormModel
-from drake_mm.closed_form_print import latex_name
-from drake_mm.description import bundled_robot_names
-from drake_mm.trig_series import TrigBasis, TrigSeries
+from drake_mm.cli.app import main
+from drake_mm.symbolic.closed_form import MATRICES, ClosedFormModel
+from drake_mm.symbolic.printing import latex_name
+from drake_mm.description.paths import bundled_robot_names
+from drake_mm.symbolic.trig_series import TrigBasis, TrigSeries
 
 # TIAGo (a robot_file robot: 11 coordinates, ~70 bodies with its held head and hand) has no
 # closed form in minutes; its numeric model is checked against Pinocchio (tests/test_robot_file.py).
@@ -94,7 +94,7 @@ def test_paper_robot_in_sums_of_angles(capsys):
 
 
 def test_puma_in_sums_of_angles(models):
-    from drake_mm.closed_form_print import format_series
+    from drake_mm.symbolic.printing import format_series
     robot, model = models("puma560_omni")
     # The PUMA's parallel shoulder and elbow axes: the angles enter as j2 + j3.
     z_axis_row = [format_series(s)[0] for s in model.B[5]]
@@ -114,7 +114,7 @@ def test_massless_body_is_the_limit_of_zero_mass(models):
         plant.CalcMassMatrix(context)
     assert model.massless_bodies == ["shoulder_mount"]
     _, dh = models("paper_5dof")
-    from drake_mm.closed_form_print import format_series
+    from drake_mm.symbolic.printing import format_series
     for name in ("B", "M"):
         assert [format_series(s)[0] for s in getattr(model, name).flat] == \
             [format_series(s)[0] for s in getattr(dh, name).flat]
@@ -182,7 +182,7 @@ def test_trig_series_identities():
     # 9.2 sin²x + 9.2 cos²x = 9.2; cos x cos y − sin x sin y = cos(x + y); 2 sin x cos x = sin 2x.
     s = read(9.2 * sin(x) ** 2 + 9.2 * cos(x) ** 2).pruned(1e-15)
     assert s.is_constant() and abs(s.constant_value() - 9.2) < 1e-15
-    from drake_mm.closed_form_print import format_series
+    from drake_mm.symbolic.printing import format_series
     assert format_series(read(cos(x) * cos(y) - sin(x) * sin(y)))[0] == "cos(x + y)"
     assert format_series(read(sin(x) * cos(y) - cos(x) * sin(y)))[0] == "sin(x - y)"
     assert format_series(read(2 * sin(x) * cos(x)))[0] == "sin(2 x)"
@@ -193,7 +193,7 @@ def test_trig_series_identities():
 
 def test_model_cli_bad_file_is_one_line_and_nonzero(tmp_path):
     bad = tmp_path / "bad.yaml"
-    bad.write_text(drake_mm.description.bundled_robot_path("paper_5dof").read_text().replace("mass: 9.0", "mass: -1"))
+    bad.write_text(drake_mm.description.paths.bundled_robot_path("paper_5dof").read_text().replace("mass: 9.0", "mass: -1"))
     result = run_cli("model", str(bad), timeout=None)
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1
@@ -212,7 +212,7 @@ def test_model_cli_runs_as_a_command_quickly():
 
 def _planar_arm_file(tmp_path, extra_joints: int):
     """The paper robot with `extra_joints` more vertical revolute links (100 mm, 0.1 kg)."""
-    text = drake_mm.description.bundled_robot_path("paper_5dof").read_text()
+    text = drake_mm.description.paths.bundled_robot_path("paper_5dof").read_text()
     rows = "".join(f"  - {{name: t{i}, type: revolute, alpha: 0, a: 100, theta: 0, d: 0}}\n"
                    for i in range(6, 6 + extra_joints))
     links = "".join(f"  - {{joint: t{i}, mass: 0.1, box: [100, 50, 50]}}\n" for i in range(6, 6 + extra_joints))
@@ -243,7 +243,7 @@ def test_model_options_are_checked():
 
 
 def test_factored_form_is_craigs_for_the_wrist(models):
-    from drake_mm.closed_form_print import format_series
+    from drake_mm.symbolic.printing import format_series
     robot, model = models("puma560_omni")
     j5 = robot.position_names.index("j5")
     # Gravity on the wrist pitch: -m6 g r (c23 s5 + s23 c4 c5), as Craig would write it.
@@ -267,7 +267,7 @@ def test_factored_latex_parses_as_the_model(capsys, rng):
 @pytest.mark.parametrize("name", ["car_like_6dof", "puma560_diffdrive"])
 def test_factored_trees_equal_the_series(models, name, rng):
     """Every entry's factored form (the tree the printer walks) evaluates to the series."""
-    from drake_mm.trig_factoring import factor
+    from drake_mm.symbolic.trig_factoring import factor
 
     def value(tree, theta):
         rows, factors = tree

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from conftest import coast
 
-from drake_mm.scenario import load_scenario
-from drake_mm.run import run_scenario
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
 
 Q0 = np.array([0.1, -0.2, 0.4, 0.3, 0.6])
 ETA0 = np.array([0.4, -0.6, 0.8, -0.5])

@@ -18,14 +18,13 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_mm.constraints import DifferentialDrive
-from drake_mm.contact_plant import (CASTER_STIFFNESS_FRACTION, NUM_CASTERS, ContactConfig, ContactStateConverter,
-                                    WheelTorqueMapper, build_contact_plant, initial_contact_state,
-                                    motor_envelope)
-from drake_mm.meshcat_setup import start_meshcat
-from drake_mm.description_cache import cached_description
-from drake_mm.scenario import ScenarioError, load_scenario
-from drake_mm.run import run_scenario
+from drake_mm.model.constraints import DifferentialDrive
+from drake_mm.systems.contact_plant import CASTER_STIFFNESS_FRACTION, NUM_CASTERS, ContactConfig, ContactStateConverter, WheelTorqueMapper, build_contact_plant, initial_contact_state, motor_envelope
+from drake_mm.viz.meshcat import start_meshcat
+from drake_mm.model.description_cache import cached_description
+from drake_mm.scenario.config import ScenarioError
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
 
 PAPER = "paper_5dof"
 # A 0.5 m/s² class reference: the paper example's line as a quintic over 3.5 s (peak 0.49 m/s²).
@@ -243,7 +242,7 @@ def test_hydroelastic_wheels_roll():
 
 
 def test_payload_mismatch_reaches_the_contact_plant_only():
-    from drake_mm.station import build_station
+    from drake_mm.station.builder import build_station
     station = build_station(load_scenario(PAPER, "{formulation: contact, model_mismatch: {mass_scale: [1, 1, 10]}}"))
     link = station.plant.GetBodyByName("link_theta5")
     assert link.default_mass() == pytest.approx(1.0)

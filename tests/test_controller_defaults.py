@@ -3,10 +3,10 @@ loader and from code). The layers' imports: tests/test_architecture.py."""
 
 import pytest
 
-from drake_mm.controller_defaults import DEFAULT_K0, DEFAULT_K1, default_gains
-from drake_mm.controllers import ControllerConfig, PriorityTask
-from drake_mm.errors import InputError
-from drake_mm.priority_tasks import check_priority_tasks, task_gains
+from drake_mm.systems.controller_defaults import DEFAULT_K0, DEFAULT_K1, default_gains
+from drake_mm.systems.controllers import ControllerConfig, PriorityTask
+from drake_mm.io.errors import InputError
+from drake_mm.systems.task_hierarchy import check_priority_tasks, task_gains
 
 
 def test_the_default_gains_are_the_critically_damped_pair():

@@ -5,7 +5,9 @@ import re
 
 import pytest
 
-from drake_mm.description import DescriptionError, bundled_robot_path, load_description
+from drake_mm.description.types import DescriptionError
+from drake_mm.description.paths import bundled_robot_path
+from drake_mm.model.loader import load_description
 
 PAPER = bundled_robot_path("paper_5dof").read_text()
 
@@ -105,7 +107,7 @@ def test_malformed_description_names_file_and_field(what, old, new, field, words
 
 def _load_and_build(path):
     # Geometry checks (a crooked floor) happen when the plant is built.
-    from drake_mm.model import Robot
+    from drake_mm.model.robot import Robot
     return Robot(load_description(path))
 
 

@@ -8,7 +8,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from drake_mm.cli import main
+from drake_mm.cli.app import main
 
 WALL_CLOCK = {"wall_time_s", "realtime_factor"}
 TEXT = "{{duration: 1.0, formulation: {formulation}}}"

@@ -14,10 +14,12 @@ import numpy as np
 import pytest
 from conftest import random_q
 
-from drake_mm.description import bundled_robot_path, load_description, validate
-from drake_mm.dh import rot_x
-from drake_mm.model import Robot
-from drake_mm.plant_builder import literal_chain_pose, planar_base_frames
+from drake_mm.description.paths import bundled_robot_path
+from drake_mm.model.loader import load_description
+from drake_mm.description.checks import validate
+from drake_mm.model.dh import rot_x
+from drake_mm.model.robot import Robot
+from drake_mm.model.plant_builder import literal_chain_pose, planar_base_frames
 
 # The paper robot in the modified convention, written out by hand (mm, rad).
 PAPER_MODIFIED_ROWS = """joints:

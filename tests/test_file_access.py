@@ -1,16 +1,18 @@
 """A description reads only files under its own directory and the packages it names (a mesh's
 material library must not publish ~/.ssh through Meshcat), and every mesh it reaches exists
-(drake_mm/file_access.py)."""
+(drake_mm/io/file_access.py)."""
 
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from drake_mm.description import MODELS_DIR, DescriptionError, load_description
-from drake_mm.scenario import load_scenario
-from drake_mm.errors import InputError
-from drake_mm.run import run_scenario
+from drake_mm.description.paths import MODELS_DIR
+from drake_mm.description.types import DescriptionError
+from drake_mm.model.loader import load_description
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.io.errors import InputError
+from drake_mm.sim.run import run_scenario
 
 URDF_ROBOT = (MODELS_DIR / "paper_5dof_urdf_arm.yaml").read_text()
 URDF_ARM = (MODELS_DIR / "paper_arm_2link.urdf").read_text()

@@ -8,10 +8,13 @@ import time
 
 import pytest
 
-from drake_mm.description import DescriptionError, bundled_robot_path, load_description
-from drake_mm.scenario import ScenarioError, load_scenario
-from drake_mm.errors import InputError
-from drake_mm.yaml_input import MAX_INPUT_BYTES, read_untyped
+from drake_mm.description.types import DescriptionError
+from drake_mm.description.paths import bundled_robot_path
+from drake_mm.model.loader import load_description
+from drake_mm.scenario.config import ScenarioError
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.io.errors import InputError
+from drake_mm.io.yaml_input import MAX_INPUT_BYTES, read_untyped
 
 
 def _bomb(levels=8, width=10):

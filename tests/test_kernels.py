@@ -1,4 +1,4 @@
-"""The compiled kernels (drake_mm/kernels.py) against independent references: exact derivatives
+"""The compiled kernels (drake_mm/kernels/__init__.py) against independent references: exact derivatives
 through AutoDiffXd, the plant's own translational/rotational Jacobians and bias accelerations,
 the Robot API's M and m (CalcBiasTerm + gravity), the KKT saddle-point solve, numpy's SVD."""
 
@@ -16,11 +16,11 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 import drake_mm
 from drake_mm import kernels
-from drake_mm.constraints import CustomConstraint
-from drake_mm.controllers import ControllerConfig, ReducedInverseDynamicsController, ResolvedAccelerationController
-from drake_mm.model_evaluator import ModelAtStateEvaluator
-from drake_mm.projection import ConstraintProjection
-from drake_mm.reduced_plant import ReducedOrderPlant
+from drake_mm.model.constraints import CustomConstraint
+from drake_mm.systems.controllers import ControllerConfig, ReducedInverseDynamicsController, ResolvedAccelerationController
+from drake_mm.systems.model_at_state import ModelAtStateEvaluator
+from drake_mm.systems.projection import ConstraintProjection
+from drake_mm.systems.reduced_plant import ReducedOrderPlant
 
 ROBOTS = ["paper_5dof", "puma560_diffdrive", "puma560_omni", "car_like_6dof"]
 _kV = JacobianWrtVariable.kV
@@ -87,7 +87,7 @@ def test_model_kinematics_against_the_plant_and_autodiff(robot, rng):
     """B = J S and Ḃη from the evaluator's kernel against the plant's translational/rotational
     Jacobians, and Ḃη against d/dt (B(q)) η through the AutoDiff plant; r against the pose."""
     ad_plant = robot.plant.ToAutoDiffXd()
-    ad_terms = drake_mm.plant_model.PlantModel(ad_plant, robot.handles, robot.description)
+    ad_terms = drake_mm.model.plant_model.PlantModel(ad_plant, robot.handles, robot.description)
     ad_ctx = ad_plant.CreateDefaultContext()
     pc = robot.plant.CreateDefaultContext()
     for q, eta in _states(robot, rng, 3):
@@ -297,8 +297,8 @@ def test_a_fresh_process_compiles_nothing_after_the_warm_up():
     code = """
 import numpy as np, drake_mm
 from drake_mm import kernels
-from drake_mm.scenario import load_scenario
-from drake_mm.station import build_station, set_initial_state
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.station.builder import build_station, set_initial_state
 keep = []
 for robot in ("paper_5dof", "puma560_omni", "car_like_6dof"):
     for form in ("projection", "reduced"):
@@ -338,12 +338,12 @@ def test_a_read_only_install_caches_in_the_user_directory(tmp_path):
 
 def test_editing_any_kernel_source_drops_the_cached_kernels(tmp_path):
     """numba checks only a kernel's own file, but kernels inline kernels of other files: after an edit
-    of kernels_linalg.py, a process must not load a cached kernel of kernels_dynamics.py (which
+    of kernels/linalg.py, a process must not load a cached kernel of kernels/dynamics.py (which
     calls matvec), so kernels_cache drops the whole cache once, and the next process keeps it."""
     site = tmp_path / "site"
     shutil.copytree(Path(drake_mm.__file__).parent, site / "drake_mm", ignore=shutil.ignore_patterns("__pycache__"))
     env = dict(os.environ, PYTHONPATH=str(site), NUMBA_CACHE_DIR=str(tmp_path / "numba_cache"))
-    code = ("import numpy as np; from drake_mm import kernels_cache, kernels_dynamics as d; "
+    code = ("import numpy as np; from drake_mm.kernels import cache as kernels_cache, dynamics as d; "
             "d.reduced_model(np.eye(2), np.ones(2), np.eye(2), np.ones(2)); "
             "print(kernels_cache.DROPPED_AT_IMPORT, sum(d.reduced_model.stats.cache_misses.values()))")
 
@@ -353,14 +353,14 @@ def test_editing_any_kernel_source_drops_the_cached_kernels(tmp_path):
 
     assert run() == ["True", "1"]    # a new cache: compiled
     assert run() == ["False", "0"]   # loaded
-    with open(site / "drake_mm" / "kernels_linalg.py", "a") as f:
+    with open(site / "drake_mm" / "kernels/linalg.py", "a") as f:
         f.write("# an edit\n")
-    assert run() == ["True", "1"]    # dropped, compiled again though kernels_dynamics.py is unchanged
+    assert run() == ["True", "1"]    # dropped, compiled again though kernels/dynamics.py is unchanged
     assert run() == ["False", "0"]
 
 
 def _priority_reference(tasks, m, threshold, max_damping, tol=1e-9):
-    """The recursive resolution with numpy's SVD (task_priority.py's module doc)."""
+    """The recursive resolution with numpy's SVD (systems/priority_controller.py's module doc)."""
     a, N, damping = np.zeros(m), np.eye(m), []
     for Bi, w in tasks:
         C = Bi @ N

@@ -1,4 +1,4 @@
-"""The no-op DoCalcTimeDerivatives of systems without continuous state (drake_mm/leaf_system.py)."""
+"""The no-op DoCalcTimeDerivatives of systems without continuous state (drake_mm/systems/leaf_system.py)."""
 
 import importlib
 import inspect
@@ -9,9 +9,9 @@ import pytest
 from pydrake.systems.framework import LeafSystem
 
 import drake_mm
-from drake_mm.leaf_system import LeafSystemWithoutContinuousState
-from drake_mm.scenario import load_scenario
-from drake_mm.station import build_station, set_initial_state
+from drake_mm.systems.leaf_system import LeafSystemWithoutContinuousState
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.station.builder import build_station, set_initial_state
 
 
 def _leaf_system_classes():

@@ -8,10 +8,10 @@ import sys
 import numpy as np
 import pytest
 
-from drake_mm.description import bundled_robot_path
-from drake_mm.scenario import load_scenario
-from drake_mm.actuator_limits import VELOCITY_LIMIT_TOLERANCE
-from drake_mm.run import run_scenario
+from drake_mm.description.paths import bundled_robot_path
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.actuator_limits import VELOCITY_LIMIT_TOLERANCE
+from drake_mm.sim.run import run_scenario
 
 
 def _robot(tmp_path, actuators):

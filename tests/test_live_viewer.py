@@ -12,7 +12,7 @@ import urllib.request
 
 import numpy as np
 
-from drake_mm.cli import main
+from drake_mm.cli.app import main
 
 
 def test_default_run_points_to_the_replay_and_serves_nothing(tmp_path, capsys):

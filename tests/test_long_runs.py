@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from drake_mm.scenario import load_scenario
-from drake_mm.run import run_scenario
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
 
 Q0 = np.array([0.0, 0.0, 0.0, 0.3, 0.6])
 

@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_mm import meshcat_setup
-from drake_mm.cli import main
-from drake_mm.meshcat_setup import MeshcatStartError, start_meshcat
-from drake_mm.errors import InputError
+from drake_mm.viz import meshcat as meshcat_setup
+from drake_mm.cli.app import main
+from drake_mm.viz.meshcat import MeshcatStartError, start_meshcat
+from drake_mm.io.errors import InputError
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 UNSHARE = shutil.which("unshare")
@@ -109,7 +109,7 @@ def test_is_loopback():
 @pytest.mark.skipif(UNSHARE is None, reason="needs unshare(1) for a private network namespace")
 def test_open_to_network_warns_and_listens_on_all_interfaces():
     # Inside `unshare -n` "all interfaces" is a lone loopback device: nothing outside can reach it.
-    code = ("import pathlib; from drake_mm.meshcat_setup import start_meshcat; "
+    code = ("import pathlib; from drake_mm.viz.meshcat import start_meshcat; "
             "m = start_meshcat(open_to_network=True, port=0); print(m.port(), m.web_url()); "
             "print(''.join(pathlib.Path(f'/proc/net/{t}').read_text() for t in ('tcp', 'tcp6')))")
     result = subprocess.run([UNSHARE, "-n", sys.executable, "-c", code], capture_output=True, text=True,

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 from conftest import scenario_error
 
-from drake_mm.description import load_description
-from drake_mm.mismatch import ModelMismatch, perturbed_description
-from drake_mm.scenario import ScenarioError, load_scenario
-from drake_mm.run import run_scenario
-from drake_mm.station import build_station
+from drake_mm.model.loader import load_description
+from drake_mm.model.mismatch import ModelMismatch, perturbed_description
+from drake_mm.scenario.config import ScenarioError
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
+from drake_mm.station.builder import build_station
 
 SHORT = "{duration: 1.0, formulation: %s%s}"
 
@@ -47,7 +48,7 @@ def test_mismatch_off_reproduces_the_plain_scenario_exactly(formulation):
     ({"robot": "paper_5dof", "mass_scale": [1.0]}, ["robot"]),
 ])
 def test_only_fields_that_change_the_robot_count_as_mismatch(fields, expected):
-    from drake_mm.mismatch import describe
+    from drake_mm.model.mismatch import describe
     mismatch = ModelMismatch(**fields)
     assert mismatch.perturbed_fields() == expected and mismatch.active is bool(expected)
     assert describe(mismatch) == {"model_mismatch": bool(expected), "model_mismatch_fields": ",".join(expected)}
@@ -156,7 +157,7 @@ def test_bad_mismatch_names_the_field(text, field):
 
 
 def test_explicit_plant_robot(tmp_path):
-    from drake_mm.description import bundled_robot_path
+    from drake_mm.description.paths import bundled_robot_path
     path = tmp_path / "heavy.yaml"
     path.write_text(bundled_robot_path("paper_5dof").read_text().replace("mass: 9.0", "mass: 18.0"))
     explicit = _run("projection", f", model_mismatch: {{robot: {path}}}").summary

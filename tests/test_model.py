@@ -5,7 +5,7 @@ import pytest
 from conftest import along, random_state, random_states
 from paper_by_hand import hand_S, hand_end_effector, hand_mass_matrix
 
-from drake_mm.plant_builder import literal_chain_pose
+from drake_mm.model.plant_builder import literal_chain_pose
 
 
 def test_sizes_and_names(paper_robot):
@@ -127,7 +127,7 @@ def test_scalar_type_of_a_plant_is_drakes_template_argument(paper_robot):
     """By isinstance against MultibodyPlant_[T] (not the class name): float, AutoDiffXd, Expression."""
     from pydrake.autodiffutils import AutoDiffXd
     from pydrake.symbolic import Expression
-    from drake_mm.plant_model import scalar_type_of
+    from drake_mm.model.plant_model import scalar_type_of
     plant = paper_robot.plant
     assert scalar_type_of(plant) is float
     assert scalar_type_of(plant.ToAutoDiffXd()) is AutoDiffXd

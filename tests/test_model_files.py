@@ -10,10 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_mm.description import MODELS_DIR, DescriptionError, load_description
-from drake_mm.model import Robot
-from drake_mm.scenario import load_scenario
-from drake_mm.run import run_scenario
+from drake_mm.description.paths import MODELS_DIR
+from drake_mm.description.types import DescriptionError
+from drake_mm.model.loader import load_description
+from drake_mm.model.robot import Robot
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
 
 URDF_ROBOT = MODELS_DIR / "paper_5dof_urdf_arm.yaml"
 TOL = 1e-12
@@ -154,7 +156,7 @@ def test_unknown_package_url(tmp_path):
 
 
 def test_closed_form_cli_names_the_massless_root_link(capsys):
-    from drake_mm.cli import main
+    from drake_mm.cli.app import main
     assert main(["model", "paper_5dof_urdf_arm"]) == 0   # the limit of mass -> 0 (tests/test_closed_form.py)
     assert "massless bodies ['shoulder_mount']" in capsys.readouterr().out
 

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from conftest import run_cli, written
 
-from drake_mm import atomic_io
-from drake_mm.cli import main
+from drake_mm.io import atomic_io
+from drake_mm.cli.app import main
 
 SHORT = ["--scenario_text", "{duration: 0.3}", "--no-meshcat", "--no-replay"]
 
@@ -153,7 +153,7 @@ def test_case6_bench_json_under_a_file_is_one_line(tmp_path):
 
 
 def test_summary_json_never_has_nan_literals(tmp_path):
-    from drake_mm import results
+    from drake_mm.sim import results
     results.write_summary(tmp_path, {"x": float("nan"), "y": [np.float64(2.0), float("-inf")], "n": np.int64(3)})
     text = (tmp_path / "summary.json").read_text()
     assert json.loads(text, parse_constant=lambda c: pytest.fail(c)) == {"x": None, "y": [2.0, None], "n": 3}

@@ -10,13 +10,13 @@ import zipfile
 import numpy as np
 import pytest
 
-from drake_mm.cli import main
-from drake_mm.meshcat_setup import start_meshcat
-from drake_mm.run_log import peak_error_norm, sample_times
-from drake_mm.scenario import bundled_scenario_names, load_scenario
-from drake_mm.run import run_scenario
-from drake_mm.simulate import RunMonitor
-from drake_mm.viewer import MAX_REPLAY_FRAMES, RobotView
+from drake_mm.cli.app import main
+from drake_mm.viz.meshcat import start_meshcat
+from drake_mm.sim.log import peak_error_norm, sample_times
+from drake_mm.scenario.loading import bundled_scenario_names, load_scenario
+from drake_mm.sim.run import run_scenario
+from drake_mm.sim.simulator import RunMonitor
+from drake_mm.viz.viewer import MAX_REPLAY_FRAMES, RobotView
 
 def _has_example_robot_data() -> bool:
     import site
@@ -95,7 +95,7 @@ def test_sample_times_keep_the_end():
 
 
 def test_replay_frames_are_bounded_for_long_runs():
-    from drake_mm.model import load_robot
+    from drake_mm.model.robot import load_robot
     meshcat = start_meshcat(port=0, quiet=True)
     view = RobotView(load_robot("paper_5dof").description, meshcat, duration=600.0)
     frames = view._frame_times(np.array([0.0, 600.0]))
@@ -127,8 +127,8 @@ def test_velocity_projection_keeps_every_step_on_the_constraint():
 def test_velocity_projection_is_mass_weighted():
     """v⁺ = v − D⁻¹A(AᵀD⁻¹A)⁻¹Aᵀv: on the constraint, and v − v⁺ is D-orthogonal to every
     admissible velocity S η (the closest consistent velocity in kinetic energy)."""
-    from drake_mm.simulate import prepare_simulator
-    from drake_mm.station import build_station
+    from drake_mm.sim.simulator import prepare_simulator
+    from drake_mm.station.builder import build_station
 
     station = build_station(_loose("projection"))
     simulator, monitor = prepare_simulator(station)
@@ -161,7 +161,7 @@ def test_peak_error_is_found_between_steps():
     assert abs(result.summary["peak_task_error_norm"] - analytic) < 2e-6
     # Every 20th step of that accurate run (long steps on an exact trajectory): its samples miss the
     # peak; the Hermite refinement between them finds it.
-    from drake_mm.model import load_robot
+    from drake_mm.model.robot import load_robot
     before_end = log["t"] < 4.9   # (no step straddles the line's end, where ė jumps)
     sparse = {k: v[before_end][::20] for k, v in log.items()}
     at_steps = np.max(np.linalg.norm(sparse["task_error"], axis=1))

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 import drake_mm
-from drake_mm.description import load_description
-from drake_mm.scenario import load_scenario, with_overrides
-from drake_mm.run import run_scenario
-from drake_mm.station import build_station
+from drake_mm.model.loader import load_description
+from drake_mm.scenario.loading import load_scenario, with_overrides
+from drake_mm.sim.run import run_scenario
+from drake_mm.station.builder import build_station
 
 pin = pytest.importorskip("pinocchio")   # the `bench` extra; setup.sh and CI install it
 pytest.importorskip("scipy")

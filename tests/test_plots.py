@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from conftest import written
 
-from drake_mm import plot_data, plot_figures, plots
-from drake_mm.cli import main
-from drake_mm.model import load_robot
+from drake_mm.viz import plot_data, plot_figures, plots
+from drake_mm.cli.app import main
+from drake_mm.model.robot import load_robot
 
 ROOT = Path(__file__).parents[1]
 PER_RUN = ["overview.png", "task.png", "plane.png", "actuators.png", "joints.png"]

@@ -10,9 +10,10 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RollPitchYaw, RotationMatrix
 
 import drake_mm
-from drake_mm.model import orientation_error
-from drake_mm.scenario import ScenarioError, load_scenario
-from drake_mm.run import run_scenario
+from drake_mm.model.robot import orientation_error
+from drake_mm.scenario.config import ScenarioError
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +133,7 @@ def test_closed_loop_reaches_a_pose_goal_from_a_large_orientation_error():
 
 def test_pose_error_rows_are_labelled_as_the_axis_angle_they_are(tmp_path, monkeypatch):
     """r holds roll/pitch/yaw, but r̃'s last rows are log(R_d R_eᵀ): the plot and summary say so."""
-    from drake_mm import plots
+    from drake_mm.viz import plots
     robot = drake_mm.load_robot("puma560_diffdrive")
     assert robot.task_error_names == ["x_e", "y_e", "z_e", "axis_angle_x", "axis_angle_y", "axis_angle_z"]
     assert drake_mm.load_robot("paper_5dof").task_error_names == ["x_e", "y_e", "psi_e"]

@@ -67,7 +67,7 @@ def test_readme_commands_work_as_written(tmp_path):
     import os
     import subprocess
     import sys
-    from drake_mm.cli import build_parser
+    from drake_mm.cli.app import build_parser
     commands = _readme_commands()
     assert any(c[:2] == ["simulate", "paper_5dof"] for c in commands)
     for folder in ("diagrams", "models"):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from drake_mm import references
+from drake_mm.systems import references
 
 START, GOAL = np.array([0.2, -0.1, 0.5]), np.array([1.2, 0.4, -0.3])
 
@@ -103,8 +103,8 @@ def test_a_run_starting_late_outputs_the_segment_it_starts_in(start_time):
 
 
 def test_a_scenario_starting_late_tracks_the_segment_it_starts_in():
-    from drake_mm.scenario import load_scenario
-    from drake_mm.run import run_scenario
+    from drake_mm.scenario.loading import load_scenario
+    from drake_mm.sim.run import run_scenario
     text = ("{simulator_config: {start_time: 2.0}, duration: 2.5, reference: {kind: waypoints, "
             "points: [[0.6, 0.2, 0.3], [1.0, 0.6, 0.6]], durations: [1.0, 2.0]}}")
     result = run_scenario(load_scenario("paper_5dof", text))

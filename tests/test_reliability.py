@@ -9,9 +9,9 @@ import time
 import numpy as np
 import pytest
 
-from drake_mm.description import bundled_robot_path
-from drake_mm.scenario import load_scenario
-from drake_mm.run import run_scenario
+from drake_mm.description.paths import bundled_robot_path
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
 
 
 def test_integrator_failure_keeps_everything_up_to_the_failure(tmp_path):

@@ -13,12 +13,11 @@ import numpy as np
 import pytest
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
 
-from drake_mm.cli import main
-from drake_mm.meshcat_setup import start_meshcat
-from drake_mm.model import load_robot
-from drake_mm.run_overlays import (ASSUMED_ASPECT, OVERLAY_PATH, VERTICAL_FOV_DEG, camera_pose, decimate,
-                                   segment_pose, task_points)
-from drake_mm.viewer import RobotView, StandInVisualNote, inertia_box
+from drake_mm.cli.app import main
+from drake_mm.viz.meshcat import start_meshcat
+from drake_mm.model.robot import load_robot
+from drake_mm.viz.overlays import ASSUMED_ASPECT, OVERLAY_PATH, VERTICAL_FOV_DEG, camera_pose, decimate, segment_pose, task_points
+from drake_mm.viz.viewer import RobotView, StandInVisualNote, inertia_box
 
 ROOT = Path(__file__).parents[1]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -117,8 +116,8 @@ def test_links_without_visuals_get_stand_ins_said_once(tmp_path):
 
 
 def test_record_draws_paths_targets_and_trail():
-    from drake_mm.scenario import load_scenario
-    from drake_mm.run import run_scenario
+    from drake_mm.scenario.loading import load_scenario
+    from drake_mm.sim.run import run_scenario
     meshcat = start_meshcat(port=0, quiet=True)
     run_scenario(load_scenario("paper_5dof", "{duration: 1.0}"), meshcat=meshcat)
     for part in ("reference/segment_0", "reference/goal", "r_des/point", "r_des/heading",
@@ -127,9 +126,9 @@ def test_record_draws_paths_targets_and_trail():
 
 
 def test_live_view_draws_reference_and_trail():
-    from drake_mm.scenario import load_scenario
-    from drake_mm.simulate import prepare_simulator
-    from drake_mm.station import build_station
+    from drake_mm.scenario.loading import load_scenario
+    from drake_mm.sim.simulator import prepare_simulator
+    from drake_mm.station.builder import build_station
     meshcat = start_meshcat(port=0, quiet=True)
     station = build_station(load_scenario("paper_5dof", "{duration: 1.0}"), meshcat)
     simulator, monitor = prepare_simulator(station, live=True, realtime_rate=1.0)
@@ -189,8 +188,8 @@ def test_replay_frames_the_robot_and_draws_its_trail_in_chromium(tmp_path):
 
 
 def test_a_run_that_turns_non_finite_is_replayed_up_to_there():
-    from drake_mm.scenario import load_scenario
-    from drake_mm.run import run_scenario
+    from drake_mm.scenario.loading import load_scenario
+    from drake_mm.sim.run import run_scenario
     result = run_scenario(load_scenario("paper_5dof", "{duration: 0.5}"))
     log = {k: v.copy() for k, v in result.log.items()}
     log["q"][-3:] = np.nan   # as a diverging run's last rows

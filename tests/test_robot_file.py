@@ -1,4 +1,4 @@
-"""Whole robots from their own URDF (`robot_file`, drake_mm/robot_file.py).
+"""Whole robots from their own URDF (`robot_file`, drake_mm/model/robot_file.py).
 
 Against independent references: Pinocchio's URDF parser on the same file with a planar root
 joint (D, J, g, Ḃη, m, the end-effector pose to 1e-10), the wheel geometry written in the
@@ -15,10 +15,11 @@ import pytest
 from conftest import assert_converged, pose_derivative, random_states
 
 import drake_mm
-from drake_mm.description import DescriptionError, load_description
-from drake_mm.model import Robot
-from drake_mm.scenario import load_scenario
-from drake_mm.run import run_scenario
+from drake_mm.description.types import DescriptionError
+from drake_mm.model.loader import load_description
+from drake_mm.model.robot import Robot
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -215,7 +216,7 @@ def test_package_xml_next_to_the_description(tmp_path, monkeypatch):
     path.write_text(SMALL_DESCRIPTION)
     d = load_description(path)
     assert "package.xml" in d.robot_file.notes[0]
-    # named by robot_file.file, the package is one the description may read (drake_mm/file_access.py)
+    # named by robot_file.file, the package is one the description may read (drake_mm/io/file_access.py)
     assert ("small_mm_pkg", str(pkg.resolve())) in d.arm_model.resolved_packages
 
 
@@ -253,7 +254,7 @@ def test_bad_robot_file_fields_are_one_line_errors(small, change, field, words):
 
 def test_model_mismatch_scales_are_refused_for_a_robot_file_robot(small, tmp_path):
     """mass_scale & co. act on description.links, which a robot_file robot does not have: refused, not ignored."""
-    from drake_mm.scenario import ScenarioError
+    from drake_mm.scenario.config import ScenarioError
     path, _ = small
     scenario = tmp_path / "s.yaml"
     scenario.write_text(f"robot: {path}\nreference: {{kind: quintic, goal: [1, 0, 0.8, 0, 0, 0]}}\n"
@@ -461,7 +462,7 @@ def test_tiago_wheel_coordinates_closed_loop(tmp_path):
 def test_posture_objective_leaves_the_wheel_angles_alone(small, tmp_path):
     """A wheel angle is no posture: the RAC's posture gradient has no wheel component (it would
     pull the wheels back to their start angles and fight the base's motion)."""
-    from drake_mm.controllers import ControllerConfig, ResolvedAccelerationController
+    from drake_mm.systems.controllers import ControllerConfig, ResolvedAccelerationController
     robot = Robot(load_description(_with_wheel_coordinates(small[0], tmp_path / "wheels.yaml")))
     q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.4, -0.6, 0.2])
     controller = ResolvedAccelerationController(robot.plant, robot.terms, ControllerConfig(K0=[16.0] * 6,

@@ -8,7 +8,8 @@ import yaml
 from conftest import run_cli, scenario_error, written
 from pydrake.common.yaml import yaml_dump_typed
 
-from drake_mm.scenario import Scenario, ScenarioError, ScenarioWarning, load_scenario
+from drake_mm.scenario.config import Scenario, ScenarioError, ScenarioWarning
+from drake_mm.scenario.loading import load_scenario
 
 
 def _deep_update(base: dict, changes: dict) -> dict:
@@ -116,7 +117,7 @@ def test_error_in_the_file_names_the_file(tmp_path):
 
 
 def test_robot_path_is_relative_to_the_scenario_file(tmp_path):
-    from drake_mm.description import bundled_robot_path
+    from drake_mm.description.paths import bundled_robot_path
     (tmp_path / "robots").mkdir()
     (tmp_path / "robots" / "mine.yaml").write_text(bundled_robot_path("paper_5dof").read_text())
     (tmp_path / "run.yaml").write_text("robot: robots/mine.yaml\nreference: {goal: [1, 0, 0]}\n")
@@ -160,7 +161,7 @@ def test_a_reachable_goal_gives_no_warning():
 
 
 def test_a_position_goal_above_the_arm_is_a_warning(tmp_path):
-    from drake_mm.description import bundled_robot_path
+    from drake_mm.description.paths import bundled_robot_path
     robot = tmp_path / "robot.yaml"
     robot.write_text(bundled_robot_path("paper_5dof").read_text().replace("kind: planar_posture", "kind: position"))
     text = f"{{robot: {robot}, reference: {{goal: [1.0, 0.5, 0.237]}}}}"

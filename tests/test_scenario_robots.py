@@ -5,8 +5,9 @@ import json
 
 import pytest
 
-from drake_mm.description import bundled_robot_path
-from drake_mm.scenario import ScenarioError, load_scenario
+from drake_mm.description.paths import bundled_robot_path
+from drake_mm.scenario.config import ScenarioError
+from drake_mm.scenario.loading import load_scenario
 
 
 @pytest.fixture

@@ -7,13 +7,13 @@ import json
 import numpy as np
 import pytest
 
-from drake_mm import run
-from drake_mm.cli import main
-from drake_mm.references import TaskReferenceSource
-from drake_mm.run import run_scenario, run_station
-from drake_mm.run_outcome import traceback_path
-from drake_mm.scenario import load_scenario
-from drake_mm.station import build_station
+from drake_mm.sim import run
+from drake_mm.cli.app import main
+from drake_mm.systems.references import TaskReferenceSource
+from drake_mm.sim.run import run_scenario, run_station
+from drake_mm.sim.outcome import traceback_path
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.station.builder import build_station
 
 BROKEN_AFTER = 0.15   # s
 # A lateral goal with a plain pseudo-inverse drives B singular: the integrator gives up (test_closed_loop).

@@ -5,9 +5,13 @@ import json
 import numpy as np
 import pytest
 
-from drake_mm import sweep, sweep_executors
-from drake_mm.cli import main as cli_main
-from drake_mm.sweep import SweepError, build_override, expand, load_sweep, run_sweep
+from drake_mm import sweep
+from drake_mm.sweep import executors as sweep_executors
+from drake_mm.cli.app import main as cli_main
+from drake_mm.sweep.spec import SweepError, load_sweep
+from drake_mm.sweep.overrides import build_override
+from drake_mm.sweep.runs import expand
+from drake_mm.sweep.runner import run_sweep
 
 GRID = """
 scenario: paper_5dof
@@ -139,8 +143,8 @@ def test_resume_runs_only_the_missing_rows(tmp_path, monkeypatch):
 @pytest.mark.parametrize("robot", ["paper_5dof", "car_like_6dof", "puma560_omni"])
 def test_an_index_into_default_velocities_has_one_entry_per_actuator(robot):
     """η0 has n − k entries: k = 1 (differential drive), 2 (car-like), 0 (omnidirectional)."""
-    from drake_mm.model import load_robot
-    from drake_mm.scenario import load_scenario, merge_scenario_text
+    from drake_mm.model.robot import load_robot
+    from drake_mm.scenario.loading import load_scenario, merge_scenario_text
     r0 = load_robot(robot)
     goal = r0.task_pose(np.zeros(r0.num_positions)).tolist()
     gains = {"K0": [4.0] * len(goal), "K1": [4.0] * len(goal)}
@@ -155,11 +159,11 @@ def test_an_index_into_default_velocities_has_one_entry_per_actuator(robot):
 
 def test_a_run_that_raises_is_an_error_row_with_its_traceback_beside_the_table(tmp_path, monkeypatch):
     """A bug (here a TypeError out of the run) names its type in the row, and its traceback is kept."""
-    import drake_mm.run
+    import drake_mm.sim.run
 
     def broken(scenario):
         raise TypeError("a port of the wrong size")
-    monkeypatch.setattr(drake_mm.run, "run_scenario", broken)
+    monkeypatch.setattr(drake_mm.sim.run, "run_scenario", broken)
     spec = load_sweep("s", text="{scenario: paper_5dof, grid: {duration: [0.1, 0.2]}}")
     table = run_sweep(spec, tmp_path, plots=True, quiet=True)
     assert list(table["status"]) == ["error", "error"]
@@ -172,7 +176,7 @@ def test_a_run_that_raises_is_an_error_row_with_its_traceback_beside_the_table(t
 
 
 def test_the_base_scenario_cache_is_bounded():
-    from drake_mm import sweep_overrides
+    from drake_mm.sweep import overrides as sweep_overrides
     for k in range(sweep_overrides.BASE_CACHE_SIZE + 3):
         sweep.base_scenario("paper_5dof", f"{{duration: {1.0 + k}}}")
     assert sweep_overrides._load_base.cache_info().currsize == sweep_overrides.BASE_CACHE_SIZE

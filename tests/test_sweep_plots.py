@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_mm import sweep
-from drake_mm.sweep_plots import error_figure, heatmap_figure, heatmap_values, plot_sweep, spans_decades
+from drake_mm.sweep.plots import error_figure, heatmap_figure, heatmap_values, plot_sweep, spans_decades
 
 
 def _table(k0, k1, status, final, peak):

@@ -13,8 +13,10 @@ import numpy as np
 import pytest
 
 from drake_mm import sweep
-from drake_mm.description import bundled_robot_path
-from drake_mm.sweep import SweepError, iter_runs, load_sweep, run_sweep
+from drake_mm.description.paths import bundled_robot_path
+from drake_mm.sweep.spec import SweepError, load_sweep
+from drake_mm.sweep.runs import iter_runs
+from drake_mm.sweep.runner import run_sweep
 
 
 def cli(*args, timeout=120):

@@ -1,15 +1,15 @@
-"""Task priority (drake_mm/task_priority.py): a lower task never disturbs a higher one."""
+"""Task priority (drake_mm/systems/priority_controller.py): a lower task never disturbs a higher one."""
 
 import numpy as np
 import pytest
 from conftest import random_state
 
-from drake_mm.model import wrap_angle
-from drake_mm.scenario import load_scenario
-from drake_mm.run import run_scenario
-from drake_mm.station import build_station
-from drake_mm.task_priority import (PriorityResolvedAccelerationController, PriorityTask, heading_task,
-                                    paper_hierarchy, priority_controller_factory)
+from drake_mm.kernels.task import wrap_angle
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
+from drake_mm.station.builder import build_station
+from drake_mm.systems.priority_controller import PriorityResolvedAccelerationController, heading_task, paper_hierarchy, priority_controller_factory
+from drake_mm.systems.controllers import PriorityTask
 
 
 def _state(rng, robot):
@@ -129,7 +129,7 @@ def test_closed_loop_top_task_follows_its_error_dynamics_under_conflict(paper_ro
 
 
 def _run(station):
-    from drake_mm.simulate import prepare_simulator
+    from drake_mm.sim.simulator import prepare_simulator
     simulator, monitor = prepare_simulator(station)
     simulator.AdvanceTo(station.scenario.duration)
     return monitor.log()
@@ -137,8 +137,8 @@ def _run(station):
 
 def test_default_station_is_unchanged():
     """Without the hooks build_station still uses the RAC and the scenario's reference."""
-    from drake_mm.controllers import ResolvedAccelerationController
-    from drake_mm.references import TaskReferenceSource
+    from drake_mm.systems.controllers import ResolvedAccelerationController
+    from drake_mm.systems.references import TaskReferenceSource
     station = build_station(load_scenario("paper_5dof", "{formulation: reduced, duration: 0.1}"))
     assert isinstance(station.systems["rac"], ResolvedAccelerationController)
     assert isinstance(station.systems["reference"], TaskReferenceSource)
@@ -168,7 +168,7 @@ def test_priority_from_the_scenario_file_equals_the_python_api():
     ("{name: '', indices: [0]}", "controller.priority[0].name", "unique"),
 ])
 def test_bad_priority_fields_are_named(task, field, words):
-    from drake_mm.scenario import ScenarioError
+    from drake_mm.scenario.config import ScenarioError
     with pytest.raises(ScenarioError) as info:
         load_scenario("paper_5dof", f"{{controller: {{priority: [{task}]}}}}")
     assert field in str(info.value) and words in str(info.value), str(info.value)

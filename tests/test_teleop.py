@@ -4,9 +4,9 @@ import json
 import numpy as np
 import pytest
 
-from drake_mm import cli
-from drake_mm.meshcat_setup import start_meshcat
-from drake_mm.teleop import gamepad_target, STOP_BUTTON, Teleop, TeleopReference, load_teleop_scenario
+from drake_mm.cli import app as cli
+from drake_mm.viz.meshcat import start_meshcat
+from drake_mm.cli.teleop import gamepad_target, STOP_BUTTON, Teleop, TeleopReference, load_teleop_scenario
 
 
 @pytest.fixture(scope="module")
@@ -110,7 +110,7 @@ def test_gamepad_sticks_move_the_target():
 @pytest.mark.parametrize("target", ["models/paper_5dof.yaml", "diagrams/paper_5dof.yaml", "paper_5dof_urdf_arm"])
 def test_cli_teleop_takes_robot_and_scenario_files(meshcat, capsys, target):
     """A robot description file or a scenario file, as `simulate` takes (paths from the repo root)."""
-    from drake_mm.resources import data_dir
+    from drake_mm.io.resources import data_dir
     folder, _, name = target.partition("/")
     path = str(data_dir(folder) / name) if name else target
     _clear(meshcat)
@@ -122,7 +122,7 @@ def test_cli_teleop_takes_robot_and_scenario_files(meshcat, capsys, target):
 
 
 def test_teleop_of_a_pose_robot_file_has_six_sliders_and_gains(meshcat):
-    from drake_mm.resources import models_dir
+    from drake_mm.io.resources import models_dir
     _clear(meshcat)
     scenario = load_teleop_scenario(str(models_dir() / "puma560_omni.yaml"))
     assert scenario.controller.K0 == [16.0] * 6 and scenario.controller.K1 == [8.0] * 6
@@ -131,8 +131,8 @@ def test_teleop_of_a_pose_robot_file_has_six_sliders_and_gains(meshcat):
 
 
 def test_teleop_target_kinds_and_errors(tmp_path, capsys):
-    from drake_mm.resources import diagrams_dir, models_dir
-    from drake_mm.scenario import target_kind as teleop_target_kind
+    from drake_mm.io.resources import diagrams_dir, models_dir
+    from drake_mm.scenario.loading import target_kind as teleop_target_kind
     assert teleop_target_kind("paper_5dof") == "scenario"            # a bundled scenario of that name first
     assert teleop_target_kind("paper_5dof_urdf_arm") == "robot"
     assert teleop_target_kind(str(models_dir() / "car_like_6dof.yaml")) == "robot"

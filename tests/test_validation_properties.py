@@ -23,10 +23,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydrake.common.yaml import yaml_dump_typed
 
-from drake_mm.description import DescriptionError, bundled_robot_path, load_description
-from drake_mm.model import Robot
-from drake_mm.scenario import DIAGRAMS_DIR, ScenarioError, ScenarioWarning, load_scenario
-from drake_mm.station import build_station
+from drake_mm.description.types import DescriptionError
+from drake_mm.description.paths import bundled_robot_path
+from drake_mm.model.loader import load_description
+from drake_mm.model.robot import Robot
+from drake_mm.scenario.loading import DIAGRAMS_DIR, load_scenario
+from drake_mm.scenario.config import ScenarioError, ScenarioWarning
+from drake_mm.station.builder import build_station
 
 PAPER_ROBOT = bundled_robot_path("paper_5dof").read_text()
 PAPER_SCENARIO = (DIAGRAMS_DIR / "paper_5dof.yaml").read_text()

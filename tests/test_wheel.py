@@ -72,9 +72,9 @@ def test_installed_package_loads_robots_and_scenarios(installed):
     _, python, work = installed
     code = """
 import json, drake_mm
-from drake_mm import resources
-from drake_mm.description import bundled_robot_names
-from drake_mm.scenario import bundled_scenario_names
+from drake_mm.io import resources
+from drake_mm.description.paths import bundled_robot_names
+from drake_mm.scenario.loading import bundled_scenario_names
 robot = drake_mm.load_robot("paper_5dof")
 arm = drake_mm.load_robot("paper_5dof_urdf_arm")   # package://drake_mm/... through models/package.xml
 scenario = drake_mm.load_scenario("paper_5dof")

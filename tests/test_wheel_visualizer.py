@@ -2,11 +2,11 @@
 
 import numpy as np
 
-from drake_mm.constraints import DifferentialDrive
-from drake_mm.meshcat_setup import start_meshcat
-from drake_mm.scenario import load_scenario
-from drake_mm.run import run_scenario
-from drake_mm.viewer import WHEELS_PATH, wheel_angles
+from drake_mm.model.constraints import DifferentialDrive
+from drake_mm.viz.meshcat import start_meshcat
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
+from drake_mm.viz.viewer import WHEELS_PATH, wheel_angles
 
 
 def test_wheel_angles_integrate_the_wheel_rates():

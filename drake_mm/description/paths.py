@@ -1,0 +1,86 @@
+"""The files a description names: bundled robots, description paths, its URDF/SDFormat model files.
+
+A robot is named by a bundled name ('paper_5dof', a file of models/) or a path. A
+description names its arm or whole-robot file as 'package://NAME/<file>' or as a
+path relative to the description file (to the current directory for a description
+given as text); `resolve_model_file` is the one rule for both.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from drake_mm.description.types import PACKAGE_NAME, DescriptionError, RobotDescription
+from drake_mm.description.file_text import find_package
+from drake_mm.io.resources import models_dir, resolve_bundled_or_path
+
+MODELS_DIR = models_dir()   # models/ in a checkout, drake_mm.models when installed
+MODEL_FILE_SUFFIXES = (".urdf", ".sdf", ".xml")
+
+
+def bundled_robot_path(name: str) -> Path:
+    return MODELS_DIR / f"{name}.yaml"
+
+
+def bundled_robot_names() -> list[str]:
+    return sorted(p.stem for p in MODELS_DIR.glob("*.yaml"))
+
+
+def resolve_robot_path(name_or_path: str | Path) -> Path:
+    """A bundled name ('paper_5dof') or a path to a description file."""
+    return resolve_bundled_or_path(name_or_path, MODELS_DIR, bundled_robot_names, "robot description",
+                                   DescriptionError)
+
+
+def description_directory(d: RobotDescription) -> Path:
+    """What relative paths in `d` are relative to: its file's directory, or the current one for text."""
+    return Path(d.source).resolve().parent if d.source and Path(d.source).is_file() else Path.cwd()
+
+
+def resolve_model_file(d: RobotDescription, field: str, text: str, packages: list[tuple[str, str]],
+                       search: bool) -> tuple[Path, str, tuple[str, str] | None]:
+    """A URDF/SDFormat file named by `text` (the value of `field`), how it was found, and its package.
+
+    'package://NAME/<file>' resolves through `packages` ((name, directory) pairs), drake_mm
+    (models/) and, with `search`, `model_file_text.find_package` from the description's
+    directory (a package.xml there or above, ROS_PACKAGE_PATH, a pip-installed ROS package).
+    Anything else is a path relative to the description file.
+
+    Returns:
+        (path, how it was found, (package name, its real directory) or None for a plain path).
+
+    Raises:
+        DescriptionError naming `field`: no text, an unknown package, no such file, not .urdf/.sdf.
+    """
+    naming = f"'package://{'NAME' if search else PACKAGE_NAME}/<file>' or a path relative to the description file"
+    if not text:
+        raise DescriptionError(d.source, field, f"missing; expected a URDF or SDFormat file ({naming})")
+    package = None
+    if text.startswith("package://"):
+        name, _, rest = text[len("package://"):].partition("/")
+        known = dict(packages)
+        how = f"package://{name}/ is "
+        if name in known:
+            directory, how = Path(known[name]), how + f"{field.split('.')[0]}.packages'"
+        elif name == PACKAGE_NAME:
+            directory, how = MODELS_DIR, how + "drake_mm's models/"
+        else:
+            found = find_package(name, description_directory(d), pip_installed=True) if search else None
+            if found is None:
+                elsewhere = (f", a package.xml named {name} next to the description, ROS_PACKAGE_PATH, or the pip "
+                             "package that installs it") if search else ""
+                raise DescriptionError(d.source, field, f"{text!r}: unknown package {name!r}; expected "
+                                       f"{field.split('.')[0]}.packages: [{{name: {name}, path: <its directory>}}]"
+                                       f"{elsewhere}")
+            directory, how = found[0], how + found[1]
+        path = directory / rest
+        package = (name, str(Path(directory).resolve()))
+    else:
+        path = Path(text) if Path(text).is_absolute() else description_directory(d) / text
+        how = "a path"
+    if not path.is_file():
+        raise DescriptionError(d.source, field, f"{text!r}: file {str(path)!r} does not exist; expected a URDF or "
+                               f"SDFormat file ({naming})")
+    if path.suffix.lower() not in MODEL_FILE_SUFFIXES:
+        raise DescriptionError(d.source, field, f"{text!r} is not a .urdf or .sdf file")
+    return path.resolve(), how, package

@@ -1,0 +1,116 @@
+"""What a robot description may read: files under its own directory and the packages it names.
+
+An arm file (URDF/SDFormat) names meshes, and a Wavefront .obj names material
+libraries (`mtllib`) that name textures; Drake's Meshcat reads all of these and
+embeds their bytes in replay.html and in what it sends to live viewers. So a
+mesh whose .obj says `mtllib /home/me/.ssh/id_rsa` would publish that file. Before
+anything is built, every file a description reaches is resolved (symbolic links
+included) and must lie under one of its roots:
+
+- the directory of the description file (the current directory for text),
+- models/ of drake_mm (`package://drake_mm/...`),
+- the directory of each package the description lists in `arm_model.packages`.
+
+A package that a file's URLs name but the description does not list may resolve
+to an ancestor directory of the arm file (drake_mm/model/arm_file.py); its files are
+readable only where they also lie under one of the roots above. Every referenced
+file must exist; otherwise an InputError names the field and the file (the description
+layer raises it as a DescriptionError). The functions take the description's source and
+roots, not the description: this module sits below the description layer.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from drake_mm.io.errors import InputError
+
+# Texture statements of a Wavefront .mtl: the file name is the last word.
+_MTL_FILE_STATEMENTS = ("map_ka", "map_kd", "map_ks", "map_ns", "map_d", "map_bump", "bump", "disp", "decal",
+                        "refl", "norm", "map_pr", "map_pm", "map_ps", "map_ke")
+# Beyond this a mesh-side file is not scanned for references (and is refused): no model needs it.
+MAX_SCANNED_BYTES = 64 * 1024 * 1024
+
+
+def _real(path) -> Path:
+    return Path(os.path.realpath(path))
+
+
+def description_dir(source: str | None) -> Path:
+    """The real directory of a description file; the current directory for one given as text."""
+    if source and Path(source).is_file():
+        return _real(Path(source).parent)
+    return _real(Path.cwd())
+
+
+def roots(source: str | None, models_dir: Path, packages=()) -> list[Path]:
+    """The directories a description may read: its own, models/ (package drake_mm), and each
+    of `packages` ((name, directory) pairs, e.g. arm_model.resolved_packages)."""
+    return [description_dir(source), _real(models_dir), *(_real(directory) for _, directory in packages)]
+
+
+def check_under_roots(path, source, allowed: list[Path], field: str, named_as: str) -> Path:
+    """The real path of `path`, if it exists and lies under one of `allowed` (see roots).
+
+    Raises:
+        InputError naming `source` and `field`.
+    """
+    real = _real(path)
+    if not any(real == r or r in real.parents for r in allowed):
+        raise InputError(source, field, f"{named_as!r} resolves to {str(real)!r}, outside the directories a "
+                         f"description may read {[str(r) for r in allowed]}; expected a file under the "
+                         "description's directory or a package it names (arm_model.packages)")
+    if not real.is_file():
+        raise InputError(source, field, f"{named_as!r}: file {str(real)!r} does not exist; expected an existing file")
+    return real
+
+
+def referenced_files(mesh: Path) -> list[str]:
+    """The files a mesh file names: an .obj's mtllib, an .mtl's textures, a .gltf's buffers and images."""
+    suffix = mesh.suffix.lower()
+    if suffix not in (".obj", ".mtl", ".gltf"):
+        return []
+    if mesh.stat().st_size > MAX_SCANNED_BYTES:
+        raise ValueError(f"is larger than {MAX_SCANNED_BYTES // 2**20} MB")
+    text = mesh.read_bytes().decode("utf-8", errors="replace")
+    if suffix == ".gltf":
+        try:
+            data = json.loads(text)
+        except ValueError:
+            return []
+        uris = [item.get("uri") for key in ("buffers", "images") for item in data.get(key, []) if isinstance(item, dict)]
+        return [u for u in uris if isinstance(u, str) and not u.startswith("data:")]
+    names = []
+    for line in text.splitlines():
+        words = line.split("#", 1)[0].split()
+        if not words:
+            continue
+        keyword = words[0].lower()
+        if suffix == ".obj" and keyword == "mtllib":
+            names.extend(words[1:])
+        elif suffix == ".mtl" and keyword in _MTL_FILE_STATEMENTS and len(words) > 1:
+            names.append(words[-1])
+    return names
+
+
+def check_mesh(path: Path, source, allowed: list[Path], field: str, named_as: str) -> None:
+    """The mesh and every file it reaches (mtllib, textures) exist under `allowed`."""
+    todo, seen = [(path, named_as)], set()
+    while todo:
+        current, name = todo.pop()
+        real = check_under_roots(current, source, allowed, field, name)
+        if real in seen:
+            continue
+        seen.add(real)
+        try:
+            names = referenced_files(real)
+        except (OSError, ValueError) as e:
+            raise InputError(source, field, f"{name!r} cannot be scanned ({e}); expected a readable mesh file") from None
+        for ref in names:
+            ref_path = Path(ref) if Path(ref).is_absolute() else real.parent / ref
+            todo.append((ref_path, f"{ref} (named in {real.name})"))
+
+
+__all__ = ["description_dir", "roots", "check_under_roots", "check_mesh", "referenced_files"]

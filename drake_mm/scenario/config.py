@@ -1,0 +1,91 @@
+"""The scenario's data: what to simulate, as dataclasses Drake's typed YAML loader fills.
+
+Each field is commented where it is declared; `scenario.load_scenario` reads a file into
+a `Scenario` and merges `--scenario_text` on top, `scenario_validation` checks the result.
+"""
+
+import dataclasses
+import typing
+
+from pydrake.systems.analysis import SimulatorConfig
+
+from drake_mm.systems.contact_plant import ContactConfig
+from drake_mm.systems.controllers import ControllerConfig
+from drake_mm.io.errors import InputError
+from drake_mm.model.mismatch import ModelMismatch
+
+FORMULATIONS = ("projection", "reduced", "contact")
+REFERENCE_KINDS = ("line", "quintic", "waypoints")
+
+
+class ScenarioError(InputError):
+    """A malformed scenario; the message names file, field and fix."""
+
+
+class ScenarioWarning(UserWarning):
+    """A scenario that is valid but very likely not what was meant (e.g. an unreachable goal)."""
+
+
+@dataclasses.dataclass
+class ReferenceConfig:
+    """r_d(t) in task space. The default kind is the paper's line.
+
+    For a 'pose' task each point is (x, y, z, roll, pitch, yaw) (m, rad; Drake's
+    R = Rz(yaw) Ry(pitch) Rx(roll)), and lines and quintics interpolate these six
+    numbers, i.e. the orientation moves along the RPY straight line, not the
+    SO(3) geodesic; give goal angles close to the start's (no 2π jumps) for the
+    short way round. The controller's orientation error is nevertheless exact
+    for any rotation: log(R_d R_eᵀ), its norm the rotation angle.
+    """
+    kind: str = "line"          # line | quintic | waypoints
+    start: typing.Optional[typing.List[float]] = None   # default: the initial pose f(q0)
+    goal: typing.Optional[typing.List[float]] = None    # line and quintic
+    duration: float = 5.0       # s, line and quintic
+    start_time: float = 0.0     # s; the reference holds `start` before it
+    points: typing.List[typing.List[float]] = dataclasses.field(default_factory=list)  # waypoints after start
+    durations: typing.List[float] = dataclasses.field(default_factory=list)            # s, one per segment
+    interpolation: str = "line"  # waypoints: line | quintic
+
+
+def _default_simulator_config() -> SimulatorConfig:
+    # The cheapest setting that meets, on the paper example and in both formulations, final
+    # task error ≤ 1e-6, max |Aᵀq̇| ≤ 1e-8 at every step end and a peak error within 2e-6
+    # of the analytic one (`drake-mm bench` prints the table it comes from; README,
+    # Performance): runge_kutta3 at 1e-6, ~1.6k evaluations for the 10 s run.
+    return SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-6, max_step_size=0.1,
+                           use_error_control=True, target_realtime_rate=0.0)
+
+
+@dataclasses.dataclass
+class Scenario:
+    """One closed-loop run of a robot tracking a task-space reference."""
+    robot: str = "paper_5dof"   # bundled robot name or path (relative to this file)
+    initial_positions: typing.Optional[typing.List[float]] = None    # q0, default zeros
+    initial_velocities: typing.Optional[typing.List[float]] = None   # η0 (actuator velocities), default zeros
+    duration: float = 10.0      # s of simulated time
+    reference: ReferenceConfig = dataclasses.field(default_factory=ReferenceConfig)
+    controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
+    # projection (MultibodyPlant + ConstraintProjection) | reduced (eq. 8) | contact (wheels on a
+    # floor with friction, a discrete plant: see `contact`)
+    formulation: str = "projection"
+    constraint_stabilization: float = 20.0   # γ (1/s) of the projection's drift correction
+    # projection formulation: after each step whose drift |Aᵀq̇| exceeds 1e-10, put q̇ back on
+    # Aᵀq̇ = 0 (mass-weighted projector), so the residual does not depend on the accuracy.
+    velocity_projection: bool = True
+    simulator_config: SimulatorConfig = dataclasses.field(default_factory=_default_simulator_config)
+    # s between the saved log's samples; 0 saves every integrator step. The run itself is
+    # logged per step either way (a positive period resamples afterwards: it never changes
+    # the steps, the summary or the numbers at the steps).
+    log_period: float = 0.0
+    # An error-controlled step below this (s) stops the run as failed instead of
+    # grinding on: near a singularity the integrator would otherwise shrink forever.
+    min_step_size: float = 1e-8
+    # The simulated robot differs from the controller's (drake_mm/model/mismatch.py); empty: none.
+    model_mismatch: ModelMismatch = dataclasses.field(default_factory=ModelMismatch)
+    # formulation contact: the floor, the wheels' friction and the discrete plant's step (systems/contact_plant.py).
+    contact: ContactConfig = dataclasses.field(default_factory=ContactConfig)
+    # Where the scenario came from, for error messages and relative robot paths (not a YAML field).
+    source: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
+
+
+__all__ = ["Scenario", "ReferenceConfig", "ScenarioError", "ScenarioWarning", "FORMULATIONS", "REFERENCE_KINDS"]

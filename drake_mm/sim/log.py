@@ -1,0 +1,202 @@
+"""The log of a run: recorded once per integrator step, never by a periodic event.
+
+A periodic logger (LogVectorOutput with a period) ends integrator steps at its
+sample times, so its period would change the simulated numbers. Instead the
+simulator's monitor, called after every step, records the step's end state
+and outputs (`StepRecorder`); the summary is computed from those per-step
+rows, and a positive `log_period` only resamples what is saved
+(`resample`): q by cubic Hermite with the logged q̇, the other columns
+linearly between steps, r and the error recomputed from the resampled q.
+"""
+
+import math
+
+import numpy as np
+
+from drake_mm.description.types import has_wheels
+from drake_mm.model.constraints import DifferentialDrive
+from drake_mm.viz.interpolation import distinct_times, hermite, hermite_basis, sample_times
+
+# log.npz: key → (description, unit); shapes are (samples, columns).
+LOG_FIELDS = {
+    "t": ("time", "s"),
+    "q": ("positions q (DH order)", "m, rad"),
+    "v": ("q̇ = S(q) η", "m/s, rad/s"),
+    "eta": ("actuator velocities η", "m/s, rad/s"),
+    "tau": ("actuation τ", "N, N·m"),
+    "r": ("task posture r = f(q)", "m, rad"),
+    "r_des": ("reference r_d", "m, rad"),
+    "rdot_des": ("reference rate ṙ_d", "m/s, rad/s"),
+    "task_error": ("r̃ = r_d − r", "m, rad"),
+    "constraint_residual": ("Aᵀ(q) q̇ (0 when rolling without slip)", "m/s"),
+    "wheel_speeds": ("(left, right) wheel rates (differential drive)", "rad/s"),
+    "wheel_torques": ("(left, right) wheel torques (differential drive)", "N·m"),
+    # formulation contact only (contact_plant.ContactStateConverter): measured on the wheels.
+    "wheel_lateral_slip": ("(left, right) wheel contact point velocity along the axle", "m/s"),
+    "wheel_longitudinal_slip": ("(left, right) wheel contact point velocity along the rolling direction", "m/s"),
+}
+# Measured columns a station may log besides the state (its log_ports of these names).
+SLIP_FIELDS = ("wheel_lateral_slip", "wheel_longitudinal_slip")
+
+
+class _Rows:
+    """A growing float table: one row per step, amortized O(1) appends, ~8 bytes per number."""
+
+    def __init__(self, width: int):
+        self._data = np.empty((256, width))
+        self._size = 0
+
+    def append(self, row) -> None:
+        if self._size == len(self._data):
+            self._data = np.concatenate([self._data, np.empty_like(self._data)])
+        self._data[self._size] = row
+        self._size += 1
+
+    def view(self) -> np.ndarray:
+        return self._data[:self._size]
+
+
+class StepRecorder:
+    """Collects (t, q, q̇, η, τ, r_d, ṙ_d, r̈_d) at every step end from the station's output ports."""
+
+    def __init__(self, station):
+        self._station = station
+        self._ports = station.log_ports
+        self._contexts = None
+        robot = station.robot
+        n, m, p = robot.num_positions, robot.num_actuators, robot.terms.task_size
+        self._n, self._m, self._p = n, m, p
+        # Measured columns (formulation contact's wheel slip), recorded after the state's.
+        self._extra = {k: self._ports[k].size() for k in SLIP_FIELDS if k in self._ports}
+        self._rows = _Rows(1 + 2 * n + m + m + 3 * p + sum(self._extra.values()))
+
+    def bind(self, root_context) -> None:
+        """Uses this diagram context (the simulator's) from now on."""
+        self._contexts = {k: port.get_system().GetMyContextFromRoot(root_context)
+                          for k, port in self._ports.items()}
+
+    def record(self, root_context) -> None:
+        ports, ctx = self._ports, self._contexts
+        # Every value is evaluated before the row is stored: a row is whole or absent.
+        row = np.concatenate([[root_context.get_time()], ports["plant_state"].Eval(ctx["plant_state"]),
+                              ports["reduced_state"].Eval(ctx["reduced_state"])[self._n:],
+                              ports["tau"].Eval(ctx["tau"]), ports["reference"].Eval(ctx["reference"])]
+                             + [ports[k].Eval(ctx[k]) for k in self._extra])
+        self._rows.append(row)
+
+    def last_q(self):
+        return self._rows.view()[-1, 1:1 + self._n]
+
+    def last_eta(self):
+        n = self._n
+        return self._rows.view()[-1, 1 + 2 * n:1 + 2 * n + self._m]
+
+    def __len__(self) -> int:
+        return len(self._rows.view())
+
+    def arrays(self) -> dict:
+        """The per-step log with r, the error, Aᵀq̇ (exact, from q and q̇) and the wheels."""
+        n, m, p = self._n, self._m, self._p
+        rows = self._rows.view()
+        columns = np.cumsum([0, 1, n, n, m, m, p, p])
+        t, q, v, eta, tau, r_des, rdot_des = (rows[:, a:b] for a, b in zip(columns[:-1], columns[1:]))
+        log = {"t": t[:, 0], "q": q, "v": v, "eta": eta, "tau": tau, "r_des": r_des, "rdot_des": rdot_des}
+        start = columns[-1] + p   # after r̈_d
+        for key, size in self._extra.items():
+            log[key] = rows[:, start:start + size]
+            start += size
+        return with_derived(self._station.robot, log)
+
+
+def with_derived(robot, log: dict) -> dict:
+    """Adds r, task_error, constraint_residual (and the wheels) computed from q, q̇, η, τ."""
+    q, v, size, p = log["q"], log["v"], len(log["t"]), robot.terms.task_size
+    r = np.array([robot.task_pose(qi) for qi in q]).reshape(size, p)
+    error = np.array([robot.task_error(rd, ri) for rd, ri in zip(log["r_des"], r)]).reshape(size, p)
+    residual = np.array([robot.constraint_residual(qi, vi) for qi, vi in zip(q, v)]).reshape(
+        size, robot.num_constraints)
+    out = {"t": log["t"], "q": q, "v": v, "eta": log["eta"], "r": r, "r_des": log["r_des"],
+           "rdot_des": log["rdot_des"], "task_error": error, "tau": log["tau"], "constraint_residual": residual}
+    out.update({k: log[k] for k in SLIP_FIELDS if k in log})
+    description = robot.description
+    if has_wheels(description):
+        # Column-wise through the formulas (no input checks: a failed run's last row may be non-finite).
+        rw, b = description.base.wheel_radius, description.base.axle_track
+        out["wheel_speeds"] = np.column_stack(DifferentialDrive.wheel_speeds(out["eta"].T, rw, b)).reshape(size, 2)
+        out["wheel_torques"] = np.column_stack(DifferentialDrive.wheel_torques(out["tau"].T, rw, b)).reshape(size, 2)
+    return out
+
+
+def slip_summary(log: dict) -> dict:
+    """max_lateral_slip_speed, max_longitudinal_slip_speed (m/s, over both wheels and every step)
+    and slip_distance (m: how far the wheel that slid more slid over the floor, Σ h_k |v_slip,k|,
+    each step's end velocity over the step, as the discrete plant moves); None without slip columns
+    (the ideal formulations assume rolling)."""
+    if not all(k in log for k in SLIP_FIELDS):
+        return {"max_lateral_slip_speed": None, "max_longitudinal_slip_speed": None, "slip_distance": None}
+    lateral, longitudinal = log["wheel_lateral_slip"], log["wheel_longitudinal_slip"]
+    if len(log["t"]) < 2:
+        return {"max_lateral_slip_speed": 0.0, "max_longitudinal_slip_speed": 0.0, "slip_distance": 0.0}
+    speed = np.hypot(lateral, longitudinal)[1:]
+    return {"max_lateral_slip_speed": float(np.max(np.abs(lateral))),
+            "max_longitudinal_slip_speed": float(np.max(np.abs(longitudinal))),
+            "slip_distance": float(np.max(np.diff(log["t"]) @ speed))}
+
+
+def resample(robot, log: dict, period: float, reference=None) -> dict:
+    """The per-step `log` at `sample_times(...)`: q by cubic Hermite with q̇ (exact at the steps),
+    v, η, τ linearly, r_d from `reference(t)` when given (exact) else linearly; r, the error and
+    the wheels recomputed; Aᵀq̇ linearly between the steps' exact values."""
+    t = log["t"]
+    if period <= 0 or len(t) < 2:
+        return log
+    keep = distinct_times(t)
+    t, rows = t[keep], {k: v[keep] for k, v in log.items() if k != "t"}
+    if len(t) < 2:
+        return log
+    times = sample_times(t[0], t[-1], period)
+
+    def linear(a):
+        return np.column_stack([np.interp(times, t, a[:, k]) for k in range(a.shape[1])]).reshape(len(times), -1)
+
+    out = {"t": times, "q": hermite(t, rows["q"], rows["v"], times), "v": linear(rows["v"]),
+           "eta": linear(rows["eta"]), "tau": linear(rows["tau"]), "rdot_des": linear(rows["rdot_des"]),
+           "r_des": np.array([reference(s) for s in times]) if reference is not None else linear(rows["r_des"])}
+    out.update({k: linear(rows[k]) for k in SLIP_FIELDS if k in rows})
+    out = with_derived(robot, out)
+    out["constraint_residual"] = linear(rows["constraint_residual"])
+    return out
+
+
+def peak_error_norm(robot, log: dict, points_per_step: int = 16, reference_rate=None) -> float:
+    """max_t |r̃(t)| over the continuous trajectory, not only at the step ends.
+
+    Between two steps r̃ is the cubic Hermite through the steps' r̃ and ṙ̃ = ṙ_d − B η
+    (exact at the steps), so a peak that falls inside a long step is found to O(h⁴)
+    instead of being missed. For a pose task (whose rotation error's rate is not
+    ω_d − ω exactly) the step values are used as they are.
+
+    Args:
+        reference_rate: optional ṙ_d(t), right-continuous. A step that starts at a break of the
+            reference (where ṙ_d jumps) starts on the new segment, while the row logged at that
+            instant holds the old one; with this, each step's starting slope is the new one.
+    """
+    t, e = log["t"], log["task_error"]
+    if len(t) == 0:
+        return math.nan
+    at_steps = float(np.max(np.linalg.norm(e, axis=1)))
+    if len(t) < 2 or robot.terms.task_kind == "pose":
+        return at_steps
+    rate = np.array([robot.posture_kinematics(q) @ eta for q, eta in zip(log["q"], log["eta"])])
+    edot = log["rdot_des"] - rate
+    edot_start = edot if reference_rate is None else np.array([reference_rate(s) for s in t]) - rate
+    h00, h10, h01, h11 = hermite_basis(np.linspace(0.0, 1.0, points_per_step + 1)[None, :, None])
+    between = 0.0
+    for a in range(0, len(t) - 1, 4096):   # in blocks: memory stays small for 100k-step runs
+        b = min(a + 4096, len(t) - 1)
+        h = np.diff(t[a:b + 1])[:, None, None]
+        inside = (h00 * e[a:b, None] + h10 * h * edot_start[a:b, None]
+                  + h01 * e[a + 1:b + 1, None] + h11 * h * edot[a + 1:b + 1, None])
+        with np.errstate(invalid="ignore"):
+            between = max(between, float(np.nanmax(np.linalg.norm(inside, axis=2), initial=0.0)))
+    return max(at_steps, float(between))

@@ -1,0 +1,131 @@
+"""Runs a scenario and writes what it leaves behind: summary.json, log.npz, the plots, replay.html
+and, for a run that raised, traceback.txt.
+
+A run that fails or is interrupted is summarized and written all the same, with `status`
+"failed" or "interrupted", the reason and the time. A run that ends in a bug (status "error",
+run_outcome) is written too, and then its exception is raised again.
+"""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from drake_mm.io import atomic_io, interrupts
+from drake_mm.viz import plots
+from drake_mm.sim import results
+from drake_mm.viz.meshcat import start_recording_meshcat
+from drake_mm.viz.plot_data import RunData, run_units
+from drake_mm.sim.outcome import TRACEBACK, RunOutcome, write_traceback
+from drake_mm.scenario.config import Scenario
+from drake_mm.sim.simulator import advance, gather, prepare_simulator
+from drake_mm.station.builder import Station, build_station
+
+
+@dataclasses.dataclass
+class RunResult:
+    summary: dict
+    log: dict
+    out_dir: Path | None
+
+
+def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, meshcat=None,
+                 progress: bool = False, live: bool = False, realtime_rate: float | None = None,
+                 replay: bool = True) -> RunResult:
+    """Builds, simulates and (with `out_dir`) writes summary.json, log.npz, the plots and replay.html.
+
+    Args:
+        scenario: a loaded Scenario (scenario.load_scenario).
+        out_dir: where the files go; None writes nothing.
+        meshcat: the motion is recorded into it after the run (its animation, and replay.html);
+            with `live`, the robot is also drawn while it runs. Neither changes the numbers.
+        live: draw in `meshcat` during the run (throttled by wall time).
+        realtime_rate: pace the run (Drake's target_realtime_rate); None: the scenario's.
+        replay: write replay.html (with `out_dir`); without `meshcat`, it is recorded through a
+            localhost-only Meshcat on an ephemeral port, as `drake-mm simulate` does.
+
+    Returns:
+        RunResult with the summary dict and the log arrays (resampled when log_period > 0).
+
+    Raises:
+        The exception of a run that ended in a bug (not RuntimeError, which is a failed run),
+        after its results and traceback.txt are written.
+    """
+    if meshcat is None and replay and out_dir is not None:
+        meshcat = start_recording_meshcat()
+    return run_station(build_station(scenario, meshcat), out_dir, progress, live, realtime_rate, replay)
+
+
+def run_station(station: Station, out_dir: str | Path | None = None, progress: bool = False,
+                live: bool = False, realtime_rate: float | None = None, replay: bool = True) -> RunResult:
+    """run_scenario for a station already built (e.g. with build_station's factories); the replay
+    is recorded into the station's Meshcat (`station.view`), if it has one."""
+    simulator, monitor = prepare_simulator(station, progress, live, realtime_rate)
+    outcome, wall = advance(simulator, station.scenario.duration)
+    # From here on a signal is recorded, not raised: the results are written whole.
+    with interrupts.shielded():
+        summary, per_step, log = gather(station, simulator, monitor, outcome, wall)
+        if station.view is not None and per_step:
+            station.view.record(per_step)
+        result = RunResult(summary=summary, log=log, out_dir=None if out_dir is None else Path(out_dir))
+        if result.out_dir is not None:
+            meshcat = station.view.meshcat if replay and per_step and station.view is not None else None
+            write_outputs(result.out_dir, station, result, meshcat, outcome)
+    outcome.raise_if_bug()
+    return result
+
+
+def write_outputs(out: Path, station: Station, result: RunResult, meshcat, outcome: RunOutcome | None = None) -> None:
+    """log.npz, the plots, replay.html, traceback.txt, then summary.json (last: its presence means
+    the rest is complete). A file that cannot be written (a full disk) is named in the summary's
+    `output_errors`, its stale copy from an earlier run removed, and the status says "failed".
+
+    Raises:
+        OSError: only if summary.json itself cannot be written.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    s, log, robot = result.summary, result.log, station.robot
+    atomic_io.remove(out / results.SUMMARY)   # from here on an old summary would describe the wrong files
+    names = {"q_names": robot.position_names, "eta_names": robot.velocity_names,   # the columns, by name
+             "task_names": robot.task_names, "task_error_names": robot.task_error_names,
+             **run_units(robot)}                                                  # and their units
+    actuators = robot.description.actuators   # the limits the plots draw, where the description has them
+    limits = {k: np.asarray(v, float) for k, v in (("eta_limits", actuators.velocity_limits),
+                                                   ("tau_limits", actuators.torque_limits)) if v is not None}
+    saved = {**log, **{k: np.array(v) for k, v in names.items()}, **limits}
+    title = f"Posture error, {robot.name} ({station.scenario.formulation}, {s['status']})"
+    writers = {"log.npz": lambda: results.write_log(out, saved),
+               "posture_error.png": lambda: plots.plot_posture_error(
+                   out, log["t"], log["task_error"], robot.task_error_names, robot.task_units, title)} if log else {}
+    if log and "wheel_lateral_slip" in log:   # formulation contact
+        writers["wheel_slip.png"] = lambda: plots.plot_wheel_slip(
+            out, log["t"], log["wheel_lateral_slip"], log["wheel_longitudinal_slip"],
+            f"Wheel slip, {robot.name} (contact, {s['status']})")
+    if log:   # overview.png, task.png, ... (viz/plots.py), each its own writer
+        writers.update(plots.figure_writers(out, [RunData(out.resolve().name, saved, s)]))
+    for stale in ({"log.npz", "posture_error.png", "wheel_slip.png"} | set(plots.PLOT_FILES)) - set(writers):
+        atomic_io.remove(out / stale)
+    if meshcat is not None:
+        writers["replay.html"] = lambda: results.write_replay(out, meshcat)
+    else:
+        atomic_io.remove(out / "replay.html")   # an earlier run's replay is not this run's
+    if outcome is not None and outcome.traceback:
+        writers[TRACEBACK] = lambda: write_traceback(out, outcome)
+    else:
+        atomic_io.remove(out / TRACEBACK)
+    files, problems = [], []
+    for name, write in writers.items():
+        try:
+            write()
+            files.append(name)
+        except (OSError, MemoryError, ValueError) as e:   # ENOSPC, EFBIG, EACCES ...
+            atomic_io.remove(out / name)
+            problems.append(f"{name}: {' '.join(str(e).split()) or type(e).__name__}")
+    s["files"] = files + [results.SUMMARY]
+    s["output_errors"] = problems
+    if problems:
+        note = f"results could not be written ({'; '.join(problems)})"
+        s["reason"] = f"{s['reason']}; {note}" if s["reason"] else note
+        if s["status"] == "ok":
+            s["status"] = "failed"
+    results.write_summary(out, s)

@@ -1,0 +1,188 @@
+"""Runs a station on Drake's Simulator: the simulator, its monitor, and how a run ends.
+
+A run that fails (the integrator gives up, a value turns non-finite), ends in a bug, or is
+interrupted still yields everything it computed up to that time (`gather`); sim/run.py writes it.
+"""
+
+import math
+import sys
+import time
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import EventStatus
+
+from drake_mm.sim.log import StepRecorder, resample
+from drake_mm.sim.outcome import RunOutcome, bug_reason, guarded
+from drake_mm.sim.summary import failed_summary, summarize
+from drake_mm.station.builder import Station, set_initial_state
+from drake_mm.viz.viewer import LIVE_FRAME_RATE
+
+
+class RunMonitor:
+    """The simulator's monitor, called after every step (and at Initialize).
+
+    It stops a run whose state turns non-finite, records the step (run_log.StepRecorder),
+    in the projection formulation puts q̇ back on Aᵀq̇ = 0 with the mass-weighted
+    projector when the integrator's drift exceeds PROJECTION_THRESHOLD, draws the live
+    viewer (throttled by wall time) and prints progress. None of it adds an event, so the
+    steps are the integrator's alone.
+    """
+
+    # Drift (|Aᵀq̇|, m/s) above which a step's end velocity is projected. Below it the
+    # Baumgarte term keeps the residual small without the extra derivative evaluation a
+    # projected (changed) state costs the next step.
+    PROJECTION_THRESHOLD = 1e-10
+
+    def __init__(self, station: Station, simulator, progress: bool = False, live: bool = False):
+        self.station, self.simulator = station, simulator
+        self.recorder = StepRecorder(station)
+        self.max_step_residual = 0.0   # max |Aᵀq̇| at step ends, before any projection
+        self.projections = 0
+        self._progress, self._live = progress, live and station.view is not None
+        self._last_print = time.perf_counter()
+        self._project = (station.scenario.formulation == "projection" and station.scenario.velocity_projection
+                         and station.terms.constraint.num_constraints > 0)
+        self._plant_context = None
+        self._last_contacts = -math.inf
+
+    def __call__(self, context):
+        if self._plant_context is None:   # the simulator's context, bound on the first call
+            root = self.simulator.get_mutable_context()
+            self.recorder.bind(root)
+            if self.station.scenario.formulation == "projection":
+                self._plant_context = self.station.plant.GetMyMutableContextFromRoot(root)
+            else:
+                self._plant_context = False
+        x = _state_vector(context)
+        if not np.all(np.isfinite(x)):
+            return EventStatus.Failed(self.station.diagram,
+                                      f"the state became non-finite at t = {context.get_time():.6g} s")
+        if self._plant_context is not False:
+            self._check_constraint()
+        self.recorder.record(context)
+        if self._live:
+            self.station.view.draw_live(context.get_time(), self.recorder.last_q(), self.recorder.last_eta())
+            self._draw_contact_forces()
+        now = time.perf_counter()
+        if self._progress and now - self._last_print > 2.0:
+            self._last_print = now
+            print(f"  t = {context.get_time():8.3f} / {self.station.scenario.duration:g} s",
+                  file=sys.stderr, flush=True)
+        return EventStatus.Succeeded()
+
+    def _draw_contact_forces(self):
+        """Formulation contact: the contact forces in the live view, as often as the robot is drawn."""
+        visualizer = self.station.systems.get("contact_visualizer")
+        now = time.perf_counter()
+        if visualizer is None or now - self._last_contacts < 1.0 / LIVE_FRAME_RATE:
+            return
+        self._last_contacts = now
+        visualizer.ForcedPublish(visualizer.GetMyContextFromRoot(self.simulator.get_context()))
+
+    def _check_constraint(self):
+        """Read from the plant's context: the diagram's state may hold more than the plant's (q, q̇),
+        e.g. teleop's reference filter."""
+        plant, ctx, constraint = self.station.plant, self._plant_context, self.station.terms.constraint
+        q, v = plant.GetPositions(ctx), plant.GetVelocities(ctx)
+        A = constraint.constraint_matrix(q)
+        residual = A.T @ v
+        size = float(np.max(np.abs(residual), initial=0.0))
+        self.max_step_residual = max(self.max_step_residual, size)
+        if self._project and size > self.PROJECTION_THRESHOLD:
+            # q̇⁺ = q̇ − D⁻¹A (AᵀD⁻¹A)⁻¹ Aᵀq̇: the consistent velocity closest in kinetic energy.
+            X = np.linalg.solve(plant.CalcMassMatrix(ctx), A)
+            plant.SetVelocities(ctx, v - X @ np.linalg.solve(A.T @ X, residual))
+            self.projections += 1
+
+    def log(self, log_period: float | None = None, per_step: dict | None = None) -> dict:
+        """The per-step log (log_period 0) or its resampling (run_log.resample).
+
+        Args:
+            per_step: `log(0.0)` if the caller has it already (it is derived row by row).
+        """
+        station = self.station
+        period = station.scenario.log_period if log_period is None else log_period
+        per_step = self.recorder.arrays() if per_step is None else per_step
+        source = station.systems["reference"]
+        # r_d(t) exactly where the source can say it (a TaskReferenceSource); else linear between steps.
+        exact = (lambda t: source.evaluate(t)[0]) if hasattr(source, "evaluate") else None
+        return per_step if period <= 0 else resample(station.robot, per_step, period, exact)
+
+
+def _state_vector(context) -> np.ndarray:
+    """The diagram's state: continuous, or (formulation contact, a discrete plant) discrete."""
+    if context.num_continuous_states():
+        return context.get_continuous_state_vector().CopyToVector()
+    discrete = context.get_discrete_state()
+    return np.concatenate([discrete.get_vector(i).value() for i in range(discrete.num_groups())] or [np.zeros(0)])
+
+
+def advance(simulator, duration: float) -> tuple[RunOutcome, float]:
+    """Initializes and runs the simulator to `duration`.
+
+    Returns:
+        (how the run ended, wall seconds of AdvanceTo). A failure or a bug is recorded in the
+        RunOutcome rather than raised (run_outcome.guarded), so that whatever was computed is
+        kept and written; the caller raises a bug afterwards (`RunOutcome.raise_if_bug`).
+    """
+    start = None
+    with guarded() as outcome:
+        simulator.Initialize()
+        start = time.perf_counter()
+        simulator.AdvanceTo(duration)
+    return outcome, 0.0 if start is None else time.perf_counter() - start
+
+
+def gather(station: Station, simulator, monitor: "RunMonitor", outcome: RunOutcome, wall: float):
+    """The run's summary, per-step log and (log_period) sampled log, whatever its outcome.
+
+    A bug while gathering the log is recorded in `outcome` (status "error") and the summary says
+    what is known: the run's summary is never lost to it.
+
+    Returns:
+        (summary, per-step log, log); both logs are {} if the log could not be gathered.
+    """
+    context, scenario = simulator.get_context(), station.scenario
+    try:
+        per_step = monitor.log(0.0)
+        log = monitor.log(per_step=per_step)
+        discrete = scenario.formulation == "contact"   # a discrete plant: no integrator steps
+        summary = summarize(station, per_step, outcome.status, outcome.reason, context.get_time(), wall,
+                            simulator.get_integrator(), monitor, log_samples=len(log["t"]),
+                            steps=simulator.get_num_steps_taken() if discrete else None,
+                            exception=outcome.exception)
+    except Exception as e:   # a bug in gathering the log
+        note = f"the log could not be gathered ({bug_reason(e)})"
+        outcome.record("error", f"{outcome.reason}; {note}" if outcome.reason else note, e)
+        per_step = log = {}
+        summary = failed_summary(station, outcome.status, outcome.reason, context.get_time(), wall,
+                                 outcome.exception)
+    return summary, per_step, log
+
+
+def prepare_simulator(station: Station, progress: bool = False, live: bool = False,
+                      realtime_rate: float | None = None):
+    """A Simulator for the station with the scenario's config, q0/η0 set and a RunMonitor.
+
+    Args:
+        live: draw `station.view` during the run (throttled by wall time; adds no events).
+        realtime_rate: overrides simulator_config.target_realtime_rate (pacing only: the
+            steps and numbers do not change).
+
+    Returns:
+        (simulator, monitor)
+    """
+    scenario = station.scenario
+    simulator = Simulator(station.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    if realtime_rate is not None:
+        simulator.set_target_realtime_rate(realtime_rate)
+    integrator = simulator.get_mutable_integrator()
+    if scenario.min_step_size > 0 and integrator.get_fixed_step_mode() is False:
+        integrator.set_requested_minimum_step_size(scenario.min_step_size)
+        integrator.set_throw_on_minimum_step_size_violation(True)
+    set_initial_state(station, simulator.get_mutable_context())
+    monitor = RunMonitor(station, simulator, progress=progress, live=live)
+    simulator.set_monitor(monitor)
+    return simulator, monitor

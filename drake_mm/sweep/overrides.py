@@ -1,0 +1,206 @@
+"""A run's scenario: the varied values, as YAML merged over the base scenario.
+
+Paths are dotted scenario fields with optional [i] indices. A scalar for a list
+field (model_mismatch.mass_scale: 1.5, controller.K0: 4) means that one value for
+every entry; an index into a list the base does not set edits the list's default
+(zeros, unit scales, no offsets). The override is merged with load_scenario's own
+validation, so an invalid value is an InputError that the run reports as its row.
+"""
+
+import copy
+import dataclasses
+import functools
+import hashlib
+import json
+import typing
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from drake_mm.io.errors import InputError
+from drake_mm.sweep.spec import SweepError, SweepSpec, parse_path
+
+# Loaded base scenarios kept per process. A sweep has one base; a long-lived Dask worker
+# that serves several sweeps (or a base edited between resumes: the key holds the file's
+# digest) keeps the last few, each a few kB, instead of every one it ever loaded.
+BASE_CACHE_SIZE = 8
+
+
+def file_digest(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def base_scenario(name, text):
+    """The loaded base Scenario (cached by content; shared: merge over a copy, never mutate it)."""
+    from drake_mm.scenario.loading import resolve_scenario_path
+    try:   # keyed by content: an edited base file is loaded again
+        digest = file_digest(resolve_scenario_path(name))
+    except (InputError, OSError):
+        digest = None   # load_scenario reports it
+    return _load_base(name, text, digest)
+
+
+@functools.lru_cache(maxsize=BASE_CACHE_SIZE)
+def _load_base(name, text, digest):
+    from drake_mm.scenario.loading import load_scenario
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")   # a sweep's rows, not warnings, say how a run went
+        return load_scenario(name, text)
+
+
+def override_scenario(base, values: dict, source: str):
+    """The validated Scenario of `values` (path -> value) over `base` (raises InputError)."""
+    from drake_mm.scenario.loading import merge_scenario_text
+    return merge_scenario_text(base, json.dumps(build_override(base, values)), source)
+
+
+def validate_spec(spec: SweepSpec) -> None:
+    """The base scenario, and one override of each path, validated before any run.
+
+    A grid path passes if any of its values gives a valid scenario (a sweep may probe
+    invalid values on purpose: those become "invalid" rows); a random path is tried at
+    the middle of its distribution.
+
+    Raises:
+        SweepError naming the sweep file and the field (exit 2).
+    """
+    try:
+        base = base_scenario(spec.scenario, spec.scenario_text)
+    except InputError as e:
+        raise SweepError(spec.source, "scenario", f"{spec.scenario!r} is not a valid scenario ({e})") from None
+    tries = {f"grid.{p}": (p, v) for p, v in spec.grid.items()}
+    tries.update({f"random.{p}": (p, [dist.middle]) for p, dist in spec.random.items()})
+    for field, (path, values) in tries.items():
+        first = None
+        for value in values:
+            try:
+                override_scenario(base, {path: value}, f"sweep check {field}")
+                break
+            except SweepError as e:   # the path itself is wrong: no value can fix it
+                raise SweepError(spec.source, field, e.problem) from None
+            except InputError as e:
+                first = first or e
+        else:
+            raise SweepError(spec.source, field, f"no value gives a valid scenario; the first: {first.field}: "
+                             f"{first.problem}")
+
+
+def build_override(base, values: dict) -> dict:
+    """The nested override mapping for `values` (path -> value) over the loaded base scenario."""
+    override = {}
+    lists = {}   # the (top) list path -> the list being edited, for index paths
+    for path, value in values.items():
+        parts = parse_path(path)
+        value = _plain(value)
+        first_index = next((i for i, p in enumerate(parts) if isinstance(p, int)), None)
+        if first_index is None:
+            if _is_list_type(_field_type(parts)) and not isinstance(value, list):
+                value = _broadcast(base, parts, value)
+            _set(override, parts, value)
+            continue
+        head = tuple(parts[:first_index])
+        if head not in lists:
+            lists[head] = _list_to_edit(base, head, path)
+        target = lists[head]
+        rest = parts[first_index:]
+        try:
+            for p in rest[:-1]:
+                target = target[p]
+            target[rest[-1]] = value
+        except (IndexError, TypeError):
+            raise SweepError("<sweep>", path, "index out of range for the base scenario's list") from None
+    for head, lst in lists.items():
+        _set(override, list(head), lst)
+    return override
+
+
+def _list_to_edit(base, head: tuple, path: str) -> list:
+    """A copy of the base's list at `head` (or its default), for index paths to change."""
+    try:
+        current = _get(base, head)
+    except (AttributeError, IndexError, KeyError, TypeError):
+        raise SweepError("<sweep>", path, "does not name a scenario list") from None
+    current = copy.deepcopy(_plain(current)) if current is not None else _default_list(base, head)
+    if not isinstance(current, list):
+        raise SweepError("<sweep>", path, f"indexes {'.'.join(map(str, head))}, which is not a list "
+                         "in the base scenario; expected the whole value instead")
+    if head[-1] in ("mass_scale", "inertia_scale", "length_scale") and len(current) == 1:
+        current = current * len(_default_list(base, head))   # a broadcast value, spelled out
+    return current
+
+
+def _field_type(parts):
+    """The annotated type at a path of Scenario fields (None when not a dataclass field)."""
+    from drake_mm.scenario.config import Scenario
+    cls = Scenario
+    tp = None
+    for part in parts:
+        if isinstance(part, int) or not dataclasses.is_dataclass(cls):
+            return None
+        hints = typing.get_type_hints(cls)
+        if part not in hints:
+            return None
+        tp = hints[part]
+        inner = [a for a in typing.get_args(tp) if a is not type(None)] or [tp]
+        cls = inner[0] if typing.get_origin(tp) is typing.Union else tp
+    return tp
+
+
+def _is_list_type(tp) -> bool:
+    if tp is None:
+        return False
+    if typing.get_origin(tp) is typing.Union:
+        return any(_is_list_type(a) for a in typing.get_args(tp))
+    return typing.get_origin(tp) is list
+
+
+def _default_list(base, parts):
+    """The list an index path changes when the base has none (zeros, unit scales, no offsets)."""
+    from drake_mm.description.types import BASE_CONSTRAINTS
+    from drake_mm.model.description_cache import cached_description
+    d = cached_description(base.robot)
+    n = d.num_positions
+    m = n - BASE_CONSTRAINTS[d.base.kind]   # n − k actuators: k = 1 differential drive, 2 car-like, 0 omni
+    head = ".".join(str(p) for p in parts)
+    defaults = {"initial_positions": [0.0] * n, "initial_velocities": [0.0] * m,
+                "model_mismatch.mass_scale": [1.0] * len(d.links),
+                "model_mismatch.inertia_scale": [1.0] * len(d.links),
+                "model_mismatch.length_scale": [1.0] * n,
+                "model_mismatch.center_of_mass_offset": [[0.0, 0.0, 0.0] for _ in d.links]}
+    return copy.deepcopy(defaults.get(head))
+
+
+def _broadcast(base, parts, value) -> list:
+    """A scalar for a list field: that value for every entry of the base's list (controller.K0: 4
+    is [4, 4, 4]); the mismatch scales take a single value as one for all, [value]."""
+    if parts[0] == "model_mismatch":
+        return [value]
+    try:
+        current = _get(base, parts)
+    except (AttributeError, IndexError, KeyError, TypeError):
+        current = None
+    if isinstance(current, list) and current and not isinstance(current[0], list):
+        return [value] * len(current)
+    default = _default_list(base, tuple(parts))
+    return [value] * len(default) if default else [value]
+
+
+def _get(obj, parts):
+    for part in parts:
+        obj = obj[part] if isinstance(part, int) else getattr(obj, part)
+    return obj
+
+
+def _set(tree: dict, parts, value):
+    for p in parts[:-1]:
+        tree = tree.setdefault(p, {})
+    tree[parts[-1]] = value
+
+
+def _plain(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in value]
+    return value

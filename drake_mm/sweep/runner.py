@@ -1,0 +1,148 @@
+"""drake-mm sweep: many scenarios from one, run locally or on Dask, one table.
+
+A sweep file (sweep/spec.py) names a base scenario and what to vary by dotted path:
+a `grid` (every combination) and `random` draws (`samples` per grid point, from
+`seed`). Before anything runs, the number of runs is counted from the spec and
+refused above `--max-runs` (default 10000), and the base scenario and one override
+of each path are validated (a typo in a path, an index out of range: exit 2). Runs
+are then generated one at a time, never all in memory (sweep/runs.py), each
+scenario built as YAML merged over the base with load_scenario's validation
+(sweep/overrides.py: an invalid value is a row with status "invalid"), and executed
+in this process, on a local pool or on Dask (sweep/executors.py).
+
+Rows are appended to <out>/results.csv as runs finish (sweep/table.py), keyed by
+run_id, a hash of the run's content. A rerun skips the rows already there and
+retries interrupted ones; a sweep whose spec or base files changed since is refused
+in that --out (sweep.json holds the fingerprint). A run that raised (a bug, not
+physics) is an "error" row naming the exception, its traceback in
+<out>/tracebacks/<run_id>.txt. At the
+end the table is also written as results.npz and results.parquet, and plotted
+(sweep/plots.py).
+
+The command itself (its arguments, --bench) is drake_mm/cli/sweep.py.
+"""
+
+import dataclasses
+import itertools
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from drake_mm.io import atomic_io, interrupts
+from drake_mm.sweep.executors import TRACEBACK, Progress, check_dask_address, connect_dask, execute, run_one
+from drake_mm.sweep.overrides import base_scenario, build_override, validate_spec
+from drake_mm.sweep.runs import RunSpec, base_fingerprint, expand, iter_runs, scenario_for, spec_fingerprint
+from drake_mm.sweep.spec import DEFAULT_MAX_RUNS, Distribution, SweepError, SweepSpec, check_size, count_runs, load_sweep
+from drake_mm.sweep.table import Table, columns_for, load_table, read_rows, write_columnar
+
+class SweepInterrupted(Exception):
+    """Ctrl-C or SIGTERM stopped the sweep; the rows so far are kept and a rerun resumes."""
+
+
+def run_sweep(spec: SweepSpec, out_dir, workers: int = 1, dask_address: str | None = None, client=None,
+              plots: bool = True, quiet: bool = False, stream=sys.stderr, limit: int | None = None,
+              finish_times: list | None = None, max_runs: int = DEFAULT_MAX_RUNS) -> dict:
+    """Runs every run not yet in <out_dir>/results.csv; returns the table (columns).
+
+    The spec is counted (at most `max_runs`) and validated first; the output directory is
+    locked; runs are streamed. Interrupted (KeyboardInterrupt, or the CLI's SIGTERM), it
+    keeps the rows so far, writes the columnar table and raises SweepInterrupted.
+
+    Args:
+        workers: >1 runs on a local process pool (forkserver/spawn); 1 runs in this process.
+        dask_address / client: run on an existing Dask distributed scheduler instead.
+        limit: run at most this many of the missing runs (for tests of resuming).
+        finish_times: if given, receives time.perf_counter() as each run completes (for the
+            benchmark of runs per second, benchmarks/sweep_bench.py).
+
+    Raises:
+        SweepError: a spec that is too large or invalid, a changed spec in the same out_dir.
+        SweepInterrupted: stopped by Ctrl-C or SIGTERM.
+    """
+    total = check_size(spec, max_runs)
+    if dask_address:
+        check_dask_address(dask_address)
+    validate_spec(spec)
+    own_client = connect_dask(dask_address) if dask_address and client is None else None
+    try:
+        return _run_sweep_in(spec, out_dir, workers, own_client or client, plots, quiet, stream, limit,
+                             finish_times, total)
+    finally:
+        if own_client is not None:
+            own_client.close()
+
+
+def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, finish_times, total) -> dict:
+    with atomic_io.OutputDir(out_dir) as out:
+        out_dir = out.path
+        base = base_fingerprint(spec)
+        _check_same_sweep(spec, out_dir, spec_fingerprint(spec, base))
+        table = Table(out_dir / "results.csv", columns_for(spec))
+        skipped = len(table.done)
+        progress = Progress(total, skipped, stream, quiet)
+        todo = (r for r in iter_runs(spec, base) if r.run_id not in table.done)
+        if limit is not None:
+            todo = itertools.islice(todo, limit)
+        stopped = []
+
+        def on_row(row):
+            if row["status"] == "interrupted":   # in-process: this run was cut short; it is retried on resume
+                stopped.append(row)
+                raise KeyboardInterrupt
+            _write_traceback(out_dir, row)
+            table.append(row)
+            progress.update(row)
+            if finish_times is not None:
+                finish_times.append(time.perf_counter())
+            if interrupts.requested():   # a signal that arrived while a run was being summarized
+                raise KeyboardInterrupt
+        try:
+            execute(todo, workers, on_row, client)
+        except KeyboardInterrupt:
+            stopped.append(None)
+        finally:
+            with interrupts.shielded():
+                table.close()
+                progress.finish()
+        with interrupts.shielded():
+            ids = {r.run_id for r in iter_runs(spec, base)}   # this sweep's rows only
+            write_columnar(out_dir, ids)
+            if plots and not stopped:
+                plot_table(out_dir, spec)
+            result = load_table(out_dir, ids)
+        if stopped:
+            raise SweepInterrupted(f"{interrupts.reason()} after {progress.done + skipped} of {total} runs")
+        return result
+
+
+def _write_traceback(out_dir: Path, row: dict) -> None:
+    """A run that raised: its traceback beside the table, before its row says where to find it."""
+    text = row.pop(TRACEBACK, None)
+    if text is not None:
+        (out_dir / "tracebacks").mkdir(exist_ok=True)
+        atomic_io.write_text(out_dir / "tracebacks" / f"{row['run_id']}.txt", text)
+
+
+def _check_same_sweep(spec: SweepSpec, out_dir: Path, fingerprint: str) -> None:
+    """Refuses a sweep whose rows would mix with another's; records this one's fingerprint."""
+    record = out_dir / "sweep.json"
+    has_rows = bool(read_rows(out_dir / "results.csv"))
+    if has_rows:
+        try:
+            previous = json.loads(record.read_text()).get("fingerprint")
+        except (OSError, ValueError, AttributeError):
+            previous = None
+        if previous != fingerprint:
+            raise SweepError(str(out_dir / "results.csv"), "", "holds rows of another sweep (the spec, its base "
+                             "scenario or robot file changed since, or sweep.json is missing); expected the same "
+                             "sweep to resume: use another --out, or remove results.csv to start over")
+    atomic_io.write_text(record, json.dumps({**dataclasses.asdict(spec), "fingerprint": fingerprint}, indent=2))
+
+
+def plot_table(out_dir, spec: SweepSpec) -> list[Path]:
+    """error_vs_<param>.png for each parameter, and heatmap.png for a 2-D grid (sweep/plots.py)."""
+    from drake_mm.sweep.plots import plot_sweep
+    return plot_sweep(out_dir, spec, load_table(out_dir))

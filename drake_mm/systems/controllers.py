@@ -1,0 +1,224 @@
+"""The paper's cascade (Section 4): inverse dynamics inside, RAC outside.
+
+Inner loop (eq. 9):  τ = (SᵀS)⁻¹ (m(q, η) + M(q) a)  cancels eq. 8, so η̇ = a.
+Outer loop (eq. 10-11): choose a with B a = r̈_d + K1 ė + K0 e − Ḃη, which
+makes the task error e = r_d − r obey ë + K1 ė + K0 e = 0 while B has full
+row rank. For a 'pose' task (p = 6) e's orientation part is log(R_d R_eᵀ) and
+ė, ë use ω_d − ω, α_d − α (the reference's RPY rates converted to world
+angular velocity and acceleration): exact for the position rows; for the
+rotation rows d/dt log(R_d R_eᵀ) = ω_d − ω holds to first order in the error
+(the SO(3) log's Jacobian is I + O(|e|)), the classical resolved-acceleration
+orientation law (Luh, Walker & Paul 1980), which still converges from large
+errors (< π) but not along exactly the linear error dynamics. (The paper prints ṙ_d inside eq. 11; differentiating ṙ = Bη gives
+r̈ = B η̇ + Ḃη, so it is r̈_d.) Ḃη is exact here; the paper estimates it.
+
+Redundancy (the paper robot has 4 actuators for a 3-D task, and φ̇, θ̇4 move
+the end effector identically): a = B# w + N z, with B# a damped least-squares
+inverse that equals B⁺ away from singularities, N the projector onto the null
+space of B, and z the gradient of a configurable objective (a preferred arm
+posture, or Bayle's manipulability √det(BBᵀ)) minus a damping of η.
+"""
+
+import dataclasses
+import typing
+
+import numpy as np
+from pydrake.autodiffutils import InitializeAutoDiff
+
+from drake_mm import kernels
+from drake_mm.systems.controller_defaults import DEFAULT_K0, DEFAULT_K1, DEFAULT_NULL_SPACE_DAMPING
+from drake_mm.systems.leaf_system import LeafSystemWithoutContinuousState, input_vector
+from drake_mm.systems.model_at_state import ModelAtStateInput
+from drake_mm.model.plant_model import PlantModel
+from drake_mm.systems.plant_cache import declare_plant_context_cache
+
+NULL_SPACE_OBJECTIVES = ("none", "posture", "manipulability")
+
+
+@dataclasses.dataclass
+class DampedLeastSquaresConfig:
+    """B# = Bᵀ(BBᵀ + λ²I)⁻¹ with λ² = λ_max² (1 − (σ_min/threshold)²) below the threshold."""
+    threshold: float = 0.02     # smallest singular value of B at which damping starts
+    max_damping: float = 0.05   # λ_max, reached when B is singular
+
+
+@dataclasses.dataclass
+class NullSpaceConfig:
+    """The secondary objective, acting only in the null space of B."""
+    objective: str = "posture"  # none | posture | manipulability
+    gain: float = 25.0          # on the objective's gradient (1/s² for posture)
+    damping: float = DEFAULT_NULL_SPACE_DAMPING   # on η in the null space (1/s); 0 lets null motion drift
+    # Arm joints q[3:] the posture objective pulls towards; default: the initial ones.
+    preferred_arm_positions: typing.Optional[typing.List[float]] = None
+
+
+TASK_SOURCES = ("task", "configuration")
+
+
+@dataclasses.dataclass
+class PriorityTask:
+    """One level of the hierarchy.
+
+    source "task": `indices` are rows of the robot's task vector r (errors as the robot's
+    task_error, so ψ_e is wrapped). source "configuration": `indices` are coordinates of q;
+    `wrap` wraps their errors to [-π, π) (headings, revolute joints); `target` is the
+    constant q value held when the task's reference port is not connected.
+    """
+    name: str = ""
+    indices: typing.List[int] = dataclasses.field(default_factory=list)
+    source: str = "task"
+    K0: typing.Optional[typing.List[float]] = None   # default DEFAULT_K0 per row
+    K1: typing.Optional[typing.List[float]] = None   # default DEFAULT_K1 per row
+    wrap: bool = False
+    target: typing.Optional[typing.List[float]] = None
+
+    def size(self) -> int:
+        return len(self.indices)
+
+
+@dataclasses.dataclass
+class ControllerConfig:
+    """Gains of ë + K1 ė + K0 e = 0 (eq. 10) as diagonals, and redundancy resolution."""
+    K0: typing.List[float] = dataclasses.field(default_factory=lambda: [DEFAULT_K0] * 3)
+    K1: typing.List[float] = dataclasses.field(default_factory=lambda: [DEFAULT_K1] * 3)
+    damped_least_squares: DampedLeastSquaresConfig = dataclasses.field(
+        default_factory=DampedLeastSquaresConfig)
+    null_space: NullSpaceConfig = dataclasses.field(default_factory=NullSpaceConfig)
+    # A strict hierarchy of tasks (drake_mm/systems/priority_controller.py), highest first; empty: the RAC above.
+    priority: typing.List[PriorityTask] = dataclasses.field(default_factory=list)
+
+
+class ReducedInverseDynamicsController(LeafSystemWithoutContinuousState):
+    """eq. 9, the inverse dynamics of the reduced model (eq. 8): inputs `reduced_state` (q, η)
+    (or the shared `model_at_state`) and `desired_acceleration` a = η̇_d; output `actuation`
+    τ = (SᵀS)⁻¹(m + M a), so that η̇ = a.
+
+    Not Drake's InverseDynamicsController (a PID on (q, v) through τ = M(q) v̇_d + C(q, v) v − τ_g(q)): here
+    the state is (q, η), the acceleration is η̇ with η the n − k actuator velocities, and τ
+    drives S τ. Computed as (SᵀS)⁻¹Sᵀ(D q̈_d + h) with q̈_d = Ṡη + S a, which is the same
+    thing (m + M a = Sᵀ(D Ṡη + h + D S a)) without forming M and m.
+    """
+
+    def __init__(self, plant, terms: PlantModel, torque_limits=None):
+        """Args:
+            torque_limits: optional |τ_i| bounds; τ is clipped to them (exact cancellation is then lost)."""
+        super().__init__()
+        self._orthonormal = bool(terms.constraint.orthonormal_columns)
+        self._limits = np.zeros(0) if torque_limits is None else np.asarray(torque_limits, float)
+        self._model = ModelAtStateInput(self, plant, terms)
+        self._accel = self.DeclareVectorInputPort(name="desired_acceleration", size=terms.constraint.num_actuators)
+        self.DeclareVectorOutputPort("actuation", terms.constraint.num_actuators, self._calc)
+
+    def _calc(self, context, output):
+        v = self._model.eval(context)
+        try:
+            tau = kernels.inverse_dynamics(v.D, v.h, v.S, v.Sdot_eta, input_vector(self._accel, context),
+                                           self._orthonormal, self._limits)
+        except FloatingPointError:
+            raise RuntimeError(f"the actuation τ became non-finite at t = {context.get_time():.6g} s") from None
+        output.SetFromVector(tau)
+
+
+class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
+    """eq. 10-11: inputs `reduced_state` (q, η) (or the shared `model_at_state`) and
+    `task_reference` (r_d, ṙ_d, r̈_d); output `desired_acceleration` a
+    (= η̇ once the inner loop cancels the dynamics)."""
+
+    # Velocity limits act as a damper: a is bounded so that η would reach its
+    # limit in this time (s), never beyond it.
+    VELOCITY_LIMIT_TIME_CONSTANT = kernels.VELOCITY_LIMIT_TIME_CONSTANT
+
+    def __init__(self, plant, terms: PlantModel, config: ControllerConfig, initial_positions,
+                 velocity_limits=None):
+        super().__init__()
+        n, m, p = terms.n, terms.constraint.num_actuators, terms.task_size
+        self._n, self._m, self._p = n, m, p
+        self._terms = terms
+        self._constraint = terms.constraint
+        K0, K1 = np.asarray(config.K0, float), np.asarray(config.K1, float)
+        if K0.size != p or K1.size != p:
+            raise ValueError(f"controller gains: expected K0 and K1 of size {p} (the task coordinates "
+                             f"{terms.task_names()}), got {K0.size} and {K1.size}")
+        self._gains = np.vstack([K0, K1])
+        self._dls = config.damped_least_squares
+        self._null = config.null_space
+        objective = {"none": kernels.OBJECTIVE_NONE, "posture": kernels.OBJECTIVE_POSTURE,
+                     "manipulability": kernels.OBJECTIVE_GIVEN}[self._null.objective]
+        self._settings = np.array([self._dls.threshold, self._dls.max_damping, objective, self._null.gain,
+                                   self._null.damping, self.VELOCITY_LIMIT_TIME_CONSTANT], float)
+        self._velocity_limits = np.zeros(0) if velocity_limits is None else np.asarray(velocity_limits, float)
+        preferred = self._null.preferred_arm_positions
+        self._preferred = np.asarray(initial_positions[3:] if preferred is None else preferred, float)
+        # Coordinates without a preferred value (wheel angles in q, drake_mm/model/wheel_rolling.py).
+        self._unposed = np.asarray(getattr(terms.constraint, "unposed_positions", ()), dtype=int)
+        self._model = ModelAtStateInput(self, plant, terms)
+        self._no_gradient = np.zeros(m)
+        self._task_code = terms.task_code
+        self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
+        if self._null.objective == "manipulability":
+            # Exact ∇w through AutoDiff of the same plant, kept in its own cache entry.
+            self._ad_terms = PlantModel(plant.ToAutoDiffXd(), terms.handles, terms.description)
+            self._ad_context = declare_plant_context_cache(
+                self, self._ad_terms.plant, [self.all_input_ports_ticket()], self._set_ad_positions)
+        self.DeclareVectorOutputPort("desired_acceleration", m, self._calc)
+
+    def _set_ad_positions(self, context, ad_context):
+        q = self._model.eval(context).q
+        self._ad_terms.plant.SetPositions(ad_context, InitializeAutoDiff(q)[:, 0])
+
+    def damping(self, B) -> float:
+        """λ² of the damped least-squares inverse for this B (0 away from singularities)."""
+        B = np.asarray(B, float)
+        G = kernels.gram(B)
+        return kernels.damping_from_gram(G, kernels.cholesky(G)[1], B, self._dls.threshold, self._dls.max_damping)
+
+    def damped_inverse(self, B):
+        """(B#, N, λ²): damped least-squares inverse, null-space projector, damping used."""
+        lam2 = self.damping(B)
+        B_sharp, N = kernels.damped_inverse(np.asarray(B, float), lam2)
+        return B_sharp, N, lam2
+
+    def null_space_gradient(self, context, values) -> np.ndarray:
+        """∇_η of the objective w (δq = S δη, so ∇_η = Sᵀ ∇_q); the posture objective's is
+        computed inside `kernels.null_space_motion` (with gain 1 and no damping here)."""
+        if self._null.objective == "manipulability":
+            return self._manipulability_gradient(context, values)
+        return kernels.null_space_motion(int(self._settings[2]), 1.0, 0.0, values.eta, self._posture_q(values.q),
+                                         values.S, self._preferred, self._no_gradient)
+
+    def _posture_q(self, q):
+        """q as the posture objective sees it: unposed coordinates at their preferred value (no pull)."""
+        if self._unposed.size == 0:
+            return q
+        q = q.copy()
+        q[self._unposed] = self._preferred[self._unposed - 3]
+        return q
+
+    def _manipulability_gradient(self, context, values) -> np.ndarray:
+        """∇_η √det(BBᵀ), exact through AutoDiff of B(q)."""
+        B = values.B
+        ad = self._ad_context.Eval(context)
+        q_ad = self._ad_terms.plant.GetPositions(ad)
+        B_ad = self._ad_terms.task_jacobian(ad) @ self._constraint.configuration_kinematics(q_ad)
+        # Constant entries (the yaw row, S's ones) are plain floats: zero gradient.
+        dB = np.array([[b.derivatives() if hasattr(b, "derivatives") else np.zeros(self._n)
+                        for b in row] for row in B_ad])   # p × m × n
+        G = B @ B.T
+        G_inv = np.linalg.inv(G)
+        w = np.sqrt(max(np.linalg.det(G), 0.0))
+        grad_q = np.zeros(self._n)
+        for i in range(self._n):
+            dG = dB[:, :, i] @ B.T + B @ dB[:, :, i].T
+            grad_q[i] = 0.5 * w * np.trace(G_inv @ dG)   # ∂√det G = ½ √det G tr(G⁻¹ ∂G)
+        return values.S.T @ grad_q
+
+    def _calc(self, context, output):
+        v = self._model.eval(context)
+        ref = input_vector(self._reference, context)
+        gradient = (self._manipulability_gradient(context, v) if self._null.objective == "manipulability"
+                    else self._no_gradient)
+        output.SetFromVector(kernels.resolved_acceleration(
+            ref, v.r, self._task_code, v.B, v.Bdot_eta, v.eta, self._posture_q(v.q), v.S, self._preferred, gradient,
+            self._gains,
+            self._settings, self._velocity_limits))
+

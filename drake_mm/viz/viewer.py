@@ -1,0 +1,300 @@
+"""Meshcat views of a run that never change its numbers.
+
+A viewer inside the simulated diagram steers it: MeshcatVisualizer's periodic
+publish events end integrator steps. So the robot is drawn by a separate,
+visualization-only diagram (its own plant + SceneGraph + MeshcatVisualizer)
+that is given positions: live from the simulator's monitor, throttled by wall
+time, and after the run from the per-step log, recorded into Meshcat's
+animation (replay.html). The wheels of a differential-drive base turn too:
+their angles are ∫ ω dt of the logged wheel rates (the paper's unicycle has
+no wheel bodies). Around the robot (viz/overlays.py): the camera framed on the
+whole run's workspace, the reference path and goal, the r_d marker, the
+end-effector path and a fading base trail. A link drawn by nothing (no
+`visuals`, an arm file's link without <visual>) gets a stand-in, said once per
+description in a StandInVisualNote warning.
+"""
+
+import time
+import warnings
+
+import numpy as np
+from pydrake.geometry import Box, Capsule, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_mm.model.constraints import DifferentialDrive
+from drake_mm.description.types import RobotDescription, has_wheels
+from drake_mm.model.plant_builder import add_robot
+from drake_mm.viz.interpolation import distinct_times, hermite
+from drake_mm.viz.overlays import OVERLAY_PATH, VERTICAL_FOV_DEG, RunOverlays, camera_pose, geometry_corners, segment_pose
+
+WHEELS_PATH = "drake_mm/wheels"
+REPLAY_FRAME_RATE = 30.0     # frames per second of replay.html
+MAX_REPLAY_FRAMES = 3000     # long runs get a lower frame rate: replay.html stays a few MB
+LIVE_FRAME_RATE = 30.0       # live redraws per second of wall time
+FLOOR_LIFT = 0.003           # the base trail's height above the floor (m): drawn over the grid
+CAMERA_SAMPLES = 60          # frames whose robot geometry bounds the camera framing
+STAND_IN_COLOR = np.array([0.3, 0.45, 0.75, 1.0])
+MIN_CAPSULE_LENGTH = 0.01    # m: shorter links are drawn as their inertia box
+
+
+class StandInVisualNote(UserWarning):
+    """Links without visual geometry are drawn as stand-ins (their inertia box or a capsule)."""
+
+
+_NOTED: set = set()   # descriptions whose StandInVisualNote was given (once per process)
+
+
+def inertia_box(spatial_inertia) -> tuple[np.ndarray, RigidTransform] | None:
+    """(size, X_BBox): the uniform solid box with the body's mass and central inertia (along its
+    principal axes, at its centre of mass), each side at least 1 cm; None for a massless body."""
+    mass = spatial_inertia.get_mass()
+    if not mass > 1e-9:
+        return None
+    com = spatial_inertia.get_com()
+    I = spatial_inertia.Shift(com).CalcRotationalInertia().CopyToFullMatrix3()
+    moments, axes = np.linalg.eigh(I)
+    if np.linalg.det(axes) < 0:
+        axes[:, 2] = -axes[:, 2]
+    total = moments.sum()
+    # Solid box: I_i = m (l_j² + l_k²) / 12, so l_i² = 6 (I_j + I_k − I_i) / m.
+    size = np.sqrt(np.maximum(6.0 * (total - 2.0 * moments) / mass, 0.0))
+    return np.maximum(size, 0.01), RigidTransform(RotationMatrix(axes), com)
+
+
+def add_stand_in_visuals(plant, handles, description: RobotDescription) -> list[str]:
+    """Gives every massive body without visual geometry one: a capsule from its inboard joint to
+    each outboard joint (and the tool frame) when they are MIN_CAPSULE_LENGTH apart, else (and
+    always for the base) its inertia box. The plant must not be finalized.
+
+    Returns:
+        the names of the bodies given stand-ins.
+    """
+    drawn = []
+    joints = [plant.get_joint(i) for i in plant.GetJointIndices()]
+    tool = handles.end_effector_frame
+    for index in range(1, plant.num_bodies()):
+        body = plant.get_body(BodyIndex(index))
+        if plant.GetVisualGeometriesForBody(body):
+            continue
+        inertia = body.default_spatial_inertia()
+        inboard = [j for j in joints if j.child_body().index() == body.index()]
+        start = inboard[0].frame_on_child().GetFixedPoseInBodyFrame().translation() if inboard else np.zeros(3)
+        ends = [j.frame_on_parent().GetFixedPoseInBodyFrame().translation() for j in joints
+                if j.parent_body().index() == body.index()]
+        if tool.body().index() == body.index():
+            ends.append(tool.GetFixedPoseInBodyFrame().translation())
+        ends = [e for e in ends if np.linalg.norm(e - start) >= MIN_CAPSULE_LENGTH]
+        is_base = body.index() == handles.base_body.index()
+        box = inertia_box(inertia)
+        if box is None and not ends:
+            continue   # a massless frame holder with nothing beyond it
+        shapes = []
+        if ends and not is_base:
+            radius = max(0.01, 0.06 * max(np.linalg.norm(e - start) for e in ends))
+            for e in ends:
+                X, length = segment_pose(start, e)
+                shapes.append((Capsule(radius, length), X))
+        elif box is not None:
+            shapes.append((Box(*box[0]), box[1]))
+        for k, (shape, X_BG) in enumerate(shapes):
+            plant.RegisterVisualGeometry(body, X_BG, shape, f"{body.name()}_stand_in_{k}", STAND_IN_COLOR)
+        drawn.append(body.name())
+    if drawn and description.source not in _NOTED:
+        _NOTED.add(description.source)
+        warnings.warn(f"{description.source}: link(s) without visuals ({', '.join(drawn)}) are drawn as "
+                      "stand-ins (the base and short links as their inertia box, the others as a capsule "
+                      "between their joints); give them `visuals` (or <visual> in the arm file) to draw "
+                      "them yourself", StandInVisualNote, stacklevel=3)
+    return drawn
+
+
+def wheel_angles(t, eta, wheel_radius: float, axle_track: float) -> np.ndarray:
+    """(left, right) wheel angles (rad) at the log's times: ∫ ω dt by the trapezoid rule."""
+    rates = np.column_stack(DifferentialDrive.wheel_speeds(np.asarray(eta).T, wheel_radius, axle_track))
+    steps = 0.5 * (rates[1:] + rates[:-1]) * np.diff(t)[:, None]
+    return np.vstack([np.zeros((1, 2)), np.cumsum(steps, axis=0)])
+
+
+class _WheelSpokes:
+    """A spoke through each drive wheel, a little wider than it, so its rotation shows."""
+
+    def __init__(self, meshcat, description: RobotDescription, heading_frame):
+        base = description.base
+        self._meshcat, self._r, self._frame = meshcat, base.wheel_radius, heading_frame
+        self._hubs, width = self._wheel_hubs(description, base.axle_track, base.wheel_radius)
+        for side in ("left", "right"):
+            meshcat.SetObject(f"{WHEELS_PATH}/{side}", Box(0.012, width + 0.004, 1.9 * base.wheel_radius),
+                              Rgba(0.95, 0.95, 0.95, 1))
+
+    @staticmethod
+    def _wheel_hubs(description, axle_track, wheel_radius):
+        """Hub positions in the heading frame {3} (left, right) and the wheel width: those of the
+        description's wheel cylinders when it draws some, else on the axle at ±b/2 on the floor."""
+        link = description.link_for(description.base.joints[2])
+        cylinders = [v for v in (link.visuals if link else []) if v.shape == "cylinder" and abs(v.position[1]) > 0]
+        if len(cylinders) >= 2:
+            left = max(cylinders, key=lambda v: v.position[1])
+            right = min(cylinders, key=lambda v: v.position[1])
+            return (np.array(left.position), np.array(right.position)), max(left.size[1], right.size[1])
+        return (np.array([0.0, axle_track / 2, np.nan]), np.array([0.0, -axle_track / 2, np.nan])), 0.04
+
+    def draw(self, plant_context, angles, time_in_recording=None):
+        X_W3 = self._frame.CalcPoseInWorld(plant_context)
+        for side, hub, angle in (("left", self._hubs[0], angles[0]), ("right", self._hubs[1], angles[1])):
+            center = X_W3.translation() + X_W3.rotation().matrix() @ np.nan_to_num(hub)
+            if np.isnan(hub[2]):
+                center[2] = self._r   # no drawn wheel: the axle at wheel-radius height above the floor
+            # The wheel turns about the base's lateral axis y3.
+            X = RigidTransform(X_W3.rotation() @ RotationMatrix.MakeYRotation(angle), center)
+            if time_in_recording is None:
+                self._meshcat.SetTransform(f"{WHEELS_PATH}/{side}", X)
+            else:
+                self._meshcat.SetTransform(f"{WHEELS_PATH}/{side}", X, time_in_recording)
+
+
+class RobotView:
+    """Draws a robot description's geometry in `meshcat` at given positions q.
+
+    Args:
+        duration: the run's length (s), to choose the replay's frame rate (at most
+            MAX_REPLAY_FRAMES frames).
+        reference: the scenario's r_d(t) (PiecewisePolynomial) to draw the reference path, its
+            waypoints and goal from; None draws them from the logged r_d (and nothing live).
+    """
+
+    def __init__(self, description: RobotDescription, meshcat, duration: float = 10.0, reference=None):
+        self.meshcat = meshcat
+        self.frame_rate = min(REPLAY_FRAME_RATE, MAX_REPLAY_FRAMES / max(duration, 1e-9))
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+        handles = add_robot(plant, description)
+        self.stand_ins = add_stand_in_visuals(plant, handles, description)
+        plant.Finalize()
+        self._scene_graph, self._handles = scene_graph, handles
+        self._visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1.0 / self.frame_rate))
+        self._diagram = builder.Build()
+        self._plant = plant
+        self._context = self._diagram.CreateDefaultContext()
+        self._plant_context = plant.GetMyMutableContextFromRoot(self._context)
+        self._description = description
+        self._wheels = _WheelSpokes(meshcat, description, handles.base_body.body_frame()) \
+            if has_wheels(description) else None
+        self._wheel_angles = np.zeros(2)
+        self._last_live = (-np.inf, None)   # (wall time, sim time) of the last live draw
+        self.overlays = RunOverlays(meshcat, description.task.kind, reference, scale=self._robot_size())
+
+    def _robot_size(self) -> float:
+        """The diagonal of the robot's bounding box at q = 0 (m): sets marker and tube sizes."""
+        corners = geometry_corners(self._plant, self._scene_graph, self._plant_context)
+        return float(np.linalg.norm(np.ptp(corners, axis=0))) if len(corners) else 0.5
+
+    def _points(self):
+        """(base trail point on the floor, end-effector point) at the plant context's positions."""
+        base = self._handles.base_body.EvalPoseInWorld(self._plant_context).translation().copy()
+        base[2] = FLOOR_LIFT
+        ee = self._handles.end_effector_frame.CalcPoseInWorld(self._plant_context).translation()
+        return base, ee
+
+    def frame_camera(self, frames, extra_points=()) -> None:
+        """Frames Meshcat's camera on the robot's geometry at positions `frames` (rows of q) and on
+        `extra_points` (paths, targets)."""
+        rows = np.atleast_2d(frames)
+        pick = np.unique(np.linspace(0, len(rows) - 1, min(len(rows), CAMERA_SAMPLES)).round().astype(int))
+        clouds = []
+        for qk in rows[pick]:
+            self._plant.SetPositions(self._plant_context, qk)
+            clouds.append(geometry_corners(self._plant, self._scene_graph, self._plant_context))
+        clouds.extend(np.atleast_2d(p) for p in extra_points if len(p))
+        points = np.vstack(clouds)
+        if len(points):
+            camera, target = camera_pose(points)
+            self.meshcat.SetCamera(Meshcat.PerspectiveCamera(fov=VERTICAL_FOV_DEG, near=0.01, far=1000.0))
+            self.meshcat.SetCameraPose(camera, target)
+
+    def draw(self, t: float, q, wheel_angles=None, recording: bool = False) -> None:
+        self._context.SetTime(t)
+        self._plant.SetPositions(self._plant_context, q)
+        self._diagram.ForcedPublish(self._context)
+        if self._wheels is not None and wheel_angles is not None:
+            self._wheels.draw(self._plant_context, wheel_angles, t if recording else None)
+
+    def draw_live(self, t: float, q, eta) -> None:
+        """At most LIVE_FRAME_RATE redraws per wall second; the wheels integrate η between them.
+        The first draw frames the camera on q and the reference path and draws the reference."""
+        now = time.perf_counter()
+        last_wall, last_t = self._last_live
+        if now - last_wall < 1.0 / LIVE_FRAME_RATE:
+            return
+        if self._wheels is not None and last_t is not None:
+            base = self._description.base
+            rates = np.array(DifferentialDrive.wheel_speeds(eta, base.wheel_radius, base.axle_track))
+            self._wheel_angles = self._wheel_angles + (t - last_t) * rates
+        self._last_live = (now, t)
+        self.draw(t, q, self._wheel_angles)
+        base, ee = self._points()
+        reference = self.overlays.reference
+        if last_t is None:
+            self.overlays.draw_reference(ee[2])
+            # The run's workspace is not known yet: the robot where it starts and where r_d goes.
+            self.frame_camera(q, [self.overlays.reference_points(ee[2])])
+        pose = None if reference is None else self.overlays.r_des_pose(reference.value(t)[:, 0], ee[2])
+        self.overlays.draw_live(t, base, ee, pose, now)
+
+    def record(self, log: dict) -> None:
+        """Records the logged motion (per-step `t`, `q`, `v`, `eta`) as Meshcat's animation and
+        publishes it (live viewers get the animation player; `meshcat.StaticHtml()` embeds it)."""
+        # A failed run's last rows may be non-finite: the replay shows the motion up to them.
+        finite = np.all(np.isfinite(np.asarray(log["q"])), axis=1) & np.all(np.isfinite(np.asarray(log["v"])), axis=1)
+        upto = len(finite) if finite.all() else int(np.argmin(finite))
+        log = {k: np.asarray(log[k])[:upto] for k in ("t", "q", "v", "eta", "r_des") if k in log}
+        t, q = log["t"], log["q"]
+        if len(t) == 0:
+            return
+        keep = distinct_times(t)
+        times = self._frame_times(t)
+        if keep.sum() > 1:
+            # Cubic Hermite through the steps with the exact q̇ at each: smooth at any frame rate.
+            frames = hermite(t[keep], q[keep], np.asarray(log["v"])[keep], times)
+        else:
+            times, frames = t[-1:], q[-1:]
+        angles = None
+        if self._wheels is not None and len(t) > 1:
+            base = self._description.base
+            a = wheel_angles(t, log["eta"], base.wheel_radius, base.axle_track)
+            angles = np.column_stack([np.interp(times, t, a[:, k]) for k in range(2)])
+        r_des = np.asarray(log["r_des"]) if "r_des" in log else None
+        if r_des is not None and len(times) > 1:
+            # The reference is piecewise smooth and exact at the steps: linear between them is plenty.
+            r_des = np.column_stack([np.interp(times, t[keep], r_des[keep, k]) for k in range(r_des.shape[1])])
+        elif r_des is not None:
+            r_des = r_des[-1:]
+        self._visualizer.StartRecording(set_transforms_while_recording=False)
+        # A hair past each grid time, so Meshcat's frame index (time × rate, rounded down) is k.
+        nudge = 1e-9 / self.frame_rate
+        base_points, ee_points = np.zeros((len(times), 3)), np.zeros((len(times), 3))
+        for k, (s, qk) in enumerate(zip(times, frames)):
+            self.draw(s + nudge, qk, None if angles is None else angles[k], recording=True)
+            base_points[k], ee_points[k] = self._points()
+        heights = ee_points[:, 2]
+        self.overlays.draw_reference(heights[0], r_des)
+        if r_des is not None:
+            self.overlays.record(times, base_points, ee_points, r_des, heights, nudge)
+        self._visualizer.StopRecording()
+        self._visualizer.PublishRecording()
+        self.frame_camera(frames, [ee_points, self.overlays.reference_points(heights[0], r_des)])
+        # And the final pose as the scene itself (what a viewer shows outside the animation).
+        self.draw(times[-1], frames[-1], None if angles is None else angles[-1])
+        if r_des is not None:
+            self.meshcat.SetTransform(f"{OVERLAY_PATH}/r_des", self.overlays.r_des_pose(r_des[-1], heights[-1]))
+
+    def _frame_times(self, t) -> np.ndarray:
+        period = 1.0 / self.frame_rate
+        # Frames on the animation's own grid (k / frame rate), so each lands on one frame.
+        first, last = np.ceil(t[0] / period - 1e-9), np.floor(t[-1] / period + 1e-9)
+        grid = np.arange(first, last + 1) * period
+        return grid if len(grid) else t[-1:]
