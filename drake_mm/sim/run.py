@@ -19,6 +19,7 @@ from drake_mm.viz.plot_data import RunData, run_units
 from drake_mm.sim.outcome import TRACEBACK, RunOutcome, write_traceback
 from drake_mm.scenario.config import Scenario
 from drake_mm.sim.simulator import advance, gather, prepare_simulator
+from drake_mm.sim.summary import RunFacts, Written, summarize
 from drake_mm.station.builder import Station, build_station
 
 
@@ -64,27 +65,36 @@ def run_station(station: Station, out_dir: str | Path | None = None, progress: b
     outcome, wall = advance(simulator, station.scenario.duration)
     # From here on a signal is recorded, not raised: the results are written whole.
     with interrupts.shielded():
-        summary, per_step, log = gather(station, simulator, monitor, outcome, wall)
+        facts, per_step, log = gather(station, simulator, monitor, outcome, wall)
         if station.view is not None and per_step:
             station.view.record(per_step)
-        result = RunResult(summary=summary, log=log, out_dir=None if out_dir is None else Path(out_dir))
-        if result.out_dir is not None:
+        out = None if out_dir is None else Path(out_dir)
+        if out is None:
+            summary = summarize(facts)
+        else:
             meshcat = station.view.meshcat if replay and per_step and station.view is not None else None
-            write_outputs(result.out_dir, station, result, meshcat, outcome)
+            summary = write_outputs(out, station, facts, log, meshcat, outcome)
+        result = RunResult(summary=summary, log=log, out_dir=out)
     outcome.raise_if_bug()
     return result
 
 
-def write_outputs(out: Path, station: Station, result: RunResult, meshcat, outcome: RunOutcome | None = None) -> None:
+def write_outputs(out: Path, station: Station, facts: RunFacts, log: dict, meshcat,
+                  outcome: RunOutcome | None = None) -> dict:
     """log.npz, the plots, replay.html, traceback.txt, then summary.json (last: its presence means
-    the rest is complete). A file that cannot be written (a full disk) is named in the summary's
-    `output_errors`, its stale copy from an earlier run removed, and the status says "failed".
+    the rest is complete). A file that cannot be written (a full disk) has its stale copy from an
+    earlier run removed and is passed to summary.summarize, which names it in `output_errors` and
+    says "failed".
+
+    Returns:
+        The summary, as written to summary.json.
 
     Raises:
         OSError: only if summary.json itself cannot be written.
     """
     out.mkdir(parents=True, exist_ok=True)
-    s, log, robot = result.summary, result.log, station.robot
+    robot = station.robot
+    s = summarize(facts)   # the run's, for the plots' titles: written files cannot change what they show
     atomic_io.remove(out / results.SUMMARY)   # from here on an old summary would describe the wrong files
     names = {"q_names": robot.position_names, "eta_names": robot.velocity_names,   # the columns, by name
              "task_names": robot.task_names, "task_error_names": robot.task_error_names,
@@ -121,11 +131,6 @@ def write_outputs(out: Path, station: Station, result: RunResult, meshcat, outco
         except (OSError, MemoryError, ValueError) as e:   # ENOSPC, EFBIG, EACCES ...
             atomic_io.remove(out / name)
             problems.append(f"{name}: {' '.join(str(e).split()) or type(e).__name__}")
-    s["files"] = files + [results.SUMMARY]
-    s["output_errors"] = problems
-    if problems:
-        note = f"results could not be written ({'; '.join(problems)})"
-        s["reason"] = f"{s['reason']}; {note}" if s["reason"] else note
-        if s["status"] == "ok":
-            s["status"] = "failed"
-    results.write_summary(out, s)
+    summary = summarize(facts, Written(tuple(files), tuple(problems)))
+    results.write_summary(out, summary)
+    return summary

@@ -14,52 +14,37 @@ from pydrake.systems.framework import EventStatus
 
 from drake_mm.sim.log import StepRecorder, resample
 from drake_mm.sim.outcome import RunOutcome, bug_reason, guarded
-from drake_mm.sim.summary import failed_summary, summarize
+from drake_mm.sim.summary import RunFacts, measure
 from drake_mm.station.builder import Station, set_initial_state
 from drake_mm.viz.viewer import LIVE_FRAME_RATE
 
 
 class RunMonitor:
-    """The simulator's monitor, called after every step (and at Initialize).
+    """The simulator's monitor, called after every step (and at Initialize); it only observes.
 
     It stops a run whose state turns non-finite, records the step (run_log.StepRecorder),
-    in the projection formulation puts q̇ back on Aᵀq̇ = 0 with the mass-weighted
-    projector when the integrator's drift exceeds PROJECTION_THRESHOLD, draws the live
-    viewer (throttled by wall time) and prints progress. None of it adds an event, so the
-    steps are the integrator's alone.
+    draws the live viewer (throttled by wall time) and prints progress. It never writes to
+    the context (Drake hands a monitor a const one): the physics, the projection
+    formulation's drift correction included, is in the diagram (systems/projection.py). None
+    of it adds an event, so the steps are the integrator's alone.
     """
-
-    # Drift (|Aᵀq̇|, m/s) above which a step's end velocity is projected. Below it the
-    # Baumgarte term keeps the residual small without the extra derivative evaluation a
-    # projected (changed) state costs the next step.
-    PROJECTION_THRESHOLD = 1e-10
 
     def __init__(self, station: Station, simulator, progress: bool = False, live: bool = False):
         self.station, self.simulator = station, simulator
         self.recorder = StepRecorder(station)
-        self.max_step_residual = 0.0   # max |Aᵀq̇| at step ends, before any projection
-        self.projections = 0
+        self._bound = False
         self._progress, self._live = progress, live and station.view is not None
         self._last_print = time.perf_counter()
-        self._project = (station.scenario.formulation == "projection" and station.scenario.velocity_projection
-                         and station.terms.constraint.num_constraints > 0)
-        self._plant_context = None
         self._last_contacts = -math.inf
 
     def __call__(self, context):
-        if self._plant_context is None:   # the simulator's context, bound on the first call
-            root = self.simulator.get_mutable_context()
-            self.recorder.bind(root)
-            if self.station.scenario.formulation == "projection":
-                self._plant_context = self.station.plant.GetMyMutableContextFromRoot(root)
-            else:
-                self._plant_context = False
+        if not self._bound:   # the simulator's context, bound on the first call
+            self.recorder.bind(self.simulator.get_context())
+            self._bound = True
         x = _state_vector(context)
         if not np.all(np.isfinite(x)):
             return EventStatus.Failed(self.station.diagram,
                                       f"the state became non-finite at t = {context.get_time():.6g} s")
-        if self._plant_context is not False:
-            self._check_constraint()
         self.recorder.record(context)
         if self._live:
             self.station.view.draw_live(context.get_time(), self.recorder.last_q(), self.recorder.last_eta())
@@ -79,21 +64,6 @@ class RunMonitor:
             return
         self._last_contacts = now
         visualizer.ForcedPublish(visualizer.GetMyContextFromRoot(self.simulator.get_context()))
-
-    def _check_constraint(self):
-        """Read from the plant's context: the diagram's state may hold more than the plant's (q, q̇),
-        e.g. teleop's reference filter."""
-        plant, ctx, constraint = self.station.plant, self._plant_context, self.station.terms.constraint
-        q, v = plant.GetPositions(ctx), plant.GetVelocities(ctx)
-        A = constraint.constraint_matrix(q)
-        residual = A.T @ v
-        size = float(np.max(np.abs(residual), initial=0.0))
-        self.max_step_residual = max(self.max_step_residual, size)
-        if self._project and size > self.PROJECTION_THRESHOLD:
-            # q̇⁺ = q̇ − D⁻¹A (AᵀD⁻¹A)⁻¹ Aᵀq̇: the consistent velocity closest in kinetic energy.
-            X = np.linalg.solve(plant.CalcMassMatrix(ctx), A)
-            plant.SetVelocities(ctx, v - X @ np.linalg.solve(A.T @ X, residual))
-            self.projections += 1
 
     def log(self, log_period: float | None = None, per_step: dict | None = None) -> dict:
         """The per-step log (log_period 0) or its resampling (run_log.resample).
@@ -135,30 +105,29 @@ def advance(simulator, duration: float) -> tuple[RunOutcome, float]:
 
 
 def gather(station: Station, simulator, monitor: "RunMonitor", outcome: RunOutcome, wall: float):
-    """The run's summary, per-step log and (log_period) sampled log, whatever its outcome.
+    """The run's facts (for its summary, summary.summarize), per-step log and (log_period) sampled
+    log, whatever its outcome.
 
-    A bug while gathering the log is recorded in `outcome` (status "error") and the summary says
+    A bug while gathering the log is recorded in `outcome` (status "error") and the facts say
     what is known: the run's summary is never lost to it.
 
     Returns:
-        (summary, per-step log, log); both logs are {} if the log could not be gathered.
+        (RunFacts, per-step log, log); both logs are {} if the log could not be gathered.
     """
     context, scenario = simulator.get_context(), station.scenario
     try:
         per_step = monitor.log(0.0)
         log = monitor.log(per_step=per_step)
         discrete = scenario.formulation == "contact"   # a discrete plant: no integrator steps
-        summary = summarize(station, per_step, outcome.status, outcome.reason, context.get_time(), wall,
-                            simulator.get_integrator(), monitor, log_samples=len(log["t"]),
-                            steps=simulator.get_num_steps_taken() if discrete else None,
-                            exception=outcome.exception)
+        facts = measure(station, per_step, outcome.status, outcome.reason, context.get_time(), wall,
+                        simulator.get_integrator(), log_samples=len(log["t"]),
+                        steps=simulator.get_num_steps_taken() if discrete else None, exception=outcome.exception)
     except Exception as e:   # a bug in gathering the log
         note = f"the log could not be gathered ({bug_reason(e)})"
         outcome.record("error", f"{outcome.reason}; {note}" if outcome.reason else note, e)
         per_step = log = {}
-        summary = failed_summary(station, outcome.status, outcome.reason, context.get_time(), wall,
-                                 outcome.exception)
-    return summary, per_step, log
+        facts = RunFacts(station, outcome.status, outcome.reason, outcome.exception, context.get_time(), wall)
+    return facts, per_step, log
 
 
 def prepare_simulator(station: Station, progress: bool = False, live: bool = False,

@@ -1,20 +1,50 @@
-"""The numbers of a run (summary.json's content), from its per-step log and how it ended.
+"""The numbers of a run (summary.json's content), from its per-step log, how it ended and what
+could be written.
 
 Computed from the per-step log only, so that no output option (a replay, a live viewer,
-log_period) changes them.
+log_period) changes them. `summarize` is the one author of a summary: it decides the status
+(the run's outcome, a velocity-limit breach, a file that could not be written) and every field.
 """
 
+import dataclasses
 import math
 
 import numpy as np
 
 from drake_mm.sim.actuator_limits import saturation_time, velocity_limit_report
 from drake_mm.sim.log import peak_error_norm, slip_summary
+from drake_mm.sim.results import SUMMARY
 from drake_mm.station.builder import Station
 
 
 def finite_or_none(x):
     return float(x) if math.isfinite(x) else None   # JSON has no NaN
+
+
+@dataclasses.dataclass(frozen=True)
+class Written:
+    """What a run's writer managed: the files written, in order, and "name: why" for each file
+    that could not be (summary.json, written last, is not among either)."""
+    files: tuple[str, ...] = ()
+    errors: tuple[str, ...] = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class RunFacts:
+    """How a run ended and what its per-step log measured: all that its summary is decided from.
+
+    Built once after the run (`measure`); `summarize` turns it into the summary, before the files
+    are written (for the plots' titles) and after (with what could be written).
+    """
+    station: Station
+    status: str                 # run_outcome.RunOutcome.status
+    reason: str
+    exception: str | None       # the type name of what ended the run, if it raised
+    sim_time: float
+    wall: float
+    numbers: dict | None = None          # the log's numbers (`measure`); None: the log could not be gathered
+    last_task_error: tuple = ()          # r̃ at the last step
+    velocity_breach: str = ""            # why η broke its velocity limits; "" if it did not
 
 
 def _reference_rate(station: Station):
@@ -23,73 +53,92 @@ def _reference_rate(station: Station):
     return (lambda t: source.evaluate(t)[1]) if hasattr(source, "evaluate") else None
 
 
-def summarize(station: Station, log: dict, status: str, reason: str, sim_time: float, wall: float,
-              integrator, monitor=None, log_samples: int | None = None, steps: int | None = None,
-              exception: str | None = None) -> dict:
-    """The run's numbers, from the per-step `log` (so no output option changes them).
-
-    A run that did not finish ("failed", "error", "interrupted") has no final error (None; its
-    last one is `last_task_error_norm`), and a run whose η broke its velocity limits by more than
-    actuator_limits.VELOCITY_LIMIT_TOLERANCE has status "limit_exceeded".
+def measure(station: Station, log: dict, status: str, reason: str, sim_time: float, wall: float,
+            integrator, log_samples: int | None = None, steps: int | None = None,
+            exception: str | None = None) -> RunFacts:
+    """The run's facts, from the per-step `log` (so no output option changes them).
 
     Args:
-        monitor: the run's simulate.RunMonitor (its step-end residuals and projections), if any.
-        exception: the type name of the exception that ended the run (run_outcome.RunOutcome).
+        status, reason, exception: how the run ended (run_outcome.RunOutcome).
+        log_samples: rows of the saved (maybe resampled) log; default the per-step log's.
+        steps: the step count when the integrator did not take the steps (a discrete plant).
     """
-    scenario, robot = station.scenario, station.robot
+    robot = station.robot
     error = log["task_error"]
     have = len(error) > 0
     last = error[-1] if have else np.full(robot.terms.task_size, math.nan)
     actuators = robot.description.actuators
     velocity, i = velocity_limit_report(log["t"], log["eta"], actuators.velocity_limits)
-    if status == "ok" and velocity["velocity_limit_exceeded_time_s"] > 0:
-        status, reason = "limit_exceeded", (
-            f"eta[{i}] reached {velocity['peak_velocity_limit_ratio']:.3g} x its velocity limit "
-            f"{actuators.velocity_limits[i]:g} and was beyond it in "
-            f"{100 * velocity['velocity_limit_exceeded_fraction']:.0f} % of the samples (the velocity damper "
-            "cannot hold it with these torque limits; raise torque_limits or lower the gains)")
-    finished = status in ("ok", "limit_exceeded")
-    final = last if finished else np.full(len(last), math.nan)
-    return {
-        "status": status, "reason": reason, "exception": exception,
-        "failure_time_s": finite_or_none(sim_time) if not finished else None,
-        "robot": robot.name, "formulation": scenario.formulation,
-        "integration_scheme": scenario.simulator_config.integration_scheme,
-        "accuracy": scenario.simulator_config.accuracy,
-        "task_names": robot.task_names,
-        "task_error_names": robot.task_error_names,   # final_task_error's rows
-        "final_task_error": [finite_or_none(x) for x in final] if finished else None,
-        "final_task_error_norm": finite_or_none(np.linalg.norm(final)),
+    breach = "" if velocity["velocity_limit_exceeded_time_s"] <= 0 else (
+        f"eta[{i}] reached {velocity['peak_velocity_limit_ratio']:.3g} x its velocity limit "
+        f"{actuators.velocity_limits[i]:g} and was beyond it in "
+        f"{100 * velocity['velocity_limit_exceeded_fraction']:.0f} % of the samples (the velocity damper "
+        "cannot hold it with these torque limits; raise torque_limits or lower the gains)")
+    numbers = {
         "last_task_error_norm": finite_or_none(np.linalg.norm(last)),
         # Between the steps too (run_log.peak_error_norm): a peak inside a long step is not missed.
         "peak_task_error_norm": finite_or_none(peak_error_norm(robot, log, reference_rate=_reference_rate(station)))
         if have else None,
-        # k = 0 (omnidirectional): no constraint, residual 0 by definition. At every step end, before
-        # the projection formulation's velocity projection (the integrator's own drift).
-        "max_constraint_residual": finite_or_none(max(np.max(np.abs(log["constraint_residual"]), initial=0.0),
-                                                       0.0 if monitor is None else monitor.max_step_residual))
+        # |Aᵀq̇| at every step end, as the integrator left it (the monitor only observes; the drift
+        # correction acts in the diagram, within the next step). k = 0 (omnidirectional): 0.
+        "max_constraint_residual": finite_or_none(np.max(np.abs(log["constraint_residual"]), initial=0.0))
         if have else None,
-        "velocity_projections": 0 if monitor is None else monitor.projections,
         "saturation_time_s": saturation_time(log["t"], log["tau"], actuators.torque_limits, log["eta"],
                                              actuators.velocity_limits),
         "torque_saturation_time_s": saturation_time(log["t"], log["tau"], actuators.torque_limits),
         **velocity,
-        "sim_time_s": float(sim_time), "wall_time_s": wall,
-        "realtime_factor": float(sim_time / wall) if wall > 0 else None,
         # A discrete plant (formulation contact) takes fixed steps without the integrator.
         "steps": int(integrator.get_num_steps_taken()) if steps is None else int(steps),
         "derivative_evaluations": int(integrator.get_num_derivative_evaluations()),
         "log_samples": int(len(log["t"]) if log_samples is None else log_samples),
-        **station.mismatch,   # model_mismatch (bool), model_mismatch_fields
         # Formulation contact: the wheels' slip measured on the contact plant (else None: ideal rolling).
         **slip_summary(log),
     }
+    return RunFacts(station, status, reason, exception, sim_time, wall, numbers, tuple(last), breach)
 
 
-def failed_summary(station: Station, status: str, reason: str, sim_time: float, wall: float,
-                   exception: str | None) -> dict:
-    """The summary when the log itself could not be gathered (a bug): what is known, and why."""
-    return {"status": status, "reason": reason, "exception": exception,
-            "failure_time_s": finite_or_none(sim_time), "robot": station.robot.name,
-            "formulation": station.scenario.formulation, "final_task_error": None, "final_task_error_norm": None,
-            "sim_time_s": float(sim_time), "wall_time_s": wall, **station.mismatch}
+def summarize(facts: RunFacts, written: Written | None = None) -> dict:
+    """The run's summary: its status and every field, decided here only.
+
+    The status is the run's outcome, except that a run that ended "ok" is "limit_exceeded" when η
+    broke its velocity limits by more than actuator_limits.VELOCITY_LIMIT_TOLERANCE, and "failed"
+    when a file could not be written (`written.errors`, also in the reason). A run that did not
+    finish ("failed", "error", "interrupted") has no final error (None; its last one is
+    `last_task_error_norm`); a file that could not be written does not unfinish it.
+
+    Args:
+        written: what the writer wrote (sim/run.py); None when nothing is written (no `files`,
+            `output_errors`).
+    """
+    station, status, reason = facts.station, facts.status, facts.reason
+    scenario, robot = station.scenario, station.robot
+    if status == "ok" and facts.velocity_breach:
+        status, reason = "limit_exceeded", facts.velocity_breach
+    finished = facts.numbers is not None and status in ("ok", "limit_exceeded")
+    if written is not None and written.errors:
+        note = f"results could not be written ({'; '.join(written.errors)})"
+        reason = f"{reason}; {note}" if reason else note
+        if status == "ok":
+            status = "failed"
+    summary = {"status": status, "reason": reason, "exception": facts.exception,
+               "failure_time_s": None if finished else finite_or_none(facts.sim_time),
+               "robot": robot.name, "formulation": scenario.formulation}
+    if facts.numbers is None:   # a bug while gathering the log: what is known
+        summary.update({"final_task_error": None, "final_task_error_norm": None})
+    else:
+        final = np.asarray(facts.last_task_error if finished else np.full(len(facts.last_task_error), math.nan))
+        summary.update({
+            "integration_scheme": scenario.simulator_config.integration_scheme,
+            "accuracy": scenario.simulator_config.accuracy,
+            "task_names": robot.task_names,
+            "task_error_names": robot.task_error_names,   # final_task_error's rows
+            "final_task_error": [finite_or_none(x) for x in final] if finished else None,
+            "final_task_error_norm": finite_or_none(np.linalg.norm(final)),
+            **facts.numbers,
+        })
+    summary.update({"sim_time_s": float(facts.sim_time), "wall_time_s": facts.wall,
+                    "realtime_factor": float(facts.sim_time / facts.wall) if facts.wall > 0 else None,
+                    **station.mismatch})   # model_mismatch (bool), model_mismatch_fields
+    if written is not None:
+        summary.update({"files": [*written.files, SUMMARY], "output_errors": list(written.errors)})
+    return summary

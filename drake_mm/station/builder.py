@@ -179,7 +179,8 @@ def _add_continuous_plant(builder, scenario, description, true_description, syst
     evaluator = builder.AddSystem(ModelAtStateEvaluator(controller_plant, controller_terms,
                                                         "plant" if projection else "reduced"))
     if projection:
-        physics = builder.AddSystem(ConstraintProjection(plant, terms, scenario.constraint_stabilization))
+        physics = builder.AddSystem(ConstraintProjection(plant, terms, scenario.constraint_stabilization,
+                                                            scenario.velocity_projection))
         builder.Connect(plant.get_state_output_port(), physics.GetInputPort("state"))
         builder.Connect(physics.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
         state = plant_state = plant.get_state_output_port()

@@ -4,17 +4,33 @@ The MultibodyPlant (PlanarJoint base) knows nothing of the wheels; they enter th
 applied generalized-force input, so the plant, its integrators and its visualization are
 Drake's own, unchanged. Eq. 7 is D q̈ + C q̇ + g = A λ + S τ: this system adds A λ, the
 constraint force, with λ (one multiplier per column of A) chosen so that the plant's
-acceleration keeps Aᵀq̇ = 0, with Baumgarte-style drift correction:
+acceleration keeps Aᵀq̇ = 0, with drift correction:
 
-    Aᵀq̈ + Ȧᵀq̇ = −γ Aᵀq̇,    q̈ = D⁻¹(S τ + A λ − C q̇ − g)
-    ⇒ (Aᵀ D⁻¹ A) λ = −Ȧᵀq̇ − γ Aᵀq̇ − Aᵀ D⁻¹ (S τ − C q̇ − g).
+    Aᵀq̈ + Ȧᵀq̇ = −γ Aᵀq̇ − ρ,    q̈ = D⁻¹(S τ + A λ − C q̇ − g)
+    ⇒ (Aᵀ D⁻¹ A) λ = −Ȧᵀq̇ − ρ − γ Aᵀq̇ − Aᵀ D⁻¹ (S τ − C q̇ − g).
+
+γ Aᵀq̇ is Baumgarte's term. It cannot undo what the integrator adds within a step (Aᵀq̇ is
+not a linear invariant, so no Runge-Kutta step keeps it), and raising γ makes the system stiff
+for an explicit integrator (measured: γ = 100 takes ~1.5x the steps and drifts more). ρ is the
+per-step drift correction (`drift_correction`): at the start of every integrator step (a
+per-step discrete update, so it adds no step and no event time) this system reads the drift
+r = Aᵀq̇ the last step left and holds ρ = γ r / (e^{γ ĥ} − 1) (r / ĥ for γ = 0) for the step,
+the rate that takes the residual from r to 0 in ĥ, the expected step length. Because λ
+enters through D⁻¹A, the correction of q̇ is the mass-weighted one: the consistent velocity
+closest in kinetic energy, spread over a step instead of a jump. ĥ is the longer of the two
+previous steps: a short step (truncated at an AdvanceTo boundary) would otherwise make ρ too
+large for the normal step after it, and a correction that falls short only leaves what
+Baumgarte's term then damps.
 
 The output depends on τ (direct feedthrough) and on the plant state, which
 the plant outputs without feedthrough from its applied-force input, so wiring
 it into the plant's `applied_generalized_force` input makes no algebraic loop.
 """
 
+import math
+
 import numpy as np
+from pydrake.systems.framework import EventStatus
 
 from drake_mm import kernels
 from drake_mm.systems.leaf_system import LeafSystemWithoutContinuousState, input_vector
@@ -24,9 +40,14 @@ from drake_mm.model.plant_model import PlantModel
 
 class ConstraintProjection(LeafSystemWithoutContinuousState):
     """Input ports `state` (q, q̇) (or the shared `model_at_state`) and `actuation` τ;
-    output `generalized_force` S τ + A λ, the actuation plus the constraint force (eq. 7)."""
+    output `generalized_force` S τ + A λ, the actuation plus the constraint force (eq. 7).
 
-    def __init__(self, plant, terms: PlantModel, stabilization: float = 20.0):
+    With `drift_correction` (and k > 0 constraints) it has discrete state: `drift_rate` ρ (k) and
+    `step_starts` (the start times of the last two steps, NaN before the first), updated at the
+    start of every step (module docstring).
+    """
+
+    def __init__(self, plant, terms: PlantModel, stabilization: float = 20.0, drift_correction: bool = True):
         super().__init__()
         self._constraint = terms.constraint
         self._gamma = float(stabilization)
@@ -34,22 +55,59 @@ class ConstraintProjection(LeafSystemWithoutContinuousState):
         self._model = ModelAtStateInput(self, plant, terms, port_name="state", kind="plant")
         self._actuation = self.DeclareVectorInputPort(name="actuation", size=terms.constraint.num_actuators)
         self.DeclareVectorOutputPort("generalized_force", terms.n, self._calc_force)
+        k = terms.constraint.num_constraints
+        self._corrects = drift_correction and k > 0
+        if self._corrects:
+            self._rate = self.DeclareDiscreteState(k)
+            self._step_starts = self.DeclareDiscreteState(np.full(2, math.nan))
+            self.DeclarePerStepDiscreteUpdateEvent(self._update_drift_rate)
 
-    def constraint_force(self, q, qdot, D, h, tau):
-        """S τ + A λ for the given state, D and h = C q̇ + g: λ from the module doc's equation."""
+    def drift_rate(self, context) -> np.ndarray:
+        """ρ, the drift correction held for the current step (zeros without drift correction)."""
+        if not self._corrects:
+            return np.zeros(self._constraint.num_constraints)
+        return context.get_discrete_state(self._rate).value()
+
+    def constraint_force(self, q, qdot, D, h, tau, rho=None):
+        """S τ + A λ for the given state, D, h = C q̇ + g and drift rate ρ (default 0): λ from the
+        module doc's equation."""
         c = self._constraint
+        rho = np.zeros(c.num_constraints) if rho is None else np.asarray(rho, float)
+        qdot = np.asarray(qdot, float)
         if self._compiled:
-            return kernels.constraint_force(c.code, c.wheelbase, self._gamma, q, qdot, D, h, tau)
+            if not rho.any():
+                return kernels.constraint_force(c.code, c.wheelbase, self._gamma, q, qdot, D, h, tau)
+            # The kernel's known part of the constraint acceleration, Ȧᵀq̇, plus ρ.
+            S = kernels.base_matrix(kernels.CONFIGURATION_KINEMATICS, c.code, c.wheelbase, q)
+            A = kernels.base_matrix(kernels.CONSTRAINT_MATRIX, c.code, c.wheelbase, q)
+            rate = kernels.base_vector(kernels.CONSTRAINT_RATE_TERM, c.code, c.wheelbase, q, qdot) + rho
+            return kernels.constraint_force_from(S, A, rate, self._gamma, qdot, D, h, tau)
         # A custom constraint: its Python A(q), S(q), Ȧᵀq̇ in the same formula.
         return kernels.constraint_force_from(c.configuration_kinematics(q), c.constraint_matrix(q),
-                                             c.constraint_rate_term(q, qdot), self._gamma, np.asarray(qdot, float),
-                                             D, h, tau)
+                                             c.constraint_rate_term(q, qdot) + rho, self._gamma, qdot, D, h, tau)
 
     def _calc_force(self, context, output):
         v = self._model.eval(context)
         tau = input_vector(self._actuation, context)
-        if self._compiled:   # the hot path, without constraint_force's extra call
+        rho = self.drift_rate(context)
+        if self._compiled and not rho.any():   # the hot path (no constraints, the first step)
             c = self._constraint
             output.SetFromVector(kernels.constraint_force(c.code, c.wheelbase, self._gamma, v.q, v.qdot, v.D, v.h, tau))
         else:
-            output.SetFromVector(self.constraint_force(v.q, v.qdot, v.D, v.h, tau))
+            output.SetFromVector(self.constraint_force(v.q, v.qdot, v.D, v.h, tau, rho))
+
+    def _update_drift_rate(self, context, discrete_state):
+        """At a step's start: ρ from the drift the last step left and the expected step length."""
+        t = context.get_time()
+        previous, before = context.get_discrete_state(self._step_starts).value()
+        expected = np.nanmax([t - previous, previous - before]) if math.isfinite(previous) else math.nan
+        rho = np.zeros(self._constraint.num_constraints)
+        if expected > 0:   # NaN (the first step) or 0 (a repeated update at one time): no estimate
+            v = self._model.eval(context)
+            residual = self._constraint.constraint_matrix(v.q).T @ v.qdot
+            g = self._gamma
+            rho = residual * (g / math.expm1(g * expected) if g > 0 else 1.0 / expected)
+        discrete_state.get_mutable_vector(self._rate).SetFromVector(rho)
+        if t != previous:
+            discrete_state.get_mutable_vector(self._step_starts).SetFromVector([t, previous])
+        return EventStatus.Succeeded()
