@@ -1,6 +1,6 @@
 """Outputs observe the run, never shape it: replay, live viewer and log_period leave the
-steps, the evaluations and every logged number unchanged (issue 10, item 1), the
-projection formulation's velocity projection (item 4) and the peak error between steps."""
+steps, the evaluations and every logged number unchanged (issue 10, item 1), and the peak
+error between steps. The projection formulation's drift correction: test_physics_in_diagram.py."""
 
 import io
 import json
@@ -15,7 +15,6 @@ from drake_mm.viz.meshcat import start_meshcat
 from drake_mm.sim.log import peak_error_norm, sample_times
 from drake_mm.scenario.loading import bundled_scenario_names, load_scenario
 from drake_mm.sim.run import run_scenario
-from drake_mm.sim.simulator import RunMonitor
 from drake_mm.viz.viewer import MAX_REPLAY_FRAMES, RobotView
 
 def _has_example_robot_data() -> bool:
@@ -102,52 +101,6 @@ def test_replay_frames_are_bounded_for_long_runs():
     assert len(frames) <= MAX_REPLAY_FRAMES + 1 and frames[-1] == pytest.approx(600.0)
     short = RobotView(load_robot("paper_5dof").description, meshcat, duration=10.0)
     assert short.frame_rate == 30.0
-
-
-# ------------------------------------------------------------------ item 4: per-step velocity projection
-
-def _loose(formulation, projection=True):
-    return load_scenario("paper_5dof", f"{{formulation: {formulation}, velocity_projection: {str(projection).lower()}, "
-                                       "simulator_config: {integration_scheme: runge_kutta3, accuracy: 1e-3}}")
-
-
-def test_velocity_projection_keeps_every_step_on_the_constraint():
-    projected = run_scenario(_loose("projection"))
-    drifting = run_scenario(_loose("projection", projection=False))
-    assert projected.summary["velocity_projections"] > 10 and drifting.summary["velocity_projections"] == 0
-    # What each step starts from (logged after the projection) is on Aᵀq̇ = 0 up to the threshold ...
-    assert np.max(np.abs(projected.log["constraint_residual"])) <= RunMonitor.PROJECTION_THRESHOLD
-    # ... while without it the drift of the loose integration accumulates (only Baumgarte fights it).
-    assert np.max(np.abs(drifting.log["constraint_residual"])) > 1e3 * np.max(np.abs(projected.log["constraint_residual"]))
-    # The summary reports the integrator's drift within a step, before the projection: honest, not zero.
-    assert projected.summary["max_constraint_residual"] > 1e-9
-    assert projected.summary["final_task_error_norm"] < 1e-6
-
-
-def test_velocity_projection_is_mass_weighted():
-    """v⁺ = v − D⁻¹A(AᵀD⁻¹A)⁻¹Aᵀv: on the constraint, and v − v⁺ is D-orthogonal to every
-    admissible velocity S η (the closest consistent velocity in kinetic energy)."""
-    from drake_mm.sim.simulator import prepare_simulator
-    from drake_mm.station.builder import build_station
-
-    station = build_station(_loose("projection"))
-    simulator, monitor = prepare_simulator(station)
-    assert isinstance(monitor, RunMonitor)
-    context = simulator.get_mutable_context()
-    plant = station.plant
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    rng = np.random.default_rng(3)
-    q = np.array([0.2, -0.1, 0.7, 0.4, -0.3])
-    v = rng.normal(size=5)
-    plant.SetPositions(plant_context, q)
-    plant.SetVelocities(plant_context, v)
-    monitor(context)
-    v_plus = plant.GetVelocities(plant_context)
-    c = station.terms.constraint
-    A, S, D = c.constraint_matrix(q), c.configuration_kinematics(q), plant.CalcMassMatrix(plant_context)
-    assert abs((A.T @ v_plus)[0]) < 1e-14 and abs((A.T @ v)[0]) > 0.1
-    np.testing.assert_allclose(S.T @ D @ (v - v_plus), np.zeros(4), atol=1e-13)
-    assert monitor.max_step_residual == pytest.approx(abs((A.T @ v)[0]))
 
 
 # ------------------------------------------------------------------ peak error between steps
