@@ -69,8 +69,8 @@ class Scenario:
     # floor with friction, a discrete plant: see `contact`)
     formulation: str = "projection"
     constraint_stabilization: float = 20.0   # γ (1/s) of the projection's drift correction
-    # projection formulation: after each step whose drift |Aᵀq̇| exceeds 1e-10, put q̇ back on
-    # Aᵀq̇ = 0 (mass-weighted projector), so the residual does not depend on the accuracy.
+    # projection formulation: ConstraintProjection's per-step drift correction, which takes q̇ back
+    # to Aᵀq̇ = 0 over each step (mass-weighted), so the drift does not accumulate.
     velocity_projection: bool = True
     simulator_config: SimulatorConfig = dataclasses.field(default_factory=_default_simulator_config)
     # s between the saved log's samples; 0 saves every integrator step. The run itself is
