@@ -69,13 +69,11 @@ class ConstraintProjection(LeafSystemWithoutContinuousState):
         return context.get_discrete_state(self._rate).value()
 
     def constraint_force(self, q, qdot, D, h, tau, rho=None):
-        """S τ + A λ for the given state, D, h = C q̇ + g and drift rate ρ (default 0): λ from the
+        """S τ + A λ for the given state, D, h = C q̇ + g and drift rate ρ (None: 0): λ from the
         module doc's equation."""
         c = self._constraint
-        rho = np.zeros(c.num_constraints) if rho is None else np.asarray(rho, float)
-        qdot = np.asarray(qdot, float)
         if self._compiled:
-            if not rho.any():
+            if rho is None:
                 return kernels.constraint_force(c.code, c.wheelbase, self._gamma, q, qdot, D, h, tau)
             # The kernel's known part of the constraint acceleration, Ȧᵀq̇, plus ρ.
             S = kernels.base_matrix(kernels.CONFIGURATION_KINEMATICS, c.code, c.wheelbase, q)
@@ -83,24 +81,30 @@ class ConstraintProjection(LeafSystemWithoutContinuousState):
             rate = kernels.base_vector(kernels.CONSTRAINT_RATE_TERM, c.code, c.wheelbase, q, qdot) + rho
             return kernels.constraint_force_from(S, A, rate, self._gamma, qdot, D, h, tau)
         # A custom constraint: its Python A(q), S(q), Ȧᵀq̇ in the same formula.
+        qdot = np.asarray(qdot, float)
+        rate = c.constraint_rate_term(q, qdot)
         return kernels.constraint_force_from(c.configuration_kinematics(q), c.constraint_matrix(q),
-                                             c.constraint_rate_term(q, qdot) + rho, self._gamma, qdot, D, h, tau)
+                                             rate if rho is None else rate + rho, self._gamma, qdot, D, h, tau)
 
     def _calc_force(self, context, output):
         v = self._model.eval(context)
         tau = input_vector(self._actuation, context)
-        rho = self.drift_rate(context)
-        if self._compiled and not rho.any():   # the hot path (no constraints, the first step)
+        if self._corrects:
+            output.SetFromVector(self.constraint_force(v.q, v.qdot, v.D, v.h, tau,
+                                                       context.get_discrete_state(self._rate).value()))
+        elif self._compiled:   # the hot path, without constraint_force's extra call
             c = self._constraint
             output.SetFromVector(kernels.constraint_force(c.code, c.wheelbase, self._gamma, v.q, v.qdot, v.D, v.h, tau))
         else:
-            output.SetFromVector(self.constraint_force(v.q, v.qdot, v.D, v.h, tau, rho))
+            output.SetFromVector(self.constraint_force(v.q, v.qdot, v.D, v.h, tau))
 
     def _update_drift_rate(self, context, discrete_state):
         """At a step's start: ρ from the drift the last step left and the expected step length."""
         t = context.get_time()
         previous, before = context.get_discrete_state(self._step_starts).value()
-        expected = np.nanmax([t - previous, previous - before]) if math.isfinite(previous) else math.nan
+        expected = t - previous   # NaN at the first step
+        if not math.isnan(before):   # there was a step before the last one
+            expected = max(expected, previous - before)
         rho = np.zeros(self._constraint.num_constraints)
         if expected > 0:   # NaN (the first step) or 0 (a repeated update at one time): no estimate
             v = self._model.eval(context)
