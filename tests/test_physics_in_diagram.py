@@ -25,7 +25,7 @@ from drake_mm.systems.projection import ConstraintProjection
 
 def _state(context) -> np.ndarray:
     """Every number of a diagram context's state: continuous, then each discrete group."""
-    discrete = context.get_discrete_state()
+    discrete = context.get_discrete_state()   # (formulation contact: the discrete plant's state)
     return np.concatenate([context.get_continuous_state_vector().CopyToVector()]
                           + [discrete.get_vector(i).value() for i in range(discrete.num_groups())])
 
@@ -38,11 +38,11 @@ def _step_end_drift(station, simulator):
     return float(np.max(np.abs(station.terms.constraint.constraint_matrix(q).T @ v), initial=0.0))
 
 
-@pytest.mark.parametrize("formulation", ["projection", "reduced"])
-def test_the_run_monitor_leaves_the_state_as_the_integrator_left_it(formulation):
+@pytest.mark.parametrize("formulation, duration", [("projection", 1.0), ("reduced", 1.0), ("contact", 0.05)])
+def test_the_run_monitor_leaves_the_state_as_the_integrator_left_it(formulation, duration):
     """The RunMonitor, wrapped: the state after it equals the state before it, at every step
     (a loose accuracy, so that every step drifts off Aᵀq̇ = 0 and a projecting monitor would act)."""
-    station = build_station(load_scenario("paper_5dof", f"{{formulation: {formulation}, duration: 1.0, "
+    station = build_station(load_scenario("paper_5dof", f"{{formulation: {formulation}, duration: {duration}, "
                                                         "simulator_config: {accuracy: 1e-3}}"))
     simulator, monitor = prepare_simulator(station)
     changed, calls = [], []
