@@ -31,7 +31,7 @@ from drake_mm.model.loader import load_description
 from drake_mm.model.plant_builder import add_robot
 from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.run import run_scenario
-from drake_mm.station.builder import build_station, set_initial_state
+from drake_mm.station.closed_loop import build_closed_loop
 
 TOLERANCES = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
 
@@ -96,9 +96,9 @@ def _plant_floor(description):
 
 
 def _diagram_eval(scenario):
-    station = build_station(scenario)
+    station = build_closed_loop(scenario)
     context = station.diagram.CreateDefaultContext()
-    set_initial_state(station, context)
+    station.set_initial_state(context)
     context.SetTime(1.0)
     x = context.get_continuous_state_vector().CopyToVector()
 

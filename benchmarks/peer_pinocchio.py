@@ -2,7 +2,7 @@
 
 This is the loop a user of the paper would write without drake_mm, for the
 benchmark to compare like with like. It computes the same mathematics as the
-"reduced" formulation of `drake_mm.station.builder` (ReducedOrderPlant + inverse
+"reduced" formulation of `drake_mm.station.formulations` (ReducedOrderPlant + inverse
 dynamics, eq. 9 + resolved-acceleration control, eq. 10-11):
 
     reference   r_d(t): the scenario's line (start = f(q0) unless given), r̈_d = 0

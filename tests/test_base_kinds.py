@@ -118,9 +118,9 @@ def _omni_scenario(omni_robot, omni_path):
 def test_omnidirectional_closed_loop_converges(omni_robot, omni_path):
     """Through the station and Simulator (run_scenario's summary fails for k = 0, see below)."""
     from drake_mm.sim.simulator import prepare_simulator
-    from drake_mm.station.builder import build_station
+    from drake_mm.station.closed_loop import build_closed_loop
     scenario = _omni_scenario(omni_robot, omni_path)
-    station = build_station(scenario)
+    station = build_closed_loop(scenario)
     sim, monitor = prepare_simulator(station)
     sim.AdvanceTo(scenario.duration)
     log = monitor.log()

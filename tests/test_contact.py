@@ -242,8 +242,8 @@ def test_hydroelastic_wheels_roll():
 
 
 def test_payload_mismatch_reaches_the_contact_plant_only():
-    from drake_mm.station.builder import build_station
-    station = build_station(load_scenario(PAPER, "{formulation: contact, model_mismatch: {mass_scale: [1, 1, 10]}}"))
+    from drake_mm.station.station import make_station
+    station = make_station(load_scenario(PAPER, "{formulation: contact, model_mismatch: {mass_scale: [1, 1, 10]}}"))
     link = station.plant.GetBodyByName("link_theta5")
     assert link.default_mass() == pytest.approx(1.0)
     assert station.controller_plant.GetBodyByName("link_theta5").default_mass() == pytest.approx(0.1)

@@ -298,12 +298,12 @@ def test_a_fresh_process_compiles_nothing_after_the_warm_up():
 import numpy as np, drake_mm
 from drake_mm import kernels
 from drake_mm.scenario.loading import load_scenario
-from drake_mm.station.builder import build_station, set_initial_state
+from drake_mm.station.closed_loop import build_closed_loop
 keep = []
 for robot in ("paper_5dof", "puma560_omni", "car_like_6dof"):
     for form in ("projection", "reduced"):
-        st = build_station(load_scenario(robot, "{formulation: %s}" % form))
-        ctx = st.diagram.CreateDefaultContext(); set_initial_state(st, ctx)
+        st = build_closed_loop(load_scenario(robot, "{formulation: %s}" % form))
+        ctx = st.diagram.CreateDefaultContext(); st.set_initial_state(ctx)
         st.diagram.EvalTimeDerivatives(ctx); keep.append((st, ctx))
     r = drake_mm.load_robot(robot); keep.append(r)
     q = np.full(r.num_positions, 0.2); eta = np.full(r.num_actuators, 0.1)

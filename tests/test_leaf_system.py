@@ -6,12 +6,12 @@ import pkgutil
 
 import numpy as np
 import pytest
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import Diagram, LeafSystem
 
 import drake_mm
 from drake_mm.systems.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.scenario.loading import load_scenario
-from drake_mm.station.builder import build_station, set_initial_state
+from drake_mm.station.closed_loop import build_closed_loop
 
 
 def _leaf_system_classes():
@@ -39,15 +39,24 @@ def test_every_python_system_defines_its_derivatives():
 
 @pytest.mark.parametrize("formulation", ["projection", "reduced"])
 def test_stateless_systems_in_the_station_use_the_no_op(formulation):
-    station = build_station(load_scenario("paper_5dof", f"{{formulation: {formulation}}}"))
+    station = build_closed_loop(load_scenario("paper_5dof", f"{{formulation: {formulation}}}"))
     context = station.diagram.CreateDefaultContext()
-    python_systems = [s for s in station.diagram.GetSystems() if type(s).__module__.startswith("drake_mm.")]
+    python_systems = [s for s in _leaf_systems(station.diagram) if type(s).__module__.startswith("drake_mm.")]
     assert len(python_systems) >= 5
     for system in python_systems:
         if system.num_continuous_states() == 0:
             assert isinstance(system, LeafSystemWithoutContinuousState), type(system).__name__
         sub = system.GetMyContextFromRoot(context)
         assert system.EvalTimeDerivatives(sub).size() == system.num_continuous_states()
+
+
+def _leaf_systems(diagram):
+    """Every leaf system inside `diagram`, through its sub-diagrams (the station, the controller)."""
+    for system in diagram.GetSystems():
+        if isinstance(system, Diagram):
+            yield from _leaf_systems(system)
+        else:
+            yield system
 
 
 def test_declaring_continuous_state_is_refused():
@@ -61,9 +70,9 @@ def test_declaring_continuous_state_is_refused():
 
 
 def _derivatives(formulation, x_of):
-    station = build_station(load_scenario("paper_5dof", f"{{formulation: {formulation}}}"))
+    station = build_closed_loop(load_scenario("paper_5dof", f"{{formulation: {formulation}}}"))
     context = station.diagram.CreateDefaultContext()
-    set_initial_state(station, context)
+    station.set_initial_state(context)
     context.SetTime(1.3)
     context.SetContinuousState(x_of(station))
     return station, station.diagram.EvalTimeDerivatives(context).CopyToVector()
@@ -84,7 +93,7 @@ def test_closed_loop_derivatives_match_the_error_dynamics_in_both_formulations(p
     Sdot_eta = paper_robot.constraint.configuration_kinematics_rate(q, eta)
     np.testing.assert_allclose(xdot_plant[n:], S @ eta_dot + Sdot_eta, atol=1e-12)
 
-    r_d, rdot_d, rddot_d = station.systems["reference"].evaluate(1.3, 0)
+    r_d, rdot_d, rddot_d = station.reference.evaluate(1.3, 0)
     B = paper_robot.posture_kinematics(q)
     e = paper_robot.task_error(r_d, paper_robot.task_pose(q))
     edot = rdot_d - B @ eta

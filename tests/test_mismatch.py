@@ -11,7 +11,7 @@ from drake_mm.model.mismatch import ModelMismatch, perturbed_description
 from drake_mm.scenario.config import ScenarioError
 from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.run import run_scenario
-from drake_mm.station.builder import build_station
+from drake_mm.station.closed_loop import build_closed_loop
 
 SHORT = "{duration: 1.0, formulation: %s%s}"
 
@@ -108,17 +108,17 @@ def test_heavier_true_base_gives_the_same_motion_in_both_formulations():
 
 def test_station_wiring_under_mismatch():
     scenario = load_scenario("paper_5dof", SHORT % ("projection", ", model_mismatch: {mass_scale: [2.0]}"))
-    station = build_station(scenario)
+    station = build_closed_loop(scenario)
     assert station.controller_plant is not station.plant
     assert station.controller_terms.description.links[0].mass == pytest.approx(9.0)
     assert station.terms.description.links[0].mass == pytest.approx(18.0)
-    projection = station.systems["projection"]
+    projection = station.station.GetSubsystemByName("constraint_projection")
     context = station.diagram.CreateDefaultContext()
     # The projection is physics: it computes the true model itself, not the controller's shared values.
     assert not projection.GetInputPort("model_at_state").HasValue(projection.GetMyContextFromRoot(context))
-    evaluator = station.systems["evaluator"]
+    evaluator = station.station.GetSubsystemByName("model_evaluator")
     assert evaluator.GetInputPort("state").HasValue(evaluator.GetMyContextFromRoot(context))
-    plain = build_station(load_scenario("paper_5dof", SHORT % ("reduced", "")))
+    plain = build_closed_loop(load_scenario("paper_5dof", SHORT % ("reduced", "")))
     assert plain.controller_plant is plain.plant and plain.mismatch["model_mismatch"] is False
 
 

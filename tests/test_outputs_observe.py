@@ -128,9 +128,9 @@ def test_velocity_projection_is_mass_weighted():
     """v⁺ = v − D⁻¹A(AᵀD⁻¹A)⁻¹Aᵀv: on the constraint, and v − v⁺ is D-orthogonal to every
     admissible velocity S η (the closest consistent velocity in kinetic energy)."""
     from drake_mm.sim.simulator import prepare_simulator
-    from drake_mm.station.builder import build_station
+    from drake_mm.station.closed_loop import build_closed_loop
 
-    station = build_station(_loose("projection"))
+    station = build_closed_loop(_loose("projection"))
     simulator, monitor = prepare_simulator(station)
     assert isinstance(monitor, RunMonitor)
     context = simulator.get_mutable_context()

@@ -7,7 +7,7 @@ import drake_mm
 from drake_mm.model.loader import load_description
 from drake_mm.scenario.loading import load_scenario, with_overrides
 from drake_mm.sim.run import run_scenario
-from drake_mm.station.builder import build_station
+from drake_mm.station.closed_loop import build_closed_loop
 
 pin = pytest.importorskip("pinocchio")   # the `bench` extra; setup.sh and CI install it
 pytest.importorskip("scipy")
@@ -59,8 +59,8 @@ def test_task_pose_matches_drake(peer):
 
 
 def test_rhs_matches_drake_closed_loop(scenario, peer):
-    station = build_station(scenario)
-    reduced, source = station.systems["reduced"], station.systems["reference"]
+    station = build_closed_loop(scenario)
+    reduced, source = station.station.GetSubsystemByName("reduced_plant"), station.reference
     ctx = station.diagram.CreateDefaultContext()
     rng = np.random.default_rng(3)
     worst = 0.0

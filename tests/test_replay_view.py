@@ -128,10 +128,12 @@ def test_record_draws_paths_targets_and_trail():
 def test_live_view_draws_reference_and_trail():
     from drake_mm.scenario.loading import load_scenario
     from drake_mm.sim.simulator import prepare_simulator
-    from drake_mm.station.builder import build_station
+    from drake_mm.station.closed_loop import build_closed_loop
+    from drake_mm.viz.viewer import RobotView
     meshcat = start_meshcat(port=0, quiet=True)
-    station = build_station(load_scenario("paper_5dof", "{duration: 1.0}"), meshcat)
-    simulator, monitor = prepare_simulator(station, live=True, realtime_rate=1.0)
+    loop = build_closed_loop(load_scenario("paper_5dof", "{duration: 1.0}"))
+    view = RobotView(loop.robot.description, meshcat, loop.scenario.duration, reference=loop.trajectory)
+    simulator, monitor = prepare_simulator(loop, live=True, realtime_rate=1.0, view=view)
     simulator.Initialize()
     simulator.AdvanceTo(1.0)
     for part in ("reference/segment_0", "reference/goal", "r_des/point", "base_trail/segment_0",

@@ -10,10 +10,11 @@ import pytest
 from drake_mm.sim import run
 from drake_mm.cli.app import main
 from drake_mm.systems.references import TaskReferenceSource
-from drake_mm.sim.run import run_scenario, run_station
+from drake_mm.sim.run import run_closed_loop, run_scenario
 from drake_mm.sim.outcome import traceback_path
 from drake_mm.scenario.loading import load_scenario
-from drake_mm.station.builder import build_station
+from drake_mm.station.closed_loop import build_closed_loop, make_reference
+from drake_mm.station.station import make_station
 
 BROKEN_AFTER = 0.15   # s
 # A lateral goal with a plain pseudo-inverse drives B singular: the integrator gives up (test_closed_loop).
@@ -30,14 +31,16 @@ class BrokenReference(TaskReferenceSource):
         super()._calc(context, output)
 
 
-def _broken_station(scenario, meshcat=None):
-    return build_station(scenario, meshcat, reference_factory=lambda robot, q0, trajectory: BrokenReference(trajectory))
+def _broken_loop(scenario, meshcat=None):
+    station = make_station(scenario, meshcat)
+    trajectory = make_reference(scenario, station.controller_robot.task_pose(station.q0))
+    return build_closed_loop(scenario, reference=BrokenReference(trajectory), station=station)
 
 
 def test_a_type_error_in_a_leaf_system_is_written_then_raised(tmp_path):
-    station = _broken_station(load_scenario("paper_5dof", "{duration: 0.5}"))
+    loop = _broken_loop(load_scenario("paper_5dof", "{duration: 0.5}"))
     with pytest.raises(TypeError) as raised:
-        run_station(station, tmp_path, replay=False)
+        run_closed_loop(loop, tmp_path, replay=False)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "error" and summary["exception"] == "TypeError"
     assert "TypeError" in summary["reason"] and "bug" in summary["reason"]
@@ -53,7 +56,7 @@ def test_a_type_error_in_a_leaf_system_is_written_then_raised(tmp_path):
 
 
 def test_the_cli_reports_a_bug_in_one_line_pointing_at_the_traceback(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(run, "build_station", _broken_station)   # the real diagram, one system broken
+    monkeypatch.setattr(run, "build_closed_loop", _broken_loop)   # the real diagram, one system broken
     out = tmp_path / "bug"
     code = main(["simulate", "paper_5dof", "--scenario_text", "{duration: 0.5}", "--out", str(out), "--no-replay"])
     err = capsys.readouterr().err

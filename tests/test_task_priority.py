@@ -7,7 +7,8 @@ from conftest import random_state
 from drake_mm.kernels.task import wrap_angle
 from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.run import run_scenario
-from drake_mm.station.builder import build_station
+from drake_mm.station.closed_loop import build_closed_loop, make_controller
+from drake_mm.station.station import make_station
 from drake_mm.systems.priority_controller import PriorityResolvedAccelerationController, heading_task, paper_hierarchy, priority_controller_factory
 from drake_mm.systems.controllers import PriorityTask
 
@@ -116,8 +117,8 @@ def test_closed_loop_top_task_follows_its_error_dynamics_under_conflict(paper_ro
                                            f"{{start: {goal}, goal: {goal}, duration: 1.0}}}}")
     tasks = [PriorityTask("r", [0, 1, 2], K0=[16.0] * 3, K1=[8.0] * 3),
              PriorityTask("arm", [3, 4], source="configuration", target=[1.2, -0.5], K0=[16.0] * 2, K1=[8.0] * 2)]
-    station = build_station(scenario, controller_factory=priority_controller_factory(tasks))
-    assert isinstance(station.systems["rac"], PriorityResolvedAccelerationController)
+    station = _with_priority(scenario, tasks)
+    assert isinstance(station.controller.GetSubsystemByName("user_priority"), PriorityResolvedAccelerationController)
     result = _run(station)
     t, error = result["t"], result["task_error"]
     e0 = np.array(goal) - r0
@@ -128,6 +129,15 @@ def test_closed_loop_top_task_follows_its_error_dynamics_under_conflict(paper_ro
     assert np.linalg.norm(result["q"][0][3:] - [1.2, -0.5]) > np.linalg.norm(q_final[3:] - [1.2, -0.5])  # ... but moved towards it
 
 
+def _with_priority(scenario, tasks):
+    """The closed loop with the hierarchy `tasks` (priority_controller_factory) as the controller's outer loop."""
+    station = make_station(scenario)
+    outer_loop = priority_controller_factory(tasks)(station.controller_plant, station.controller_terms, scenario,
+                                                     station.q0, station.description.actuators.velocity_limits)
+    outer_loop.set_name("user_priority")
+    return build_closed_loop(scenario, controller=make_controller(station, outer_loop), station=station)
+
+
 def _run(station):
     from drake_mm.sim.simulator import prepare_simulator
     simulator, monitor = prepare_simulator(station)
@@ -136,12 +146,12 @@ def _run(station):
 
 
 def test_default_station_is_unchanged():
-    """Without the hooks build_station still uses the RAC and the scenario's reference."""
+    """Without a controller or reference of the caller's, build_closed_loop uses the RAC and the scenario's reference."""
     from drake_mm.systems.controllers import ResolvedAccelerationController
     from drake_mm.systems.references import TaskReferenceSource
-    station = build_station(load_scenario("paper_5dof", "{formulation: reduced, duration: 0.1}"))
-    assert isinstance(station.systems["rac"], ResolvedAccelerationController)
-    assert isinstance(station.systems["reference"], TaskReferenceSource)
+    station = build_closed_loop(load_scenario("paper_5dof", "{formulation: reduced, duration: 0.1}"))
+    assert isinstance(station.controller.GetSubsystemByName("resolved_acceleration"), ResolvedAccelerationController)
+    assert isinstance(station.reference, TaskReferenceSource)
     assert run_scenario(station.scenario).summary["status"] == "ok"
 
 
@@ -152,10 +162,9 @@ def test_priority_from_the_scenario_file_equals_the_python_api():
     from_yaml = run_scenario(load_scenario("paper_5dof", f"{{duration: 2.0, controller: {{{tasks_yaml}}}}}"))
     tasks = [PriorityTask("position", [0, 1]),
              PriorityTask("heading", [2], source="configuration", wrap=True, target=[0.5])]
-    station = build_station(load_scenario("paper_5dof", "{duration: 2.0}"),
-                            controller_factory=priority_controller_factory(tasks))
-    assert isinstance(build_station(load_scenario("paper_5dof", f"{{controller: {{{tasks_yaml}}}}}"))
-                      .systems["rac"], PriorityResolvedAccelerationController)
+    station = _with_priority(load_scenario("paper_5dof", "{duration: 2.0}"), tasks)
+    assert isinstance(build_closed_loop(load_scenario("paper_5dof", f"{{controller: {{{tasks_yaml}}}}}"))
+                      .controller.GetSubsystemByName("task_priority"), PriorityResolvedAccelerationController)
     from_api = _run(station)
     np.testing.assert_array_equal(from_yaml.log["q"][-1], from_api["q"][-1])
     assert from_yaml.summary["status"] == "ok"

@@ -21,8 +21,8 @@ def _clear(meshcat):
 def test_sliders_move_the_end_effector_to_the_target(meshcat):
     _clear(meshcat)
     teleop = Teleop(load_teleop_scenario("paper_5dof", "{formulation: reduced}"), meshcat)
-    station = teleop.station
-    r0 = station.robot.task_pose(station.q0)
+    loop = teleop.loop
+    r0 = loop.robot.task_pose(loop.q0)
     assert teleop.slider_names == ["target x_e [m]", "target y_e [m]", "target psi_e [rad]"]
     assert np.allclose([meshcat.GetSliderValue(n) for n in teleop.slider_names], r0, atol=1e-3)
     goal = r0 + np.array([0.1, -0.08, 0.25])

@@ -1,6 +1,6 @@
 """`drake-mm teleop SCENARIO_OR_ROBOT`: move the task-space target live, from Meshcat sliders or a gamepad.
 
-The closed loop is the scenario's (station.build_station: inverse dynamics + RAC, projection
+The closed loop is the scenario's (station.build_closed_loop: inverse dynamics + RAC, projection
 or reduced), with the reference source replaced by `TeleopReference`:
 
 * every 1/`update_rate` s (discrete update) it reads one Meshcat slider per row of the task
@@ -162,22 +162,22 @@ class Teleop:
 
     def __init__(self, scenario, meshcat, filter_omega: float = 4.0, update_rate: float = 50.0,
                  log_period: float = 0.02):
-        from drake_mm.station.builder import build_station
+        from drake_mm.station.closed_loop import build_closed_loop
+        from drake_mm.station.station import make_station
+        from drake_mm.viz.viewer import RobotView
         scenario = dataclasses.replace(scenario, log_period=log_period)   # bounded logs for long sessions
         self.meshcat = meshcat
-        holder = {}
-
-        def factory(robot, q0, trajectory):
-            r0 = robot.task_pose(q0)
-            names, units = robot.task_names, robot.task_units
-            height = float(robot.end_effector_pose(q0).translation()[2])
-            position_rows = 3 if len(names) > 2 and names[2] == "z_e" else 2
-            holder["source"] = TeleopReference(meshcat, names, units, r0, filter_omega, update_rate,
-                                               marker_height=height, position_rows=position_rows)
-            return holder["source"]
-
-        self.station = build_station(scenario, meshcat, reference_factory=factory)
-        self.reference: TeleopReference = holder["source"]
+        # The station first: the sliders start at r(q0) of the model the controller tracks with.
+        station = make_station(scenario, meshcat)
+        robot, q0 = station.controller_robot, station.q0
+        names = robot.task_names
+        self.reference = TeleopReference(meshcat, names, robot.task_units, robot.task_pose(q0), filter_omega,
+                                         update_rate, marker_height=float(robot.end_effector_pose(q0).translation()[2]),
+                                         position_rows=3 if len(names) > 2 and names[2] == "z_e" else 2)
+        self.reference.set_name("teleop_reference")
+        self.loop = build_closed_loop(scenario, reference=self.reference, station=station)
+        # No reference path to draw ahead: the target is wherever the sliders are.
+        self.view = RobotView(station.description, meshcat, scenario.duration)
         self.slider_names = self.reference.slider_names
 
     def run(self, duration: float | None = None, realtime_rate: float = 1.0, chunk: float = 0.1,
@@ -190,9 +190,8 @@ class Teleop:
         """
         from drake_mm.sim.outcome import guarded
         from drake_mm.sim.simulator import prepare_simulator
-        station = self.station
         # Drawn live from the run's monitor (throttled by wall time): no viewer events in the diagram.
-        simulator, monitor = prepare_simulator(station, live=True, realtime_rate=realtime_rate)
+        simulator, monitor = prepare_simulator(self.loop, live=True, realtime_rate=realtime_rate, view=self.view)
         context = simulator.get_mutable_context()
         clicks = self.meshcat.GetButtonClicks(STOP_BUTTON)
         start = time.perf_counter()

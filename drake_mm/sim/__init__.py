@@ -3,8 +3,8 @@ summary, and the files a run leaves behind.
 """
 
 from drake_mm.sim.simulator import RunMonitor, advance, prepare_simulator
-from drake_mm.sim.run import RunResult, run_scenario, run_station
+from drake_mm.sim.run import RunResult, run_closed_loop, run_scenario
 
 __all__ = [
-    "RunMonitor", "RunResult", "advance", "prepare_simulator", "run_scenario", "run_station"
+    "RunMonitor", "RunResult", "advance", "prepare_simulator", "run_closed_loop", "run_scenario"
 ]

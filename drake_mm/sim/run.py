@@ -19,7 +19,8 @@ from drake_mm.viz.plot_data import RunData, run_units
 from drake_mm.sim.outcome import TRACEBACK, RunOutcome, write_traceback
 from drake_mm.scenario.config import Scenario
 from drake_mm.sim.simulator import advance, gather, prepare_simulator
-from drake_mm.station.builder import Station, build_station
+from drake_mm.station.closed_loop import ClosedLoop, build_closed_loop
+from drake_mm.viz.viewer import RobotView
 
 
 @dataclasses.dataclass
@@ -53,29 +54,35 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, meshcat=
     """
     if meshcat is None and replay and out_dir is not None:
         meshcat = start_recording_meshcat()
-    return run_station(build_station(scenario, meshcat), out_dir, progress, live, realtime_rate, replay)
+    return run_closed_loop(build_closed_loop(scenario, meshcat=meshcat), out_dir, progress, live, realtime_rate,
+                           replay, meshcat)
 
 
-def run_station(station: Station, out_dir: str | Path | None = None, progress: bool = False,
-                live: bool = False, realtime_rate: float | None = None, replay: bool = True) -> RunResult:
-    """run_scenario for a station already built (e.g. with build_station's factories); the replay
-    is recorded into the station's Meshcat (`station.view`), if it has one."""
-    simulator, monitor = prepare_simulator(station, progress, live, realtime_rate)
+def run_closed_loop(station: ClosedLoop, out_dir: str | Path | None = None, progress: bool = False,
+                    live: bool = False, realtime_rate: float | None = None, replay: bool = True,
+                    meshcat=None) -> RunResult:
+    """run_scenario for a closed loop already built (station.build_closed_loop, e.g. with a controller
+    or reference of the caller's); with `meshcat` the robot is drawn there (viz/viewer.py RobotView:
+    live, and the replay recorded after the run)."""
+    # The scenario's r_d(t) is drawn from the trajectory; a reference of the caller's from the log.
+    view = None if meshcat is None else RobotView(station.robot.description, meshcat, station.scenario.duration,
+                                                  reference=station.trajectory)
+    simulator, monitor = prepare_simulator(station, progress, live, realtime_rate, view)
     outcome, wall = advance(simulator, station.scenario.duration)
     # From here on a signal is recorded, not raised: the results are written whole.
     with interrupts.shielded():
         summary, per_step, log = gather(station, simulator, monitor, outcome, wall)
-        if station.view is not None and per_step:
-            station.view.record(per_step)
+        if view is not None and per_step:
+            view.record(per_step)
         result = RunResult(summary=summary, log=log, out_dir=None if out_dir is None else Path(out_dir))
         if result.out_dir is not None:
-            meshcat = station.view.meshcat if replay and per_step and station.view is not None else None
+            meshcat = view.meshcat if replay and per_step and view is not None else None
             write_outputs(result.out_dir, station, result, meshcat, outcome)
     outcome.raise_if_bug()
     return result
 
 
-def write_outputs(out: Path, station: Station, result: RunResult, meshcat, outcome: RunOutcome | None = None) -> None:
+def write_outputs(out: Path, station: ClosedLoop, result: RunResult, meshcat, outcome: RunOutcome | None = None) -> None:
     """log.npz, the plots, replay.html, traceback.txt, then summary.json (last: its presence means
     the rest is complete). A file that cannot be written (a full disk) is named in the summary's
     `output_errors`, its stale copy from an earlier run removed, and the status says "failed".

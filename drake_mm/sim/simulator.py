@@ -15,8 +15,8 @@ from pydrake.systems.framework import EventStatus
 from drake_mm.sim.log import StepRecorder, resample
 from drake_mm.sim.outcome import RunOutcome, bug_reason, guarded
 from drake_mm.sim.summary import failed_summary, summarize
-from drake_mm.station.builder import Station, set_initial_state
-from drake_mm.viz.viewer import LIVE_FRAME_RATE
+from drake_mm.station.closed_loop import ClosedLoop
+from drake_mm.viz.viewer import LIVE_FRAME_RATE, RobotView
 
 
 class RunMonitor:
@@ -34,15 +34,16 @@ class RunMonitor:
     # projected (changed) state costs the next step.
     PROJECTION_THRESHOLD = 1e-10
 
-    def __init__(self, station: Station, simulator, progress: bool = False, live: bool = False):
+    def __init__(self, station: ClosedLoop, simulator, progress: bool = False, live: bool = False,
+                 view: RobotView | None = None):
         self.station, self.simulator = station, simulator
         self.recorder = StepRecorder(station)
         self.max_step_residual = 0.0   # max |Aᵀq̇| at step ends, before any projection
         self.projections = 0
-        self._progress, self._live = progress, live and station.view is not None
+        self._view = view
+        self._progress, self._live = progress, live and view is not None
         self._last_print = time.perf_counter()
-        self._project = (station.scenario.formulation == "projection" and station.scenario.velocity_projection
-                         and station.terms.constraint.num_constraints > 0)
+        self._project = station.formulation.velocity_projection and station.terms.constraint.num_constraints > 0
         self._plant_context = None
         self._last_contacts = -math.inf
 
@@ -50,7 +51,7 @@ class RunMonitor:
         if self._plant_context is None:   # the simulator's context, bound on the first call
             root = self.simulator.get_mutable_context()
             self.recorder.bind(root)
-            if self.station.scenario.formulation == "projection":
+            if self.station.formulation.drifts_off_constraints:
                 self._plant_context = self.station.plant.GetMyMutableContextFromRoot(root)
             else:
                 self._plant_context = False
@@ -62,7 +63,7 @@ class RunMonitor:
             self._check_constraint()
         self.recorder.record(context)
         if self._live:
-            self.station.view.draw_live(context.get_time(), self.recorder.last_q(), self.recorder.last_eta())
+            self._view.draw_live(context.get_time(), self.recorder.last_q(), self.recorder.last_eta())
             self._draw_contact_forces()
         now = time.perf_counter()
         if self._progress and now - self._last_print > 2.0:
@@ -73,7 +74,7 @@ class RunMonitor:
 
     def _draw_contact_forces(self):
         """Formulation contact: the contact forces in the live view, as often as the robot is drawn."""
-        visualizer = self.station.systems.get("contact_visualizer")
+        visualizer = self.station.contact_visualizer
         now = time.perf_counter()
         if visualizer is None or now - self._last_contacts < 1.0 / LIVE_FRAME_RATE:
             return
@@ -104,7 +105,7 @@ class RunMonitor:
         station = self.station
         period = station.scenario.log_period if log_period is None else log_period
         per_step = self.recorder.arrays() if per_step is None else per_step
-        source = station.systems["reference"]
+        source = station.reference
         # r_d(t) exactly where the source can say it (a TaskReferenceSource); else linear between steps.
         exact = (lambda t: source.evaluate(t)[0]) if hasattr(source, "evaluate") else None
         return per_step if period <= 0 else resample(station.robot, per_step, period, exact)
@@ -134,7 +135,7 @@ def advance(simulator, duration: float) -> tuple[RunOutcome, float]:
     return outcome, 0.0 if start is None else time.perf_counter() - start
 
 
-def gather(station: Station, simulator, monitor: "RunMonitor", outcome: RunOutcome, wall: float):
+def gather(station: ClosedLoop, simulator, monitor: "RunMonitor", outcome: RunOutcome, wall: float):
     """The run's summary, per-step log and (log_period) sampled log, whatever its outcome.
 
     A bug while gathering the log is recorded in `outcome` (status "error") and the summary says
@@ -147,7 +148,7 @@ def gather(station: Station, simulator, monitor: "RunMonitor", outcome: RunOutco
     try:
         per_step = monitor.log(0.0)
         log = monitor.log(per_step=per_step)
-        discrete = scenario.formulation == "contact"   # a discrete plant: no integrator steps
+        discrete = station.formulation.discrete   # a discrete plant: no integrator steps
         summary = summarize(station, per_step, outcome.status, outcome.reason, context.get_time(), wall,
                             simulator.get_integrator(), monitor, log_samples=len(log["t"]),
                             steps=simulator.get_num_steps_taken() if discrete else None,
@@ -161,12 +162,13 @@ def gather(station: Station, simulator, monitor: "RunMonitor", outcome: RunOutco
     return summary, per_step, log
 
 
-def prepare_simulator(station: Station, progress: bool = False, live: bool = False,
-                      realtime_rate: float | None = None):
+def prepare_simulator(station: ClosedLoop, progress: bool = False, live: bool = False,
+                      realtime_rate: float | None = None, view: RobotView | None = None):
     """A Simulator for the station with the scenario's config, q0/η0 set and a RunMonitor.
 
     Args:
-        live: draw `station.view` during the run (throttled by wall time; adds no events).
+        live: draw `view` during the run (throttled by wall time; adds no events).
+        view: the runner's RobotView of the robot (viz/viewer.py), if any.
         realtime_rate: overrides simulator_config.target_realtime_rate (pacing only: the
             steps and numbers do not change).
 
@@ -182,7 +184,7 @@ def prepare_simulator(station: Station, progress: bool = False, live: bool = Fal
     if scenario.min_step_size > 0 and integrator.get_fixed_step_mode() is False:
         integrator.set_requested_minimum_step_size(scenario.min_step_size)
         integrator.set_throw_on_minimum_step_size_violation(True)
-    set_initial_state(station, simulator.get_mutable_context())
-    monitor = RunMonitor(station, simulator, progress=progress, live=live)
+    station.set_initial_state(simulator.get_mutable_context())
+    monitor = RunMonitor(station, simulator, progress=progress, live=live, view=view)
     simulator.set_monitor(monitor)
     return simulator, monitor

@@ -10,20 +10,20 @@ import numpy as np
 
 from drake_mm.sim.actuator_limits import saturation_time, velocity_limit_report
 from drake_mm.sim.log import peak_error_norm, slip_summary
-from drake_mm.station.builder import Station
+from drake_mm.station.closed_loop import ClosedLoop
 
 
 def finite_or_none(x):
     return float(x) if math.isfinite(x) else None   # JSON has no NaN
 
 
-def _reference_rate(station: Station):
+def _reference_rate(station: ClosedLoop):
     """ṙ_d(t) (right-continuous) of a TaskReferenceSource, else None (e.g. teleop's filter)."""
-    source = station.systems.get("reference")
+    source = station.reference
     return (lambda t: source.evaluate(t)[1]) if hasattr(source, "evaluate") else None
 
 
-def summarize(station: Station, log: dict, status: str, reason: str, sim_time: float, wall: float,
+def summarize(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: float, wall: float,
               integrator, monitor=None, log_samples: int | None = None, steps: int | None = None,
               exception: str | None = None) -> dict:
     """The run's numbers, from the per-step `log` (so no output option changes them).
@@ -86,7 +86,7 @@ def summarize(station: Station, log: dict, status: str, reason: str, sim_time: f
     }
 
 
-def failed_summary(station: Station, status: str, reason: str, sim_time: float, wall: float,
+def failed_summary(station: ClosedLoop, status: str, reason: str, sim_time: float, wall: float,
                    exception: str | None) -> dict:
     """The summary when the log itself could not be gathered (a bug): what is known, and why."""
     return {"status": status, "reason": reason, "exception": exception,

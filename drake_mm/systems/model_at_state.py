@@ -91,8 +91,8 @@ class _ModelFromState:
 
 class ModelAtStateEvaluator(LeafSystemWithoutContinuousState):
     """Input `state`: (q, q̇) of the MultibodyPlant ("plant") or (q, η) of the
-    reduced plant ("reduced"). Outputs `model_at_state` (ModelAtState) and
-    `reduced_state` (q, η)."""
+    reduced plant ("reduced"). Outputs `model_at_state` (ModelAtState),
+    `reduced_state` (q, η) and `task_pose` r = f(q) (eq. 4), both read from it."""
 
     def __init__(self, plant, terms: PlantModel, state_kind: str = "plant"):
         super().__init__()
@@ -102,10 +102,14 @@ class ModelAtStateEvaluator(LeafSystemWithoutContinuousState):
             "model_at_state", model.allocate, model.calc, prerequisites_of_calc={model.ticket})
         self.DeclareVectorOutputPort(REDUCED_STATE, terms.n + terms.constraint.num_actuators,
                                      self._calc_reduced_state, {model.ticket})
+        self.DeclareVectorOutputPort("task_pose", terms.task_size, self._calc_task_pose, {model.ticket})
 
     def _calc_reduced_state(self, context, output):
         values = self._values.Eval(context).values
         output.SetFromVector(np.concatenate([values.q, values.eta]))
+
+    def _calc_task_pose(self, context, output):
+        output.SetFromVector(self._values.Eval(context).values.r)
 
 
 class ModelAtStateInput:

@@ -1,0 +1,195 @@
+"""The closed loop of a scenario: the station, a reference source and a controller, wired by port name.
+
+    reference ──task_reference──► controller ──actuation──► station
+                                      ▲                        │
+                                      └── reduced_state, ──────┘
+                                          model_at_state
+
+The default controller (`make_controller`) is the paper's: inverse dynamics (eq. 9) under the
+resolved-acceleration law (eq. 10–11), or the strict task hierarchy of
+systems/priority_controller.py when `scenario.controller.priority` is set. Any system with the
+same ports (inputs `reduced_state`, `model_at_state`, `task_reference`; output `actuation`) takes
+its place, e.g. a torque-level controller of the user's; any system with a `task_reference`
+output (r_d, ṙ_d, r̈_d) takes the reference's (e.g. teleop's sliders).
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_mm.model.plant_model import PlantModel
+from drake_mm.model.robot import Robot
+from drake_mm.scenario.config import Scenario
+from drake_mm.station.formulations import Formulation
+from drake_mm.station.station import StationDiagram, make_station
+from drake_mm.systems import references
+from drake_mm.systems.controllers import ReducedInverseDynamicsController, ResolvedAccelerationController
+from drake_mm.systems.priority_controller import priority_controller_factory
+
+CONTROLLER_PORTS = ("reduced_state", "model_at_state", "task_reference")   # inputs; output: actuation
+
+
+@dataclasses.dataclass
+class ClosedLoop:
+    """One scenario's whole closed loop as a Diagram, and the handles a runner needs.
+
+    The station's handles (robot, plant, terms, q0, ...) are read through it (the properties below).
+    """
+    scenario: Scenario
+    diagram: Diagram               # station + reference + controller, nothing else
+    station: StationDiagram
+    controller: System             # inputs CONTROLLER_PORTS, output actuation
+    reference: System              # output task_reference
+    trajectory: PiecewisePolynomial | None   # r_d(t) of the scenario's reference; None for a reference of the caller's
+    # Logged by the runner's monitor once per step (sim/log.py StepRecorder), not by periodic loggers:
+    # a periodic event would end integrator steps and change the numbers.
+    log_ports: dict[str, OutputPort]   # plant_state, reduced_state, tau, reference (+ contact: wheel slip)
+
+    @property
+    def robot(self) -> Robot:
+        return self.station.robot
+
+    @property
+    def controller_robot(self) -> Robot:
+        return self.station.controller_robot
+
+    @property
+    def formulation(self) -> Formulation:
+        return self.station.formulation
+
+    @property
+    def plant(self):
+        return self.station.plant
+
+    @property
+    def terms(self) -> PlantModel:
+        return self.station.terms
+
+    @property
+    def controller_plant(self):
+        return self.station.controller_plant
+
+    @property
+    def controller_terms(self) -> PlantModel:
+        return self.station.controller_terms
+
+    @property
+    def q0(self) -> np.ndarray:
+        return self.station.q0
+
+    @property
+    def eta0(self) -> np.ndarray:
+        return self.station.eta0
+
+    @property
+    def mismatch(self) -> dict:
+        return self.station.mismatch
+
+    @property
+    def contact_visualizer(self):
+        return self.station.contact_visualizer
+
+    def set_initial_state(self, context: Context) -> None:
+        """q0 and η0 into the diagram's `context` (the station's; a reference or controller with
+        state of its own keeps its default)."""
+        self.station.set_initial_state(context)
+
+
+def make_reference(scenario: Scenario, r0: np.ndarray) -> PiecewisePolynomial:
+    """r_d(t) of the scenario's reference, from `reference.start`, or from r0 = f(q0), the pose the
+    run starts in, when no start is given."""
+    ref = scenario.reference
+    start = r0 if ref.start is None else np.asarray(ref.start, float)
+    if ref.kind == "line":
+        return references.line(start, ref.goal, ref.duration, ref.start_time)
+    if ref.kind == "quintic":
+        return references.quintic(start, ref.goal, ref.duration, ref.start_time)
+    return references.waypoints([start] + list(ref.points), ref.durations, ref.interpolation, ref.start_time)
+
+
+def make_controller(station: StationDiagram, outer_loop: System | None = None) -> Diagram:
+    """The paper's controller on the station's (nominal) model, as one Diagram named `controller`.
+
+    Args:
+        outer_loop: the system giving `desired_acceleration` (η̇ wanted) from `reduced_state`,
+            `model_at_state` and `task_reference`; default: the ResolvedAccelerationController of
+            `scenario.controller`, or its strict task hierarchy when `controller.priority` is set.
+
+    Returns:
+        inputs `reduced_state`, `model_at_state`, `task_reference`; output `actuation`: the reduced
+        inverse dynamics (eq. 9) of the outer loop's acceleration, clipped to the torque limits.
+    """
+    scenario, plant, terms = station.scenario, station.controller_plant, station.controller_terms
+    limits = station.controller_robot.description.actuators
+    if outer_loop is None and scenario.controller.priority:
+        outer_loop = priority_controller_factory(scenario.controller.priority)(
+            plant, terms, scenario, station.q0, limits.velocity_limits)
+        outer_loop.set_name("task_priority")
+    elif outer_loop is None:
+        outer_loop = ResolvedAccelerationController(plant, terms, scenario.controller, station.q0,
+                                                    velocity_limits=limits.velocity_limits)
+        outer_loop.set_name("resolved_acceleration")
+    builder = DiagramBuilder()
+    builder.AddSystem(outer_loop)
+    inverse_dynamics = builder.AddSystem(ReducedInverseDynamicsController(plant, terms,
+                                                                          torque_limits=limits.torque_limits))
+    inverse_dynamics.set_name("inverse_dynamics")
+    for name in ("reduced_state", "model_at_state"):   # one exported input feeds both
+        builder.ExportInput(outer_loop.GetInputPort(name), name)
+        builder.ConnectInput(name, inverse_dynamics.GetInputPort(name))
+    builder.ExportInput(outer_loop.GetInputPort("task_reference"), "task_reference")
+    builder.Connect(outer_loop.GetOutputPort("desired_acceleration"),
+                    inverse_dynamics.GetInputPort("desired_acceleration"))
+    builder.ExportOutput(inverse_dynamics.GetOutputPort("actuation"), "actuation")
+    diagram = builder.Build()
+    diagram.set_name("controller")
+    return diagram
+
+
+def build_closed_loop(scenario: Scenario, controller: System | None = None, reference: System | None = None,
+                      meshcat=None, station: StationDiagram | None = None) -> ClosedLoop:
+    """The station of `scenario` with its reference and a controller, in one Diagram.
+
+    Args:
+        controller: any system with inputs `reduced_state`, `model_at_state`, `task_reference` and
+            output `actuation` (an input it lacks stays unconnected); default `make_controller(station)`.
+        reference: any system with output `task_reference` (r_d, ṙ_d, r̈_d; 3p); default the
+            TaskReferenceSource of the scenario's reference.
+        meshcat: given to make_station (formulation contact draws its contact forces there).
+        station: a station already made from `scenario` (e.g. to build a controller on its model
+            first); default a new one.
+
+    Returns:
+        The ClosedLoop; `ClosedLoop.set_initial_state(context)` writes q0, η0 into a context of it.
+    """
+    if station is None:
+        station = make_station(scenario, meshcat)
+    elif station.scenario is not scenario:
+        raise ValueError("station: was made from another scenario; pass the scenario it was made from "
+                         "(station.scenario) or no station")
+    trajectory = None
+    if reference is None:
+        trajectory = make_reference(scenario, station.controller_robot.task_pose(station.q0))
+        reference = references.TaskReferenceSource(trajectory)
+        reference.set_name("reference")
+    controller = make_controller(station) if controller is None else controller
+    builder = DiagramBuilder()
+    for system in (station, reference, controller):
+        builder.AddSystem(system)
+    if controller.HasInputPort("task_reference"):
+        builder.Connect(reference.GetOutputPort("task_reference"), controller.GetInputPort("task_reference"))
+    for name in ("reduced_state", "model_at_state"):
+        if controller.HasInputPort(name):
+            builder.Connect(station.GetOutputPort(name), controller.GetInputPort(name))
+    builder.Connect(controller.GetOutputPort("actuation"), station.GetInputPort("actuation"))
+    log_ports = {"plant_state": station.GetOutputPort("plant_state"),
+                 "reduced_state": station.GetOutputPort("reduced_state"),
+                 "tau": controller.GetOutputPort("actuation"), "reference": reference.GetOutputPort("task_reference")}
+    log_ports.update({name: station.GetOutputPort(name) for name in ("wheel_lateral_slip", "wheel_longitudinal_slip")
+                      if station.HasOutputPort(name)})
+    diagram = builder.Build()
+    diagram.set_name(f"drake_mm_{station.controller_robot.name}_{scenario.formulation}")
+    return ClosedLoop(scenario=scenario, diagram=diagram, station=station, controller=controller,
+                      reference=reference, trajectory=trajectory, log_ports=log_ports)
