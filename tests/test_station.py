@@ -117,12 +117,18 @@ def test_two_stations_in_one_builder_simulate_the_same_robot():
 
 def test_a_controller_of_the_users_replaces_the_papers():
     """build_closed_loop(controller=...) takes any system with an `actuation` output: here a zero
-    torque (Drake's ConstantVectorSource), so the robot coasts at its initial η (no friction)."""
+    torque (Drake's ConstantVectorSource, its port exported under that name), so the robot coasts
+    at its initial η (no friction, no turning: Ṡ = 0 and no Coriolis force)."""
     from pydrake.systems.primitives import ConstantVectorSource
     scenario = load_scenario("paper_5dof", "{formulation: reduced, initial_velocities: [0.2, 0, 0, 0]}")
-    zero = ConstantVectorSource(np.zeros(4))
-    zero.set_name("zero_torque")
-    loop = build_closed_loop(scenario, controller=zero)
+    builder = DiagramBuilder()
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(4)))
+    zero.set_name("zero")
+    builder.ExportOutput(zero.get_output_port(), "actuation")
+    controller = builder.Build()
+    controller.set_name("zero_torque")
+    loop = build_closed_loop(scenario, controller=controller)
+    assert loop.controller is controller and loop.diagram.GetSubsystemByName("zero_torque") is controller
     simulator = Simulator(loop.diagram)
     loop.set_initial_state(simulator.get_mutable_context())
     simulator.AdvanceTo(0.5)
@@ -152,8 +158,9 @@ def test_the_readme_pd_controller_holds_the_arm_on_its_target_and_the_base_on_it
     q, eta, q_target, residual = namespace["q"], namespace["eta"], namespace["q_target"], namespace["residual"]
     assert namespace["log"].sample_times()[-1] == pytest.approx(0.5)
     assert np.max(np.abs(q[3:, 0] - q_target)) > 0.3               # it started away from the target
-    assert np.max(np.abs(q[3:, -1] - q_target)) < 0.01             # and the PD holds it there
-    assert np.max(np.abs(eta[:, -1])) < 0.05                        # at rest
+    assert np.max(np.abs(q[3:, -1] - q_target)) < 1e-3             # and the PD holds it there
+    assert np.max(np.abs(eta[:, -1])) < 5e-3                        # at rest
+    assert np.max(np.abs(q[:3, -1] - q[:3, 0])) < 1e-3              # the damped base stayed put
     assert np.max(np.abs(residual)) < 1e-6                          # the wheels did not slide sideways
 
 
