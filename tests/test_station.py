@@ -181,3 +181,12 @@ def test_the_default_closed_loop_reproduces_the_run_before_the_station(formulati
     summary = drake_mm.run_scenario(load_scenario("paper_5dof", f"{{formulation: {formulation}}}")).summary
     assert summary["status"] == "ok"
     assert {k: summary[k] for k in BEFORE_THE_STATION[formulation]} == BEFORE_THE_STATION[formulation]
+
+
+def test_only_the_variants_module_reads_the_formulation_string():
+    """Code dispatches on the Formulation type; the string is read where the variant is made
+    (station/formulations.py) and where the scenario checks its own fields (scenario/validation.py)."""
+    package = Path(drake_mm.__file__).resolve().parent
+    readers = {str(path.relative_to(package)) for path in package.rglob("*.py")
+               if re.search(r"\.formulation\s*(==|!=|\bin\b)", path.read_text())}
+    assert readers <= {"station/formulations.py", "scenario/validation.py"}, readers

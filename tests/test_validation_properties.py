@@ -4,7 +4,7 @@ Starting from the bundled YAML, hypothesis deletes keys, replaces values (wrong
 types, NaN, inf, negative, huge, tiny, strings, lists of the wrong length, Drake
 tags), adds unknown keys, changes list lengths, duplicates keys, truncates the
 text and inserts random characters. The only acceptable outcomes are:
-- a valid model: load_description + Robot (resp. load_scenario + make_station) succeed;
+- a valid model: load_description + Robot (resp. load_scenario + build_closed_loop) succeed;
 - exactly one InputError of the loader's type (DescriptionError / ScenarioError)
   whose message starts with the file path (or "--scenario_text") and is one line.
 Any other exception (RuntimeError from Drake, ValueError from numpy, ...) fails.
@@ -29,7 +29,7 @@ from drake_mm.model.loader import load_description
 from drake_mm.model.robot import Robot
 from drake_mm.scenario.loading import DIAGRAMS_DIR, load_scenario
 from drake_mm.scenario.config import ScenarioError, ScenarioWarning
-from drake_mm.station.station import make_station
+from drake_mm.station.closed_loop import build_closed_loop
 
 PAPER_ROBOT = bundled_robot_path("paper_5dof").read_text()
 PAPER_SCENARIO = (DIAGRAMS_DIR / "paper_5dof.yaml").read_text()
@@ -243,7 +243,7 @@ def test_the_starting_files_are_valid_and_survive_the_round_trip(workdir, robot,
     for text in (robot, _dump(yaml.load(robot, Loader=_Loader))):
         Robot(load_description(written(workdir / "robot.yaml", text)))
     for text in (scenario, _dump(yaml.load(scenario, Loader=_Loader))):
-        make_station(load_scenario(written(workdir / "scenario.yaml", text)))
+        build_closed_loop(load_scenario(written(workdir / "scenario.yaml", text)))
 
 
 @SETTINGS
@@ -266,7 +266,7 @@ def test_mutated_scenarios_load_or_fail_with_one_clear_error(workdir, data):
         warnings.simplefilter("ignore", ScenarioWarning)
         try:
             scenario = load_scenario(path) if as_file else load_scenario("paper_5dof", text)
-            make_station(scenario)
+            build_closed_loop(scenario)
         except ScenarioError as e:
             _assert_one_clear_error(e, ScenarioError, str(path) if as_file else "--scenario_text")
 
@@ -323,7 +323,7 @@ def _load(workdir, kind, text):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ScenarioWarning)
         scenario = load_scenario(path)
-    make_station(scenario)
+    build_closed_loop(scenario)
     return scenario, yaml_dump_typed(scenario)
 
 

@@ -1,4 +1,4 @@
-"""How a run ends, decided in one place for every runner (run.run_station, teleop).
+"""How a run ends, decided in one place for every runner (run.run_closed_loop, teleop).
 
 * "interrupted": Ctrl-C or (under the CLI, drake_mm.io.interrupts) SIGTERM.
 * "failed": the physics or the integrator gave up. Drake reports that as RuntimeError (a

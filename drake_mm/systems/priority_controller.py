@@ -143,8 +143,8 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
 
 
 def priority_controller_factory(tasks, null_space_damping=None, use_velocity_limits=True):
-    """A `controller_factory` for station.build_station: the hierarchy `tasks` with the
-    scenario's damped least-squares settings and null-space damping."""
+    """`f(plant, terms, scenario, q0, velocity_limits)` making the outer loop of station.make_controller:
+    the hierarchy `tasks` with the scenario's damped least-squares settings and null-space damping."""
     def factory(plant, terms, scenario, q0, velocity_limits):
         c = scenario.controller
         damping = c.null_space.damping if null_space_damping is None else null_space_damping
