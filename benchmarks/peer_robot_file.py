@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from drake_mm.description.file_text import prepared_urdf_text
+from drake_mm.description.file_text import locked_positions, prepared_urdf_text, read_mimics
 
 
 class PinocchioRobotFile:
@@ -37,6 +37,9 @@ class PinocchioRobotFile:
         text, _, _ = prepared_urdf_text(Path(arm.path))
         full = pin.buildModelFromXML(text, pin.JointModelPlanar())
         locked = dict(arm.resolved_locked)
+        # drake_mm holds <mimic> followers at offset + multiplier · (the leader's held position): so does the peer.
+        locked.update({name: value for name, value in locked_positions(read_mimics(Path(arm.path)), locked).items()
+                       if name not in locked})
         q_ref = pin.neutral(full)
         lock_ids = []
         for name, value in locked.items():
