@@ -9,11 +9,12 @@ from drake_mm.systems.reduced_plant import ReducedOrderPlant
 from drake_mm.systems.controllers import (
     ControllerConfig, ReducedInverseDynamicsController, ResolvedAccelerationController)
 from drake_mm.systems.priority_controller import PriorityResolvedAccelerationController, priority_controller_factory
+from drake_mm.systems.qp_controller import QpLimits, TaskSpaceQpController
 from drake_mm.systems.references import TaskReferenceSource, line, quintic, waypoints
 
 __all__ = [
     "ConstraintProjection", "ControllerConfig", "ModelAtStateEvaluator", "ModelAtStateInput",
-    "PriorityResolvedAccelerationController", "ReducedInverseDynamicsController", "ReducedOrderPlant",
-    "ResolvedAccelerationController", "TaskReferenceSource", "line", "priority_controller_factory", "quintic",
-    "waypoints"
+    "PriorityResolvedAccelerationController", "QpLimits", "ReducedInverseDynamicsController", "ReducedOrderPlant",
+    "ResolvedAccelerationController", "TaskReferenceSource", "TaskSpaceQpController", "line",
+    "priority_controller_factory", "quintic", "waypoints",
 ]

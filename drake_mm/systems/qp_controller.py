@@ -1,0 +1,298 @@
+"""Task-space inverse dynamics as a QP in the reduced coordinates: the RAC task under the robot's limits.
+
+Variables x = (a, τ): a = η̇ (m) and the actuation τ (m). Per tick, with the model at the state:
+
+    minimize   ½ |a − z|²                               posture and damping, the lowest task
+    subject to M a − SᵀS τ = −m                          eq. 8, as an equality
+               B a = w                                  the RAC task (eq. 10-11): w = r̈_d + K1 ė + K0 e − Ḃη
+               τ_lo ≤ τ ≤ τ_hi                          torque bounds
+               −η_max ≤ η + h a ≤ η_max                 velocity bounds over the next period h
+               lo ≤ q + T q̇ + ½T² (Ṡη + S a) ≤ hi       position bounds, T = POSITION_HORIZON
+
+z is the RAC's null-space motion (gain ∇w − damping η), so without an active bound the minimizer is
+a = z + B⁺(w − B z) = B⁺w + N z: the RAC's own redundancy resolution (eq. 10-11 with its projector),
+and τ the inverse dynamics of eq. 9 — the paper's cascade, exactly. With bounds active the task stays
+an equality while the redundant actuators can keep it (the base moves instead of a limited joint);
+when the bounds and the task cannot all hold, a second program keeps the bounds and minimizes the
+task's violation (slacks s with B a − s = w, weight TASK_SLACK_WEIGHT), and the tick says so. Near a
+singularity of B (σ_min below the damped least-squares threshold) the task becomes the weighted term
+½|B a − w|² / λ² instead of an equality, the damped least-squares solution of the RAC up to its
+row-space weighting.
+
+Position bounds: a constant-acceleration prediction over the horizon T (not the next period alone:
+a bound one period ahead lets the joint reach its limit at a speed no torque can stop), linear in a,
+inactive far from the limits, so that the unconstrained ticks are exactly the RAC's.
+
+The programs are built once (pydrake MathematicalProgram; OSQP, Clarabel for the slack program) and its coefficients are updated per
+tick. A tick whose unconstrained optimum already satisfies every bound (checked to BOUND_TOLERANCE)
+is the QP's optimum by the KKT conditions (all multipliers zero) and skips the solver, unless
+`solve_every_tick` asks for it (the tests compare the two).
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
+from pydrake.systems.framework import ValueProducer
+
+from drake_mm import kernels
+from drake_mm.model.plant_model import PlantModel
+from drake_mm.systems.controllers import ControllerConfig
+from drake_mm.systems.leaf_system import LeafSystemWithoutContinuousState, input_vector
+from drake_mm.systems.model_at_state import ModelAtStateInput
+
+POSITION_HORIZON = 0.1        # s: the prediction of the position bounds
+# On |s|² when the task cannot hold with the bounds: it outweighs the posture term (|a − z|², ~1-100) by
+# 1e2-1e4; 1e6 stalls Clarabel (InsufficientProgress, measured) and OSQP (20000 iterations).
+TASK_SLACK_WEIGHT = 1e4
+BOUND_TOLERANCE = 1e-9        # of the unconstrained optimum against the bounds (N, N·m, rad/s, m, rad)
+SOLVER_TOLERANCE = 1e-10      # OSQP's eps_abs and eps_rel (with polishing: the active set's KKT solve)
+
+# The `qp_status` output: what the tick did.
+TICK_UNCONSTRAINED, TICK_SOLVED, TICK_INFEASIBLE, TICK_FAILED = 0.0, 1.0, 2.0, 3.0
+
+
+@dataclasses.dataclass
+class QpLimits:
+    """Bounds of one robot, each optional (None: unbounded); sizes m (η, τ) or n (q)."""
+    torque_lower: np.ndarray | None = None
+    torque_upper: np.ndarray | None = None
+    velocity: np.ndarray | None = None          # |η_i| ≤ velocity[i]
+    position_lower: np.ndarray | None = None    # q_i ≥ ...; −inf where a coordinate has none
+    position_upper: np.ndarray | None = None
+
+
+class TaskSpaceQpController(LeafSystemWithoutContinuousState):
+    """Inputs `reduced_state` (q, η) (or the shared `model_at_state`) and `task_reference` (r_d, ṙ_d, r̈_d);
+    outputs `actuation` τ and `qp_status` (one of the TICK_* codes: the solver's part in this tick)."""
+
+    def __init__(self, plant, terms: PlantModel, config: ControllerConfig, initial_positions, limits: QpLimits,
+                 period: float | None = None, solve_every_tick: bool = False):
+        """Args:
+            period: the control period h of the velocity bounds (None: the RAC's velocity damper's time
+                constant, kernels.VELOCITY_LIMIT_TIME_CONSTANT, for a controller run continuously).
+            solve_every_tick: always solve the program (else only when a bound would be violated).
+        """
+        super().__init__()
+        n, m, p = terms.n, terms.constraint.num_actuators, terms.task_size
+        self._n, self._m, self._p = n, m, p
+        self._terms = terms
+        K0, K1 = np.asarray(config.K0, float), np.asarray(config.K1, float)
+        if K0.size != p or K1.size != p:
+            raise ValueError(f"controller gains: expected K0 and K1 of size {p} (the task coordinates "
+                             f"{terms.task_names()}), got {K0.size} and {K1.size}")
+        if config.null_space.objective == "manipulability":
+            raise ValueError("controller.null_space.objective: 'manipulability' is not available with kind qp; "
+                             "expected posture or none")
+        self._gains = np.vstack([K0, K1])
+        self._dls = config.damped_least_squares
+        null = config.null_space
+        self._objective = kernels.OBJECTIVE_POSTURE if null.objective == "posture" else kernels.OBJECTIVE_NONE
+        self._null_gain, self._null_damping = float(null.gain), float(null.damping)
+        preferred = null.preferred_arm_positions
+        self._preferred = np.asarray(initial_positions[3:] if preferred is None else preferred, float)
+        self._unposed = np.asarray(getattr(terms.constraint, "unposed_positions", ()), dtype=int)
+        self._orthonormal = bool(terms.constraint.orthonormal_columns)
+        self._h = kernels.VELOCITY_LIMIT_TIME_CONSTANT if period is None else float(period)
+        self._solve_every_tick = solve_every_tick
+        self._limits = _checked_limits(limits, n, m)
+        self._model = ModelAtStateInput(self, plant, terms)
+        self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
+        self._programs = {"task": _Program(n, m, p, self._limits, slack=False),
+                          "slack": _Program(n, m, p, self._limits, slack=True)}
+        # OSQP for the task program (well scaled, warm-started, polished to the active set's KKT solve);
+        # the interior-point Clarabel for the slack program, whose weighted slacks slow OSQP's ADMM down to
+        # thousands of iterations (measured: ~200 µs Clarabel, 0.7-13 ms OSQP on the paper robot).
+        osqp = OsqpSolver()
+        options = SolverOptions()
+        for name, value in (("eps_abs", SOLVER_TOLERANCE), ("eps_rel", SOLVER_TOLERANCE), ("polishing", 1),
+                            ("max_iter", 20000)):
+            options.SetOption(osqp.solver_id(), name, value)
+        self._solvers = {"task": (osqp, options), "slack": (ClarabelSolver(), SolverOptions())}
+        # One solve per input change, shared by both outputs through Drake's cache.
+        self._tick = self.DeclareCacheEntry(
+            description="qp_tick",
+            value_producer=ValueProducer(allocate=AbstractValue.Make(_Tick(np.zeros(m), TICK_UNCONSTRAINED)).Clone,
+                                         calc=self._calc_tick),
+            prerequisites_of_calc={self.all_input_ports_ticket()})
+        self.DeclareVectorOutputPort("actuation", m, lambda c, o: o.SetFromVector(self._tick.Eval(c).tau),
+                                     prerequisites_of_calc={self._tick.ticket()})
+        self.DeclareVectorOutputPort("qp_status", 1, lambda c, o: o.SetAtIndex(0, self._tick.Eval(c).status),
+                                     prerequisites_of_calc={self._tick.ticket()})
+
+    # --- the pieces of the RAC law (eq. 10-11) ----------------------------------------------------------
+    def task_target(self, values, ref) -> np.ndarray:
+        """w = r̈_d + K1 ė + K0 e − Ḃη: the task's acceleration (B a = w), as the RAC computes it."""
+        p = self._p
+        if self._terms.task_code == kernels.POSE:
+            ref = kernels.pose_error_reference(*kernels.floats(ref, values.r))
+            e = ref[:p]
+        else:
+            e = kernels.task_error(self._terms.task_code, *kernels.floats(ref[:p], values.r))
+        edot = ref[p:2 * p] - values.B @ values.eta
+        return ref[2 * p:] + self._gains[1] * edot + self._gains[0] * e - values.Bdot_eta
+
+    def null_space_motion(self, values) -> np.ndarray:
+        """z = gain ∇_η w − damping η, the RAC's lowest task."""
+        q = values.q
+        if self._unposed.size:
+            q = q.copy()
+            q[self._unposed] = self._preferred[self._unposed - 3]
+        return kernels.null_space_motion(self._objective, self._null_gain, self._null_damping, values.eta, q,
+                                         values.S, self._preferred, np.zeros(self._m))
+
+    def damping(self, B) -> float:
+        """λ² of the RAC's damped least-squares inverse for this B (0 away from singularities)."""
+        G = kernels.gram(B)
+        return kernels.damping_from_gram(G, kernels.cholesky(G)[1], B, self._dls.threshold, self._dls.max_damping)
+
+    # --- one tick ------------------------------------------------------------------------------------------
+    def _calc_tick(self, context, tick):
+        v = self._model.eval(context)
+        ref = np.array(input_vector(self._reference, context))
+        w, z, lam2 = self.task_target(v, ref), self.null_space_motion(v), self.damping(v.B)
+        M, m_bias = v.reduced()
+        if lam2 == 0.0:
+            a = z + v.B.T @ np.linalg.solve(v.B @ v.B.T, w - v.B @ z)
+        else:
+            a = np.linalg.solve(v.B.T @ v.B / lam2 + np.eye(self._m), v.B.T @ w / lam2 + z)
+        SS = v.S.T @ v.S
+        tau = np.linalg.solve(SS, M @ a + m_bias)
+        rows = _BoundRows(self._limits, v, self._h)
+        if not self._solve_every_tick and rows.hold(a, tau):
+            tick.set_value(_Tick(tau, TICK_UNCONSTRAINED))
+            return
+        for kind, status in (("task", TICK_SOLVED), ("slack", TICK_INFEASIBLE)):
+            program, (solver, options) = self._programs[kind], self._solvers[kind]
+            program.update(M, m_bias, SS, v.B, w, z, lam2, rows)
+            result = solver.Solve(program.prog, np.concatenate([a, tau, np.zeros(program.slack_size)]), options)
+            if result.is_success():
+                x = result.GetSolution(program.x)
+                tick.set_value(_Tick(x[self._m:2 * self._m], status))
+                return
+        # The slack program always has a solution (the bounds alone are a box and bands of a): a failure
+        # is the solver's. Hold the bounds as well as the unconstrained τ can: clip it, and say so.
+        low = -np.inf if self._limits.torque_lower is None else self._limits.torque_lower
+        high = np.inf if self._limits.torque_upper is None else self._limits.torque_upper
+        tick.set_value(_Tick(np.clip(tau, low, high), TICK_FAILED))
+
+
+@dataclasses.dataclass
+class _Tick:
+    tau: np.ndarray
+    status: float
+
+
+def _checked_limits(limits: QpLimits, n: int, m: int) -> QpLimits:
+    sizes = {"torque_lower": m, "torque_upper": m, "velocity": m, "position_lower": n, "position_upper": n}
+    out = {}
+    for field, size in sizes.items():
+        value = getattr(limits, field)
+        if value is None:
+            out[field] = None
+            continue
+        value = np.asarray(value, float).reshape(-1)
+        if value.size != size or np.any(np.isnan(value)):
+            raise ValueError(f"QpLimits.{field}: expected {size} numbers (no NaN), got {value.size}")
+        out[field] = value
+    if out["velocity"] is not None and np.any(out["velocity"] < 0):
+        raise ValueError("QpLimits.velocity: expected non-negative bounds")
+    for low, high in (("torque_lower", "torque_upper"), ("position_lower", "position_upper")):
+        if out[low] is not None and out[high] is not None and np.any(out[low] > out[high]):
+            raise ValueError(f"QpLimits.{low}: above {high}; expected lower ≤ upper")
+    return QpLimits(**out)
+
+
+def _bounded_positions(limits: QpLimits, n: int) -> np.ndarray:
+    """Mask of the coordinates with a finite position bound."""
+    mask = np.zeros(n, bool)
+    for bound in (limits.position_lower, limits.position_upper):
+        if bound is not None:
+            mask |= np.isfinite(bound)
+    return mask
+
+
+class _BoundRows:
+    """The inequality rows on a: lower ≤ G a ≤ upper (velocity and position bounds), at one state."""
+
+    def __init__(self, limits: QpLimits, v, h: float):
+        G, lower, upper = [], [], []
+        m = v.eta.shape[0]
+        if limits.velocity is not None:
+            G.append(h * np.eye(m))
+            lower.append(-limits.velocity - v.eta)
+            upper.append(limits.velocity - v.eta)
+        lo = limits.position_lower
+        hi = limits.position_upper
+        if lo is not None or hi is not None:
+            T = POSITION_HORIZON
+            n = v.q.shape[0]
+            lo = np.full(n, -np.inf) if lo is None else lo
+            hi = np.full(n, np.inf) if hi is None else hi
+            bounded = _bounded_positions(limits, n)
+            predicted = v.q + T * v.qdot + 0.5 * T * T * v.Sdot_eta
+            G.append(0.5 * T * T * v.S[bounded])
+            lower.append((lo - predicted)[bounded])
+            upper.append((hi - predicted)[bounded])
+        self.G = np.vstack(G) if G else np.zeros((0, m))
+        self.lower = np.concatenate(lower) if lower else np.zeros(0)
+        self.upper = np.concatenate(upper) if upper else np.zeros(0)
+        self.torque = (limits.torque_lower, limits.torque_upper)
+
+    def hold(self, a, tau) -> bool:
+        Ga = self.G @ a
+        ok = np.all(Ga >= self.lower - BOUND_TOLERANCE) and np.all(Ga <= self.upper + BOUND_TOLERANCE)
+        low, high = self.torque
+        return bool(ok and (low is None or np.all(tau >= low - BOUND_TOLERANCE))
+                    and (high is None or np.all(tau <= high + BOUND_TOLERANCE)))
+
+
+class _Program:
+    """One MathematicalProgram over x = (a, τ[, s]), built once; `update` writes a tick's coefficients."""
+
+    def __init__(self, n: int, m: int, p: int, limits: QpLimits, slack: bool):
+        self.prog = MathematicalProgram()
+        self.slack_size = p if slack else 0
+        self.x = self.prog.NewContinuousVariables(2 * m + self.slack_size, "x")
+        self._m, self._p = m, p
+        size = 2 * m + self.slack_size
+        self._cost = self.prog.AddQuadraticCost(np.eye(size), np.zeros(size), self.x, is_convex=True)
+        self._dynamics = self.prog.AddLinearEqualityConstraint(np.zeros((m, size)), np.zeros(m), self.x)
+        self._task = self.prog.AddLinearEqualityConstraint(np.zeros((p, size)), np.zeros(p), self.x)
+        rows = (m if limits.velocity is not None else 0) + int(np.count_nonzero(_bounded_positions(limits, n)))
+        self._bands = self.prog.AddLinearConstraint(np.zeros((rows, size)), np.full(rows, -np.inf),
+                                                    np.full(rows, np.inf), self.x) if rows else None
+        low = np.full(m, -np.inf) if limits.torque_lower is None else limits.torque_lower
+        high = np.full(m, np.inf) if limits.torque_upper is None else limits.torque_upper
+        if np.isfinite(low).any() or np.isfinite(high).any():
+            self.prog.AddBoundingBoxConstraint(low, high, self.x[m:2 * m])
+
+    def update(self, M, m_bias, SS, B, w, z, lam2, rows: _BoundRows) -> None:
+        m, p, k = self._m, self._p, self.slack_size
+        size = 2 * m + k
+        Q = np.zeros((size, size))
+        b = np.zeros(size)
+        Q[:m, :m] = np.eye(m)
+        b[:m] = -z
+        Q[m:2 * m, m:2 * m] = 1e-12 * np.eye(m)   # τ is fixed by the dynamics; a tiny weight keeps Q definite
+        A_task = np.zeros((p, size))
+        if lam2 > 0.0:   # near a singularity: the task as a weighted term (the damped least-squares form)
+            Q[:m, :m] += B.T @ B / lam2
+            b[:m] -= B.T @ w / lam2
+            self._task.evaluator().UpdateCoefficients(A_task, np.zeros(p))
+        else:
+            A_task[:, :m] = B
+            if k:
+                A_task[:, 2 * m:] = -np.eye(p)
+                Q[2 * m:, 2 * m:] = TASK_SLACK_WEIGHT * np.eye(p)
+            self._task.evaluator().UpdateCoefficients(A_task, w)
+        self._cost.evaluator().UpdateCoefficients(Q, b)
+        A_dyn = np.zeros((m, size))
+        A_dyn[:, :m] = M
+        A_dyn[:, m:2 * m] = -SS
+        self._dynamics.evaluator().UpdateCoefficients(A_dyn, -m_bias)
+        if self._bands is not None:
+            G = np.zeros((rows.G.shape[0], size))
+            G[:, :m] = rows.G
+            self._bands.evaluator().UpdateCoefficients(G, rows.lower, rows.upper)

@@ -1,0 +1,158 @@
+"""The task-space QP (systems/qp_controller.py) against the paper's cascade and against its own bounds.
+
+Independent references: the RAC (eq. 10-11) and inverse dynamics (eq. 9) LeafSystems at the same fixed
+inputs; the reduced dynamics M a + m = SᵀSτ (eq. 8) recomputed from the robot; the bounds themselves.
+"""
+
+import numpy as np
+import pytest
+from pydrake.multibody.plant import MultibodyPlant
+
+import drake_mm
+from drake_mm.model.plant_builder import add_robot
+from drake_mm.model.plant_model import PlantModel
+from drake_mm.systems.controllers import (ControllerConfig, ReducedInverseDynamicsController,
+                                          ResolvedAccelerationController)
+from drake_mm.systems.qp_controller import (POSITION_HORIZON, TICK_INFEASIBLE, TICK_SOLVED, TICK_UNCONSTRAINED,
+                                            QpLimits, TaskSpaceQpController)
+
+Q0 = np.array([0.0, 0.0, 0.3, 0.5, -0.4])
+
+
+@pytest.fixture(scope="module")
+def paper():
+    robot = drake_mm.load_robot("paper_5dof")
+    plant = MultibodyPlant(time_step=0.0)
+    handles = add_robot(plant, robot.description)
+    plant.Finalize()
+    return robot, plant, PlantModel(plant, handles, robot.description)
+
+
+def _reference(robot, q, rng):
+    """(r_d, ṙ_d, r̈_d) near r(q): an error, a rate and an acceleration to track."""
+    r = robot.task_pose(q)
+    return np.concatenate([r + rng.uniform(-0.1, 0.1, r.size), rng.uniform(-0.3, 0.3, r.size),
+                           rng.uniform(-1, 1, r.size)])
+
+
+def _eval(system, state, ref, port="actuation"):
+    context = system.CreateDefaultContext()
+    system.GetInputPort("reduced_state").FixValue(context, state)
+    system.GetInputPort("task_reference").FixValue(context, ref)
+    return system.GetOutputPort(port).Eval(context)
+
+
+def _cascade_tau(paper, state, ref):
+    robot, plant, terms = paper
+    rac = ResolvedAccelerationController(plant, terms, ControllerConfig(), Q0)
+    idc = ReducedInverseDynamicsController(plant, terms)
+    a = _eval(rac, state, ref, "desired_acceleration")
+    context = idc.CreateDefaultContext()
+    idc.GetInputPort("reduced_state").FixValue(context, state)
+    idc.GetInputPort("desired_acceleration").FixValue(context, a)
+    return idc.GetOutputPort("actuation").Eval(context), a
+
+
+def _states(robot, rng, count):
+    for _ in range(count):
+        q = Q0 + rng.uniform(-0.3, 0.3, 5)
+        yield np.concatenate([q, rng.uniform(-0.5, 0.5, robot.num_actuators)])
+
+
+def _acceleration(robot, state, tau):
+    """a = η̇ from eq. 8: M a + m = SᵀS τ."""
+    q, eta = state[:5], state[5:]
+    S = robot.configuration_kinematics(q)
+    return np.linalg.solve(robot.reduced_mass_matrix(q), S.T @ S @ tau - robot.reduced_bias(q, eta))
+
+
+@pytest.mark.parametrize("solve_every_tick", [True, False])
+def test_without_active_bounds_the_qp_is_the_paper_cascade(paper, rng, solve_every_tick):
+    """Same redundancy resolution: τ of the QP (through OSQP, or its unconstrained optimum) equals
+    ID + RAC's at random states, with bounds present but far away."""
+    robot, plant, terms = paper
+    far = QpLimits(torque_lower=np.full(4, -1e4), torque_upper=np.full(4, 1e4), velocity=np.full(4, 1e3),
+                   position_lower=np.full(5, -1e3), position_upper=np.full(5, 1e3))
+    qp = TaskSpaceQpController(plant, terms, ControllerConfig(), Q0, far, solve_every_tick=solve_every_tick)
+    for state in _states(robot, rng, 5):
+        ref = _reference(robot, state[:5], rng)
+        tau_cascade, _ = _cascade_tau(paper, state, ref)
+        tau = _eval(qp, state, ref)
+        np.testing.assert_allclose(tau, tau_cascade, rtol=1e-6, atol=1e-6 * np.abs(tau_cascade).max())
+        status = _eval(qp, state, ref, "qp_status")[0]
+        assert status == (TICK_SOLVED if solve_every_tick else TICK_UNCONSTRAINED)
+
+
+def test_an_active_torque_bound_holds_and_the_task_is_kept(paper, rng):
+    """A bound on the heading's torque below what the cascade asks: the QP holds it and still meets B a = w
+    (the paper robot's one redundant direction, φ̇ = −θ̇4, moves the heading's torque alone: M δa = (0, 0.265,
+    0, 0) at Q0, so a bound on θ4's or θ5's torque cannot be met this way, only the heading's)."""
+    robot, plant, terms = paper
+    state = next(_states(robot, rng, 1))
+    ref = _reference(robot, state[:5], rng)
+    tau_cascade, a_cascade = _cascade_tau(paper, state, ref)
+    bound = 0.5 * abs(tau_cascade[1])
+    limits = QpLimits(torque_lower=np.array([-np.inf, -bound, -np.inf, -np.inf]),
+                      torque_upper=np.array([np.inf, bound, np.inf, np.inf]))
+    qp = TaskSpaceQpController(plant, terms, ControllerConfig(), Q0, limits)
+    tau = _eval(qp, state, ref)
+    assert _eval(qp, state, ref, "qp_status")[0] == TICK_SOLVED
+    assert abs(tau[1]) <= bound + 1e-6
+    a = _acceleration(robot, state, tau)
+    B = robot.posture_kinematics(state[:5])
+    np.testing.assert_allclose(B @ a, B @ a_cascade, atol=1e-6)   # the same task acceleration
+    assert abs(tau[1] - tau_cascade[1]) > 0.1 * bound               # and a different τ: the bound acted
+
+
+def test_a_position_bound_brakes_the_joint_and_the_base_turns_instead(paper, rng):
+    """θ4 moving at 2 rad/s towards an upper limit 0.05 rad away: the QP's acceleration keeps the constant-
+    acceleration prediction over POSITION_HORIZON inside the limit, and the task is kept: the heading takes
+    over θ4's share (φ̇ and θ̇4 move the end effector alike)."""
+    robot, plant, terms = paper
+    state = np.concatenate([Q0, [0.1, 0.0, 2.0, 0.0]])
+    ref = _reference(robot, Q0, rng)
+    upper = np.full(5, np.inf)
+    upper[3] = Q0[3] + 0.05
+    qp = TaskSpaceQpController(plant, terms, ControllerConfig(), Q0, QpLimits(position_upper=upper))
+    tau = _eval(qp, state, ref)
+    assert _eval(qp, state, ref, "qp_status")[0] == TICK_SOLVED
+    a = _acceleration(robot, state, tau)
+    T = POSITION_HORIZON
+    assert Q0[3] + T * 2.0 + 0.5 * T * T * a[2] <= upper[3] + 1e-6
+    _, a_cascade = _cascade_tau(paper, state, ref)
+    assert Q0[3] + T * 2.0 + 0.5 * T * T * a_cascade[2] > upper[3] + 1e-3   # the cascade would pass it
+    B = robot.posture_kinematics(Q0)
+    np.testing.assert_allclose(B @ a, B @ a_cascade, atol=1e-6)
+    assert a[1] - a_cascade[1] == pytest.approx(-(a[2] - a_cascade[2]), rel=1e-6)   # the heading took it
+
+
+def test_bounds_that_cannot_all_hold_give_the_least_violating_task(paper, rng):
+    """Torques all bounded to ±1e-3: no τ meets the task; the tick says infeasible and the bounds hold.
+    Also θ4's torque bounded at half the cascade's: the task fixes it (above), so infeasible too."""
+    robot, plant, terms = paper
+    state = next(_states(robot, rng, 1))
+    ref = _reference(robot, state[:5], rng)
+    qp = TaskSpaceQpController(plant, terms, ControllerConfig(), Q0,
+                               QpLimits(torque_lower=np.full(4, -1e-3), torque_upper=np.full(4, 1e-3)))
+    tau = _eval(qp, state, ref)
+    assert _eval(qp, state, ref, "qp_status")[0] == TICK_INFEASIBLE
+    assert np.all(np.abs(tau) <= 1e-3 + 1e-7)
+    tau_cascade, _ = _cascade_tau(paper, state, ref)
+    bound = 0.5 * abs(tau_cascade[2])
+    qp = TaskSpaceQpController(plant, terms, ControllerConfig(), Q0,
+                               QpLimits(torque_lower=np.array([-np.inf, -np.inf, -bound, -np.inf]),
+                                        torque_upper=np.array([np.inf, np.inf, bound, np.inf])))
+    tau = _eval(qp, state, ref)
+    assert _eval(qp, state, ref, "qp_status")[0] == TICK_INFEASIBLE and abs(tau[2]) <= bound + 1e-7
+
+
+@pytest.mark.parametrize("limits, words", [
+    (QpLimits(torque_lower=np.full(3, -1.0)), "torque_lower: expected 4 numbers"),
+    (QpLimits(velocity=np.array([1.0, np.nan, 1.0, 1.0])), "velocity: expected 4 numbers (no NaN)"),
+    (QpLimits(position_lower=np.ones(5), position_upper=np.zeros(5)), "position_lower: above position_upper"),
+    (QpLimits(velocity=-np.ones(4)), "velocity: expected non-negative"),
+])
+def test_bad_limits_name_the_field(paper, limits, words):
+    _, plant, terms = paper
+    with pytest.raises(ValueError, match=words.replace("(", r"\(").replace(")", r"\)")):
+        TaskSpaceQpController(plant, terms, ControllerConfig(), Q0, limits)
