@@ -15,8 +15,10 @@ from drake_mm.station.builder import build_station, set_initial_state
 
 
 def _leaf_system_classes():
-    for info in pkgutil.iter_modules(drake_mm.__path__):
-        module = importlib.import_module(f"drake_mm.{info.name}")
+    for info in pkgutil.walk_packages(drake_mm.__path__, "drake_mm."):   # every layer's modules
+        if info.name.endswith(".__main__"):   # runs the command when imported
+            continue
+        module = importlib.import_module(info.name)
         for _, cls in inspect.getmembers(module, inspect.isclass):
             if issubclass(cls, LeafSystem) and cls.__module__ == module.__name__:
                 yield cls

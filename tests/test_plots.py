@@ -133,7 +133,7 @@ def test_save_png_is_atomic_and_never_follows_a_symlink(tmp_path):
 
 
 def test_plots_module_selects_no_backend(tmp_path, runs):
-    code = ("import sys; from drake_mm import plot_data, plots; "
+    code = ("import sys; from drake_mm.viz import plot_data, plots; "
             f"plots.write_plots({str(tmp_path)!r}, [plot_data.load_run({str(runs['paper'])!r})]); "
             "import matplotlib; print('matplotlib.pyplot' in sys.modules, matplotlib.rcParams._get_backend_or_none())")
     env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}   # (CI sets it: that would be a choice)

@@ -44,7 +44,12 @@ def test_ctrl_c_interrupts_cleanly(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "drake_mm.cli", "simulate", "paper_5dof", "--scenario_text",
                              "{duration: 100000.0}", "--out", str(out), "--no-meshcat", "--no-replay"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(6.0)   # imports, building, then some simulated time
+    # The CLI locks the output directory before it builds the diagram: wait for it (imports take seconds
+    # on a busy machine), then let the run simulate for a while.
+    deadline = time.monotonic() + 120.0
+    while not out.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.1)
+    time.sleep(4.0)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 1, stderr
