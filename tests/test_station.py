@@ -190,3 +190,20 @@ def test_only_the_variants_module_reads_the_formulation_string():
     readers = {str(path.relative_to(package)) for path in package.rglob("*.py")
                if re.search(r"\.formulation\s*(==|!=|\bin\b)", path.read_text())}
     assert readers <= {"station/formulations.py", "scenario/validation.py"}, readers
+
+
+def test_the_task_space_qp_is_a_controller_the_closed_loop_takes_as_it_is():
+    """TaskSpaceQpController has the controller ports (reduced_state, model_at_state, task_reference →
+    actuation): built on the station's model first, it replaces ID + RAC and tracks the paper's line."""
+    from drake_mm.sim.run import run_closed_loop
+    from drake_mm.systems.qp_controller import QpLimits, TaskSpaceQpController
+    scenario = load_scenario("paper_5dof", "{formulation: reduced}")
+    station = make_station(scenario)
+    qp = TaskSpaceQpController(station.controller_plant, station.controller_terms, scenario.controller, station.q0,
+                               QpLimits())
+    qp.set_name("task_space_qp")
+    loop = build_closed_loop(scenario, controller=qp, station=station)
+    assert loop.diagram.GetSubsystemByName("task_space_qp") is qp
+    summary = run_closed_loop(loop).summary
+    assert summary["status"] == "ok" and summary["final_task_error_norm"] < 1e-6
+    assert 0.01 < summary["peak_task_error_norm"] < 0.03   # the paper's transient (0.020 under ID + RAC)
