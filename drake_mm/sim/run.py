@@ -82,7 +82,8 @@ def run_closed_loop(station: ClosedLoop, out_dir: str | Path | None = None, prog
     return result
 
 
-def write_outputs(out: Path, station: ClosedLoop, result: RunResult, meshcat, outcome: RunOutcome | None = None) -> None:
+def write_outputs(out: Path, station: ClosedLoop, result: RunResult, meshcat,
+                  outcome: RunOutcome | None = None) -> None:
     """log.npz, the plots, replay.html, traceback.txt, then summary.json (last: its presence means
     the rest is complete). A file that cannot be written (a full disk) is named in the summary's
     `output_errors`, its stale copy from an earlier run removed, and the status says "failed".
