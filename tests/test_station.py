@@ -137,6 +137,18 @@ def test_a_controller_of_the_users_replaces_the_papers():
     assert x[0] == pytest.approx(0.1, abs=1e-6)                   # d1 = v t along the heading 0
 
 
+def test_a_controller_without_an_actuation_output_is_refused_naming_the_fix():
+    from pydrake.systems.primitives import ConstantVectorSource
+    scenario = load_scenario("paper_5dof", "{formulation: reduced}")
+    zero = ConstantVectorSource(np.zeros(4))
+    zero.set_name("zero")
+    with pytest.raises(ValueError, match=r"^controller: system 'zero' has no output port 'actuation'; export .*"
+                                         r"ExportOutput\(port, 'actuation'\)"):
+        build_closed_loop(scenario, controller=zero)
+    with pytest.raises(ValueError, match=r"^reference: system 'zero' has no output port 'task_reference'"):
+        build_closed_loop(scenario, reference=zero)
+
+
 def test_a_station_made_from_another_scenario_is_refused():
     station = make_station(load_scenario("paper_5dof", "{formulation: reduced}"))
     with pytest.raises(ValueError, match="station: was made from another scenario"):

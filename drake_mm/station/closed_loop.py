@@ -175,6 +175,10 @@ def build_closed_loop(scenario: Scenario, controller: System | None = None, refe
         reference = references.TaskReferenceSource(trajectory)
         reference.set_name("reference")
     controller = make_controller(station) if controller is None else controller
+    for field, system, port in (("controller", controller, "actuation"), ("reference", reference, "task_reference")):
+        if not system.HasOutputPort(port):
+            raise ValueError(f"{field}: system {system.get_name()!r} has no output port {port!r}; export its output "
+                             f"under that name (DiagramBuilder.ExportOutput(port, {port!r}) in a Diagram around it)")
     builder = DiagramBuilder()
     for system in (station, reference, controller):
         builder.AddSystem(system)
