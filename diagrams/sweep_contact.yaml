@@ -3,7 +3,7 @@
 # over the wheels' friction μ and a payload in the gripper (the last link's mass, 0.1 kg
 # nominal, scaled; the controller keeps the nominal model). drake-mm sweep
 # diagrams/sweep_contact.yaml: results.csv/.npz with the slip columns, error_vs_*.png and
-# heatmap.png (peak task error over μ × payload) in out/sweep_sweep_contact/.
+# heatmap.png (peak task error over μ × payload) in out/sweep_contact/.
 scenario: paper_5dof
 scenario_text: "{formulation: contact, duration: 5.0, reference: {kind: quintic, duration: 3.5}}"
 grid:

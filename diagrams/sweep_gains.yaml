@@ -1,5 +1,5 @@
 # A 2-D grid over the RAC gains on a short paper example: drake-mm sweep diagrams/sweep_gains.yaml
-# (results.csv/.npz, error_vs_*.png and heatmap.png in out/sweep_sweep_gains/).
+# (results.csv/.npz, error_vs_*.png and heatmap.png in out/sweep_gains/).
 scenario: paper_5dof
 scenario_text: "{duration: 2.0}"
 grid:

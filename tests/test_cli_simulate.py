@@ -93,3 +93,61 @@ def test_main_shows_warnings_in_one_line_and_leaves_showwarning_as_it_was(tmp_pa
     assert main(["plot", str(tmp_path)]) == 3
     assert "drake-mm: warning: a far goal beyond reach\n" in capsys.readouterr().err
     assert warnings.showwarning is before
+
+
+def test_out_named_like_the_bundled_scenario_does_not_shadow_it(tmp_path, monkeypatch):
+    # --out paper_5dof makes ./paper_5dof before the robot is built: a directory is never a
+    # description or scenario, so the bare name stays the bundled one.
+    monkeypatch.chdir(tmp_path)
+    code = main(["simulate", "paper_5dof", "--out", "paper_5dof", "--scenario_text", "{duration: 0.2}",
+                 "--no-meshcat", "--no-replay"])
+    assert code == 0
+    assert json.loads((tmp_path / "paper_5dof" / "summary.json").read_text())["robot"] == "paper_5dof"
+
+
+def test_a_directory_named_like_a_bundled_robot_is_not_a_path(tmp_path, monkeypatch):
+    from drake_mm.io.resources import models_dir, names_a_path, resolve_bundled_or_path
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "tiago").mkdir()
+    assert not names_a_path("tiago")
+    assert resolve_bundled_or_path("tiago", models_dir(), list, "robot description") == models_dir() / "tiago.yaml"
+    (tmp_path / "paper_5dof").write_text("not yaml: [")   # a file of that name is the user's file
+    assert names_a_path("paper_5dof")
+
+
+def _start_long_run(out, preexec_fn=None):
+    proc = subprocess.Popen([sys.executable, "-m", "drake_mm.cli", "simulate", "paper_5dof", "--scenario_text",
+                             "{duration: 1000.0}", "--out", str(out), "--no-meshcat", "--no-replay"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=preexec_fn)
+    line = proc.stderr.readline()   # the progress line: the simulation is running
+    while line and "t =" not in line:
+        line = proc.stderr.readline()
+    assert "t =" in line
+    return proc
+
+
+def test_a_closed_terminal_sighup_stops_the_run_and_writes_everything(tmp_path):
+    import signal
+    out = tmp_path / "run"
+    proc = _start_long_run(out)
+    proc.send_signal(signal.SIGHUP)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 1 and "Traceback" not in stderr, stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and "SIGHUP" in summary["reason"]
+    assert len(np.load(out / "log.npz")["t"]) == summary["log_samples"]
+
+
+def test_sighup_ignored_as_under_nohup_stays_ignored():
+    import signal
+
+    from drake_mm.io import interrupts
+    before = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        interrupts.install()
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+        assert signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL   # the others are handled
+        interrupts.uninstall()
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    finally:
+        signal.signal(signal.SIGHUP, before)

@@ -213,3 +213,13 @@ def test_sweep_bench_without_the_benchmarks_is_one_line(tmp_path, monkeypatch, c
     assert cli_main(["sweep", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "out"), "--bench"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--bench" in err and "pip install drake_mm[bench]" in err
+
+
+def test_a_bundled_sweep_runs_by_name_from_any_directory_into_out_name(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)   # no diagrams/ here: the name is the bundled sweep's
+    assert cli_main(["sweep", "sweep_gains", "--no-plots"]) == 0
+    rows = (tmp_path / "out" / "sweep_gains" / "results.csv").read_text().splitlines()
+    assert len(rows) == 1 + 9   # its 3 × 3 grid
+    assert "sweep_gains" in capsys.readouterr().out
+    assert cli_main(["sweep", "sweep_nonesuch"]) == 2
+    assert "sweep_gains" in capsys.readouterr().err   # the error offers the bundled names

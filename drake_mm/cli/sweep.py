@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_mm.cli.simulate import add_subcommand
+from drake_mm.io.resources import diagrams_dir, resolve_bundled_or_path
 from drake_mm.sweep.runner import SweepInterrupted, run_sweep
 from drake_mm.sweep.spec import DEFAULT_MAX_RUNS, SweepError, load_sweep
 
@@ -20,8 +21,9 @@ DESCRIPTION = ("Runs every scenario of a sweep file; results.csv/.npz and plots 
 
 def add_command(sub) -> None:
     p = add_subcommand(sub, "sweep", _cmd_sweep, SUMMARY, DESCRIPTION)
-    p.add_argument("spec", help="sweep .yaml (see drake_mm/sweep/spec.py, diagrams/sweep_gains.yaml)")
-    p.add_argument("--out", help="output directory (default out/sweep_<spec name>)")
+    p.add_argument("spec", help="bundled sweep name (sweep_gains) or path to a sweep .yaml (see "
+                                "drake_mm/sweep/spec.py, diagrams/sweep_gains.yaml)")
+    p.add_argument("--out", help="output directory (default out/<spec name>)")
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1: in process)")
     p.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://127.0.0.1:8786")
     p.add_argument("--no-plots", action="store_true", help="skip error_vs_<parameter>.png and heatmap.png")
@@ -45,9 +47,16 @@ def _bench_module():
     return sweep_bench
 
 
+def bundled_sweep_names() -> list[str]:
+    """The sweep files shipped in diagrams/ (sweep_gains, ...), by name."""
+    return sorted(p.stem for p in diagrams_dir().glob("sweep_*.yaml"))
+
+
 def _cmd_sweep(args) -> int:
-    spec = load_sweep(args.spec)
-    out = Path(args.out or f"out/sweep_{Path(args.spec).stem}")
+    # A bundled name as `simulate` takes one, from any directory; a path otherwise.
+    path = resolve_bundled_or_path(args.spec, diagrams_dir(), bundled_sweep_names, "sweep", SweepError)
+    spec = load_sweep(path)
+    out = Path(args.out or f"out/{path.stem}")
     for option, value in (("--workers", args.workers), ("--max-runs", args.max_runs)):
         if value < 1:
             raise SweepError(option, "", f"is {value}; expected at least 1")

@@ -1,10 +1,11 @@
-"""Ctrl-C and SIGTERM as one clean stop, raised once, never while results are written.
+"""Ctrl-C, SIGTERM and SIGHUP as one clean stop, raised once, never while results are written.
 
 Python turns SIGINT into KeyboardInterrupt wherever the interpreter happens to
 be, so a second Ctrl-C (or the first one during the writing of results) used
 to tear a half-written output and print a traceback, and SIGTERM (`kill`,
-`timeout`) ended the process with no output at all. `install()` (called once by
-the CLI, in the main thread) routes both signals to one handler that raises
+`timeout`) and SIGHUP (the terminal closed) ended the process with no output at
+all. `install()` (called once by the CLI, in the main thread) routes the three
+signals to one handler that raises
 `KeyboardInterrupt` the first time, while `shielded()` is not active, and only
 records every later signal. Code that writes results runs under `shielded()`
 and asks `requested()` afterwards.
@@ -16,9 +17,12 @@ import contextlib
 import signal
 import threading
 
-SIGNAL_NAMES = {signal.SIGINT: "Ctrl-C", signal.SIGTERM: "SIGTERM"}
+SIGNAL_NAMES = {signal.SIGINT: "Ctrl-C", signal.SIGTERM: "SIGTERM", signal.SIGHUP: "SIGHUP"}
+# What reason() says for each: a closed terminal is the usual SIGHUP, and says why the run stopped.
+REASONS = {signal.SIGINT: "interrupted by the user (Ctrl-C)", signal.SIGTERM: "interrupted by SIGTERM",
+           signal.SIGHUP: "interrupted by SIGHUP (its terminal closed)"}
 
-_state = {"installed": False, "received": None, "raised": False, "shield": 0}
+_state = {"installed": False, "received": None, "raised": False, "shield": 0, "previous": {}}
 
 
 def _handler(signum, frame):
@@ -32,19 +36,27 @@ def _handler(signum, frame):
 
 
 def install() -> None:
-    """Handles SIGINT and SIGTERM as above (a no-op outside the main thread)."""
+    """Handles SIGINT, SIGTERM and SIGHUP as above (a no-op outside the main thread).
+
+    A SIGHUP the process was started ignoring stays ignored: under `nohup` a closed terminal
+    must not stop the run.
+    """
     if threading.current_thread() is not threading.main_thread():
         return
-    signal.signal(signal.SIGINT, _handler)
-    signal.signal(signal.SIGTERM, _handler)
-    _state.update(installed=True, received=None, raised=False, shield=0)
+    previous = {}
+    for signum in SIGNAL_NAMES:
+        previous[signum] = signal.getsignal(signum)
+        if not (signum == signal.SIGHUP and previous[signum] is signal.SIG_IGN):
+            signal.signal(signum, _handler)
+    _state.update(installed=True, received=None, raised=False, shield=0, previous=previous)
 
 
 def uninstall() -> None:
+    """Puts back the handlers install() found."""
     if _state["installed"] and threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _state.update(installed=False, received=None, raised=False, shield=0)
+        for signum, handler in _state["previous"].items():
+            signal.signal(signum, signal.SIG_DFL if handler is None else handler)
+    _state.update(installed=False, received=None, raised=False, shield=0, previous={})
 
 
 def requested() -> bool:
@@ -53,11 +65,8 @@ def requested() -> bool:
 
 
 def reason() -> str:
-    """'interrupted by the user (Ctrl-C)' or 'interrupted by SIGTERM'."""
-    signum = _state["received"]
-    if signum == signal.SIGTERM:
-        return "interrupted by SIGTERM"
-    return "interrupted by the user (Ctrl-C)"
+    """'interrupted by the user (Ctrl-C)', 'interrupted by SIGTERM' or 'interrupted by SIGHUP (...)'."""
+    return REASONS.get(_state["received"], REASONS[signal.SIGINT])
 
 
 @contextlib.contextmanager

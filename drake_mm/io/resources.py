@@ -67,16 +67,19 @@ def package_xml() -> Path:
 
 def names_a_path(text: str) -> bool:
     """Whether a command line's robot or scenario names a file (else a bundled name): a .yaml or
-    .yml suffix, a '/', or an existing path."""
-    return Path(text).suffix in (".yaml", ".yml") or "/" in text or Path(text).exists()
+    .yml suffix, a '/', or an existing file. A directory of that name is not one: `drake-mm
+    simulate tiago --out tiago` makes ./tiago before the robot is loaded, and a bare name must
+    not change meaning with what happens to be in the working directory."""
+    return Path(text).suffix in (".yaml", ".yml") or "/" in text or Path(text).is_file()
 
 
 def resolve_bundled_or_path(name_or_path: str | Path, directory: Path, bundled_names: typing.Callable[[], list[str]],
                             kind: str, error: type[InputError] = InputError) -> Path:
     """A bundled file's name ('paper_5dof': `directory`/paper_5dof.yaml) or a path to one.
 
-    Text that `names_a_path` is a path; anything else is a bundled name. A path that exists but is a directory, FIFO, ... is
-    returned: read_input_file names what is wrong with it.
+    Text that `names_a_path` is a path; anything else (a bare name, even with a directory of that
+    name in the working directory) is a bundled name. A path that exists but is a directory, FIFO,
+    ... is returned: read_input_file names what is wrong with it.
 
     Args:
         bundled_names: the names to offer in the error (listed only when one is raised).
