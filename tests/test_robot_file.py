@@ -475,3 +475,38 @@ def test_posture_objective_leaves_the_wheel_angles_alone(small, tmp_path):
     gradient = controller.null_space_gradient(None, values)
     np.testing.assert_allclose(gradient[:2], 0.0, atol=1e-15)                  # the wheel rates
     np.testing.assert_allclose(gradient[2:], [-0.05, -0.1, 0.0, 0.1], atol=1e-15)   # lift, shoulder, elbow, wrist
+
+
+# -- error texts: the names the user wrote, what to install ---------------------------------------
+
+def test_end_effector_frame_error_lists_the_files_own_names_only(small):
+    path, _ = small
+    path.write_text(path.read_text().replace("end_effector_frame: tool", "end_effector_frame: toll"))
+    with pytest.raises(DescriptionError, match="robot_file.end_effector_frame") as e:
+        load_description(path)
+    listed = str(e.value).split("expected one of ")[1]
+    assert "'tool'" in listed and "'hand'" in listed and "'base_link'" in listed
+    assert "_parent" not in listed and "_child" not in listed   # Drake's frames for joint origins
+    assert "'small_mm_pkg/urdf/small_mm.urdf'" in str(e.value)   # the file as written, not its resolved path
+
+
+def test_a_massless_link_of_a_robot_file_names_robot_file_file(small):
+    path, pkg = small
+    urdf = pkg / "urdf" / "small_mm.urdf"
+    hand = ('<link name="hand"><inertial><origin xyz="0.03 0 0"/><mass value="0.5"/>\n      <inertia ixx="0.0005" '
+            'iyy="0.0005" izz="0.0005" ixy="0" ixz="0" iyz="0"/></inertial></link>')
+    assert hand in SMALL_URDF
+    urdf.write_text(SMALL_URDF.replace(hand, '<link name="hand"/>'))
+    with pytest.raises(DescriptionError, match=r"robot_file\.file: link 'hand' of 'small_mm_pkg/urdf/small_mm\.urdf'"):
+        load_description(path)
+
+
+def test_tiago_without_example_robot_data_names_the_pip_package(monkeypatch):
+    import sys
+    # As if example-robot-data were not installed: no sys.path entry holds its cmeel.prefix/share.
+    monkeypatch.setattr(sys, "path", [p for p in sys.path if not (Path(p or ".") / "cmeel.prefix").is_dir()])
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    with pytest.raises(DescriptionError, match="robot_file.file") as e:
+        load_description("tiago")
+    assert "pip install example-robot-data" in str(e.value) and "drake_mm[stock_arms]" in str(e.value)
+    assert "\n" not in str(e.value)

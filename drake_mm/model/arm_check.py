@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import re
 import warnings
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -71,6 +72,16 @@ def _check_meshes(d: RobotDescription, plant, scene_graph, instances, field: str
                                                f"{mesh.name} (a mesh of {body.name()!r})")
 
 
+def file_frame_names(path: Path) -> set[str]:
+    """The names of the links and (SDFormat) frames written in a model file: what a user can name,
+    not the frames Drake's parser adds for joint origins (`<joint>_parent`, `<joint>_child`)."""
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError):
+        return set()
+    return {e.get("name") for e in root.iter() if e.tag in ("link", "frame") and e.get("name")}
+
+
 def complete_arm_model(d: RobotDescription) -> None:
     """Parses d.arm_model's file (checked by description_arm.check_arm_fields) into a scratch
     plant and fills arm_model.joints (plant order), .reach and .notes.
@@ -80,7 +91,9 @@ def complete_arm_model(d: RobotDescription) -> None:
     """
     arm = d.arm_model
     names = [j.name for j in d.joints]
-    field, where, path = f"{arm.field}.file", repr(arm.file), Path(arm.path)
+    # The file as the description wrote it (robot_file.file, not the path it resolved to).
+    written = d.robot_file.file if arm.field == "robot_file" and d.robot_file is not None else arm.file
+    field, where, path = f"{arm.field}.file", repr(written), Path(arm.path)
     # With a SceneGraph, so that the visuals' mesh URLs are resolved here and not in the first run.
     plant, scene_graph = AddMultibodyPlantSceneGraph(DiagramBuilder(), time_step=0.0)
     parts = parse_model_file(d, field, where, plant, configure_parser(Parser(plant)), path, arm.resolved_packages,
@@ -95,7 +108,9 @@ def complete_arm_model(d: RobotDescription) -> None:
     frames = [plant.get_frame(i) for m in instances for i in plant.GetFrameIndices(m)]
     ee = [f for f in frames if f.name() == arm.end_effector_frame]
     if len(ee) != 1:
-        known = sorted({f.name() for f in frames if not f.name().startswith("__")})
+        own = file_frame_names(path)
+        known = sorted({f.name() for f in frames if f.name() in own} or
+                       {f.name() for f in frames if f.name() == f.body().name()})
         raise err(d, f"{arm.field}.end_effector_frame", f"is {arm.end_effector_frame!r}, " +
                   ("not a frame" if not ee else "ambiguous (several frames)") + f" of {where}; "
                   f"expected one of {known}")

@@ -292,7 +292,10 @@ def check_moving_inertias(description: RobotDescription) -> None:
             field, link = f"links[{dh_links[name]}]", f"the link of joint {name[len('link_'):]!r}"
             fix = "a positive mass and a box or inertia that is not zero about the joint axis"
         else:
-            field, link = "arm_model.file", f"link {name!r} of {d.arm_model.file!r}"
+            # A robot_file robot's arm_model is made from robot_file: name the section the user wrote.
+            whole = d.arm_model.field == "robot_file" and d.robot_file is not None
+            field = f"{d.arm_model.field}.file"
+            link = f"link {name!r} of {(d.robot_file.file if whole else d.arm_model.file)!r}"
             fix = "a positive <mass> and an <inertia> that is not zero about the joint axis in its <inertial>"
         welded = len(group) - 1
         moved_by = "the base's planar joint" if joint.type_name() == "planar" else f"joint {joint.name()!r}"

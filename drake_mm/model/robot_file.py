@@ -44,6 +44,9 @@ ROBOT_FILE_BASE_KINDS = ("differential_drive", "omnidirectional")
 # The generated base rows (q[0:3]) and the tolerance of the wheel geometry checks (m, and unit axes).
 BASE_ROWS = ("base_x", "base_y", "base_heading")
 GEOMETRY_TOLERANCE = 1e-6
+# ROS packages that pip installs, and how: a bundled robot's missing package names its install.
+PIP_ROS_PACKAGES = {"example-robot-data": "pip install example-robot-data (or drake_mm's extra: "
+                                          "pip install 'drake_mm[stock_arms]')"}
 
 
 def _err(d: RobotDescription, field: str, problem: str) -> DescriptionError:
@@ -193,7 +196,14 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
         if value is not None and not (math.isfinite(value) and value > 0):
             raise _err(d, field, f"is {value}; expected a positive length in {d.length_unit}")
     packages = check_packages(d, rf.packages, "robot_file")
-    path, how, package = resolve_model_file(d, "robot_file.file", rf.file, packages, search=True)
+    try:
+        path, how, package = resolve_model_file(d, "robot_file.file", rf.file, packages, search=True)
+    except DescriptionError as e:
+        name = rf.file[len("package://"):].partition("/")[0] if rf.file.startswith("package://") else None
+        if name not in PIP_ROS_PACKAGES or f"unknown package {name!r}" not in e.problem:
+            raise
+        raise DescriptionError(e.source, e.field, f"{rf.file!r}: ROS package {name!r} is not installed; expected "
+                               f"it installed: {PIP_ROS_PACKAGES[name]}") from None
     if package is not None and package[0] not in dict(packages) and package[0] != PACKAGE_NAME:
         # The description names this package in robot_file.file: one it may read (drake_mm/io/file_access.py).
         packages = packages + [package]
