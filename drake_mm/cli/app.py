@@ -6,12 +6,16 @@ Examples:
   drake-mm sweep diagrams/sweep_gains.yaml --workers 2   # grid / Monte Carlo, see drake_mm/sweep/runner.py
   drake-mm teleop paper_5dof           # move the task-space target from Meshcat sliders
   drake-mm plot out/a out/b            # redraw a run's plots, or overlay runs (out/compare_a_b/)
+
+Every command takes -q/--quiet (errors only) and -v/--verbose (every note and Drake message in
+full); by default each note is one short line and `simulate` writes them in full to notes.txt.
 """
 
 import argparse
 import json
 import sys
 
+from drake_mm.cli.console import NORMAL, Console, add_verbosity_arguments
 from drake_mm.io.errors import InputError, one_line
 
 
@@ -72,6 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("model", help="print the kinematic and dynamic model in closed form")
+    add_verbosity_arguments(p)
     p.add_argument("robot", help="bundled robot name (paper_5dof) or path to a description .yaml")
     form = p.add_mutually_exclusive_group()
     form.add_argument("--json", action="store_true",
@@ -98,48 +103,44 @@ def build_parser() -> argparse.ArgumentParser:
                                    "(drake_mm.benchmarks.benchmark; needs the bench extra).")
     p.add_argument("--json", default="out/benchmark.json", help="where to write the results")
     p.add_argument("--quick", action="store_true", help="fewer calls and links (a smoke run)")
+    add_verbosity_arguments(p)
     p.set_defaults(func=_cmd_bench)
     from drake_mm.cli import plot as cli_plot   # noqa: E402
     cli_plot.add_command(sub)
     return parser
 
 
-def _one_line_warning(message, category, filename, lineno, file=None, line=None):
-    # Our warnings (a far goal, ...) name their field already; the source line adds nothing.
-    print(f"drake-mm: warning: {message}".replace("\n", " "), file=sys.stderr if file is None else file)
-
-
 def main(argv=None) -> int:
-    import warnings
-    with warnings.catch_warnings():   # the one-line form for this command only, restored after it
-        warnings.showwarning = _one_line_warning
-        return _main(argv)
+    args = build_parser().parse_args(argv)
+    args.console = Console(getattr(args, "verbosity", NORMAL))
+    with args.console.capture():   # warnings and Drake's log for this command only, restored after it
+        return _main(args)
 
 
-def _main(argv) -> int:
+def _main(args) -> int:
     from drake_mm.io import interrupts
     from drake_mm.sim.outcome import traceback_path
-    args = build_parser().parse_args(argv)
+    console = args.console
     interrupts.install()   # SIGTERM as Ctrl-C; never twice, never while results are written
     try:
         return args.func(args)
     except InputError as e:
         # One line, naming the file and field; no traceback for a user's mistake.
-        print(f"drake-mm: error: {e}".replace("\n", " "), file=sys.stderr)
+        console.error(f"drake-mm: error: {e}".replace("\n", " "))
         return 2
     except KeyboardInterrupt:   # before a run started (a started run writes its results and returns)
-        print(f"drake-mm: {interrupts.reason()}; nothing was written", file=sys.stderr)
+        console.error(f"drake-mm: {interrupts.reason()}; nothing was written")
         return 130
     except OSError as e:   # e.g. the disk filled up while summary.json itself was written
-        print(f"drake-mm: error: {' '.join(str(e).split())}", file=sys.stderr)
+        console.error(f"drake-mm: error: {' '.join(str(e).split())}")
         return 1
     except Exception as e:
         path = traceback_path(e)
         if path is None:   # not a run's: the interpreter shows the traceback
             raise
         # A bug that ended a run (run_outcome): the results are written, the traceback is beside them.
-        print(f"drake-mm: error: {type(e).__name__} (a bug, not the physics): {one_line(e)}; the results so far "
-              f"and the full traceback are in {path.parent}/ (see {path.name})", file=sys.stderr)
+        console.error(f"drake-mm: error: {type(e).__name__} (a bug, not the physics): {one_line(e)}; the results so "
+                      f"far and the full traceback are in {path.parent}/ (see {path.name})")
         return 1
     finally:
         interrupts.uninstall()

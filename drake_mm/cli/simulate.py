@@ -36,9 +36,11 @@ def _load_target(target: str, scenario_text: str):
 
 
 def cmd_simulate(args) -> int:
+    from drake_mm.cli.console import NORMAL, NOTES_FILE, QUIET, Console
+    from drake_mm.io import atomic_io
     from drake_mm.io.atomic_io import OutputDir
     from drake_mm.sim.run import run_scenario
-
+    console = getattr(args, "console", None) or Console(NORMAL)
     scenario = _load_target(args.scenario, args.scenario_text or "")   # validated: fail before Meshcat starts
     out_dir = Path(args.out) if args.out else Path("out") / Path(str(args.scenario)).stem
     # Asking for a Meshcat port or host is asking for the live viewer.
@@ -47,27 +49,36 @@ def cmd_simulate(args) -> int:
     # A live viewer is paced at real time unless told otherwise; pacing never changes the numbers.
     rate = args.realtime_rate if args.realtime_rate is not None else (1.0 if live else None)
     with OutputDir(out_dir) as out:   # writable and ours alone, checked before anything is computed
+        # The loading's notes now, so that a run killed mid-way leaves them; all of them after it.
+        console.write_notes(out_dir)
         try:
             meshcat = None if args.no_replay and not live else start_viewer(args, live)
         except BaseException:   # e.g. every Meshcat port busy: leave no empty --out behind
+            atomic_io.remove(out_dir / NOTES_FILE)
             out.discard()
             raise
-        result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=True, live=live, realtime_rate=rate,
-                              replay=not args.no_replay)
+        try:
+            result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=console.verbosity > QUIET, live=live,
+                                  realtime_rate=rate, replay=not args.no_replay)
+        finally:   # also for a run that ended in a bug: its notes may say why
+            notes = console.write_notes(out_dir)
     s = result.summary
     keys = ("status", "reason", "final_task_error_norm", "max_constraint_residual", "sim_time_s", "wall_time_s",
             "realtime_factor", "steps", "derivative_evaluations")
     slip = [k for k in ("max_lateral_slip_speed", "max_longitudinal_slip_speed", "slip_distance")
             if s.get(k) is not None]   # formulation contact
     print(json.dumps({k: s[k] for k in keys + tuple(slip)}, indent=2))
-    print(f"drake-mm: results in {out_dir}/ (summary.json, log.npz, overview.png and the other plots"
-          f"{', replay.html' if meshcat is not None and not args.no_replay else ''})", file=sys.stderr)
-    if meshcat is not None:
-        print(f"drake-mm: open {(out_dir / 'replay.html').resolve().as_uri()} in a browser to play the run "
-              f"(offline, self-contained)", file=sys.stderr)
+    replay = meshcat is not None and not args.no_replay
+    # One line: where everything is (summary.json, log.npz, the plots: see README), what to open.
+    said = [f"drake-mm: results in {out_dir}/"]
+    if notes is not None:
+        said.append(f"the notes in full in {NOTES_FILE}")
+    if replay:
+        said.append(f"play the run: open {(out_dir / 'replay.html').resolve().as_uri()}")
+    console.say("; ".join(said))
     if live and args.wait:
-        print(f"drake-mm: serving {meshcat.web_url()} (the run's animation is loaded) until Ctrl-C",
-              file=sys.stderr, flush=True)
+        # Asked for: said even with -q, or the user would not know where to look.
+        console.error(f"drake-mm: serving {meshcat.web_url()} (the run's animation is loaded) until Ctrl-C")
         try:
             import time
             while True:
@@ -80,7 +91,9 @@ def cmd_simulate(args) -> int:
 def add_subcommand(sub, name: str, func, summary: str, description: str | None = None):
     """The parser of `drake-mm NAME`, which runs `func(args)`: `summary` in drake-mm's command list,
     `description` (default: the summary) atop its own --help. Every subcommand is made this way."""
+    from drake_mm.cli.console import add_verbosity_arguments
     p = sub.add_parser(name, help=summary, description=description or summary)
+    add_verbosity_arguments(p)
     p.set_defaults(func=func)
     return p
 

@@ -72,6 +72,23 @@ def _check_meshes(d: RobotDescription, plant, scene_graph, instances, field: str
                                                f"{mesh.name} (a mesh of {body.name()!r})")
 
 
+# What each kind of mounting note is about, by a phrase of its sentence (arm_file.add_arm_file,
+# file_text.prepared_urdf_text): the one-line summary lists the kinds, notes.txt has the sentences.
+NOTE_KINDS = (("<collision>", "collisions"), ("<inertia>", "inertias"), ("damping", "damping"),
+              ("mimics", "mimic joints"), ("to the world", "world joint"), ("package://", "packages"))
+
+
+def mount_summary(source: str, path: Path, notes: list[str]) -> str:
+    """One line for the notes of mounting a file: 'tiago.yaml: tiago.urdf mounted with 4 changes (...)'."""
+    kinds = []
+    for note in notes:
+        kind = next((k for phrase, k in NOTE_KINDS if phrase in note), "other")
+        if kind not in kinds:
+            kinds.append(kind)
+    changes = "1 change" if len(notes) == 1 else f"{len(notes)} changes"
+    return f"{Path(source).name}: {Path(path).name} mounted with {changes} ({', '.join(kinds)})"
+
+
 def file_frame_names(path: Path) -> set[str]:
     """The names of the links and (SDFormat) frames written in a model file: what a user can name,
     not the frames Drake's parser adds for joint origins (`<joint>_parent`, `<joint>_child`)."""
@@ -126,8 +143,11 @@ def complete_arm_model(d: RobotDescription) -> None:
     arm.notes = list(parts.notes)
     if parts.notes and (d.source, str(path)) not in _NOTED:   # once per process: loads repeat (cache, Robot)
         _NOTED.add((d.source, str(path)))
-        warnings.warn(f"{d.source}: {field}: {where} mounted with changes: {'; '.join(parts.notes)}",
-                      ArmFileNote, stacklevel=3)
+        note = ArmFileNote(f"{d.source}: {field}: {where} mounted with changes: {'; '.join(parts.notes)}")
+        # The line a terminal shows (drake-mm prints it; the full text goes to notes.txt).
+        note.summary = mount_summary(d.source, path, parts.notes)
+        note.details = list(parts.notes)
+        warnings.warn(note, stacklevel=3)
     arm.joints = [(j.name(), j.type_name()) for j in sorted(moving, key=lambda j: j.position_start())]
     mount = float(np.linalg.norm(arm.mount_pose.GetDeterministicValue().translation())) / LENGTH_UNITS[d.length_unit]
     arm.reach = mount + sum(float(np.linalg.norm(X.translation())) for X in offsets)

@@ -31,6 +31,7 @@ import contextlib
 import dataclasses
 import logging
 import re
+import warnings
 from pathlib import Path
 
 from pydrake.common.eigen_geometry import AngleAxis
@@ -53,21 +54,85 @@ class ArmParts:
 
 _PARSED: set = set()   # files whose Drake parser warnings were shown (once per process)
 
+# Drake's parser warnings about what drake_mm leaves out on purpose: tags Drake does not read
+# (a joint's <calibration>, <safety_controller>, ...), transmissions other than Drake's own (drake_mm's
+# actuators are the description's), joint friction (eq. 7 has none, see the damping note). Each is
+# (pattern of the message, its kind in the summary).
+IGNORED_PARSER_WARNINGS = (
+    (re.compile(r"The tag '([^']+)' found as a child of '[^']+' is currently unsupported"), None),   # the tag
+    (re.compile(r"<transmission> has a type that isn't 'SimpleTransmission'"), "transmission"),
+    (re.compile(r"non-zero value for the 'friction' attribute"), "friction"),
+)
+
+
+class ParserWarningsNote(UserWarning):
+    """Drake's parser warnings about one file, on what drake_mm ignores on purpose, summed up.
+
+    `str()` and `summary` are one line (count and kinds: 'tiago.urdf: 57 parser warnings (34
+    transmission, 13 safety_controller, 9 friction, 1 calibration)'); `details` is every warning
+    as Drake wrote it, the file named."""
+
+    def __init__(self, path: Path, messages: list[str]):
+        path = Path(path)
+        kinds: dict = {}
+        for message in messages:
+            kind = _ignored_kind(message)
+            kinds[kind] = kinds.get(kind, 0) + 1
+        listed = ", ".join(f"{n} {kind}" for kind, n in sorted(kinds.items(), key=lambda item: -item[1]))
+        self.summary = f"{path.name}: {len(messages)} parser warnings ({listed})"
+        # A URDF is parsed from drake_mm's prepared text (<collision> left out, rewritten): its line
+        # numbers are that text's, so the file is named beside them rather than in their place.
+        self.details = [m.replace("<literal-string>.urdf", f"{path} (as prepared by drake_mm)") for m in messages]
+        super().__init__(self.summary)
+
+
+def _ignored_kind(message: str) -> str | None:
+    """The kind of a Drake parser warning that drake_mm ignores on purpose, or None."""
+    for pattern, kind in IGNORED_PARSER_WARNINGS:
+        found = pattern.search(message)
+        if found:
+            return kind or found.group(1)
+    return None
+
+
+class _IgnoredParserWarnings(logging.Filter):
+    """Takes Drake's log records of IGNORED_PARSER_WARNINGS out of the "drake" logger, keeping their text."""
+
+    def __init__(self):
+        super().__init__()
+        self.messages = []
+
+    def filter(self, record) -> bool:
+        if record.levelno == logging.WARNING and _ignored_kind(record.getMessage()) is not None:
+            self.messages.append(record.getMessage())
+            return False
+        return True
+
 
 @contextlib.contextmanager
 def _parser_warnings_once(path: Path):
     """Drake's parser warnings about a file (unsupported URDF tags, ...) the first time it is parsed,
-    not at every one of the loads, checks and plants built from it."""
+    not at every one of the loads, checks and plants built from it; those about what drake_mm
+    ignores on purpose (IGNORED_PARSER_WARNINGS) as one ParserWarningsNote, the others as Drake logs them.
+
+    Drake's parser logs through spdlog into Python's "drake" logger (pydrake.common), so they are
+    taken there, not from stderr."""
     key = str(Path(path).resolve())
     logger = logging.getLogger("drake")
     level = logger.level
-    if key in _PARSED:
+    first = key not in _PARSED
+    if not first:
         logger.setLevel(logging.ERROR)
     _PARSED.add(key)
+    ignored = _IgnoredParserWarnings()
+    logger.addFilter(ignored)
     try:
         yield
     finally:
+        logger.removeFilter(ignored)
         logger.setLevel(level)
+    if first and ignored.messages:
+        warnings.warn(ParserWarningsNote(path, ignored.messages), stacklevel=4)
 
 
 def _remove_joint(plant, joint) -> None:
