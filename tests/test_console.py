@@ -150,3 +150,12 @@ def test_tiago_simulates_in_at_most_five_short_lines(tmp_path):
     text = (out / "notes.txt").read_text()
     assert text.count("found as a child of 'joint' is currently unsupported") >= 10   # every one, in full
     assert "joint damping left out" in text
+
+
+def test_a_command_without_notes_txt_says_how_to_see_the_notes_in_full(noisy_robot):
+    result = run_cli("model", str(noisy_robot))
+    assert result.returncode == 0, result.stderr
+    lines = result.stderr.splitlines()
+    assert lines == ["drake-mm: noisy_arm.urdf: 5 parser warnings (2 safety_controller, 1 calibration, 1 friction, "
+                     "1 transmission)", "drake-mm: some notes were shortened; -v prints them in full"]
+    assert "M[" in result.stdout or "D[" in result.stdout   # the model itself, on stdout

@@ -114,7 +114,10 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     args.console = Console(getattr(args, "verbosity", NORMAL))
     with args.console.capture():   # warnings and Drake's log for this command only, restored after it
-        return _main(args)
+        code = _main(args)
+    if args.console.shortened and args.console.notes_path is None:   # no notes.txt to point to
+        args.console.say("drake-mm: some notes were shortened; -v prints them in full")
+    return code
 
 
 def _main(args) -> int:

@@ -82,6 +82,7 @@ class Console:
         self.verbosity = verbosity
         self.notes: list[str] = []
         self.shortened = 0     # notes shown shorter than they are
+        self.notes_path = None   # notes.txt, once written
         self._stream = stream
         self._said: set = set()
 
@@ -164,7 +165,8 @@ class Console:
         if not self.notes:
             atomic_io.remove(path)
             return None
-        return atomic_io.write_text(path, "\n".join(self.notes) + "\n")
+        self.notes_path = atomic_io.write_text(path, "\n".join(self.notes) + "\n")
+        return self.notes_path
 
 
 def add_verbosity_arguments(parser) -> None:

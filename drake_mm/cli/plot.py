@@ -1,6 +1,5 @@
 """`drake-mm plot OUT_DIR [OUT_DIR ...]`: redraw a run's plots in place, or overlay several runs."""
 
-import sys
 from pathlib import Path
 
 from drake_mm.io import atomic_io
@@ -28,7 +27,7 @@ def _cmd_plot(args) -> int:
             written.append(plots.plot_posture_error(
                 target, log["t"], log["task_error"], [str(n) for n in log["task_error_names"]],
                 [str(u) for u in log["task_units"]], f"Posture error, {runs[0].label}"))
-    print(f"drake-mm: {len(written)} plots in {target}/ ({', '.join(p.name for p in written)})", file=sys.stderr)
+    args.console.say(f"drake-mm: {len(written)} plots in {target}/ ({', '.join(p.name for p in written)})")
     return 0
 
 

@@ -36,11 +36,11 @@ def _load_target(target: str, scenario_text: str):
 
 
 def cmd_simulate(args) -> int:
-    from drake_mm.cli.console import NORMAL, NOTES_FILE, QUIET, Console
+    from drake_mm.cli.console import NOTES_FILE, QUIET
     from drake_mm.io import atomic_io
     from drake_mm.io.atomic_io import OutputDir
     from drake_mm.sim.run import run_scenario
-    console = getattr(args, "console", None) or Console(NORMAL)
+    console = args.console
     scenario = _load_target(args.scenario, args.scenario_text or "")   # validated: fail before Meshcat starts
     out_dir = Path(args.out) if args.out else Path("out") / Path(str(args.scenario)).stem
     # Asking for a Meshcat port or host is asking for the live viewer.
