@@ -77,8 +77,7 @@ def cmd_simulate(args) -> int:
         said.append(f"play the run: open {(out_dir / 'replay.html').resolve().as_uri()}")
     console.say("; ".join(said))
     if live and args.wait:
-        # Asked for: said even with -q, or the user would not know where to look.
-        console.error(f"drake-mm: serving {meshcat.web_url()} (the run's animation is loaded) until Ctrl-C")
+        console.say(f"drake-mm: serving {meshcat.web_url()} (the run's animation is loaded) until Ctrl-C")
         try:
             import time
             while True:
