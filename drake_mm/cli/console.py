@@ -99,14 +99,13 @@ class Console:
         print(text, file=self.stream, flush=True)
 
     def _note(self, full: str, details: list[str], short: str | None) -> None:
-        # In notes.txt: the text, or (a note that lists them) its summary and one line per detail.
-        self.notes.append("\n".join([short or full, *(f"  {line}" for line in details)]) if details else full)
+        # In notes.txt and with -v: the text, or (a note that lists them) its summary and a line per detail.
+        entry = "\n".join([short or full, *(f"  {line}" for line in details)]) if details else full
+        self.notes.append(entry)
         if self.verbosity == QUIET:
             return
         if self.verbosity == VERBOSE:
-            print(f"drake-mm: {' '.join(full.split())}", file=self.stream)
-            for line in details:
-                print(f"  {line}", file=self.stream)
+            print(f"drake-mm: {entry}", file=self.stream)
             return
         prefix = "drake-mm: "
         if short is not None and len(prefix + short) <= SUMMARY_WIDTH:
