@@ -172,6 +172,7 @@ def add_verbosity_arguments(parser) -> None:
     """-q/--quiet and -v/--verbose, for every drake-mm command."""
     group = parser.add_mutually_exclusive_group()
     group.add_argument("-q", "--quiet", dest="verbosity", action="store_const", const=QUIET, default=NORMAL,
-                       help="print errors only (the results and notes.txt are written all the same)")
+                       help="errors only on stderr: no progress, notes or closing line (stdout and the files, "
+                            "notes.txt included, as always)")
     group.add_argument("-v", "--verbose", dest="verbosity", action="store_const", const=VERBOSE,
                        help="print every note and Drake message in full (Drake's parser warnings line by line)")

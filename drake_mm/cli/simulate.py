@@ -99,8 +99,9 @@ def add_subcommand(sub, name: str, func, summary: str, description: str | None =
 
 def add_commands(sub) -> None:
     p = add_subcommand(sub, "simulate", cmd_simulate, "run a scenario (closed loop) and write its results",
-                       "Run a scenario and write summary.json, log.npz, the plots and replay.html (Meshcat's "
-                       "self-contained playback) to --out.")
+                       "Run a scenario and write summary.json, log.npz, the plots, replay.html (Meshcat's "
+                       "self-contained playback) and notes.txt (every note in full; the terminal shows one short "
+                       "line each) to --out.")
     p.add_argument("scenario", help="bundled scenario name (paper_5dof) or path to a scenario .yaml")
     p.add_argument("--scenario_text", default="",
                    help="YAML merged over the scenario, e.g. '{duration: 2.0, formulation: reduced}'")
