@@ -141,7 +141,9 @@ def test_tiago_simulates_in_at_most_five_short_lines(tmp_path):
     out = tmp_path / "tiago"
     result = run_cli("simulate", "tiago", "--out", str(out), "--scenario_text", "{duration: 0.05}", timeout=300)
     assert result.returncode == 0, result.stderr
-    lines = result.stderr.splitlines()
+    # The progress line comes every 2 s of wall time (none on an idle machine for this run): it says
+    # the run is alive, it is not noise, and a busy machine must not fail the test.
+    lines = [line for line in result.stderr.splitlines() if not line.startswith("  t = ")]
     assert len(lines) <= 5, result.stderr
     assert "WARNING:drake" not in result.stderr
     notes = [line for line in lines if "results in" not in line]   # that one names paths
