@@ -1,7 +1,6 @@
 """`drake-mm simulate`: run a scenario and write its results."""
 
 import json
-import sys
 from pathlib import Path
 
 
