@@ -3,7 +3,7 @@
 A description's checks need a file's joint names and types, its `<mimic>` joints and
 the ROS packages its `package://` URLs name, without building a plant; Drake's
 parser then reads the URDF text `prepared_urdf_text` makes (no `<collision>`,
-absolute mesh file names, physically valid inertias), so that every engine reading
+absolute mesh file names, .stl visuals pointed at the .obj Meshcat draws, physically valid inertias), so that every engine reading
 the file reads the same robot (drake_mm/model/arm_file.py says why each change is made).
 """
 
@@ -13,6 +13,7 @@ import os
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -130,10 +131,17 @@ def _repair_inertia(inertia) -> str | None:
     return "made a point mass"
 
 
-def prepared_urdf_text(path: Path) -> tuple[str, int, list[str]]:
+def prepared_urdf_text(path: Path, visual_mesh: Callable[[str, str], str] | None = None
+                       ) -> tuple[str, int, list[str]]:
     """The URDF's text as drake_mm reads it: without <collision> elements, relative mesh file names
     made absolute, physically invalid inertias repaired (`_repair_inertia`); how many collision
-    elements it had and a note per repaired link."""
+    elements it had and a note per repaired link.
+
+    Args:
+        visual_mesh: (file name, link name) -> the file name to draw instead, for each <visual> mesh
+            (its name made absolute first): drake_mm/model/arm_file.py points .stl visuals at their
+            converted .obj (drake_mm/description/meshes.py), which Meshcat draws.
+    """
     root = _xml_root(path, "URDF")
     dropped, repaired = 0, []
     for link in root.iter("link"):
@@ -150,4 +158,9 @@ def prepared_urdf_text(path: Path) -> tuple[str, int, list[str]]:
         if name and "://" not in name and not Path(name).is_absolute():
             # a file:// URI: Drake refuses bare absolute paths in a URDF parsed from a string
             mesh.set("filename", (Path(path).resolve().parent / name).resolve().as_uri())
+    if visual_mesh is not None:
+        for link in root.iter("link"):
+            for mesh in link.findall("visual/geometry/mesh"):
+                if mesh.get("filename"):
+                    mesh.set("filename", visual_mesh(mesh.get("filename"), link.get("name", "")))
     return ET.tostring(root, encoding="unicode"), dropped, repaired

@@ -13,7 +13,10 @@ included) and must lie under one of its roots:
 
 A package that a file's URLs name but the description does not list may resolve
 to an ancestor directory of the arm file (drake_mm/model/arm_file.py); its files are
-readable only where they also lie under one of the roots above. Every referenced
+readable only where they also lie under one of the roots above. drake_mm's own mesh cache
+(`mesh_cache_root`: the .obj files it converts a description's .stl visuals to, see
+drake_mm/description/meshes.py) is readable too: drake_mm wrote every file in it, from a
+mesh that was itself under the roots when it was converted. Every referenced
 file must exist; otherwise an InputError names the field and the file (the description
 layer raises it as a DescriptionError). The functions take the description's source and
 roots, not the description: this module sits below the description layer.
@@ -23,6 +26,7 @@ from __future__ import annotations
 
 import json
 import os
+import tempfile
 from pathlib import Path
 
 from drake_mm.io.errors import InputError
@@ -34,8 +38,35 @@ _MTL_FILE_STATEMENTS = ("map_ka", "map_kd", "map_ks", "map_ns", "map_d", "map_bu
 MAX_SCANNED_BYTES = 64 * 1024 * 1024
 
 
+_MESH_CACHE_FALLBACK: dict[Path, Path] = {}   # a cache root that could not be written -> this process's temp dir
+
+
 def _real(path) -> Path:
     return Path(os.path.realpath(path))
+
+
+def mesh_cache_root() -> Path:
+    """Where drake_mm keeps the meshes it converts for drawing: $XDG_CACHE_HOME/drake_mm/meshes, else
+    ~/.cache/drake_mm/meshes (the XDG base directory rule): outside the source tree and site-packages."""
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    # XDG: a relative XDG_CACHE_HOME is invalid and ignored.
+    base = Path(base) if base and Path(base).is_absolute() else Path.home() / ".cache"
+    return base / "drake_mm" / "meshes"
+
+
+def mesh_cache_fallback() -> Path:
+    """A private temporary directory (one per process and cache root) for when the cache root cannot
+    be created or written (a read-only home, a file in its place)."""
+    root = mesh_cache_root()
+    if root not in _MESH_CACHE_FALLBACK:
+        _MESH_CACHE_FALLBACK[root] = Path(tempfile.mkdtemp(prefix="drake_mm_meshes_"))
+    return _MESH_CACHE_FALLBACK[root]
+
+
+def mesh_cache_dirs() -> list[Path]:
+    """The directories this process keeps converted meshes in: the cache root, and its fallback once used."""
+    root = mesh_cache_root()
+    return [root, _MESH_CACHE_FALLBACK[root]] if root in _MESH_CACHE_FALLBACK else [root]
 
 
 def description_dir(source: str | None) -> Path:
@@ -96,7 +127,9 @@ def referenced_files(mesh: Path) -> list[str]:
 
 
 def check_mesh(path: Path, source, allowed: list[Path], field: str, named_as: str) -> None:
-    """The mesh and every file it reaches (mtllib, textures) exist under `allowed`."""
+    """The mesh and every file it reaches (mtllib, textures) exist under `allowed` or in drake_mm's
+    mesh cache (a converted mesh)."""
+    allowed = [*allowed, *(_real(d) for d in mesh_cache_dirs())]
     todo, seen = [(path, named_as)], set()
     while todo:
         current, name = todo.pop()
@@ -113,4 +146,5 @@ def check_mesh(path: Path, source, allowed: list[Path], field: str, named_as: st
             todo.append((ref_path, f"{ref} (named in {real.name})"))
 
 
-__all__ = ["description_dir", "roots", "check_under_roots", "check_mesh", "referenced_files"]
+__all__ = ["description_dir", "roots", "check_under_roots", "check_mesh", "referenced_files", "mesh_cache_root",
+           "mesh_cache_fallback", "mesh_cache_dirs"]

@@ -25,6 +25,7 @@ from drake_mm.io import file_access
 from drake_mm.description.file_text import ArmFileError
 from drake_mm.model.arm_file import add_arm_file, configure_parser
 from drake_mm.description.arm_section import arm_roots
+from drake_mm.description.paths import MODELS_DIR
 from drake_mm.description.types import JOINT_TYPES, LENGTH_UNITS, ArmFileNote, DescriptionError, RobotDescription
 from drake_mm.description.values import err
 from drake_mm.io.errors import one_line_error, raising_as
@@ -47,7 +48,8 @@ def parse_model_file(d: RobotDescription, field: str, where: str, plant, parser,
     """add_arm_file, its errors as DescriptionErrors naming `field` and the file as written (`where`):
     ArmFileError is what drake_mm cannot mount, RuntimeError what Drake's parser refuses."""
     try:
-        return add_arm_file(plant, parser, path, packages, locked)
+        return add_arm_file(plant, parser, path, packages, locked,
+                            readable=file_access.roots(d.source, MODELS_DIR, packages))
     except ArmFileError as e:
         text = str(e)
         raise err(d, field, f"{where}{' ' if text.startswith(('has ', 'could ')) else ': '}{text}") from None

@@ -19,6 +19,10 @@ says what it did in `ArmParts.notes`:
 * a URDF's `<collision>` geometry is left out: drake_mm simulates no contact, and Drake
   cannot register some collision meshes (.stl, .dae) at all. Relative mesh file names
   are made absolute, as the file is parsed from text.
+* a URDF `<visual>` .stl mesh (which Drake's Meshcat does not draw) is pointed at the .obj
+  converted from it in drake_mm's mesh cache (drake_mm/description/meshes.py), when the .stl
+  lies under the description's roots (`readable`): a file the description may not read is
+  never read here, and keeps its name for drake_mm/model/arm_check.py to refuse.
 * joints named in `locked` (arm_model.locked_joints, or every joint of a whole-robot file that
   is neither actuated nor a drive wheel) are welded at their given positions: not in q.
 * a `<mimic>` joint (gripper fingers) is locked at offset + multiplier · (its leader's
@@ -31,6 +35,7 @@ import contextlib
 import dataclasses
 import logging
 import re
+import urllib.parse
 from pathlib import Path
 
 from pydrake.common.eigen_geometry import AngleAxis
@@ -38,6 +43,9 @@ from pydrake.math import RigidTransform
 
 from drake_mm.description.types import PACKAGE_NAME
 from drake_mm.description.file_text import ArmFileError, find_package, locked_positions, prepared_urdf_text, read_mimics
+from drake_mm.description.meshes import MeshConversionError, drawable_mesh, needs_conversion
+from drake_mm.io import file_access
+from drake_mm.io.errors import InputError
 from drake_mm.io.resources import package_xml
 
 
@@ -111,26 +119,65 @@ def register_packages(package_map, path: Path, packages=()) -> list[str]:
             notes.append(f"package://{name}/ resolved to {found[1]}")
     return notes
 
-def add_arm_file(plant, parser, path: str | Path, packages=(), locked: dict | None = None) -> ArmParts:
+def _mesh_path(package_map, filename: str) -> Path | None:
+    """The file a URDF mesh `filename` names (package://, file:// or an absolute path), or None."""
+    if filename.startswith("package://"):
+        name, _, rest = filename[len("package://"):].partition("/")
+        return Path(package_map.GetPath(name)) / rest if package_map.Contains(name) else None
+    if filename.startswith("file://"):
+        return Path(urllib.parse.unquote(urllib.parse.urlparse(filename).path))
+    return Path(filename) if Path(filename).is_absolute() else None
+
+
+def _drawn_visual(package_map, readable, converted: list):
+    """prepared_urdf_text's visual_mesh: an .stl under `readable` -> its converted .obj (a file:// URI),
+    each .obj's path appended to `converted`."""
+    def visual_mesh(filename: str, link: str) -> str:
+        path = _mesh_path(package_map, filename)
+        if path is None or not needs_conversion(path):
+            return filename
+        try:
+            file_access.check_under_roots(path, None, list(readable), "", filename)
+        except InputError:
+            return filename   # not read: arm_check refuses it with the description's field
+        try:
+            drawn = drawable_mesh(path)
+            converted.append(drawn)
+            return drawn.as_uri()
+        except MeshConversionError as e:
+            raise ArmFileError(f"link {link!r}: its visual mesh {path.name!r} {e}") from None
+    return visual_mesh
+
+
+def add_arm_file(plant, parser, path: str | Path, packages=(), locked: dict | None = None,
+                 readable=()) -> ArmParts:
     """Parses the arm file into `plant` (unfinalized) and adapts it (see the module doc).
 
     Args:
         packages: (name, directory) pairs for the file's package:// URLs (arm_model.packages).
         locked: {joint name: position (rad or m)} of 1-dof joints to weld at that position.
+        readable: the directories the description may read (drake_mm/io/file_access.py roots): its
+            .stl visuals there are drawn through their converted .obj; none given, none converted.
 
     Raises:
         ArmFileError: a moving joint to the world, a mimic of an unknown or multi-dof joint,
-            or a mimic in an SDFormat file (SDFormat's <mimic> is not read here).
+            or a mimic in an SDFormat file (SDFormat's <mimic> is not read here), an .stl visual
+            that holds no triangles.
     """
     notes = register_packages(parser.package_map(), Path(path), packages)
     before = set(plant.GetConstraintIds())
     if Path(path).suffix.lower() == ".urdf":
-        text, dropped, repaired = prepared_urdf_text(Path(path))
+        converted = []
+        text, dropped, repaired = prepared_urdf_text(Path(path), _drawn_visual(parser.package_map(), readable,
+                                                                                converted))
         with _parser_warnings_once(path):
             instances = parser.AddModelsFromString(text, "urdf")
         if dropped:
             notes.append(f"{dropped} <collision> element(s) left out (drake_mm simulates no contact)")
         notes.extend(repaired)
+        if converted:
+            notes.append(f"{len(converted)} .stl visual(s) drawn from the .obj converted from each (Meshcat draws "
+                         f"no .stl), kept in {', '.join(sorted({repr(str(p.parent)) for p in converted}))}")
     else:
         with _parser_warnings_once(path):
             instances = parser.AddModels(str(path))

@@ -32,6 +32,7 @@ from pydrake.multibody.tree import (
     UnitInertia,
 )
 
+from drake_mm.description.arm_section import arm_roots
 from drake_mm.model.arm_file import add_arm_file, configure_parser
 from drake_mm.description.types import DescriptionError, RobotDescription
 from drake_mm.model.dh import dh_transform, joint_frames, snap_rotation
@@ -221,7 +222,7 @@ def _add_arm_model(plant, d: RobotDescription, bodies, joints, instance):
     mount = bodies[names.index(arm.mount_joint)]
     parser = configure_parser(Parser(plant, plant.GetModelInstanceName(instance)))
     parts = add_arm_file(plant, parser, arm.path, arm.resolved_packages,   # arm_model_check parsed it
-                         dict(arm.resolved_locked))
+                         dict(arm.resolved_locked), readable=arm_roots(d))
     instances, root = parts.instances, parts.root
     X = arm.mount_pose.GetDeterministicValue()
     plant.WeldFrames(mount.body_frame(), root.body_frame(), RigidTransform(snap_rotation(X.rotation()),

@@ -84,30 +84,38 @@ def segment_pose(a, b) -> tuple[RigidTransform, float]:
     return RigidTransform(RotationMatrix(np.column_stack([x, y, z])), (a + b) / 2), length
 
 
-def geometry_corners(plant, scene_graph, plant_context) -> np.ndarray:
-    """World corners (8 per geometry) of the oriented bounding boxes of the robot's illustration
-    geometry at the plant context's positions (a mesh Drake cannot bound: its origin)."""
-    inspector = scene_graph.model_inspector()
-    corners = []
-    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
-    for gid in inspector.GetAllGeometryIds():
-        if inspector.GetIllustrationProperties(gid) is None:
-            continue
-        body = plant.GetBodyFromFrameId(inspector.GetFrameId(gid))
-        if body is None:
-            continue
-        X_WG = body.EvalPoseInWorld(plant_context) @ inspector.GetPoseInFrame(gid)
-        try:
-            obb = CalcObb(inspector.GetShape(gid))
-        except RuntimeError:   # a mesh Drake cannot hull (.dae): its origin stands for it
-            obb = None
-        if obb is None:
-            corners.append(X_WG.translation()[None, :])
-            continue
-        X_WO = X_WG @ obb.pose()
-        local = signs * obb.half_width()
-        corners.append(X_WO.translation() + local @ X_WO.rotation().matrix().T)
-    return np.vstack(corners) if corners else np.zeros((0, 3))
+class GeometryBoxes:
+    """The oriented bounding boxes of a plant's illustration geometry, each found once (a mesh's from
+    its file: Drake reads an .obj to bound it), to give their world corners at any positions."""
+
+    _SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+
+    def __init__(self, plant, scene_graph):
+        inspector = scene_graph.model_inspector()
+        self.boxes = []   # (body, X_BO of the box, its half widths; None: a point at the geometry's origin)
+        for gid in inspector.GetAllGeometryIds():
+            if inspector.GetIllustrationProperties(gid) is None:
+                continue
+            body = plant.GetBodyFromFrameId(inspector.GetFrameId(gid))
+            if body is None:
+                continue
+            X_BG = inspector.GetPoseInFrame(gid)
+            try:
+                obb = CalcObb(inspector.GetShape(gid))
+            except RuntimeError:   # a mesh Drake cannot hull (.dae): its origin stands for it
+                obb = None
+            self.boxes.append((body, X_BG, None) if obb is None else (body, X_BG @ obb.pose(), obb.half_width()))
+
+    def corners(self, plant_context) -> np.ndarray:
+        """World corners (8 per box, 1 per point) at the plant context's positions, (N, 3)."""
+        corners = []
+        for body, X_BO, half in self.boxes:
+            X_WO = body.EvalPoseInWorld(plant_context) @ X_BO
+            if half is None:
+                corners.append(X_WO.translation()[None, :])
+            else:
+                corners.append(X_WO.translation() + (self._SIGNS * half) @ X_WO.rotation().matrix().T)
+        return np.vstack(corners) if corners else np.zeros((0, 3))
 
 
 def camera_pose(points, elevation_deg: float = CAMERA_ELEVATION_DEG, margin: float = 0.88):

@@ -9,16 +9,19 @@ animation (replay.html). The wheels of a differential-drive base turn too:
 their angles are ∫ ω dt of the logged wheel rates (the paper's unicycle has
 no wheel bodies). Around the robot (viz/overlays.py): the camera framed on the
 whole run's workspace, the reference path and goal, the r_d marker, the
-end-effector path and a fading base trail. A link drawn by nothing (no
-`visuals`, an arm file's link without <visual>) gets a stand-in, said once per
-description in a StandInVisualNote warning.
+end-effector path and a fading base trail, framed on the robot's own geometry. A
+link a user expects to see that is drawn by nothing (no `visuals`, an arm file's
+link without <visual>, not welded to a drawn one, not a massless frame) gets a
+stand-in no larger than the robot, said once per description in a StandInVisualNote
+warning.
 """
 
 import time
 import warnings
 
 import numpy as np
-from pydrake.geometry import Box, Capsule, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role
+from pydrake.geometry import (Box, Capsule, GeometryInstance, MakePhongIllustrationProperties, Meshcat, MeshcatVisualizer,
+                              MeshcatVisualizerParams, Rgba, Role)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import BodyIndex
@@ -28,7 +31,7 @@ from drake_mm.model.constraints import DifferentialDrive
 from drake_mm.description.types import RobotDescription, has_wheels
 from drake_mm.model.plant_builder import add_robot
 from drake_mm.viz.interpolation import distinct_times, hermite
-from drake_mm.viz.overlays import OVERLAY_PATH, VERTICAL_FOV_DEG, RunOverlays, camera_pose, geometry_corners, segment_pose
+from drake_mm.viz.overlays import OVERLAY_PATH, VERTICAL_FOV_DEG, RunOverlays, GeometryBoxes, camera_pose, segment_pose
 
 WHEELS_PATH = "drake_mm/wheels"
 REPLAY_FRAME_RATE = 30.0     # frames per second of replay.html
@@ -38,6 +41,8 @@ FLOOR_LIFT = 0.003           # the base trail's height above the floor (m): draw
 CAMERA_SAMPLES = 60          # frames whose robot geometry bounds the camera framing
 STAND_IN_COLOR = np.array([0.3, 0.45, 0.75, 1.0])
 MIN_CAPSULE_LENGTH = 0.01    # m: shorter links are drawn as their inertia box
+# A body lighter than this fraction of the robot is a frame (a sensor's, a tool's), not a part to draw.
+NEGLIGIBLE_MASS_FRACTION = 1e-3
 
 
 class StandInVisualNote(UserWarning):
@@ -64,22 +69,45 @@ def inertia_box(spatial_inertia) -> tuple[np.ndarray, RigidTransform] | None:
     return np.maximum(size, 0.01), RigidTransform(RotationMatrix(axes), com)
 
 
-def add_stand_in_visuals(plant, handles, description: RobotDescription) -> list[str]:
-    """Gives every massive body without visual geometry one: a capsule from its inboard joint to
-    each outboard joint (and the tool frame) when they are MIN_CAPSULE_LENGTH apart, else (and
-    always for the base) its inertia box. The plant must not be finalized.
+def robot_extent(plant, boxes: GeometryBoxes, plant_context) -> float:
+    """The diagonal (m) of the axis-aligned box around `boxes` (the robot's own visual geometry) at
+    the plant context's positions; with none, around its bodies' and joint frames' origins (the
+    kinematic skeleton a bare DH description has)."""
+    corners = boxes.corners(plant_context)
+    if not len(corners):
+        frames = [plant.get_joint(i).frame_on_parent() for i in plant.GetJointIndices()] + \
+                 [plant.get_body(BodyIndex(i)).body_frame() for i in range(1, plant.num_bodies())]
+        corners = np.array([f.CalcPoseInWorld(plant_context).translation() for f in frames]).reshape(-1, 3)
+    return float(np.linalg.norm(np.ptp(corners, axis=0))) if len(corners) else 0.0
+
+
+def add_stand_in_visuals(plant, scene_graph, handles, description: RobotDescription,
+                         own: GeometryBoxes | None = None) -> tuple[list[str], list]:
+    """Draws the bodies a user expects to see that draw nothing: a capsule from a body's inboard
+    joint to each outboard joint (and the tool frame) when they are MIN_CAPSULE_LENGTH apart, else
+    (and always for the base) its inertia box, never larger than the robot's own extent (a box's
+    diagonal at most `robot_extent`'s). No stand-in for a body that any body welded to it draws
+    (a sensor frame on a drawn head, a tool frame on a drawn hand), nor for one of negligible mass
+    (below NEGLIGIBLE_MASS_FRACTION of the robot's: a frame holder such as base_footprint or a
+    sensor link whose placeholder inertia would be a metre-sized box). `plant` is finalized; the
+    stand-ins are registered with `scene_graph` for the plant's body frames; `own` is the robot's
+    own geometry's GeometryBoxes, if already found.
 
     Returns:
-        the names of the bodies given stand-ins.
+        (the names of the bodies given stand-ins, the stand-in geometries' ids).
     """
-    drawn = []
+    drawn, ids = [], []
+    bodies = [plant.get_body(BodyIndex(i)) for i in range(1, plant.num_bodies())]
+    total_mass = sum(b.default_mass() for b in bodies)
+    has_visuals = {b.index() for b in bodies if plant.GetVisualGeometriesForBody(b)}
+    plant_context = plant.CreateDefaultContext()
+    largest = robot_extent(plant, own or GeometryBoxes(plant, scene_graph), plant_context)
     joints = [plant.get_joint(i) for i in plant.GetJointIndices()]
     tool = handles.end_effector_frame
-    for index in range(1, plant.num_bodies()):
-        body = plant.get_body(BodyIndex(index))
-        if plant.GetVisualGeometriesForBody(body):
+    for body in bodies:
+        welded = {b.index() for b in plant.GetBodiesWeldedTo(body)} | {body.index()}
+        if welded & has_visuals or not body.default_mass() > NEGLIGIBLE_MASS_FRACTION * total_mass:
             continue
-        inertia = body.default_spatial_inertia()
         inboard = [j for j in joints if j.child_body().index() == body.index()]
         start = inboard[0].frame_on_child().GetFixedPoseInBodyFrame().translation() if inboard else np.zeros(3)
         ends = [j.frame_on_parent().GetFixedPoseInBodyFrame().translation() for j in joints
@@ -88,19 +116,22 @@ def add_stand_in_visuals(plant, handles, description: RobotDescription) -> list[
             ends.append(tool.GetFixedPoseInBodyFrame().translation())
         ends = [e for e in ends if np.linalg.norm(e - start) >= MIN_CAPSULE_LENGTH]
         is_base = body.index() == handles.base_body.index()
-        box = inertia_box(inertia)
-        if box is None and not ends:
-            continue   # a massless frame holder with nothing beyond it
         shapes = []
         if ends and not is_base:
             radius = max(0.01, 0.06 * max(np.linalg.norm(e - start) for e in ends))
             for e in ends:
                 X, length = segment_pose(start, e)
                 shapes.append((Capsule(radius, length), X))
-        elif box is not None:
-            shapes.append((Box(*box[0]), box[1]))
+        else:
+            size, X_BBox = inertia_box(body.default_spatial_inertia())
+            if largest > 0 and np.linalg.norm(size) > largest:
+                size = size * (largest / np.linalg.norm(size))
+            shapes.append((Box(*size), X_BBox))
+        frame_id = plant.GetBodyFrameIdOrThrow(body.index())
         for k, (shape, X_BG) in enumerate(shapes):
-            plant.RegisterVisualGeometry(body, X_BG, shape, f"{body.name()}_stand_in_{k}", STAND_IN_COLOR)
+            instance = GeometryInstance(X_BG, shape, f"{body.name()}_stand_in_{k}")
+            instance.set_illustration_properties(MakePhongIllustrationProperties(STAND_IN_COLOR))
+            ids.append(scene_graph.RegisterGeometry(plant.get_source_id(), frame_id, instance))
         drawn.append(body.name())
     if drawn and description.source not in _NOTED:
         _NOTED.add(description.source)
@@ -108,7 +139,7 @@ def add_stand_in_visuals(plant, handles, description: RobotDescription) -> list[
                       "stand-ins (the base and short links as their inertia box, the others as a capsule "
                       "between their joints); give them `visuals` (or <visual> in the arm file) to draw "
                       "them yourself", StandInVisualNote, stacklevel=3)
-    return drawn
+    return drawn, ids
 
 
 def wheel_angles(t, eta, wheel_radius: float, axle_track: float) -> np.ndarray:
@@ -171,8 +202,12 @@ class RobotView:
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
         handles = add_robot(plant, description)
-        self.stand_ins = add_stand_in_visuals(plant, handles, description)
         plant.Finalize()
+        # The camera frames the robot's own geometry; the stand-ins only when it has none.
+        self._framed = GeometryBoxes(plant, scene_graph)
+        self.stand_ins, self.stand_in_ids = add_stand_in_visuals(plant, scene_graph, handles, description, self._framed)
+        if not self._framed.boxes:
+            self._framed = GeometryBoxes(plant, scene_graph)
         self._scene_graph, self._handles = scene_graph, handles
         self._visualizer = MeshcatVisualizer.AddToBuilder(
             builder, scene_graph, meshcat,
@@ -190,7 +225,7 @@ class RobotView:
 
     def _robot_size(self) -> float:
         """The diagonal of the robot's bounding box at q = 0 (m): sets marker and tube sizes."""
-        corners = geometry_corners(self._plant, self._scene_graph, self._plant_context)
+        corners = self._framed.corners(self._plant_context)
         return float(np.linalg.norm(np.ptp(corners, axis=0))) if len(corners) else 0.5
 
     def _points(self):
@@ -208,7 +243,7 @@ class RobotView:
         clouds = []
         for qk in rows[pick]:
             self._plant.SetPositions(self._plant_context, qk)
-            clouds.append(geometry_corners(self._plant, self._scene_graph, self._plant_context))
+            clouds.append(self._framed.corners(self._plant_context))
         clouds.extend(np.atleast_2d(p) for p in extra_points if len(p))
         points = np.vstack(clouds)
         if len(points):

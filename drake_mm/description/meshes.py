@@ -1,0 +1,103 @@
+"""Visual meshes in a format Drake's Meshcat draws: STL files converted once to Wavefront OBJ.
+
+Drake's Meshcat draws .obj, .gltf and .dae meshes and skips every other kind with a warning,
+so a robot whose visuals are all .stl (PAL's TIAGo in example-robot-data) is drawn as nothing
+at all. `drawable_mesh` turns such a file into an .obj in drake_mm's mesh cache
+(`file_access.mesh_cache_root`, outside the source tree and site-packages), named by the hash
+of the STL's bytes: converted on first use, read from the cache after that, written atomically
+(a temporary name, then `os.replace`), so two processes converting the same file at once both
+end with a whole file. A cache root that cannot be created or written falls back to a private
+temporary directory of this process.
+
+The STL is read with trimesh (binary and ASCII, a binary file whose header starts with `solid`,
+several solids in one ASCII file), which also merges the duplicated corners of STL's separate
+triangles, so the OBJ is a third of the STL's size. The OBJ has no normals and no material:
+three.js's OBJLoader then shades each triangle flat, and Drake's Meshcat colours it with the
+URDF visual's <material>, as it does any .obj without an .mtl.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import os
+import re
+import tempfile
+from pathlib import Path
+
+from drake_mm.io.file_access import mesh_cache_dirs, mesh_cache_fallback, mesh_cache_root
+
+DRAWN_SUFFIXES = (".obj", ".gltf", ".dae")   # what Drake's Meshcat draws
+CONVERTED_SUFFIXES = (".stl",)               # what drawable_mesh converts to .obj
+# Part of each cache key: a change of how the OBJ is written gets new cache files, never a stale one.
+FORMAT_VERSION = b"drake_mm stl->obj 1"
+OBJ_DIGITS = 7   # significant digits of a vertex coordinate: 0.1 um on a 1 m robot
+
+class MeshConversionError(ValueError):
+    """A mesh file drake_mm was to convert but cannot read; the message says what and what is expected."""
+
+
+def needs_conversion(path: str | Path) -> bool:
+    return Path(path).suffix.lower() in CONVERTED_SUFFIXES
+
+
+def drawable_mesh(path: str | Path) -> Path:
+    """`path` itself if Meshcat draws its format, else the .obj converted from it (see the module doc).
+
+    Raises:
+        MeshConversionError: the file cannot be read, or holds no triangles.
+    """
+    path = Path(path)
+    if not needs_conversion(path):
+        return path
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise MeshConversionError(f"cannot be read ({e.strerror})") from None
+    stem = re.sub(r"[^A-Za-z0-9_.-]", "_", path.stem)[:40]
+    name = f"{stem}-{hashlib.sha256(FORMAT_VERSION + data).hexdigest()[:32]}.obj"
+    for directory in mesh_cache_dirs():
+        cached = directory / name
+        if cached.is_file() and not cached.is_symlink():
+            return cached
+    text = stl_to_obj(data)
+    root = mesh_cache_root()
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        return _write_atomically(root / name, text)
+    except OSError:
+        return _write_atomically(mesh_cache_fallback() / name, text)
+
+
+def stl_to_obj(data: bytes) -> str:
+    """The Wavefront OBJ text (vertices merged, no normals, no material) of a binary or ASCII STL.
+
+    Raises:
+        MeshConversionError: no triangles could be read from `data`.
+    """
+    import trimesh   # here: a process that only reads the cache never imports it (~1 s)
+
+    try:
+        mesh = trimesh.load(io.BytesIO(data), file_type="stl", force="mesh")
+    except (ValueError, IndexError, TypeError, UnicodeDecodeError) as e:
+        raise MeshConversionError(f"is not a readable STL file ({e})") from None
+    if len(mesh.faces) == 0:
+        raise MeshConversionError("holds no triangles; expected a binary or ASCII STL file")
+    return trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_color=False,
+                                           include_texture=False, write_texture=False, digits=OBJ_DIGITS,
+                                           header=None)
+
+
+def _write_atomically(path: Path, text: str) -> Path:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return path
