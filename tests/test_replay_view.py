@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pydrake.geometry import CalcObb, Mesh, Role
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
 
 from drake_mm.cli.app import main
@@ -115,6 +116,96 @@ def test_links_without_visuals_get_stand_ins_said_once(tmp_path):
     assert not [w for w in caught if issubclass(w.category, StandInVisualNote)]
 
 
+def _paper_variant(tmp_path, name: str, edit) -> Path:
+    """paper_5dof.yaml with its link lines edited by `edit(lines)`, saved as tmp_path/<name>.yaml."""
+    lines = (ROOT / "models" / "paper_5dof.yaml").read_text().replace("name: paper_5dof", f"name: {name}").splitlines()
+    path = tmp_path / f"{name}.yaml"
+    path.write_text("\n".join(edit(lines)) + "\n")
+    return path
+
+
+def _drop_visuals(lines, joint):
+    """The lines without the `visuals:` block of the link on `joint`."""
+    out, skipping, in_link = [], False, False
+    for line in lines:
+        if line.startswith("  - joint:"):
+            in_link, skipping = line.split()[2] == joint, False
+        if in_link and line.strip() == "visuals:":
+            skipping = True
+            continue
+        if skipping and line.startswith("      - {shape"):
+            continue
+        skipping = False
+        out.append(line)
+    return out
+
+
+def test_a_massive_link_without_visuals_gets_a_stand_in_a_negligible_one_none(tmp_path):
+    def edit(lines):
+        lines = _drop_visuals(_drop_visuals(lines, "theta4"), "theta5")
+        i = next(k for k, line in enumerate(lines) if line.startswith("  - joint: theta5"))
+        lines[i + 1] = "    mass: 0.00001"   # a frame, 1e-6 of the robot's mass: nothing a user expects to see
+        return lines
+    view = RobotView(load_robot(str(_paper_variant(tmp_path, "thin_5dof", edit))).description,
+                     start_meshcat(port=0, quiet=True), duration=1.0)
+    assert view.stand_ins == ["link_theta4"]
+
+
+def _box_diagonals(view):
+    """{geometry name: its bounding box's diagonal (m)} and the diagonal around the robot's own geometry."""
+    inspector = view._scene_graph.model_inspector()
+    sizes, own = {}, []
+    for gid in inspector.GetAllGeometryIds(Role.kIllustration):
+        obb = CalcObb(inspector.GetShape(gid))
+        if obb is None:
+            continue
+        sizes[inspector.GetName(gid)] = 2 * float(np.linalg.norm(obb.half_width()))
+        if "_stand_in_" not in inspector.GetName(gid):
+            X_WG = view._plant.GetBodyFromFrameId(inspector.GetFrameId(gid)).EvalPoseInWorld(view._plant_context) \
+                @ inspector.GetPoseInFrame(gid) @ obb.pose()
+            signs = np.array([[a, b, c] for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)])
+            own.append(X_WG.translation() + (signs * obb.half_width()) @ X_WG.rotation().matrix().T)
+    own = np.vstack(own)
+    return sizes, float(np.linalg.norm(own.max(axis=0) - own.min(axis=0)))
+
+
+def test_a_stand_in_is_never_larger_than_the_robot(tmp_path):
+    def edit(lines):   # the base draws nothing and has ten times the Pioneer's inertia box
+        return [line.replace("box: [445, 393, 237]", "box: [4450, 3930, 2370]") for line in _drop_visuals(lines, "theta3")]
+    view = RobotView(load_robot(str(_paper_variant(tmp_path, "huge_base_5dof", edit))).description,
+                     start_meshcat(port=0, quiet=True), duration=1.0)
+    assert view.stand_ins == ["link_theta3"]
+    sizes, robot = _box_diagonals(view)
+    assert 0.2 < robot < 0.5   # the two arm links
+    (stand_in,) = [size for name, size in sizes.items() if "link_theta3_stand_in" in name]
+    assert stand_in == pytest.approx(robot, rel=1e-6)   # shrunk from 6.4 m to the robot's extent
+
+
+def _tiago_description():
+    import sysconfig
+    for root in {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}:
+        if (Path(root) / "cmeel.prefix/share/example-robot-data/robots/tiago_description").is_dir():
+            return load_robot("tiago").description
+    pytest.skip("example-robot-data is not installed (pip install example-robot-data)")
+
+
+def test_tiago_is_drawn_from_its_meshes_with_no_stand_ins():
+    """Every TIAGo visual is an .stl (converted to .obj); its bodies without visuals are frames of
+    negligible mass (base_footprint, xtion_*_frame, hand_safety_box) or welded to drawn ones."""
+    description = _tiago_description()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        view = RobotView(description, start_meshcat(port=0, quiet=True), duration=0.2)
+    assert view.stand_ins == [] and not [w for w in caught if issubclass(w.category, StandInVisualNote)]
+    inspector = view._scene_graph.model_inspector()
+    meshes = [inspector.GetShape(g) for g in inspector.GetAllGeometryIds(Role.kIllustration)
+              if isinstance(inspector.GetShape(g), Mesh)]
+    assert len(meshes) >= 40 and {Path(m.source().path()).suffix for m in meshes} == {".obj"}
+    sizes, robot = _box_diagonals(view)
+    assert 1.0 < robot < 2.0, robot   # 1.1 m tall on a 0.54 m base
+    assert max(sizes.values()) <= robot
+
+
 def test_record_draws_paths_targets_and_trail():
     from drake_mm.scenario.loading import load_scenario
     from drake_mm.sim.run import run_scenario
@@ -185,6 +276,36 @@ def test_replay_frames_the_robot_and_draws_its_trail_in_chromium(tmp_path):
     assert path.sum() > 300, path.sum()
     # The trail grows with the animation: shorter in its first seconds.
     assert _masks(early)[1].sum() < 0.8 * trail.sum()
+
+
+def _tiago_masks(image):
+    """(the robot's pixels: its white shells, black arm and orange base ring; the stand-ins' blue)
+    below Meshcat's control bar (the top 25 rows)."""
+    image = image[25:]
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    lo, hi = image.min(axis=2), image.max(axis=2)
+    white, black = lo > 0.8, hi < 0.12
+    orange = (r > 0.6) & (r > g + 0.2) & (g > b + 0.1)
+    blue = (b > r + 0.2) & (b > g + 0.1)
+    return white | black | orange, blue
+
+
+@pytest.mark.skipif(CHROMIUM is None or UNSHARE is None, reason="needs chromium and unshare(1)")
+def test_tiago_replay_shows_its_meshes_in_chromium(tmp_path):
+    _tiago_description()
+    out = tmp_path / "run"
+    assert main(["simulate", "tiago", "--scenario_text", "{duration: 0.2}", "--out", str(out), "--no-meshcat"]) == 0
+    # ~100k triangles in software WebGL: a short virtual time (the run is 0.2 s) keeps it to seconds.
+    image = _render(out / "replay.html", tmp_path / "tiago.png", 500)
+    robot, blue = _tiago_masks(image)
+    height, width = robot.shape
+    rows, cols = np.nonzero(robot)
+    # Before .stl was drawn: two blue 2.45 m stand-in cubes filled the frame and no robot part showed.
+    assert blue.mean() < 0.01, f"stand-in blue covers {blue.mean():.1%} of the frame"
+    assert 0.08 < robot.mean() < 0.6, f"the robot covers {robot.mean():.1%} of the frame"
+    # Framed on the robot, whole: a good part of the frame tall, inside it with room around.
+    assert (rows.max() - rows.min()) / height > 0.4 and (cols.max() - cols.min()) / width > 0.2
+    assert cols.min() > 5 and rows.min() > 5 and cols.max() < width - 5 and rows.max() < height - 5
 
 
 def test_a_run_that_turns_non_finite_is_replayed_up_to_there():

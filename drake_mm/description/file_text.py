@@ -3,8 +3,9 @@
 A description's checks need a file's joint names and types, its `<mimic>` joints and
 the ROS packages its `package://` URLs name, without building a plant; Drake's
 parser then reads the URDF text `prepared_urdf_text` makes (no `<collision>`,
-absolute mesh file names, .stl visuals pointed at the .obj Meshcat draws, physically valid inertias), so that every engine reading
-the file reads the same robot (drake_mm/model/arm_file.py says why each change is made).
+absolute mesh file names, .stl visuals pointed at the .obj Meshcat draws, physically
+valid inertias), so that every engine reading the file reads the same robot
+(drake_mm/model/arm_file.py says why each change is made).
 """
 
 from __future__ import annotations

@@ -31,7 +31,8 @@ from drake_mm.model.constraints import DifferentialDrive
 from drake_mm.description.types import RobotDescription, has_wheels
 from drake_mm.model.plant_builder import add_robot
 from drake_mm.viz.interpolation import distinct_times, hermite
-from drake_mm.viz.overlays import OVERLAY_PATH, VERTICAL_FOV_DEG, RunOverlays, GeometryBoxes, camera_pose, segment_pose
+from drake_mm.viz.overlays import (OVERLAY_PATH, VERTICAL_FOV_DEG, GeometryBoxes, RunOverlays, camera_pose,
+                                   segment_pose)
 
 WHEELS_PATH = "drake_mm/wheels"
 REPLAY_FRAME_RATE = 30.0     # frames per second of replay.html
@@ -69,15 +70,10 @@ def inertia_box(spatial_inertia) -> tuple[np.ndarray, RigidTransform] | None:
     return np.maximum(size, 0.01), RigidTransform(RotationMatrix(axes), com)
 
 
-def robot_extent(plant, boxes: GeometryBoxes, plant_context) -> float:
+def robot_extent(boxes: GeometryBoxes, plant_context) -> float:
     """The diagonal (m) of the axis-aligned box around `boxes` (the robot's own visual geometry) at
-    the plant context's positions; with none, around its bodies' and joint frames' origins (the
-    kinematic skeleton a bare DH description has)."""
+    the plant context's positions; 0 for a robot that draws nothing."""
     corners = boxes.corners(plant_context)
-    if not len(corners):
-        frames = [plant.get_joint(i).frame_on_parent() for i in plant.GetJointIndices()] + \
-                 [plant.get_body(BodyIndex(i)).body_frame() for i in range(1, plant.num_bodies())]
-        corners = np.array([f.CalcPoseInWorld(plant_context).translation() for f in frames]).reshape(-1, 3)
     return float(np.linalg.norm(np.ptp(corners, axis=0))) if len(corners) else 0.0
 
 
@@ -86,12 +82,14 @@ def add_stand_in_visuals(plant, scene_graph, handles, description: RobotDescript
     """Draws the bodies a user expects to see that draw nothing: a capsule from a body's inboard
     joint to each outboard joint (and the tool frame) when they are MIN_CAPSULE_LENGTH apart, else
     (and always for the base) its inertia box, never larger than the robot's own extent (a box's
-    diagonal at most `robot_extent`'s). No stand-in for a body that any body welded to it draws
-    (a sensor frame on a drawn head, a tool frame on a drawn hand), nor for one of negligible mass
-    (below NEGLIGIBLE_MASS_FRACTION of the robot's: a frame holder such as base_footprint or a
-    sensor link whose placeholder inertia would be a metre-sized box). `plant` is finalized; the
-    stand-ins are registered with `scene_graph` for the plant's body frames; `own` is the robot's
-    own geometry's GeometryBoxes, if already found.
+    diagonal at most `robot_extent`'s, when the robot draws anything).
+
+    No stand-in for a body that a body welded to it draws (a sensor frame on a drawn head, a tool
+    frame on a drawn hand), nor for one of negligible mass (below NEGLIGIBLE_MASS_FRACTION of the
+    robot's: a frame holder such as base_footprint, or a sensor link whose placeholder inertia
+    would make a metre-sized box). `plant` is finalized; the stand-ins are registered with
+    `scene_graph` on the plant's body frames; `own` is the robot's own geometry's GeometryBoxes,
+    if already found.
 
     Returns:
         (the names of the bodies given stand-ins, the stand-in geometries' ids).
@@ -101,7 +99,7 @@ def add_stand_in_visuals(plant, scene_graph, handles, description: RobotDescript
     total_mass = sum(b.default_mass() for b in bodies)
     has_visuals = {b.index() for b in bodies if plant.GetVisualGeometriesForBody(b)}
     plant_context = plant.CreateDefaultContext()
-    largest = robot_extent(plant, own or GeometryBoxes(plant, scene_graph), plant_context)
+    largest = robot_extent(own or GeometryBoxes(plant, scene_graph), plant_context)
     joints = [plant.get_joint(i) for i in plant.GetJointIndices()]
     tool = handles.end_effector_frame
     for body in bodies:
