@@ -91,7 +91,7 @@ def test_the_cache_is_hit_on_second_use_and_keyed_by_content(tmp_path, cache):
     stamp = first.stat()
     assert drawable_mesh(stl) == first
     assert (first.stat().st_ino, first.stat().st_mtime_ns) == (stamp.st_ino, stamp.st_mtime_ns)   # not rewritten
-    # The same bytes under another name share the content key; other bytes get their own file.
+    # The same bytes elsewhere share the content key; other bytes get their own file.
     copy = tmp_path / "other" / "part.stl"
     copy.parent.mkdir()
     shutil.copy(stl, copy)

@@ -28,11 +28,11 @@ from pathlib import Path
 
 from drake_mm.io.file_access import mesh_cache_dirs, mesh_cache_fallback, mesh_cache_root
 
-DRAWN_SUFFIXES = (".obj", ".gltf", ".dae")   # what Drake's Meshcat draws
-CONVERTED_SUFFIXES = (".stl",)               # what drawable_mesh converts to .obj
+CONVERTED_SUFFIXES = (".stl",)   # what drawable_mesh converts to .obj (Meshcat draws .obj, .gltf, .dae)
 # Part of each cache key: a change of how the OBJ is written gets new cache files, never a stale one.
 FORMAT_VERSION = b"drake_mm stl->obj 1"
 OBJ_DIGITS = 7   # significant digits of a vertex coordinate: 0.1 um on a 1 m robot
+
 
 class MeshConversionError(ValueError):
     """A mesh file drake_mm was to convert but cannot read; the message says what and what is expected."""
@@ -43,7 +43,7 @@ def needs_conversion(path: str | Path) -> bool:
 
 
 def drawable_mesh(path: str | Path) -> Path:
-    """`path` itself if Meshcat draws its format, else the .obj converted from it (see the module doc).
+    """The .obj converted from `path` if it is an .stl (see the module doc), else `path` itself.
 
     Raises:
         MeshConversionError: the file cannot be read, or holds no triangles.
@@ -80,8 +80,8 @@ def stl_to_obj(data: bytes) -> str:
 
     try:
         mesh = trimesh.load(io.BytesIO(data), file_type="stl", force="mesh")
-    except (ValueError, IndexError, TypeError, UnicodeDecodeError) as e:
-        raise MeshConversionError(f"is not a readable STL file ({e})") from None
+    except Exception as e:   # noqa: BLE001  (whatever a reader of arbitrary bytes raises: the file is bad)
+        raise MeshConversionError(f"is not a readable STL file ({type(e).__name__}: {e})") from None
     if len(mesh.faces) == 0:
         raise MeshConversionError("holds no triangles; expected a binary or ASCII STL file")
     return trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_color=False,

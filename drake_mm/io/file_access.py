@@ -24,8 +24,10 @@ roots, not the description: this module sits below the description layer.
 
 from __future__ import annotations
 
+import atexit
 import json
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -56,10 +58,12 @@ def mesh_cache_root() -> Path:
 
 def mesh_cache_fallback() -> Path:
     """A private temporary directory (one per process and cache root) for when the cache root cannot
-    be created or written (a read-only home, a file in its place)."""
+    be created or written (a read-only home, a file in its place), removed when the process exits:
+    Meshcat embeds a mesh's bytes when it is drawn, so nothing reads the files later."""
     root = mesh_cache_root()
     if root not in _MESH_CACHE_FALLBACK:
         _MESH_CACHE_FALLBACK[root] = Path(tempfile.mkdtemp(prefix="drake_mm_meshes_"))
+        atexit.register(shutil.rmtree, _MESH_CACHE_FALLBACK[root], ignore_errors=True)
     return _MESH_CACHE_FALLBACK[root]
 
 
