@@ -95,7 +95,8 @@ def test_the_cache_is_hit_on_second_use_and_keyed_by_content(tmp_path, cache):
     copy = tmp_path / "other" / "part.stl"
     copy.parent.mkdir()
     shutil.copy(stl, copy)
-    assert drawable_mesh(copy) == first
+    assert drawable_mesh(copy) == first   # found in the cache by its content (another process would, too)
+    assert (first.stat().st_ino, first.stat().st_mtime_ns) == (stamp.st_ino, stamp.st_mtime_ns)
     stl.write_bytes(ascii_stl())
     assert drawable_mesh(stl) != first
     assert sorted(p.suffix for p in cache.iterdir()) == [".obj", ".obj"]   # no temporary files left

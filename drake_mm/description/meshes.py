@@ -34,6 +34,9 @@ FORMAT_VERSION = b"drake_mm stl->obj 1"
 OBJ_DIGITS = 7   # significant digits of a vertex coordinate: 0.1 um on a 1 m robot
 
 
+_CONVERTED: dict[tuple, Path] = {}   # (real path, mtime, size, cache root) of an STL -> its .obj, this process
+
+
 class MeshConversionError(ValueError):
     """A mesh file drake_mm was to convert but cannot read; the message says what and what is expected."""
 
@@ -52,9 +55,20 @@ def drawable_mesh(path: str | Path) -> Path:
     if not needs_conversion(path):
         return path
     try:
+        stat = path.stat()
+        # A robot's file is parsed several times per load (checks, each plant): hash each STL once.
+        key = (os.path.realpath(path), stat.st_mtime_ns, stat.st_size, mesh_cache_root())
+        if key in _CONVERTED and _CONVERTED[key].is_file():
+            return _CONVERTED[key]
         data = path.read_bytes()
     except OSError as e:
         raise MeshConversionError(f"cannot be read ({e.strerror})") from None
+    _CONVERTED[key] = _cached_or_converted(path, data)
+    return _CONVERTED[key]
+
+
+def _cached_or_converted(path: Path, data: bytes) -> Path:
+    """The cache's .obj for the STL bytes `data` (of `path`), converted and written if not there yet."""
     stem = re.sub(r"[^A-Za-z0-9_.-]", "_", path.stem)[:40]
     name = f"{stem}-{hashlib.sha256(FORMAT_VERSION + data).hexdigest()[:32]}.obj"
     for directory in mesh_cache_dirs():
