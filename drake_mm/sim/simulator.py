@@ -130,6 +130,9 @@ def advance(simulator, duration: float) -> tuple[RunOutcome, float]:
     start = None
     with guarded() as outcome:
         simulator.Initialize()
+        # Pacing (target_realtime_rate) counts from here, not from Initialize's start: its first
+        # evaluations and the live view's first drawing are set-up, not simulated time.
+        simulator.ResetStatistics()
         start = time.perf_counter()
         simulator.AdvanceTo(duration)
     return outcome, 0.0 if start is None else time.perf_counter() - start
