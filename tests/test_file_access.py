@@ -48,7 +48,7 @@ def test_a_mesh_under_the_description_directory_is_fine(tmp_path):
 
 
 @pytest.mark.parametrize("mtllib", ["{secret}", "../../../../../../../../..{secret}"])
-def test_case7_an_obj_naming_a_file_outside_is_refused(tmp_path, secret, mtllib):
+def test_an_obj_whose_material_library_is_outside_the_description_is_refused(tmp_path, secret, mtllib):
     path = _robot(tmp_path, "mesh.obj", f"mtllib {mtllib.format(secret=secret)}\n" + CUBE_OBJ)
     with pytest.raises(DescriptionError) as info:
         load_description(path)
@@ -57,7 +57,7 @@ def test_case7_an_obj_naming_a_file_outside_is_refused(tmp_path, secret, mtllib)
     assert str(secret) in message and "mesh.obj" in message
 
 
-def test_case7_textures_of_a_material_library_and_links_out_are_refused(tmp_path, secret):
+def test_textures_of_a_material_library_and_symlinks_out_are_refused(tmp_path, secret):
     path = _robot(tmp_path, "mesh.obj", "mtllib mesh.mtl\n" + CUBE_OBJ)
     (path.parent / "mesh.mtl").write_text(f"newmtl m\nKd 1 0 0\nmap_Kd {secret}\n")
     with pytest.raises(DescriptionError, match="named in mesh.mtl"):
@@ -68,25 +68,25 @@ def test_case7_textures_of_a_material_library_and_links_out_are_refused(tmp_path
         load_description(path)
 
 
-def test_case7_a_scenario_with_such_a_robot_stops_before_meshcat_reads_anything(tmp_path, secret):
+def test_a_scenario_whose_robot_reads_outside_stops_before_meshcat_reads_anything(tmp_path, secret):
     path = _robot(tmp_path, "mesh.obj", f"mtllib {secret}\n" + CUBE_OBJ)
     with pytest.raises(InputError, match=f"{path}: arm_model.file: .*outside the directories"):
         load_scenario(None, f"{{robot: {path}}}")
 
 
-def test_case8_package_urls_stay_inside_their_package(tmp_path, secret):
+def test_package_urls_stay_inside_their_package(tmp_path, secret):
     outside = f"package://drake_mm/{'../' * 12}{str(secret.parent)[1:]}/arm.urdf"
     (secret.parent / "arm.urdf").write_text(URDF_ARM)
     with pytest.raises(DescriptionError, match="outside the directories"):
         load_description(_robot(tmp_path, "mesh.obj", CUBE_OBJ, arm_file=outside))
 
 
-def test_case8_a_missing_mesh_is_found_by_validation(tmp_path):
+def test_a_missing_mesh_is_found_by_validation(tmp_path):
     with pytest.raises(DescriptionError, match="nothere.obj.* does not exist"):
         load_description(_robot(tmp_path, "package://drake_mm/nothere.obj"))
 
 
-def test_case8_another_package_is_named_in_arm_model_packages(tmp_path):
+def test_another_package_is_read_only_when_named_in_arm_model_packages(tmp_path):
     pkg = tmp_path / "example-robot-data"
     pkg.mkdir()
     (pkg / "package.xml").write_text('<?xml version="1.0"?><package format="2"><name>example-robot-data</name>'

@@ -25,7 +25,7 @@ def _bomb(levels=8, width=10):
     return "[" + ", ".join(parts) + "]"
 
 
-def test_case9_an_alias_bomb_in_a_typed_field_is_refused_at_once(tmp_path):
+def test_an_alias_bomb_in_a_typed_scenario_field_is_refused_at_once(tmp_path):
     path = tmp_path / "bomb.yaml"
     path.write_text(f"duration: {_bomb()}\n")
     start = time.perf_counter()
@@ -34,7 +34,7 @@ def test_case9_an_alias_bomb_in_a_typed_field_is_refused_at_once(tmp_path):
     assert time.perf_counter() - start < 2.0
 
 
-def test_case9_an_alias_bomb_in_a_description_and_in_scenario_text():
+def test_an_alias_bomb_in_a_description_or_in_scenario_text_is_refused():
     text = bundled_robot_path("paper_5dof").read_text() + f"\nlength_unit: {_bomb()}\n"
     with pytest.raises(DescriptionError, match="anchors and aliases"):
         load_description(text=text, source="bomb")
@@ -55,7 +55,7 @@ def test_aliases_of_a_reasonable_size_still_work():
     (lambda p: p.write_text("robot: paper_5dof\n" + "# padding\n" * (MAX_INPUT_BYTES // 10)), "expected a scenario "
      f".yaml of at most {MAX_INPUT_BYTES // 1024} kB"),
 ])
-def test_case11_odd_scenario_files_are_one_line(tmp_path, make, problem):
+def test_odd_scenario_files_are_refused_in_one_line(tmp_path, make, problem):
     path = tmp_path / "odd.yaml"
     make(path)
     start = time.perf_counter()
@@ -65,7 +65,7 @@ def test_case11_odd_scenario_files_are_one_line(tmp_path, make, problem):
     assert time.perf_counter() - start < 2.0
 
 
-def test_case11_odd_robot_files_are_one_line(tmp_path):
+def test_odd_robot_files_are_refused_in_one_line(tmp_path):
     (tmp_path / "robot.yaml").write_bytes(bundled_robot_path("paper_5dof").read_bytes() + "# ñ\n".encode("latin-1"))
     with pytest.raises(DescriptionError, match="is not UTF-8 text"):
         load_description(tmp_path / "robot.yaml")
@@ -74,14 +74,14 @@ def test_case11_odd_robot_files_are_one_line(tmp_path):
         load_scenario("paper_5dof", f"{{robot: {tmp_path / 'fifo.yaml'}}}")
 
 
-def test_case11_a_file_whose_read_fails_is_one_line():
+def test_a_file_whose_read_fails_is_refused_in_one_line():
     # /proc/self/mem is a regular file whose read at offset 0 fails (EIO), for root too.
     with pytest.raises(ScenarioError, match="/proc/self/mem: cannot be read .Input/output error"):
         load_scenario("/proc/self/mem")
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root reads a chmod 000 file (the EIO case above covers the path)")
-def test_case11_an_unreadable_file_is_one_line(tmp_path):
+def test_an_unreadable_file_is_refused_in_one_line(tmp_path):
     path = tmp_path / "secret.yaml"
     path.write_text("robot: paper_5dof\n")
     path.chmod(0)
@@ -92,12 +92,12 @@ def test_case11_an_unreadable_file_is_one_line(tmp_path):
 @pytest.mark.parametrize("text, field", [("{duration: 1e12}", "duration"),
                                          ("{simulator_config: {max_step_size: 1e-12}}", "simulator_config.max_step_size"),
                                          ("{duration: 100.0, log_period: 1e-6}", "log_period")])
-def test_case11_runs_that_cannot_finish_are_refused(text, field):
+def test_runs_that_cannot_finish_are_refused(text, field):
     with pytest.raises(ScenarioError, match=f"--scenario_text: {field}: .*expected at most 1e\\+07"):
         load_scenario("paper_5dof", text)
 
 
-def test_case11_cli_prints_one_line_for_a_latin1_scenario(tmp_path):
+def test_cli_prints_one_line_for_a_latin1_scenario(tmp_path):
     path = tmp_path / "latin1.yaml"
     path.write_bytes("robot: paper_5dof  # é\n".encode("latin-1"))
     result = subprocess.run([sys.executable, "-m", "drake_mm.cli", "simulate", str(path), "--out",

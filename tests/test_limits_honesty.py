@@ -1,4 +1,4 @@
-"""Issue 11, cases 18-20: limits are reported honestly, a failed run has no final error, and
+"""Limits are reported honestly, a failed run has no final error, and
 teleop's numeric options are checked."""
 
 import json
@@ -20,7 +20,7 @@ def _robot(tmp_path, actuators):
     return path
 
 
-def test_case18_eta_beyond_its_velocity_limit_is_reported(tmp_path):
+def test_eta_beyond_its_velocity_limit_is_reported_as_limit_exceeded(tmp_path):
     robot = _robot(tmp_path, "  torque_limits: [1.0, 0.6, 0.05, 0.02]\n  velocity_limits: [0.1, 0.8, 1.0, 1.0]\n")
     result = run_scenario(load_scenario("paper_5dof", f"{{robot: {robot}, duration: 3.0}}"), tmp_path / "out")
     s, log = result.summary, result.log
@@ -38,7 +38,7 @@ def test_case18_eta_beyond_its_velocity_limit_is_reported(tmp_path):
     assert code == 1
 
 
-def test_case19_velocity_limiting_counts_as_saturation(tmp_path):
+def test_velocity_limiting_counts_as_saturation(tmp_path):
     robot = _robot(tmp_path, "  velocity_limits: [0.25, 0.8, 1.0, 1.0]\n")   # no torque limits at all
     result = run_scenario(load_scenario("paper_5dof", f"{{robot: {robot}, duration: 3.0}}"))
     s, log = result.summary, result.log
@@ -48,7 +48,7 @@ def test_case19_velocity_limiting_counts_as_saturation(tmp_path):
     assert s["saturation_time_s"] == pytest.approx(expected) and s["torque_saturation_time_s"] == 0.0
 
 
-def test_case19_a_failed_run_reports_no_final_error(tmp_path):
+def test_a_failed_run_reports_no_final_error(tmp_path):
     result = run_scenario(load_scenario("paper_5dof", "{initial_velocities: [1e200, 1e200, 0, 0]}"), tmp_path)
     s = result.summary
     assert s["status"] == "failed" and s["failure_time_s"] < 0.01
@@ -60,7 +60,7 @@ def test_case19_a_failed_run_reports_no_final_error(tmp_path):
 @pytest.mark.parametrize("option, value", [("--duration", "-1"), ("--duration", "nan"), ("--duration", "0"),
                                            ("--filter-omega", "nan"), ("--filter-omega", "-2"),
                                            ("--realtime-rate", "inf")])
-def test_case20_teleop_numeric_options_are_checked(option, value):
+def test_teleop_numeric_options_are_checked(option, value):
     result = subprocess.run([sys.executable, "-m", "drake_mm.cli", "teleop", "paper_5dof", option, value],
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr

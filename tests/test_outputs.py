@@ -1,4 +1,4 @@
-"""Issue 11, cases 1-6: outputs are written atomically, never through a link, by one run at a
+"""Outputs are written atomically, never through a link, by one run at a
 time, checked before simulating, and complete whatever signal or full disk interrupts them."""
 
 import json
@@ -19,7 +19,7 @@ from drake_mm.cli.app import main
 SHORT = ["--scenario_text", "{duration: 0.3}", "--no-meshcat", "--no-replay"]
 
 
-def test_case1_a_symlinked_summary_is_replaced_not_followed(tmp_path):
+def test_a_symlinked_summary_is_replaced_not_followed(tmp_path):
     secret = written(tmp_path / "secret.txt", "keep me\n")
     out = tmp_path / "run"
     out.mkdir()
@@ -37,7 +37,7 @@ def _file_size_limit(limit):
     return apply
 
 
-def test_case2_a_full_disk_leaves_a_consistent_set_and_one_line(tmp_path):
+def test_a_full_disk_leaves_a_consistent_set_and_one_line(tmp_path):
     out = tmp_path / "run"
     assert main(["simulate", "paper_5dof", "--out", str(out), *SHORT]) == 0
     old_log = (out / "log.npz").read_bytes()
@@ -55,7 +55,7 @@ def test_case2_a_full_disk_leaves_a_consistent_set_and_one_line(tmp_path):
     assert not [p.name for p in out.iterdir() if p.name.endswith(".tmp")]
 
 
-def test_case2_a_first_run_on_a_full_disk_never_leaves_half_a_log(tmp_path):
+def test_a_first_run_on_a_full_disk_never_leaves_half_a_log(tmp_path):
     out = tmp_path / "first"
     result = run_cli("simulate", "paper_5dof", "--out", str(out), *SHORT, preexec_fn=_file_size_limit(8000))
     assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
@@ -80,7 +80,7 @@ def test_a_killed_writers_temporary_files_are_cleared_by_the_next_run(tmp_path):
         assert sorted(os.listdir(tmp_path)) == [".drake_mm.lock", "notes.tmp"]
 
 
-def test_case3_a_locked_output_directory_is_refused_up_front(tmp_path):
+def test_a_locked_output_directory_is_refused_up_front(tmp_path):
     out = tmp_path / "shared"
     with atomic_io.OutputDir(out):   # another run holds it
         start = time.perf_counter()
@@ -92,7 +92,7 @@ def test_case3_a_locked_output_directory_is_refused_up_front(tmp_path):
     assert main(["simulate", "paper_5dof", "--out", str(out), *SHORT]) == 0
 
 
-def test_case3_two_runs_at_once_into_one_directory_never_mix(tmp_path):
+def test_two_runs_at_once_into_one_directory_never_mix(tmp_path):
     out = tmp_path / "same"
     procs = [subprocess.Popen([sys.executable, "-m", "drake_mm.cli", "simulate", "paper_5dof", "--out", str(out),
                                "--scenario_text", f"{{duration: {d}}}", "--no-meshcat", "--no-replay"],
@@ -117,7 +117,7 @@ def _start_long_run(out):
 
 @pytest.mark.parametrize("signals, reason", [([signal.SIGTERM], "SIGTERM"),
                                               ([signal.SIGINT, signal.SIGINT, signal.SIGINT], "Ctrl-C")])
-def test_case4_sigterm_and_repeated_ctrl_c_write_everything(tmp_path, signals, reason):
+def test_sigterm_and_repeated_ctrl_c_write_everything(tmp_path, signals, reason):
     out = tmp_path / "run"
     proc = _start_long_run(out)
     for sig in signals:   # the later ones land while results are being written
@@ -135,7 +135,7 @@ def test_case4_sigterm_and_repeated_ctrl_c_write_everything(tmp_path, signals, r
 
 @pytest.mark.parametrize("out, problem", [("file", "is not a directory"), ("file/sub", "cannot be created"),
                                           ("/proc", "is not writable")])   # /proc: unwritable even for root
-def test_case5_an_unusable_out_is_refused_before_simulating(tmp_path, out, problem):
+def test_an_unusable_out_is_refused_before_simulating(tmp_path, out, problem):
     (tmp_path / "file").write_text("x")
     out = tmp_path / out
     start = time.perf_counter()
@@ -146,7 +146,7 @@ def test_case5_an_unusable_out_is_refused_before_simulating(tmp_path, out, probl
     assert time.perf_counter() - start < 30   # not after 1000 s of simulated time
 
 
-def test_case6_bench_json_under_a_file_is_one_line(tmp_path):
+def test_bench_json_under_a_file_is_one_line(tmp_path):
     (tmp_path / "existing_file").write_text("x")
     result = run_cli("bench", "--quick", "--json", str(tmp_path / "existing_file" / "x.json"))
     assert result.returncode == 2 and "--json" in result.stderr and result.stderr.count("\n") == 1, result.stderr

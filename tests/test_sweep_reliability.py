@@ -45,7 +45,7 @@ def _one_line_exit_2(result, *needles):
     ("scenario: paper_5dof\nsamples: 1000000000\nrandom:\n  initial_positions[3]: {uniform: [0, 1]}\n",
      "gives 1e+09 runs"),
 ])
-def test_case10_huge_sweeps_are_refused_before_expansion(tmp_path, text, needle):
+def test_huge_sweeps_are_refused_before_expansion(tmp_path, text, needle):
     start = time.perf_counter()
     result = cli(str(_write(tmp_path, text)), "--out", str(tmp_path / "out"))
     _one_line_exit_2(result, needle, "--max-runs")
@@ -53,7 +53,7 @@ def test_case10_huge_sweeps_are_refused_before_expansion(tmp_path, text, needle)
     assert not (tmp_path / "out" / "results.csv").exists()
 
 
-def test_case10_bombs_in_seed_or_grid_are_refused(tmp_path):
+def test_alias_bombs_in_seed_or_grid_are_refused(tmp_path):
     bomb = "[&a [1,1,1,1,1,1,1,1,1,1], &b [*a,*a,*a,*a,*a,*a,*a,*a,*a,*a], &c [*b,*b,*b,*b,*b,*b,*b,*b,*b,*b], " \
            "&d [*c,*c,*c,*c,*c,*c,*c,*c,*c,*c], &e [*d,*d,*d,*d,*d,*d,*d,*d,*d,*d], &f [*e,*e,*e,*e,*e,*e,*e,*e,*e,*e]]"
     for text in (f"scenario: paper_5dof\nseed: {bomb}\ngrid: {{duration: [1.0]}}\n",
@@ -62,7 +62,7 @@ def test_case10_bombs_in_seed_or_grid_are_refused(tmp_path):
             load_sweep("bomb.yaml", text=text)
 
 
-def test_case10_the_limit_can_be_raised_and_runs_are_streamed(tmp_path):
+def test_the_run_limit_can_be_raised_and_runs_are_generated_lazily(tmp_path):
     spec = load_sweep("s", text="{scenario: paper_5dof, scenario_text: '{duration: 0.1}', "
                                 "grid: {duration: [0.1, 0.2, 0.3]}}")
     with pytest.raises(SweepError, match="gives 3 runs"):
@@ -75,7 +75,7 @@ def test_case10_the_limit_can_be_raised_and_runs_are_streamed(tmp_path):
     assert [r.index for r in first] == [0, 1, 2] and time.perf_counter() - start < 5
 
 
-def test_case12_dask_addresses_and_deep_specs_are_one_line(tmp_path):
+def test_bad_dask_addresses_and_deeply_nested_specs_are_one_line(tmp_path):
     path = _write(tmp_path, "scenario: paper_5dof\ngrid: {duration: [0.1]}\n")
     _one_line_exit_2(cli(str(path), "--out", str(tmp_path / "g"), "--dask", "garbage://x"), "--dask", "scheme")
     start = time.perf_counter()
@@ -93,7 +93,7 @@ def test_case12_dask_addresses_and_deep_specs_are_one_line(tmp_path):
     ("scenario: paper_5dof\ngrid:\n  initial_positions[9]: [0.1]\n", "index out of range"),
     ("scenario: paper_5dof\nrandom:\n  controller.K0[7]: {uniform: [1, 2]}\n", "random.controller.K0[7]"),
 ])
-def test_case14_a_bad_base_path_or_index_exits_2_before_any_run(tmp_path, text, needle):
+def test_a_bad_base_path_or_index_exits_2_before_any_run(tmp_path, text, needle):
     out = tmp_path / "out"
     _one_line_exit_2(cli(str(_write(tmp_path, text)), "--out", str(out)), needle)
     assert not (out / "results.csv").exists()
@@ -102,7 +102,7 @@ def test_case14_a_bad_base_path_or_index_exits_2_before_any_run(tmp_path, text, 
 SMALL = "scenario: base.yaml\ngrid:\n  controller.K0[0]: [4.0, 16.0]\n"
 
 
-def test_case15_rows_are_keyed_by_content_and_a_changed_sweep_is_refused(tmp_path):
+def test_rows_are_keyed_by_content_and_a_changed_sweep_is_refused(tmp_path):
     base = tmp_path / "base.yaml"
     base.write_text("robot: paper_5dof\nduration: 0.2\nreference: {goal: [0.5, 0.2, 0.3]}\n")
     path = _write(tmp_path, SMALL)
@@ -128,7 +128,7 @@ def test_case15_rows_are_keyed_by_content_and_a_changed_sweep_is_refused(tmp_pat
     assert len(sweep.read_rows(out / "results.csv")) == 2       # untouched
 
 
-def test_case16_yaml_1_2_numbers_and_one_number_per_run_for_a_list_field(tmp_path):
+def test_sweep_values_read_as_yaml_1_2_and_one_number_fills_a_list_field(tmp_path):
     spec = load_sweep("s", text="{scenario: paper_5dof, grid: {controller.damped_least_squares.threshold: [1e-6],"
                                 " controller.K0: [4, 16]}}")
     assert spec.grid["controller.damped_least_squares.threshold"] == [1e-6]
@@ -137,7 +137,7 @@ def test_case16_yaml_1_2_numbers_and_one_number_per_run_for_a_list_field(tmp_pat
     assert sweep.scenario_for(runs[0]).controller.damped_least_squares.threshold == 1e-6
 
 
-def test_case17_columns_have_real_types(tmp_path):
+def test_result_columns_have_real_types(tmp_path):
     pytest.importorskip("pyarrow")
     import pyarrow.parquet as pq
     spec = load_sweep("s", text="scenario: paper_5dof\nscenario_text: '{duration: 0.2}'\ngrid:\n"
@@ -158,7 +158,7 @@ def test_case17_columns_have_real_types(tmp_path):
     assert table.column("steps").null_count == 2 and table.column("model_mismatch").null_count == 2
 
 
-# ---------------------------------------------------------------- case 13: signals, as subprocesses
+# ---------------------------------------------------------------- signals, as subprocesses
 
 def _descendants(pid: int) -> set[int]:
     children = {}
@@ -206,7 +206,7 @@ def _start(path, out, workers):
 
 
 @pytest.mark.parametrize("workers, sig", [(1, signal.SIGINT), (2, signal.SIGINT), (2, signal.SIGTERM)])
-def test_case13_a_signal_stops_the_sweep_promptly_ends_workers_and_resume_retries(tmp_path, workers, sig):
+def test_a_signal_stops_the_sweep_promptly_ends_workers_and_resume_retries(tmp_path, workers, sig):
     path, out = _write(tmp_path, LONG), tmp_path / "out"
     proc, text = _start(path, out, workers)
     family = _descendants(proc.pid)
