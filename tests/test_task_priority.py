@@ -172,3 +172,25 @@ def test_bad_priority_fields_are_named(task, field, words):
     with pytest.raises(ScenarioError) as info:
         load_scenario("paper_5dof", f"{{controller: {{priority: [{task}]}}}}")
     assert field in str(info.value) and words in str(info.value), str(info.value)
+
+
+def test_null_space_damping_acts_on_eta_in_the_null_space_of_the_hierarchy(paper_robot, plant_and_terms, rng):
+    """a = B_1⁺ w_1 − d (I − B_1⁺ B_1) η for one well-conditioned task (no DLS damping): the
+    motion the task leaves free is damped at rate d, computed here with numpy's pinv."""
+    plant, terms = plant_and_terms
+    task = [PriorityTask("position", [0, 1])]
+    for damping in (0.0, 3.0, 10.0):
+        controller = PriorityResolvedAccelerationController(plant, terms, task, null_space_damping=damping)
+        ctx = controller.CreateDefaultContext()
+        for _ in range(3):
+            q, eta = _state(rng, paper_robot)
+            ref = rng.uniform(-1, 1, 9)
+            B = paper_robot.posture_kinematics(q)[:2]
+            assert np.linalg.svd(B, compute_uv=False)[-1] > 0.05   # above the DLS threshold: B# = B⁺
+            w = _commanded(paper_robot, q, eta, ref, np.full(3, 16.0), np.full(3, 8.0))[:2] \
+                - paper_robot.posture_kinematics_bias(q, eta)[:2]
+            B_pinv = np.linalg.pinv(B)
+            N = np.eye(4) - B_pinv @ B
+            assert np.linalg.norm(N @ eta) > 1e-2   # η has a null-space part to damp
+            expected = B_pinv @ w - damping * N @ eta
+            np.testing.assert_allclose(_output(controller, ctx, q, eta, ref), expected, atol=1e-9)
