@@ -1,20 +1,46 @@
-"""One definition of the default gains, one check of a task hierarchy (used by the scenario
+"""The default gains as the closed loop sees them, one check of a task hierarchy (used by the scenario
 loader and from code). The layers' imports: tests/test_architecture.py."""
 
+import json
+
+import numpy as np
 import pytest
 
+from drake_mm.scenario.config import ScenarioError
+from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
 from drake_mm.systems.controller_defaults import DEFAULT_K0, DEFAULT_K1, default_gains
-from drake_mm.systems.controllers import ControllerConfig, PriorityTask
+from drake_mm.systems.controllers import PriorityTask
 from drake_mm.io.errors import InputError
 from drake_mm.systems.task_hierarchy import check_priority_tasks, task_gains
 
 
-def test_the_default_gains_are_the_critically_damped_pair():
-    # s² + K1 s + K0 has a double root exactly when K1² = 4 K0.
-    assert DEFAULT_K1 ** 2 == 4 * DEFAULT_K0 and DEFAULT_K0 > 0
-    assert default_gains(6) == {"K0": [DEFAULT_K0] * 6, "K1": [DEFAULT_K1] * 6}
-    config = ControllerConfig()
-    assert {"K0": config.K0, "K1": config.K1} == default_gains(3)
+def test_a_scenario_without_gains_closes_the_loop_critically_damped(paper_robot):
+    """No `controller` in the scenario: the RAC runs with K0 = 16, K1 = 8, so a setpoint off the
+    start pose, from rest, is met along the solution of ë + 8 ė + 16 e = 0 with ė(0) = 0:
+    e(t) = e0 (1 + 4t) e^{−4t} (the double pole at −4), row by row."""
+    q0 = np.array([0.0, 0.0, 0.0, 0.3, 0.6])
+    r0 = paper_robot.task_pose(q0)
+    goal = (r0 + np.array([0.15, -0.1, 0.3])).tolist()
+    scenario = load_scenario(None, json.dumps({
+        "robot": "paper_5dof", "initial_positions": q0.tolist(), "duration": 2.0, "log_period": 0.05,
+        "formulation": "reduced", "simulator_config": {"accuracy": 1e-10},
+        "reference": {"start": goal, "goal": goal, "duration": 1.0}}))
+    log = run_scenario(scenario).log
+    t = log["t"]
+    e0 = np.array(goal) - r0
+    np.testing.assert_allclose(log["task_error"], np.outer((1 + 4 * t) * np.exp(-4 * t), e0), atol=1e-6)
+    assert np.max(np.abs(log["task_error"][-1])) < 1e-2 * np.max(np.abs(e0))   # it did converge
+
+
+def test_the_default_gains_fit_a_six_row_pose_task():
+    """default_gains(p) gives one gain per task row: a pose robot (p = 6) takes it, while
+    leaving the gains out is refused with the field named (ControllerConfig's defaults are 3 rows)."""
+    base = {"robot": "puma560_omni", "reference": {"goal": [0.5] * 6}}
+    scenario = load_scenario(None, json.dumps({**base, "controller": default_gains(6)}))
+    assert scenario.controller.K0 == [16.0] * 6 and scenario.controller.K1 == [8.0] * 6
+    with pytest.raises(ScenarioError, match="controller.K0: has 3 values; expected 6"):
+        load_scenario(None, json.dumps(base))
 
 
 def test_task_gains_default_per_index_and_keep_given_ones():
