@@ -336,27 +336,35 @@ def test_a_read_only_install_caches_in_the_user_directory(tmp_path):
     assert out.stdout.strip().startswith(str(cache)), out.stdout
 
 
-def test_editing_any_kernel_source_drops_the_cached_kernels(tmp_path):
+def test_editing_any_kernel_source_invalidates_the_cached_kernels(tmp_path):
     """numba checks only a kernel's own file, but kernels inline kernels of other files: after an edit
     of kernels/linalg.py, a process must not load a cached kernel of kernels/dynamics.py (which
-    calls matvec), so kernels_cache drops the whole cache once, and the next process keeps it."""
+    calls matvec). Its cache entry is stamped with a digest of every kernel source, so the first
+    call after the edit compiles again and the next process loads that; importing alone changes
+    no file of the cache, stale or not."""
     site = tmp_path / "site"
     shutil.copytree(Path(drake_mm.__file__).parent, site / "drake_mm", ignore=shutil.ignore_patterns("__pycache__"))
-    env = dict(os.environ, PYTHONPATH=str(site), NUMBA_CACHE_DIR=str(tmp_path / "numba_cache"))
-    code = ("import numpy as np; from drake_mm.kernels import cache as kernels_cache, dynamics as d; "
+    cache = tmp_path / "numba_cache"
+    env = dict(os.environ, PYTHONPATH=str(site), NUMBA_CACHE_DIR=str(cache))
+    call = ("import numpy as np; from drake_mm.kernels import dynamics as d; "
             "d.reduced_model(np.eye(2), np.ones(2), np.eye(2), np.ones(2)); "
-            "print(kernels_cache.DROPPED_AT_IMPORT, sum(d.reduced_model.stats.cache_misses.values()))")
+            "print(sum(d.reduced_model.stats.cache_misses.values()))")
 
-    def run():
+    def run(code=call):
         return subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True,
                               cwd=tmp_path).stdout.split()   # cwd: `-c` puts it first on sys.path
 
-    assert run() == ["True", "1"]    # a new cache: compiled
-    assert run() == ["False", "0"]   # loaded
+    def files():
+        return {p: (p.stat().st_mtime_ns, p.stat().st_size) for p in cache.rglob("*") if p.is_file()}
+
+    assert run() == ["1"]    # a new cache: compiled
+    assert run() == ["0"]    # loaded
     with open(site / "drake_mm" / "kernels/linalg.py", "a") as f:
         f.write("# an edit\n")
-    assert run() == ["True", "1"]    # dropped, compiled again though kernels/dynamics.py is unchanged
-    assert run() == ["False", "0"]
+    before = files()
+    assert before and run("import drake_mm.kernels") == [] and files() == before
+    assert run() == ["1"]    # compiled again though kernels/dynamics.py is unchanged
+    assert run() == ["0"]
 
 
 def _priority_reference(tasks, m, threshold, max_damping, tol=1e-9):

@@ -14,8 +14,8 @@ Each formula is written once, in one of the modules of this package, gathered he
 
 A closed-loop derivative evaluation calls a handful of small-matrix formulas; as numpy code
 each operation costs ~1 µs of call overhead on 3×5 arrays, more than the arithmetic, so they
-are compiled (`@njit(cache=True)`: compiled once, on `setup.sh`'s warm-up, then loaded from
-numba's cache; see `warm_up`; `cache` drops that cache when any kernel source changes).
+are compiled (`cache.cached_njit`: compiled once, on `setup.sh`'s warm-up, then loaded from
+numba's cache; see `warm_up`; an entry saved before any kernel source changed is never loaded).
 The leaf formulas (base kinds, task kinematics) are written in the subset of Python that both
 numba and plain Python run: `run(kernel, ...)` calls the compiled version for float arrays and
 `kernel.py_func`, the same source as Python, for object arrays (AutoDiffXd, symbolic

@@ -13,9 +13,8 @@ wheelbase L is the `wheelbase` argument (unused by the other kinds).
 """
 
 import numpy as np
-from numba import njit
 
-from drake_mm.kernels import cache as kernels_cache  # noqa: F401 (drops numba's cache when any kernel source changed)
+from drake_mm.kernels.cache import cached_njit
 from drake_mm.kernels.linalg import matvec
 
 DIFFERENTIAL_DRIVE, OMNIDIRECTIONAL, CAR_LIKE = 0, 1, 2
@@ -24,7 +23,7 @@ CONFIGURATION_KINEMATICS_RATE, CONSTRAINT_RATE_TERM, ACTUATOR_VELOCITIES = 2, 3,
 MATRIX_TERMS = (CONSTRAINT_MATRIX, CONFIGURATION_KINEMATICS)
 
 
-@njit(cache=True)
+@cached_njit
 def differential_drive(term, q, x, wheelbase, mat, vec):
     """Unicycle without lateral slip (eq. 12, 13); x is η for Ṡη, q̇ for Ȧᵀq̇ and η(q̇)."""
     c, s = np.cos(q[2]), np.sin(q[2])
@@ -48,7 +47,7 @@ def differential_drive(term, q, x, wheelbase, mat, vec):
             vec[i] = x[i + 1]
 
 
-@njit(cache=True)
+@cached_njit
 def omnidirectional(term, q, x, wheelbase, mat, vec):
     """No wheel constraint (k = 0): S = I, η = q̇; A, Ṡη and Ȧᵀq̇ are empty or zero."""
     if term == CONFIGURATION_KINEMATICS:
@@ -59,7 +58,7 @@ def omnidirectional(term, q, x, wheelbase, mat, vec):
             vec[i] = x[i]
 
 
-@njit(cache=True)
+@cached_njit
 def car_like(term, q, x, wheelbase, mat, vec):
     """Bicycle (Ackermann) base: no lateral slip of the rear and of the front wheel (k = 2)."""
     phi, delta = q[2], q[3]
@@ -95,13 +94,13 @@ def car_like(term, q, x, wheelbase, mat, vec):
 LEAVES = {DIFFERENTIAL_DRIVE: differential_drive, OMNIDIRECTIONAL: omnidirectional, CAR_LIKE: car_like}
 
 
-@njit(cache=True)
+@cached_njit
 def num_constraints(kind):
     """k of a base kind."""
     return 1 if kind == DIFFERENTIAL_DRIVE else 0 if kind == OMNIDIRECTIONAL else 2
 
 
-@njit(cache=True)
+@cached_njit
 def term_size(term, n, k):
     """The columns of A (k) or S (n − k); the length of Ṡη (n), Ȧᵀq̇ (k) or η (n − k)."""
     if term == CONSTRAINT_MATRIX or term == CONSTRAINT_RATE_TERM:
@@ -109,7 +108,7 @@ def term_size(term, n, k):
     return n if term == CONFIGURATION_KINEMATICS_RATE else n - k
 
 
-@njit(cache=True)
+@cached_njit
 def _fill(term, kind, wheelbase, q, x, mat, vec):
     """The leaf of `kind` (the compiled counterpart of LEAVES[kind])."""
     if kind == DIFFERENTIAL_DRIVE:
@@ -120,7 +119,7 @@ def _fill(term, kind, wheelbase, q, x, mat, vec):
         car_like(term, q, x, wheelbase, mat, vec)
 
 
-@njit(cache=True)
+@cached_njit
 def base_matrix(term, kind, wheelbase, q):
     """A(q) (CONSTRAINT_MATRIX, n×k) or S(q) (CONFIGURATION_KINEMATICS, n×(n−k)) of a base kind."""
     n = q.shape[0]
@@ -129,7 +128,7 @@ def base_matrix(term, kind, wheelbase, q):
     return mat
 
 
-@njit(cache=True)
+@cached_njit
 def base_vector(term, kind, wheelbase, q, x):
     """Ṡη (x = η), Ȧᵀq̇ or η(q̇) (x = q̇) of a base kind."""
     vec = np.zeros(term_size(term, q.shape[0], num_constraints(kind)))
@@ -137,13 +136,13 @@ def base_vector(term, kind, wheelbase, q, x):
     return vec
 
 
-@njit(cache=True)
+@cached_njit
 def configuration_velocities(kind, wheelbase, q, eta):
     """q̇ = S(q) η (eq. 2)."""
     return matvec(base_matrix(CONFIGURATION_KINEMATICS, kind, wheelbase, q), eta)
 
 
-@njit(cache=True)
+@cached_njit
 def plant_state(kind, wheelbase, x, n):
     """(q, q̇ = S(q) η) from a reduced state x = (q, η)."""
     out = np.zeros(2 * n)

@@ -7,9 +7,8 @@ One damping rule serves both: λ² = λ_max² (1 − (σ_min/threshold)²) below
 """
 
 import numpy as np
-from numba import njit
 
-from drake_mm.kernels import cache as kernels_cache  # noqa: F401 (drops numba's cache when any kernel source changed)
+from drake_mm.kernels.cache import cached_njit
 from drake_mm.kernels.linalg import cholesky, cholesky_solve, gram, matmul, matvec, smallest_singular_value, svd_rows
 from drake_mm.kernels.task import POSE, pose_error_reference, task_error
 
@@ -18,7 +17,7 @@ OBJECTIVE_NONE, OBJECTIVE_POSTURE, OBJECTIVE_GIVEN = 0, 1, 2
 VELOCITY_LIMIT_TIME_CONSTANT = 0.05
 
 
-@njit(cache=True)
+@cached_njit
 def damping_rule(sigma_min, threshold, max_damping):
     """λ² of the damped least-squares inverse: λ_max² (1 − (σ_min/threshold)²) when σ_min is below
     the threshold (> 0), else 0."""
@@ -27,7 +26,7 @@ def damping_rule(sigma_min, threshold, max_damping):
     return max_damping ** 2 * (1.0 - (sigma_min / threshold) ** 2)
 
 
-@njit(cache=True)
+@cached_njit
 def damping_from_gram(G, det, B, threshold, max_damping):
     """`damping_rule` for σ_min(B), skipping the SVD when G = BBᵀ shows σ_min ≥ threshold.
     `det` is det G when known (≤ 0: not positive definite)."""
@@ -43,7 +42,7 @@ def damping_from_gram(G, det, B, threshold, max_damping):
     return damping_rule(smallest_singular_value(B, svd_rows(B)[1]), threshold, max_damping)
 
 
-@njit(cache=True)
+@cached_njit
 def damped_inverse(B, lam2):
     """(B#, N): B# = V diag(s/(s² + λ²)) Uᵀ, the damped least-squares inverse (B⁺ for λ = 0), and
     N = I − V Vᵀ, the projector onto the null space of B."""
@@ -61,7 +60,7 @@ def damped_inverse(B, lam2):
     return B_sharp, N
 
 
-@njit(cache=True)
+@cached_njit
 def null_space_motion(objective, gain, damping, eta, q, S, preferred, gradient):
     """z = gain ∇_η w − damping η: w = −½ |q_arm − q_pref|² (posture; ∇_η = Sᵀ ∇_q), a given
     ∇_η w (OBJECTIVE_GIVEN, e.g. manipulability), or none."""
@@ -76,7 +75,7 @@ def null_space_motion(objective, gain, damping, eta, q, S, preferred, gradient):
     return z
 
 
-@njit(cache=True)
+@cached_njit
 def bound_by_velocity_limits(a, eta, velocity_limits, time_constant):
     """a clipped so that η + T a stays within ±η_max (empty limits: a unchanged), in place."""
     for i in range(velocity_limits.shape[0]):
@@ -85,7 +84,7 @@ def bound_by_velocity_limits(a, eta, velocity_limits, time_constant):
     return a
 
 
-@njit(cache=True)
+@cached_njit
 def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, q, S, preferred, gradient, gains, settings,
                           velocity_limits):
     """a with B a = w, w = r̈_d + K1 ė + K0 e − Ḃη (eq. 10-11), plus the null-space motion z.
@@ -118,7 +117,7 @@ def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, q, S, preferred, gradi
     return bound_by_velocity_limits(a, eta, velocity_limits, settings[5])
 
 
-@njit(cache=True)
+@cached_njit
 def priority_resolve(Bs, ws, sizes, threshold, max_damping, rank_tolerance):
     """The recursive task-priority resolution (systems/priority_controller.py's module doc), tasks stacked:
     rows sizes[0] of Bs/ws are task 1's (B_1, w_1), and so on. Per task C = B_k N_{k−1},

@@ -7,14 +7,13 @@ inverse dynamics τ = (SᵀS)⁻¹(m + M a) (`inverse_dynamics`). h = C(q, q̇) 
 """
 
 import numpy as np
-from numba import njit
 
-from drake_mm.kernels import cache as kernels_cache  # noqa: F401 (drops numba's cache when any kernel source changed)
+from drake_mm.kernels.cache import cached_njit
 from drake_mm.kernels.base_kinds import CONFIGURATION_KINEMATICS, CONSTRAINT_MATRIX, CONSTRAINT_RATE_TERM, base_matrix, base_vector
 from drake_mm.kernels.linalg import cholesky, cholesky_solve, matmul, matvec, spd_solve
 
 
-@njit(cache=True)
+@cached_njit
 def constraint_force(kind, wheelbase, gamma, q, qdot, D, h, tau):
     """S τ + A λ of a built-in base kind (see `constraint_force_from`)."""
     return constraint_force_from(base_matrix(CONFIGURATION_KINEMATICS, kind, wheelbase, q),
@@ -22,7 +21,7 @@ def constraint_force(kind, wheelbase, gamma, q, qdot, D, h, tau):
                                  base_vector(CONSTRAINT_RATE_TERM, kind, wheelbase, q, qdot), gamma, qdot, D, h, tau)
 
 
-@njit(cache=True)
+@cached_njit
 def constraint_force_from(S, A, rate, gamma, qdot, D, h, tau):
     """S τ + A λ (eq. 7) with the constraint force λ from
     (Aᵀ D⁻¹ A) λ = −Ȧᵀq̇ − γ Aᵀq̇ − Aᵀ D⁻¹ (S τ − h), rate = Ȧᵀq̇: the λ that keeps
@@ -44,13 +43,13 @@ def constraint_force_from(S, A, rate, gamma, qdot, D, h, tau):
     return f + matvec(A, lam)
 
 
-@njit(cache=True)
+@cached_njit
 def reduced_model(D, h, S, Sdot_eta):
     """(M, m) of eq. 8: M = SᵀDS, m = Sᵀ(D Ṡη + h)."""
     return matmul(S.T, matmul(D, S)), matvec(S.T, matvec(D, Sdot_eta) + h)
 
 
-@njit(cache=True)
+@cached_njit
 def reduced_derivatives(D, h, S, Sdot_eta, eta, tau):
     """(q̇, η̇) = (S η, M⁻¹(SᵀS τ − m)) of the reduced plant (eq. 8)."""
     M, m = reduced_model(D, h, S, Sdot_eta)
@@ -62,7 +61,7 @@ def reduced_derivatives(D, h, S, Sdot_eta, eta, tau):
     return out
 
 
-@njit(cache=True)
+@cached_njit
 def inverse_dynamics(D, h, S, Sdot_eta, a, orthonormal_columns, limits):
     """τ = (SᵀS)⁻¹ Sᵀ (D (Ṡη + S a) + h) (eq. 9: = (SᵀS)⁻¹(m + M a) without forming M, m), clipped
     to ±limits when limits is not empty; a non-finite τ raises FloatingPointError."""

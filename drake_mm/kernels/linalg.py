@@ -8,14 +8,13 @@ a Cholesky factorization and solve, and a one-sided Jacobi SVD.
 import math
 
 import numpy as np
-from numba import njit
 
-from drake_mm.kernels import cache as kernels_cache  # noqa: F401 (drops numba's cache when any kernel source changed)
+from drake_mm.kernels.cache import cached_njit
 
 RANK_TOLERANCE = 1e-13   # singular values below this × σ_max are rounding noise (svd_rows)
 
 
-@njit(cache=True)
+@cached_njit
 def matvec(M, x):
     """M x (Mᵀ x as matvec(M.T, x))."""
     out = np.zeros(M.shape[0])
@@ -27,7 +26,7 @@ def matvec(M, x):
     return out
 
 
-@njit(cache=True)
+@cached_njit
 def matmul(X, Y):
     """X Y (Xᵀ Y as matmul(X.T, Y))."""
     out = np.zeros((X.shape[0], Y.shape[1]))
@@ -39,7 +38,7 @@ def matmul(X, Y):
     return out
 
 
-@njit(cache=True)
+@cached_njit
 def gram(M):
     """M Mᵀ."""
     p = M.shape[0]
@@ -54,7 +53,7 @@ def gram(M):
     return G
 
 
-@njit(cache=True)
+@cached_njit
 def cholesky(G):
     """(L, det G) with L Lᵀ = G for a symmetric positive definite G; (L, 0.0) with L partly
     filled when G is not positive definite (det G is then ≤ 0 up to rounding)."""
@@ -76,7 +75,7 @@ def cholesky(G):
     return L, det
 
 
-@njit(cache=True)
+@cached_njit
 def cholesky_solve(L, b):
     """y with L Lᵀ y = b."""
     p = b.shape[0]
@@ -94,7 +93,7 @@ def cholesky_solve(L, b):
     return y
 
 
-@njit(cache=True)
+@cached_njit
 def spd_solve(G, b):
     """G⁻¹ b for a symmetric positive definite G (raises when it is not)."""
     L, det = cholesky(G)
@@ -104,7 +103,7 @@ def spd_solve(G, b):
     return cholesky_solve(L, b)
 
 
-@njit(cache=True)
+@cached_njit
 def _rotate_rows(X, i, j, cs, sn):
     """Rows (x_i, x_j) ← (cs x_i − sn x_j, sn x_i + cs x_j), a Givens rotation, in place."""
     for k in range(X.shape[1]):
@@ -113,7 +112,7 @@ def _rotate_rows(X, i, j, cs, sn):
         X[j, k] = sn * xi + cs * xj
 
 
-@njit(cache=True)
+@cached_njit
 def svd_rows(B):
     """Thin SVD B = U diag(s) Vᵀ of a p×m matrix with p ≤ m, by one-sided Jacobi (Hestenes) on the
     rows: returns (U p×p, s descending, Vt p×m). A row of Vt whose s is rounding noise
@@ -165,7 +164,7 @@ def svd_rows(B):
     return Us, ss, Vt
 
 
-@njit(cache=True)
+@cached_njit
 def smallest_singular_value(B, s):
     """σ_min of a p×m matrix B from its singular values s (`svd_rows`): s[p−1], or exactly 0 when
     p > m (rank ≤ m < p; the Jacobi SVD would return rounding noise there)."""

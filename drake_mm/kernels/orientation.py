@@ -8,13 +8,12 @@ acceleration (ω = E ṙpy, α = E r̈py + Ė ṙpy), the coordinates of J q̇ =
 import math
 
 import numpy as np
-from numba import njit
 
-from drake_mm.kernels import cache as kernels_cache  # noqa: F401 (drops numba's cache when any kernel source changed)
+from drake_mm.kernels.cache import cached_njit
 from drake_mm.kernels.linalg import matmul, matvec
 
 
-@njit(cache=True)
+@cached_njit
 def rpy_rotation(rpy):
     """R = Rz(yaw) Ry(pitch) Rx(roll), Drake's RollPitchYaw convention."""
     cr, sr = math.cos(rpy[0]), math.sin(rpy[0])
@@ -27,7 +26,7 @@ def rpy_rotation(rpy):
     return R
 
 
-@njit(cache=True)
+@cached_njit
 def rotation_log(R):
     """axis·angle of a rotation matrix, angle in [0, π] (the SO(3) log), through its unit
     quaternion (Shepperd's branch choice keeps it accurate near 0 and π)."""
@@ -54,13 +53,13 @@ def rotation_log(R):
     return out
 
 
-@njit(cache=True)
+@cached_njit
 def orientation_error(rpy_desired, rpy):
     """log(R_d R_eᵀ) in world: the rotation, as axis·angle, that takes R_e to R_d."""
     return rotation_log(matmul(rpy_rotation(rpy_desired), rpy_rotation(rpy).T))
 
 
-@njit(cache=True)
+@cached_njit
 def rpy_rate_matrix(rpy):
     """E(rpy) with ω_W = E ṙpy for Drake's roll-pitch-yaw R = Rz(y) Ry(p) Rx(r)."""
     p, y = rpy[1], rpy[2]
@@ -72,7 +71,7 @@ def rpy_rate_matrix(rpy):
     return E
 
 
-@njit(cache=True)
+@cached_njit
 def rpy_rate_matrix_dot(rpy, rpy_dot):
     """Ė(rpy, ṙpy), so that α_W = E r̈py + Ė ṙpy."""
     p, y = rpy[1], rpy[2]
@@ -85,7 +84,7 @@ def rpy_rate_matrix_dot(rpy, rpy_dot):
     return Ed
 
 
-@njit(cache=True)
+@cached_njit
 def pose_reference_rates(rpy, rpy_dot, rpy_ddot):
     """(ω_d, α_d) = (E ṙpy_d, E r̈py_d + Ė ṙpy_d): the reference's RPY rates as world angular
     velocity and acceleration, the coordinates of J q̇ = (v, ω)."""

@@ -11,16 +11,15 @@ Jacobian, bias acceleration and end-effector position.
 import math
 
 import numpy as np
-from numba import njit
 
-from drake_mm.kernels import cache as kernels_cache  # noqa: F401 (drops numba's cache when any kernel source changed)
+from drake_mm.kernels.cache import cached_njit
 from drake_mm.kernels.base_kinds import ACTUATOR_VELOCITIES, CONFIGURATION_KINEMATICS, CONFIGURATION_KINEMATICS_RATE, base_matrix, base_vector
 from drake_mm.kernels.orientation import orientation_error, pose_reference_rates
 
 PLANAR_POSTURE, POSITION, POSE = 0, 1, 2
 
 
-@njit(cache=True)
+@cached_njit
 def task_jacobian_from_spatial(task, Js, yaw_signs, J):
     """J (eq. 5) from Drake's spatial Jacobian Js = (J_ω; J_v) of the end effector in world:
     a pose (J_v; J_ω); a position J_v; a planar posture (J_v rows x, y; the constant yaw row
@@ -39,7 +38,7 @@ def task_jacobian_from_spatial(task, Js, yaw_signs, J):
             J[2, j] = yaw_signs[j]
 
 
-@njit(cache=True)
+@cached_njit
 def task_bias_from_spatial(task, bias, out):
     """J̇q̇ from the end effector's spatial bias acceleration coefficients (α; a) in world;
     the planar yaw row is constant (0, kept in the scalar type)."""
@@ -56,7 +55,7 @@ def task_bias_from_spatial(task, bias, out):
         out[2] = 0.0 * bias[5]
 
 
-@njit(cache=True)
+@cached_njit
 def posture_kinematics(J, S, Jdot_qdot, Sdot_eta, B, Bdot_eta):
     """B = J S (eq. 6) and Ḃη = J̇q̇ + J Ṡη."""
     p, n = J.shape
@@ -72,7 +71,7 @@ def posture_kinematics(J, S, Jdot_qdot, Sdot_eta, B, Bdot_eta):
             B[i, j] = acc
 
 
-@njit(cache=True)
+@cached_njit
 def task_position_part(task, p_WE, q, yaw_offset, yaw_signs, r):
     """r = f(q) (eq. 4) for a position (p_WE) or a planar posture (x_e, y_e, ψ_e = ψ0 + Σ s_i q_i);
     a pose's RPY entries are left to the caller (Drake's RollPitchYaw)."""
@@ -85,7 +84,7 @@ def task_position_part(task, p_WE, q, yaw_offset, yaw_signs, r):
         r[2] = acc
 
 
-@njit(cache=True)
+@cached_njit
 def model_kinematics(kind, wheelbase, task, q, qdot, eta, Js, bias, yaw_signs, p_WE, yaw_offset):
     """(S; B) stacked (n + p)×m and (η, Ṡη, Ḃη, r) concatenated, at the state (q, q̇), from the
     plant's spatial Jacobian, spatial bias acceleration and end-effector position (see
@@ -122,13 +121,13 @@ def split_model_kinematics(matrices, vectors, n):
 
 
 
-@njit(cache=True)
+@cached_njit
 def wrap_angle(x):
     """Maps angles (a number or an array) to [−π, π): the heading error of a turn, not its winding."""
     return (x + math.pi) % (2 * math.pi) - math.pi
 
 
-@njit(cache=True)
+@cached_njit
 def task_error(task, r_desired, r):
     """r̃ = r_d − r (eq. 10), ψ_e's difference wrapped to [−π, π) for a planar posture; for a pose
     (p_d − p, log(R_d R_eᵀ)) with R from the roll-pitch-yaw entries."""
@@ -143,7 +142,7 @@ def task_error(task, r_desired, r):
     return e
 
 
-@njit(cache=True)
+@cached_njit
 def pose_error_reference(ref, r):
     """(e, (ṗ_d, ω_d), (p̈_d, α_d)) of a pose task from ref = (r_d, ṙ_d, r̈_d) in RPY coordinates:
     e = (p_d − p, log(R_d R_eᵀ))."""
