@@ -129,7 +129,8 @@ def test_resume_runs_only_the_missing_rows(tmp_path, monkeypatch):
         f.write("deadbeef0000,3,0,0,[16.0")                        # a row torn by the interruption
     calls = []
     real = sweep_executors.run_one
-    monkeypatch.setattr(sweep_executors, "run_one", lambda run: calls.append(run.run_id) or real(run))
+    monkeypatch.setattr(sweep_executors, "run_one",
+                        lambda run, bases=None: calls.append(run.run_id) or real(run, bases))
     table = run_sweep(spec, out, plots=False, quiet=True)
     assert len(calls) == 2 and not set(calls) & set(first["run_id"])
     assert sorted(table["run_id"]) == sorted(r.run_id for r in expand(spec))
@@ -175,12 +176,24 @@ def test_a_run_that_raises_is_an_error_row_with_its_traceback_beside_the_table(t
     assert "traceback" not in table
 
 
-def test_the_base_scenario_cache_is_bounded():
+def test_a_sweep_loads_its_base_once_into_its_own_base_scenarios(tmp_path, monkeypatch):
+    """The base is loaded once per sweep (validation, fingerprint and every in-process run share the
+    sweep's BaseScenarios), again by the next sweep (no module state), and again when edited."""
     from drake_mm.sweep import overrides as sweep_overrides
-    for k in range(sweep_overrides.BASE_CACHE_SIZE + 3):
-        sweep.base_scenario("paper_5dof", f"{{duration: {1.0 + k}}}")
-    assert sweep_overrides._load_base.cache_info().currsize == sweep_overrides.BASE_CACHE_SIZE
-    assert sweep.base_scenario("paper_5dof", "{duration: 1.0}") is sweep.base_scenario("paper_5dof", "{duration: 1.0}")
+    loads = []
+    real = sweep_overrides.base_scenario
+    monkeypatch.setattr(sweep_overrides, "base_scenario", lambda name, text: loads.append(name) or real(name, text))
+    base = tmp_path / "base.yaml"
+    base.write_text("robot: paper_5dof\nduration: 0.1\nreference: {goal: [0.5, 0.2, 0.3]}\n")
+    spec = _spec(tmp_path, "scenario: base.yaml\ngrid: {controller.K0: [4.0, 16.0]}\n")
+    assert len(run_sweep(spec, tmp_path / "a", plots=False, quiet=True)["run_id"]) == 2 and len(loads) == 1
+    run_sweep(spec, tmp_path / "b", plots=False, quiet=True)
+    assert len(loads) == 2
+    bases = sweep_overrides.BaseScenarios()
+    first = bases.get(str(base), "")
+    assert bases.get(str(base), "") is first and len(loads) == 3
+    base.write_text("robot: paper_5dof\nduration: 0.2\nreference: {goal: [0.5, 0.2, 0.3]}\n")
+    assert bases.get(str(base), "").duration == 0.2 and len(loads) == 4
 
 
 def test_the_spec_is_typed_data():

@@ -19,6 +19,7 @@ import traceback
 import warnings
 
 from drake_mm.io.errors import InputError
+from drake_mm.sweep.overrides import BaseScenarios
 from drake_mm.sweep.runs import RunSpec, scenario_for
 from drake_mm.sweep.spec import SweepError
 from drake_mm.sweep.table import SUMMARY_COLUMNS
@@ -29,14 +30,18 @@ TRACEBACK = "traceback"   # a row's key (not a column) for the traceback of a ru
 POLL_S = 0.5   # how long an executor waits for a run to end before looking again (Ctrl-C stays prompt)
 
 
-def run_one(run: RunSpec) -> dict:
-    """One row: ids, varied values, status, reason and the summary's numbers. Never raises."""
+def run_one(run: RunSpec, bases: BaseScenarios | None = None) -> dict:
+    """One row: ids, varied values, status, reason and the summary's numbers. Never raises.
+
+    Args:
+        bases: the sweep's loaded bases in this process (a fresh BaseScenarios if None: loads the base).
+    """
     from drake_mm.sim.run import run_scenario
     start = time.perf_counter()
     row = {"run_id": run.run_id, "index": run.index, "sample": run.sample, "seed": run.seed}
     row.update({p: _cell(v) for p, v in run.values.items()})
     try:
-        scenario = scenario_for(run)
+        scenario = scenario_for(run, bases)
     except InputError as e:   # the run's values do not make a valid scenario
         row.update(status="invalid", reason=str(e))
     except Exception as e:   # a bug in building the override: recorded, the sweep goes on
@@ -66,10 +71,24 @@ def _cell(value):
     return json.dumps(value) if isinstance(value, list) else value
 
 
+# A pool or Dask worker's BaseScenarios, made new by `_worker_init` each time a sweep starts
+# there: the worker's share of the sweep's bases (a loaded Scenario cannot be sent to it), set
+# only in worker processes and read only by `_run_in_worker`.
+_worker_bases = None
+
+
 def _worker_init():
-    """Once per worker: import Drake and drake_mm (robot descriptions are then cached per process)."""
+    """Once per worker and sweep: import Drake and drake_mm (robot descriptions are then cached per
+    process) and start the worker's BaseScenarios for this sweep."""
+    global _worker_bases
     import drake_mm.sim.run  # noqa: F401
     warnings.simplefilter("ignore")
+    _worker_bases = BaseScenarios()
+
+
+def _run_in_worker(run: RunSpec) -> dict:
+    """run_one in a pool or Dask worker, with the worker's bases for this sweep."""
+    return run_one(run, _worker_bases)
 
 
 def _pool_worker_init():
@@ -151,12 +170,13 @@ def _stream(runs, window: int, submit, wait_some, on_row, inflight: set) -> None
                 inflight.add(submit(nxt))
 
 
-def execute(runs, workers: int, on_row, client=None) -> None:
+def execute(runs, workers: int, on_row, client=None, bases: BaseScenarios | None = None) -> None:
     """Runs `runs` (an iterator), at most 2 per worker in flight, calling on_row as each ends.
 
     Args:
         workers: >1 runs on a local process pool (forkserver/spawn); 1 runs in this process.
         client: a Dask distributed Client to run on instead.
+        bases: the sweep's loaded bases, for the runs in this process (workers start their own).
 
     Ctrl-C / SIGTERM (KeyboardInterrupt here) stops at once: queued runs are cancelled and
     running ones ended (the local workers terminated), then it propagates.
@@ -174,7 +194,7 @@ def execute(runs, workers: int, on_row, client=None) -> None:
         try:
             client.run(_worker_init)   # imports once per worker, before any run is timed
             window = 2 * max(1, len(client.scheduler_info().get("workers", {})))
-            _stream(runs, window, lambda run: client.submit(run_one, run, pure=False,
+            _stream(runs, window, lambda run: client.submit(_run_in_worker, run, pure=False,
                                                             key=f"drake_mm-run-{run.run_id}"),
                     wait_some, on_row, inflight)
         except BaseException:
@@ -186,12 +206,13 @@ def execute(runs, workers: int, on_row, client=None) -> None:
                                               multiprocessing.get_all_start_methods() else "spawn")
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_pool_worker_init)
         try:
-            _stream(runs, 2 * workers, lambda run: pool.submit(run_one, run),
+            _stream(runs, 2 * workers, lambda run: pool.submit(_run_in_worker, run),
                     lambda futures: wait(futures, timeout=POLL_S, return_when=FIRST_COMPLETED), on_row, set())
         except BaseException:
             _end_pool(pool)
             raise
         pool.shutdown(wait=True)
     else:
+        bases = BaseScenarios() if bases is None else bases
         for r in runs:
-            on_row(run_one(r))
+            on_row(run_one(r, bases))

@@ -9,7 +9,6 @@ validation, so an invalid value is an InputError that the run reports as its row
 
 import copy
 import dataclasses
-import functools
 import hashlib
 import json
 import typing
@@ -21,32 +20,44 @@ import numpy as np
 from drake_mm.io.errors import InputError
 from drake_mm.sweep.spec import SweepError, SweepSpec, parse_path
 
-# Loaded base scenarios kept per process. A sweep has one base; a long-lived Dask worker
-# that serves several sweeps (or a base edited between resumes: the key holds the file's
-# digest) keeps the last few, each a few kB, instead of every one it ever loaded.
-BASE_CACHE_SIZE = 8
-
-
 def file_digest(path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def base_scenario(name, text):
-    """The loaded base Scenario (cached by content; shared: merge over a copy, never mutate it)."""
-    from drake_mm.scenario.loading import resolve_scenario_path
-    try:   # keyed by content: an edited base file is loaded again
-        digest = file_digest(resolve_scenario_path(name))
-    except (InputError, OSError):
-        digest = None   # load_scenario reports it
-    return _load_base(name, text, digest)
-
-
-@functools.lru_cache(maxsize=BASE_CACHE_SIZE)
-def _load_base(name, text, digest):
+    """The base Scenario loaded afresh (its warnings silenced: a sweep's rows, not warnings, say how
+    a run went). Raises what load_scenario raises."""
     from drake_mm.scenario.loading import load_scenario
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")   # a sweep's rows, not warnings, say how a run went
+        warnings.simplefilter("ignore")
         return load_scenario(name, text)
+
+
+class BaseScenarios:
+    """The base scenarios of one sweep, each loaded once and shared by the sweep's runs.
+
+    Whoever runs a sweep makes one and passes it down: to the validation, the fingerprint and
+    every run in that process (sweep/runner.py); a local pool or Dask worker gets its own from
+    the sweep's executor when the sweep starts there (a loaded Scenario does not pickle:
+    SimulatorConfig). Keyed by content (the name, the text and the scenario file's digest), so
+    a base edited between resumes is loaded again. The scenarios are shared: merge over a copy
+    (override_scenario does), never mutate one.
+    """
+
+    def __init__(self):
+        self._loaded = {}
+
+    def get(self, name, text):
+        """The loaded base `name` with `text` merged (raises InputError as load_scenario)."""
+        from drake_mm.scenario.loading import resolve_scenario_path
+        try:
+            digest = file_digest(resolve_scenario_path(name))
+        except (InputError, OSError):
+            digest = None   # load_scenario reports it
+        key = (name, text, digest)
+        if key not in self._loaded:
+            self._loaded[key] = base_scenario(name, text)
+        return self._loaded[key]
 
 
 def override_scenario(base, values: dict, source: str):
@@ -55,18 +66,21 @@ def override_scenario(base, values: dict, source: str):
     return merge_scenario_text(base, json.dumps(build_override(base, values)), source)
 
 
-def validate_spec(spec: SweepSpec) -> None:
+def validate_spec(spec: SweepSpec, bases: BaseScenarios | None = None) -> None:
     """The base scenario, and one override of each path, validated before any run.
 
     A grid path passes if any of its values gives a valid scenario (a sweep may probe
     invalid values on purpose: those become "invalid" rows); a random path is tried at
     the middle of its distribution.
 
+    Args:
+        bases: the sweep's loaded bases (a fresh BaseScenarios if None).
+
     Raises:
         SweepError naming the sweep file and the field (exit 2).
     """
     try:
-        base = base_scenario(spec.scenario, spec.scenario_text)
+        base = (bases or BaseScenarios()).get(spec.scenario, spec.scenario_text)
     except InputError as e:
         raise SweepError(spec.source, "scenario", f"{spec.scenario!r} is not a valid scenario ({e})") from None
     tries = {f"grid.{p}": (p, v) for p, v in spec.grid.items()}

@@ -33,7 +33,7 @@ import numpy as np
 
 from drake_mm.io import atomic_io, interrupts
 from drake_mm.sweep.executors import TRACEBACK, Progress, check_dask_address, connect_dask, execute, run_one
-from drake_mm.sweep.overrides import base_scenario, build_override, validate_spec
+from drake_mm.sweep.overrides import BaseScenarios, base_scenario, build_override, validate_spec
 from drake_mm.sweep.runs import RunSpec, base_fingerprint, expand, iter_runs, scenario_for, spec_fingerprint
 from drake_mm.sweep.spec import DEFAULT_MAX_RUNS, Distribution, SweepError, SweepSpec, check_size, count_runs, load_sweep
 from drake_mm.sweep.table import Table, columns_for, load_table, read_rows, write_columnar
@@ -65,20 +65,21 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int = 1, dask_address: str | No
     total = check_size(spec, max_runs)
     if dask_address:
         check_dask_address(dask_address)
-    validate_spec(spec)
+    bases = BaseScenarios()   # this sweep's: loaded once here, passed to everything that needs the base
+    validate_spec(spec, bases)
     own_client = connect_dask(dask_address) if dask_address and client is None else None
     try:
         return _run_sweep_in(spec, out_dir, workers, own_client or client, plots, quiet, stream, limit,
-                             finish_times, total)
+                             finish_times, total, bases)
     finally:
         if own_client is not None:
             own_client.close()
 
 
-def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, finish_times, total) -> dict:
+def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, finish_times, total, bases) -> dict:
     with atomic_io.OutputDir(out_dir) as out:
         out_dir = out.path
-        base = base_fingerprint(spec)
+        base = base_fingerprint(spec, bases)
         _check_same_sweep(spec, out_dir, spec_fingerprint(spec, base))
         table = Table(out_dir / "results.csv", columns_for(spec))
         skipped = len(table.done)
@@ -100,7 +101,7 @@ def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, f
             if interrupts.requested():   # a signal that arrived while a run was being summarized
                 raise KeyboardInterrupt
         try:
-            execute(todo, workers, on_row, client)
+            execute(todo, workers, on_row, client, bases)
         except KeyboardInterrupt:
             stopped.append(None)
         finally:

@@ -14,7 +14,7 @@ import json
 
 import numpy as np
 
-from drake_mm.sweep.overrides import base_scenario, file_digest, override_scenario
+from drake_mm.sweep.overrides import BaseScenarios, file_digest, override_scenario
 from drake_mm.sweep.spec import SweepSpec
 
 
@@ -30,13 +30,14 @@ class RunSpec:
     scenario_text: str
 
 
-def iter_runs(spec: SweepSpec, fingerprint: str | None = None):
+def iter_runs(spec: SweepSpec, fingerprint: str | None = None, bases: BaseScenarios | None = None):
     """Every run, one at a time: grid combinations x samples, random values drawn from (seed, sample).
 
     Args:
         fingerprint: base_fingerprint(spec), the content the run ids are keyed on (computed if None).
+        bases: the sweep's loaded bases, for computing the fingerprint (a fresh BaseScenarios if None).
     """
-    fingerprint = base_fingerprint(spec) if fingerprint is None else fingerprint
+    fingerprint = base_fingerprint(spec, bases) if fingerprint is None else fingerprint
     grid_paths = list(spec.grid)
     samples = spec.samples if spec.random else 1
     combos = itertools.product(*(spec.grid[p] for p in grid_paths))
@@ -61,19 +62,23 @@ def expand(spec: SweepSpec) -> list[RunSpec]:
     return list(iter_runs(spec))
 
 
-def scenario_for(run: RunSpec, base=None):
-    """The validated Scenario of one run (raises ScenarioError/SweepError)."""
-    base = base_scenario(run.scenario, run.scenario_text) if base is None else base
+def scenario_for(run: RunSpec, bases: BaseScenarios | None = None):
+    """The validated Scenario of one run (raises ScenarioError/SweepError).
+
+    Args:
+        bases: the sweep's loaded bases, so its runs load the base once (a fresh BaseScenarios if None).
+    """
+    base = (bases or BaseScenarios()).get(run.scenario, run.scenario_text)
     return override_scenario(base, run.values, f"sweep run {run.run_id} {json.dumps(run.values)}")
 
 
-def base_fingerprint(spec: SweepSpec) -> str:
+def base_fingerprint(spec: SweepSpec, bases: BaseScenarios | None = None) -> str:
     """A hash of everything besides the varied values that decides a row: the base scenario
     file, the scenario text, the robot description(s) and an arm file, by content."""
     from drake_mm.description.paths import resolve_robot_path
     from drake_mm.model.description_cache import cached_description
     from drake_mm.scenario.loading import resolve_scenario_path
-    base = base_scenario(spec.scenario, spec.scenario_text)
+    base = (bases or BaseScenarios()).get(spec.scenario, spec.scenario_text)
     parts = {"scenario_file": file_digest(resolve_scenario_path(spec.scenario)), "text": spec.scenario_text}
     for key, robot in (("robot", base.robot), ("mismatch_robot", base.model_mismatch.robot)):
         if robot is not None:
