@@ -258,6 +258,40 @@ def test_rac_law_in_both_branches(paper_robot, rng):
                 np.testing.assert_allclose(B @ a, w, atol=1e-10)
 
 
+@pytest.mark.parametrize("objective", ["posture", "manipulability", "none"])
+def test_the_rac_output_and_its_null_space_gradient_agree(paper_robot, rng, objective):
+    """`desired_acceleration` = B⁺w + N (g ∇_η w − d η) with ∇_η w = `null_space_gradient`, which is
+    checked against central differences of w along S's columns (δq = S δη)."""
+    plant, terms = paper_robot.plant, paper_robot.terms
+    q0 = np.array([0.0, 0.0, 0.0, 0.3, 0.4])
+    config = ControllerConfig()
+    config.null_space.objective = objective
+
+    def w(q):   # the objective itself, from the Robot API
+        if objective == "posture":
+            return -0.5 * np.sum((q[3:] - q0[3:]) ** 2)
+        B = paper_robot.posture_kinematics(q)
+        return np.sqrt(np.linalg.det(B @ B.T)) if objective == "manipulability" else 0.0
+
+    rac = ResolvedAccelerationController(plant, terms, config, q0)
+    for q, eta in _states(paper_robot, rng, 3):
+        ctx = rac.CreateDefaultContext()
+        ref = rng.uniform(-1, 1, 9)
+        a = evaluate(rac, ctx, "desired_acceleration", reduced_state=np.concatenate([q, eta]), task_reference=ref)
+        gradient = rac.null_space_gradient(ctx)
+        S, h = paper_robot.configuration_kinematics(q), 1e-6
+        numeric = [(w(q + h * S[:, i]) - w(q - h * S[:, i])) / (2 * h) for i in range(4)]
+        np.testing.assert_allclose(gradient, numeric, atol=1e-7)
+        B = paper_robot.posture_kinematics(q)
+        assert np.linalg.svd(B, compute_uv=False)[-1] > 0.02   # the undamped branch: B# = B⁺
+        e = paper_robot.task_error(ref[:3], paper_robot.task_pose(q))
+        w_task = ref[6:] + 8.0 * (ref[3:6] - B @ eta) + 16.0 * e - paper_robot.posture_kinematics_bias(q, eta)
+        B_pinv = np.linalg.pinv(B)
+        z = 25.0 * gradient - 10.0 * eta
+        np.testing.assert_allclose(rac.null_space_motion(ctx), z, atol=1e-12)
+        np.testing.assert_allclose(a, B_pinv @ w_task + (np.eye(4) - B_pinv @ B) @ z, atol=1e-9)
+
+
 def test_a_custom_constraint_uses_the_same_force_formula(paper_robot, rng):
     """CustomConstraint (Python A(q)) goes through kernels.constraint_force_from: equal to the
     built-in differential drive's compiled constraint_force for the same A."""

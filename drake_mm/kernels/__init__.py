@@ -126,8 +126,8 @@ def warm_up() -> None:
             for view, ref in ((eta, np.zeros(3 * p)), (eta_view, ref_view)):
                 inverse_dynamics(D, h, S, Sdot_eta, view, kind != CAR_LIKE, np.zeros(0))
                 reduced_derivatives(D, h, S, Sdot_eta, eta, view)
-                resolved_acceleration(ref, np.zeros(p), task, B, Bdot_eta, eta, q, S, np.zeros(n - 3), np.zeros(m),
-                                      np.ones((2, p)), np.array([0.02, 0.05, 1.0, 25.0, 10.0, 0.05]), np.zeros(0))
+                resolved_acceleration(ref, np.zeros(p), task, B, Bdot_eta, eta, np.zeros(m), np.ones((2, p)), 0.02,
+                                      0.05, np.zeros(0), VELOCITY_LIMIT_TIME_CONSTANT)
             null_space_motion(OBJECTIVE_POSTURE, 1.0, 0.0, eta, q, S, np.zeros(n - 3), np.zeros(m))
             bound_by_velocity_limits(np.ones(m), eta, np.ones(m), VELOCITY_LIMIT_TIME_CONSTANT)
             G = gram(B)

@@ -85,17 +85,18 @@ def bound_by_velocity_limits(a, eta, velocity_limits, time_constant):
 
 
 @cached_njit
-def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, q, S, preferred, gradient, gains, settings,
-                          velocity_limits):
-    """a with B a = w, w = r̈_d + K1 ė + K0 e − Ḃη (eq. 10-11), plus the null-space motion z.
+def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, z, gains, threshold, max_damping, velocity_limits,
+                          time_constant):
+    """a with B a = w, w = r̈_d + K1 ė + K0 e − Ḃη (eq. 10-11), plus z (`null_space_motion`) in the
+    null space of B.
 
     ref = (r_d, ṙ_d, r̈_d) and e = r_d − r, ψ_e's entry wrapped to [−π, π) for a planar posture;
     for a pose e = (p_d − p, log(R_d R_eᵀ)) and the RPY rates become (ω_d, α_d)
-    (`pose_error_reference`). gains = (K0; K1),
-    settings = (threshold, λ_max, objective code, gain, damping, velocity-limit time constant).
+    (`pose_error_reference`). gains = (K0; K1); threshold and max_damping (λ_max) are the damped
+    least-squares inverse's (`damping_rule`).
     Away from singularities a = z + Bᵀ(BBᵀ)⁻¹(w − B z) = B⁺ w + N z; below the threshold
     a = B# w + N z with the damped inverse. Empty velocity_limits: no limits; else a is bounded
-    so that η reaches its limit ±η_max in the time constant T, not beyond it.
+    so that η reaches its limit ±η_max in time_constant, not beyond it.
     """
     p = r.shape[0]
     if task == POSE:
@@ -105,16 +106,15 @@ def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, q, S, preferred, gradi
         e = task_error(task, ref[:p], r)
     edot = ref[p:2 * p] - matvec(B, eta)
     w = ref[2 * p:] + gains[1] * edot + gains[0] * e - Bdot_eta
-    z = null_space_motion(int(settings[2]), settings[3], settings[4], eta, q, S, preferred, gradient)
     G = gram(B)
     L, det = cholesky(G)
-    lam2 = damping_from_gram(G, det, B, settings[0], settings[1])
+    lam2 = damping_from_gram(G, det, B, threshold, max_damping)
     if lam2 == 0.0 and det > 0.0:
         a = z + matvec(B.T, cholesky_solve(L, w - matvec(B, z)))
     else:
         B_sharp, N = damped_inverse(B, lam2)
         a = matvec(B_sharp, w) + matvec(N, z)
-    return bound_by_velocity_limits(a, eta, velocity_limits, settings[5])
+    return bound_by_velocity_limits(a, eta, velocity_limits, time_constant)
 
 
 @cached_njit

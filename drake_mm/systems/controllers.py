@@ -33,6 +33,9 @@ from drake_mm.model.plant_model import PlantModel
 from drake_mm.systems.plant_cache import declare_plant_context_cache
 
 NULL_SPACE_OBJECTIVES = ("none", "posture", "manipulability")
+# The kernel's code per objective: manipulability's gradient is computed here (AutoDiff) and given to it.
+_OBJECTIVE_CODES = {"none": kernels.OBJECTIVE_NONE, "posture": kernels.OBJECTIVE_POSTURE,
+                    "manipulability": kernels.OBJECTIVE_GIVEN}
 
 
 @dataclasses.dataclass
@@ -142,10 +145,10 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
         self._gains = np.vstack([K0, K1])
         self._dls = config.damped_least_squares
         self._null = config.null_space
-        objective = {"none": kernels.OBJECTIVE_NONE, "posture": kernels.OBJECTIVE_POSTURE,
-                     "manipulability": kernels.OBJECTIVE_GIVEN}[self._null.objective]
-        self._settings = np.array([self._dls.threshold, self._dls.max_damping, objective, self._null.gain,
-                                   self._null.damping, self.VELOCITY_LIMIT_TIME_CONSTANT], float)
+        # Typed once here: the kernels compile one specialization per argument type (a YAML 25 is an int).
+        self._threshold, self._max_damping = float(self._dls.threshold), float(self._dls.max_damping)
+        self._objective = _OBJECTIVE_CODES[self._null.objective]
+        self._null_gain, self._null_damping = float(self._null.gain), float(self._null.damping)
         self._velocity_limits = np.zeros(0) if velocity_limits is None else np.asarray(velocity_limits, float)
         preferred = self._null.preferred_arm_positions
         self._preferred = np.asarray(initial_positions[3:] if preferred is None else preferred, float)
@@ -178,13 +181,26 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
         B_sharp, N = kernels.damped_inverse(np.asarray(B, float), lam2)
         return B_sharp, N, lam2
 
-    def null_space_gradient(self, context, values) -> np.ndarray:
-        """∇_η of the objective w (δq = S δη, so ∇_η = Sᵀ ∇_q); the posture objective's is
-        computed inside `kernels.null_space_motion` (with gain 1 and no damping here)."""
-        if self._null.objective == "manipulability":
-            return self._manipulability_gradient(context, values)
-        return kernels.null_space_motion(int(self._settings[2]), 1.0, 0.0, values.eta, self._posture_q(values.q),
-                                         values.S, self._preferred, self._no_gradient)
+    def null_space_motion(self, context, values=None, gain=None, damping=None) -> np.ndarray:
+        """z = gain ∇_η w − damping η, what `desired_acceleration` adds in the null space of B:
+        the objective w's gradient (δq = S δη, so ∇_η = Sᵀ ∇_q; the posture's inside
+        `kernels.null_space_motion`, manipulability's through AutoDiff) minus a damping of η.
+
+        Args:
+            context: this system's context (read only for the manipulability objective).
+            values: the ModelAtState to use (default: the one at `context`).
+            gain, damping: default the scenario's `controller.null_space.gain` and `damping`.
+        """
+        v = self._model.eval(context) if values is None else values
+        gradient = (self._manipulability_gradient(context, v) if self._objective == kernels.OBJECTIVE_GIVEN
+                    else self._no_gradient)
+        return kernels.null_space_motion(self._objective, self._null_gain if gain is None else float(gain),
+                                         self._null_damping if damping is None else float(damping), v.eta,
+                                         self._posture_q(v.q), v.S, self._preferred, gradient)
+
+    def null_space_gradient(self, context, values=None) -> np.ndarray:
+        """∇_η of the objective w: `null_space_motion` with gain 1 and no damping (zeros for none)."""
+        return self.null_space_motion(context, values, gain=1.0, damping=0.0)
 
     def _posture_q(self, q):
         """q as the posture objective sees it: unposed coordinates at their preferred value (no pull)."""
@@ -215,10 +231,7 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
     def _calc(self, context, output):
         v = self._model.eval(context)
         ref = input_vector(self._reference, context)
-        gradient = (self._manipulability_gradient(context, v) if self._null.objective == "manipulability"
-                    else self._no_gradient)
         output.SetFromVector(kernels.resolved_acceleration(
-            ref, v.r, self._task_code, v.B, v.Bdot_eta, v.eta, self._posture_q(v.q), v.S, self._preferred, gradient,
-            self._gains,
-            self._settings, self._velocity_limits))
+            ref, v.r, self._task_code, v.B, v.Bdot_eta, v.eta, self.null_space_motion(context, v), self._gains,
+            self._threshold, self._max_damping, self._velocity_limits, self.VELOCITY_LIMIT_TIME_CONSTANT))
 
