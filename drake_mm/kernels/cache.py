@@ -7,9 +7,9 @@ kernel is defined with `cached_njit`: numba's own cache, in numba's own places, 
 stamp numba compares when it loads a kernel replaced by a digest of every kernel module. A
 kernel's first call in a process loads its cached code only if it was saved under the digest of
 the sources as they are now; else it compiles and overwrites that entry, which is numba's own
-handling of a stale index. Nothing is deleted, and importing writes nothing (numba checks, when
-a kernel is defined, that its cache directory exists and is writable); `kernels.warm_up`
-compiles or loads every kernel up front.
+handling of a stale index. Nothing is deleted, and importing changes no cached file (numba only
+makes sure, when a kernel is defined, that its cache directory exists and is writable);
+`kernels.warm_up` compiles or loads every kernel up front.
 """
 
 import hashlib
