@@ -145,9 +145,9 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
         self._gains = np.vstack([K0, K1])
         self._dls = config.damped_least_squares
         self._null = config.null_space
-        # Typed once here: the kernels compile one specialization per argument type (a YAML 25 is an int).
+        # Typed once here: numba compiles one specialization per argument type (NullSpaceConfig(gain=25) holds an int).
         self._threshold, self._max_damping = float(self._dls.threshold), float(self._dls.max_damping)
-        self._objective = _OBJECTIVE_CODES[self._null.objective]
+        self._objective_code = _OBJECTIVE_CODES[self._null.objective]
         self._null_gain, self._null_damping = float(self._null.gain), float(self._null.damping)
         self._velocity_limits = np.zeros(0) if velocity_limits is None else np.asarray(velocity_limits, float)
         preferred = self._null.preferred_arm_positions
@@ -192,9 +192,9 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
             gain, damping: default the scenario's `controller.null_space.gain` and `damping`.
         """
         v = self._model.eval(context) if values is None else values
-        gradient = (self._manipulability_gradient(context, v) if self._objective == kernels.OBJECTIVE_GIVEN
+        gradient = (self._manipulability_gradient(context, v) if self._objective_code == kernels.OBJECTIVE_GIVEN
                     else self._no_gradient)
-        return kernels.null_space_motion(self._objective, self._null_gain if gain is None else float(gain),
+        return kernels.null_space_motion(self._objective_code, self._null_gain if gain is None else float(gain),
                                          self._null_damping if damping is None else float(damping), v.eta,
                                          self._posture_q(v.q), v.S, self._preferred, gradient)
 
