@@ -19,7 +19,7 @@ from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.run import run_scenario
 from drake_mm.sim.simulator import advance, gather, prepare_simulator
 from drake_mm.sim.summary import Written, summarize
-from drake_mm.station.builder import build_station
+from drake_mm.station.closed_loop import build_closed_loop
 from drake_mm.systems.projection import ConstraintProjection
 
 
@@ -42,7 +42,7 @@ def _step_end_drift(station, simulator):
 def test_the_run_monitor_leaves_the_state_as_the_integrator_left_it(formulation, duration):
     """The RunMonitor, wrapped: the state after it equals the state before it, at every step
     (a loose accuracy, so that every step drifts off Aᵀq̇ = 0 and a projecting monitor would act)."""
-    station = build_station(load_scenario("paper_5dof", f"{{formulation: {formulation}, duration: {duration}, "
+    station = build_closed_loop(load_scenario("paper_5dof", f"{{formulation: {formulation}, duration: {duration}, "
                                                         "simulator_config: {accuracy: 1e-3}}"))
     simulator, monitor = prepare_simulator(station)
     changed, calls = [], []
@@ -66,7 +66,7 @@ def test_the_run_monitor_leaves_the_state_as_the_integrator_left_it(formulation,
 def _drift_without_the_monitor(text: str) -> float:
     """The largest step-end |Aᵀq̇| of the paper robot's run whose monitor only reads the state: what
     the diagram alone holds."""
-    station = build_station(load_scenario("paper_5dof", text))
+    station = build_closed_loop(load_scenario("paper_5dof", text))
     simulator, _ = prepare_simulator(station)
     drift = []
 
@@ -96,7 +96,7 @@ def test_the_drift_a_step_leaves_is_gone_after_the_next_fixed_step():
     h, gamma = 0.01, 20.0
     drift = {}
     for correct in (True, False):
-        station = build_station(load_scenario("paper_5dof", (
+        station = build_closed_loop(load_scenario("paper_5dof", (
             f"{{velocity_projection: {str(correct).lower()}, constraint_stabilization: {gamma}, "
             f"simulator_config: {{use_error_control: false, max_step_size: {h}}}}}")))
         simulator, _ = prepare_simulator(station)
@@ -145,8 +145,9 @@ def test_the_drift_rate_enters_the_constraint_acceleration(paper_robot, plant_an
 
 
 def test_an_omnidirectional_base_has_no_drift_state():
-    station = build_station(load_scenario("puma560_omni", "{duration: 0.1}"))
-    assert station.systems["projection"].CreateDefaultContext().num_discrete_state_groups() == 0
+    station = build_closed_loop(load_scenario("puma560_omni", "{duration: 0.1}"))
+    projection = station.station.GetSubsystemByName("constraint_projection")
+    assert projection.CreateDefaultContext().num_discrete_state_groups() == 0
 
 
 @pytest.mark.parametrize("text", ["{duration: 2.0}", "{duration: 2.0, simulator_config: {accuracy: 1e-3}}"])
@@ -158,7 +159,7 @@ def test_the_summarys_max_constraint_residual_is_the_logs(text):
 
 
 def _facts(text="{duration: 0.3}"):
-    station = build_station(load_scenario("paper_5dof", text))
+    station = build_closed_loop(load_scenario("paper_5dof", text))
     simulator, monitor = prepare_simulator(station)
     outcome, wall = advance(simulator, station.scenario.duration)
     return gather(station, simulator, monitor, outcome, wall)[0]

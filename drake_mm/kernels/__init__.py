@@ -14,8 +14,8 @@ Each formula is written once, in one of the modules of this package, gathered he
 
 A closed-loop derivative evaluation calls a handful of small-matrix formulas; as numpy code
 each operation costs ~1 µs of call overhead on 3×5 arrays, more than the arithmetic, so they
-are compiled (`@njit(cache=True)`: compiled once, on `setup.sh`'s warm-up, then loaded from
-numba's cache; see `warm_up`; `cache` drops that cache when any kernel source changes).
+are compiled (`cache.cached_njit`: compiled once, on `setup.sh`'s warm-up, then loaded from
+numba's cache; see `warm_up`; an entry saved before any kernel source changed is never loaded).
 The leaf formulas (base kinds, task kinematics) are written in the subset of Python that both
 numba and plain Python run: `run(kernel, ...)` calls the compiled version for float arrays and
 `kernel.py_func`, the same source as Python, for object arrays (AutoDiffXd, symbolic
@@ -126,8 +126,8 @@ def warm_up() -> None:
             for view, ref in ((eta, np.zeros(3 * p)), (eta_view, ref_view)):
                 inverse_dynamics(D, h, S, Sdot_eta, view, kind != CAR_LIKE, np.zeros(0))
                 reduced_derivatives(D, h, S, Sdot_eta, eta, view)
-                resolved_acceleration(ref, np.zeros(p), task, B, Bdot_eta, eta, q, S, np.zeros(n - 3), np.zeros(m),
-                                      np.ones((2, p)), np.array([0.02, 0.05, 1.0, 25.0, 10.0, 0.05]), np.zeros(0))
+                resolved_acceleration(ref, np.zeros(p), task, B, Bdot_eta, eta, np.zeros(m), np.ones((2, p)), 0.02,
+                                      0.05, np.zeros(0), VELOCITY_LIMIT_TIME_CONSTANT)
             null_space_motion(OBJECTIVE_POSTURE, 1.0, 0.0, eta, q, S, np.zeros(n - 3), np.zeros(m))
             bound_by_velocity_limits(np.ones(m), eta, np.ones(m), VELOCITY_LIMIT_TIME_CONSTANT)
             G = gram(B)

@@ -15,8 +15,8 @@ from pydrake.systems.framework import EventStatus
 from drake_mm.sim.log import StepRecorder, resample
 from drake_mm.sim.outcome import RunOutcome, bug_reason, guarded
 from drake_mm.sim.summary import RunFacts, measure
-from drake_mm.station.builder import Station, set_initial_state
-from drake_mm.viz.viewer import LIVE_FRAME_RATE
+from drake_mm.station.closed_loop import ClosedLoop
+from drake_mm.viz.viewer import LIVE_FRAME_RATE, RobotView
 
 
 class RunMonitor:
@@ -29,11 +29,13 @@ class RunMonitor:
     of it adds an event, so the steps are the integrator's alone.
     """
 
-    def __init__(self, station: Station, simulator, progress: bool = False, live: bool = False):
+    def __init__(self, station: ClosedLoop, simulator, progress: bool = False, live: bool = False,
+                 view: RobotView | None = None):
         self.station, self.simulator = station, simulator
         self.recorder = StepRecorder(station)
         self._bound = False
-        self._progress, self._live = progress, live and station.view is not None
+        self._view = view
+        self._progress, self._live = progress, live and view is not None
         self._last_print = time.perf_counter()
         self._last_contacts = -math.inf
 
@@ -47,7 +49,7 @@ class RunMonitor:
                                       f"the state became non-finite at t = {context.get_time():.6g} s")
         self.recorder.record(context)
         if self._live:
-            self.station.view.draw_live(context.get_time(), self.recorder.last_q(), self.recorder.last_eta())
+            self._view.draw_live(context.get_time(), self.recorder.last_q(), self.recorder.last_eta())
             self._draw_contact_forces()
         now = time.perf_counter()
         if self._progress and now - self._last_print > 2.0:
@@ -58,7 +60,7 @@ class RunMonitor:
 
     def _draw_contact_forces(self):
         """Formulation contact: the contact forces in the live view, as often as the robot is drawn."""
-        visualizer = self.station.systems.get("contact_visualizer")
+        visualizer = self.station.contact_visualizer
         now = time.perf_counter()
         if visualizer is None or now - self._last_contacts < 1.0 / LIVE_FRAME_RATE:
             return
@@ -74,7 +76,7 @@ class RunMonitor:
         station = self.station
         period = station.scenario.log_period if log_period is None else log_period
         per_step = self.recorder.arrays() if per_step is None else per_step
-        source = station.systems["reference"]
+        source = station.reference
         # r_d(t) exactly where the source can say it (a TaskReferenceSource); else linear between steps.
         exact = (lambda t: source.evaluate(t)[0]) if hasattr(source, "evaluate") else None
         return per_step if period <= 0 else resample(station.robot, per_step, period, exact)
@@ -99,12 +101,15 @@ def advance(simulator, duration: float) -> tuple[RunOutcome, float]:
     start = None
     with guarded() as outcome:
         simulator.Initialize()
+        # Pacing (target_realtime_rate) counts from here, not from Initialize's start: its first
+        # evaluations and the live view's first drawing are set-up, not simulated time.
+        simulator.ResetStatistics()
         start = time.perf_counter()
         simulator.AdvanceTo(duration)
     return outcome, 0.0 if start is None else time.perf_counter() - start
 
 
-def gather(station: Station, simulator, monitor: "RunMonitor", outcome: RunOutcome, wall: float):
+def gather(station: ClosedLoop, simulator, monitor: "RunMonitor", outcome: RunOutcome, wall: float):
     """The run's facts (for its summary, summary.summarize), per-step log and (log_period) sampled
     log, whatever its outcome.
 
@@ -114,11 +119,11 @@ def gather(station: Station, simulator, monitor: "RunMonitor", outcome: RunOutco
     Returns:
         (RunFacts, per-step log, log); both logs are {} if the log could not be gathered.
     """
-    context, scenario = simulator.get_context(), station.scenario
+    context = simulator.get_context()
     try:
         per_step = monitor.log(0.0)
         log = monitor.log(per_step=per_step)
-        discrete = scenario.formulation == "contact"   # a discrete plant: no integrator steps
+        discrete = station.formulation.discrete   # a discrete plant: no integrator steps
         facts = measure(station, per_step, outcome.status, outcome.reason, context.get_time(), wall,
                         simulator.get_integrator(), log_samples=len(log["t"]),
                         steps=simulator.get_num_steps_taken() if discrete else None, exception=outcome.exception)
@@ -130,12 +135,13 @@ def gather(station: Station, simulator, monitor: "RunMonitor", outcome: RunOutco
     return facts, per_step, log
 
 
-def prepare_simulator(station: Station, progress: bool = False, live: bool = False,
-                      realtime_rate: float | None = None):
+def prepare_simulator(station: ClosedLoop, progress: bool = False, live: bool = False,
+                      realtime_rate: float | None = None, view: RobotView | None = None):
     """A Simulator for the station with the scenario's config, q0/η0 set and a RunMonitor.
 
     Args:
-        live: draw `station.view` during the run (throttled by wall time; adds no events).
+        live: draw `view` during the run (throttled by wall time; adds no events).
+        view: the runner's RobotView of the robot (viz/viewer.py), if any.
         realtime_rate: overrides simulator_config.target_realtime_rate (pacing only: the
             steps and numbers do not change).
 
@@ -151,7 +157,7 @@ def prepare_simulator(station: Station, progress: bool = False, live: bool = Fal
     if scenario.min_step_size > 0 and integrator.get_fixed_step_mode() is False:
         integrator.set_requested_minimum_step_size(scenario.min_step_size)
         integrator.set_throw_on_minimum_step_size_violation(True)
-    set_initial_state(station, simulator.get_mutable_context())
-    monitor = RunMonitor(station, simulator, progress=progress, live=live)
+    station.set_initial_state(simulator.get_mutable_context())
+    monitor = RunMonitor(station, simulator, progress=progress, live=live, view=view)
     simulator.set_monitor(monitor)
     return simulator, monitor

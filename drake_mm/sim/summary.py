@@ -14,7 +14,7 @@ import numpy as np
 from drake_mm.sim.actuator_limits import saturation_time, velocity_limit_report
 from drake_mm.sim.log import peak_error_norm, slip_summary
 from drake_mm.sim.results import SUMMARY
-from drake_mm.station.builder import Station
+from drake_mm.station.closed_loop import ClosedLoop
 
 
 def finite_or_none(x):
@@ -36,7 +36,7 @@ class RunFacts:
     Built once after the run (`measure`); `summarize` turns it into the summary, before the files
     are written (for the plots' titles) and after (with what could be written).
     """
-    station: Station
+    station: ClosedLoop
     status: str                 # run_outcome.RunOutcome.status
     reason: str
     exception: str | None       # the type name of what ended the run, if it raised
@@ -47,13 +47,13 @@ class RunFacts:
     velocity_breach: str = ""            # why η broke its velocity limits; "" if it did not
 
 
-def _reference_rate(station: Station):
+def _reference_rate(station: ClosedLoop):
     """ṙ_d(t) (right-continuous) of a TaskReferenceSource, else None (e.g. teleop's filter)."""
-    source = station.systems.get("reference")
+    source = station.reference
     return (lambda t: source.evaluate(t)[1]) if hasattr(source, "evaluate") else None
 
 
-def measure(station: Station, log: dict, status: str, reason: str, sim_time: float, wall: float,
+def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: float, wall: float,
             integrator, log_samples: int | None = None, steps: int | None = None,
             exception: str | None = None) -> RunFacts:
     """The run's facts, from the per-step `log` (so no output option changes them).
