@@ -7,7 +7,6 @@ from conftest import coast
 
 from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.run import run_scenario
-from drake_mm.sim.simulator import RunMonitor
 
 Q0 = np.array([0.1, -0.2, 0.4, 0.3, 0.6])
 ETA0 = np.array([0.4, -0.6, 0.8, -0.5])
@@ -94,10 +93,10 @@ def test_paper_example_at_default_accuracy():
     assert s["status"] == "ok" and s["sim_time_s"] == 10.0
     assert s["final_task_error_norm"] <= 1e-6
     assert s["max_constraint_residual"] <= 1e-8
-    # A lower bound too: at this accuracy some steps end with |Aᵀq̇| above the projection threshold
-    # (they were projected), and the summary reports that drift, not the projected state's residual
-    # that the log holds (≤ the threshold).
-    assert s["velocity_projections"] > 0 and s["max_constraint_residual"] > RunMonitor.PROJECTION_THRESHOLD
+    # A lower bound too: the integrator's step-end drift (6.2e-9 measured), which the drift correction
+    # removes within the next step but cannot prevent, is reported as the log holds it.
+    assert s["max_constraint_residual"] > 1e-9
+    assert s["max_constraint_residual"] == float(np.max(np.abs(result.log["constraint_residual"])))
     assert s["peak_task_error_norm"] > 1e-3   # the reference is not trivially met
 
 

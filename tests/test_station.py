@@ -178,11 +178,14 @@ def test_the_readme_pd_controller_holds_the_arm_on_its_target_and_the_base_on_it
 
 # summary.json of `drake-mm simulate paper_5dof` (formulation projection) and with
 # `{formulation: reduced}`, by the code before the station (one closed diagram with factories).
+# Projection: the drift correction moved from the monitor into ConstraintProjection since (the same
+# steps and evaluations; before: final error 2.167834203506581e-09, residual 6.1692035716043314e-09,
+# peak 0.019952640743530058, and a `velocity_projections` count, gone with the monitor's projection).
 BEFORE_THE_STATION = {
-    "projection": {"steps": 527, "derivative_evaluations": 1596, "velocity_projections": 376, "log_samples": 528,
-                   "final_task_error_norm": 2.167834203506581e-09, "peak_task_error_norm": 0.019952640743530058,
-                   "max_constraint_residual": 6.1692035716043314e-09},
-    "reduced": {"steps": 475, "derivative_evaluations": 1437, "velocity_projections": 0, "log_samples": 476,
+    "projection": {"steps": 527, "derivative_evaluations": 1596, "log_samples": 528,
+                   "final_task_error_norm": 2.1680765750091598e-09, "peak_task_error_norm": 0.019952640580137068,
+                   "max_constraint_residual": 6.166855616440703e-09},
+    "reduced": {"steps": 475, "derivative_evaluations": 1437, "log_samples": 476,
                 "final_task_error_norm": 2.1680781343114965e-09, "peak_task_error_norm": 0.019952637990477962,
                 "max_constraint_residual": 1.3877787807814457e-17},
 }
