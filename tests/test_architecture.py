@@ -14,7 +14,7 @@ from conftest import imported_modules
 PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "drake_mm"
 
 # Lowest first. A module may import its own layer and the ones before it.
-LAYERS = ["io", "kernels", "description", "model", "symbolic", "systems", "scenario", "viz", "station", "sim",
+LAYERS = ["io", "kernels", "description", "model", "scenario", "symbolic", "systems", "viz", "station", "sim",
           "sweep", "cli"]
 BESIDE = ("drake_mm.benchmarks", "drake_mm.models", "drake_mm.diagrams")   # installed beside the library, not in it
 

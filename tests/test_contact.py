@@ -19,7 +19,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_mm.model.constraints import DifferentialDrive
-from drake_mm.systems.contact_plant import CASTER_STIFFNESS_FRACTION, NUM_CASTERS, ContactConfig, ContactStateConverter, WheelTorqueMapper, build_contact_plant, initial_contact_state, motor_envelope
+from drake_mm.scenario.contact_config import ContactConfig
+from drake_mm.systems.contact_plant import CASTER_STIFFNESS_FRACTION, NUM_CASTERS, ContactStateConverter, WheelTorqueMapper, build_contact_plant, initial_contact_state, motor_envelope
 from drake_mm.viz.meshcat import start_meshcat
 from drake_mm.model.description_cache import cached_description
 from drake_mm.scenario.config import ScenarioError

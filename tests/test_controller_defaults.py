@@ -3,18 +3,21 @@ loader and from code). The layers' imports: tests/test_architecture.py."""
 
 import pytest
 
-from drake_mm.systems.controller_defaults import DEFAULT_K0, DEFAULT_K1, default_gains
-from drake_mm.systems.controllers import ControllerConfig, PriorityTask
+from drake_mm.scenario.controller_config import ControllerConfig, PriorityTask, per_coordinate
+from drake_mm.scenario.controller_defaults import DEFAULT_K0, DEFAULT_K1, default_gains
 from drake_mm.io.errors import InputError
-from drake_mm.systems.task_hierarchy import check_priority_tasks, task_gains
+from drake_mm.scenario.validation import check_priority_tasks
+from drake_mm.systems.task_hierarchy import task_gains
 
 
 def test_the_default_gains_are_the_critically_damped_pair():
     # s² + K1 s + K0 has a double root exactly when K1² = 4 K0.
     assert DEFAULT_K1 ** 2 == 4 * DEFAULT_K0 and DEFAULT_K0 > 0
     assert default_gains(6) == {"K0": [DEFAULT_K0] * 6, "K1": [DEFAULT_K1] * 6}
-    config = ControllerConfig()
-    assert {"K0": config.K0, "K1": config.K1} == default_gains(3)
+    config = ControllerConfig()   # one number for all coordinates: it fits every task size
+    for size in (3, 6):
+        assert {"K0": per_coordinate(config.K0, size).tolist(),
+                "K1": per_coordinate(config.K1, size).tolist()} == default_gains(size)
 
 
 def test_task_gains_default_per_index_and_keep_given_ones():
@@ -22,6 +25,8 @@ def test_task_gains_default_per_index_and_keep_given_ones():
     assert K0.tolist() == [DEFAULT_K0] * 2 and K1.tolist() == [DEFAULT_K1] * 2
     K0, K1 = task_gains(PriorityTask("a", [0, 2], K0=[1.0, 2.0], K1=[3.0, 4.0]))
     assert K0.tolist() == [1.0, 2.0] and K1.tolist() == [3.0, 4.0]
+    K0, K1 = task_gains(PriorityTask("a", [0, 2], K0=4, K1=4.0))   # a number: that value for each index
+    assert K0.tolist() == [4.0, 4.0] and K1.tolist() == [4.0, 4.0]
 
 
 @pytest.mark.parametrize("tasks,field,words", [

@@ -17,7 +17,8 @@ from pydrake.multibody.tree import JacobianWrtVariable
 import drake_mm
 from drake_mm import kernels
 from drake_mm.model.constraints import CustomConstraint
-from drake_mm.systems.controllers import ControllerConfig, ReducedInverseDynamicsController, ResolvedAccelerationController
+from drake_mm.scenario.controller_config import ControllerConfig
+from drake_mm.systems.controllers import ReducedInverseDynamicsController, ResolvedAccelerationController
 from drake_mm.systems.model_at_state import ModelAtStateEvaluator
 from drake_mm.systems.projection import ConstraintProjection
 from drake_mm.systems.reduced_plant import ReducedOrderPlant

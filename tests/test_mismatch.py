@@ -7,7 +7,8 @@ import pytest
 from conftest import scenario_error
 
 from drake_mm.model.loader import load_description
-from drake_mm.model.mismatch import ModelMismatch, perturbed_description
+from drake_mm.model.mismatch import perturbed_description
+from drake_mm.scenario.mismatch_config import ModelMismatch
 from drake_mm.scenario.config import ScenarioError
 from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.run import run_scenario

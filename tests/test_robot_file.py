@@ -462,7 +462,8 @@ def test_tiago_wheel_coordinates_closed_loop(tmp_path):
 def test_posture_objective_leaves_the_wheel_angles_alone(small, tmp_path):
     """A wheel angle is no posture: the RAC's posture gradient has no wheel component (it would
     pull the wheels back to their start angles and fight the base's motion)."""
-    from drake_mm.systems.controllers import ControllerConfig, ResolvedAccelerationController
+    from drake_mm.scenario.controller_config import ControllerConfig
+    from drake_mm.systems.controllers import ResolvedAccelerationController
     robot = Robot(load_description(_with_wheel_coordinates(small[0], tmp_path / "wheels.yaml")))
     q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.4, -0.6, 0.2])
     controller = ResolvedAccelerationController(robot.plant, robot.terms, ControllerConfig(K0=[16.0] * 6,

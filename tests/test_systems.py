@@ -7,7 +7,8 @@ from pydrake.common.value import AbstractValue
 from conftest import along, evaluate, random_state, random_states, reduced_derivatives
 from paper_by_hand import hand_B, hand_S, hand_end_effector, hand_mass_matrix
 
-from drake_mm.systems.controllers import ControllerConfig, ReducedInverseDynamicsController, ResolvedAccelerationController
+from drake_mm.scenario.controller_config import ControllerConfig
+from drake_mm.systems.controllers import ReducedInverseDynamicsController, ResolvedAccelerationController
 from drake_mm.systems.model_at_state import ModelAtStateEvaluator
 from drake_mm.systems.projection import ConstraintProjection
 from drake_mm.systems.reduced_plant import ReducedOrderPlant

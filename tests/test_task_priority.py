@@ -9,7 +9,7 @@ from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.run import run_scenario
 from drake_mm.station.builder import build_station
 from drake_mm.systems.priority_controller import PriorityResolvedAccelerationController, heading_task, paper_hierarchy, priority_controller_factory
-from drake_mm.systems.controllers import PriorityTask
+from drake_mm.scenario.controller_config import PriorityTask
 
 
 def _state(rng, robot):

@@ -221,7 +221,7 @@ def load_teleop_scenario(target: str, scenario_text: str = ""):
     and gains of the default size per task row. The scenario's reference is not used
     (the sliders are the reference); for a robot it is a placeholder at r(0).
     """
-    from drake_mm.systems.controller_defaults import default_gains
+    from drake_mm.scenario.controller_defaults import default_gains
     from drake_mm.model.robot import load_robot
     from drake_mm.scenario.loading import load_scenario, merge_scenario_text, target_kind
     if target_kind(target) == "scenario":

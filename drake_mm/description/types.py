@@ -236,6 +236,11 @@ class RobotDescription:
         return len(self.joints) + (len(self.arm_model.joints) if self.arm_model is not None else 0)
 
     @property
+    def num_actuators(self) -> int:
+        """m = n − k, the size of η and τ: k wheel constraints of the base kind (BASE_CONSTRAINTS)."""
+        return self.num_positions - BASE_CONSTRAINTS[self.base.kind]
+
+    @property
     def position_names(self) -> list[str]:
         """q's names: the DH rows, then the arm file's joints."""
         return [name for name, _ in self.position_joints]

@@ -12,48 +12,14 @@ the nominal (or explicit) one:
     length_scale           per DH row or one value: scales a and d of the row (visuals and
                            centres of mass are left as they are)
 
-`perturbed_description` is pure: the nominal description is never mutated.
+`perturbed_description` is pure: the nominal description is never mutated. The fields are the
+scenario's data (drake_mm/scenario/mismatch_config.py: ModelMismatch); this module applies them.
 """
 
 import copy
 import dataclasses
-import typing
 
 from pydrake.multibody.tree import UnitInertia
-
-
-@dataclasses.dataclass
-class ModelMismatch:
-    """What the simulated robot differs in from the controller's (all optional)."""
-    robot: typing.Optional[str] = None          # explicit description (name or path) for the plant
-    mass_scale: typing.Optional[typing.List[float]] = None
-    inertia_scale: typing.Optional[typing.List[float]] = None
-    center_of_mass_offset: typing.Optional[typing.List[typing.List[float]]] = None   # m
-    length_scale: typing.Optional[typing.List[float]] = None
-
-    FIELDS: typing.ClassVar[tuple] = ("robot", "mass_scale", "inertia_scale", "center_of_mass_offset",
-                                      "length_scale")
-
-    @property
-    def active(self) -> bool:
-        """Whether the plant's robot differs: a field that is given and changes something
-        (a scale of 1.0 or an offset of zero everywhere leaves the robot as it is)."""
-        return bool(self.perturbed_fields())
-
-    def perturbed_fields(self) -> list[str]:
-        """The fields that change the robot (an explicit `robot` always counts)."""
-        identity = {"mass_scale": 1.0, "inertia_scale": 1.0, "length_scale": 1.0}
-        changed = []
-        for f in self.FIELDS:
-            value = getattr(self, f)
-            if value is None:
-                continue
-            if f in identity and all(float(x) == identity[f] for x in value):
-                continue
-            if f == "center_of_mass_offset" and all(float(x) == 0.0 for offset in value for x in offset):
-                continue
-            changed.append(f)
-        return changed
 
 
 def per_item(values, count: int):
@@ -70,7 +36,7 @@ def _box_inertia(link) -> list[float]:
     return [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
 
 
-def perturbed_description(nominal, mismatch: ModelMismatch | None, load=None):
+def perturbed_description(nominal, mismatch, load=None):
     """The description the simulated plant gets (a new object; `nominal` is untouched).
 
     Args:
@@ -116,11 +82,11 @@ def perturbed_description(nominal, mismatch: ModelMismatch | None, load=None):
     return dataclasses.replace(d, links=links, joints=joints, source=source)
 
 
-def describe(mismatch: ModelMismatch | None) -> dict:
+def describe(mismatch) -> dict:
     """The summary's view: {"model_mismatch": bool, "model_mismatch_fields": "mass_scale,..."}."""
     active = mismatch is not None and mismatch.active
     return {"model_mismatch": bool(active),
             "model_mismatch_fields": ",".join(mismatch.perturbed_fields()) if active else ""}
 
 
-__all__ = ["ModelMismatch", "perturbed_description", "describe", "per_item"]
+__all__ = ["perturbed_description", "describe", "per_item"]

@@ -1,7 +1,8 @@
 """The scenario's data: what to simulate, as dataclasses Drake's typed YAML loader fills.
 
 Each field is commented where it is declared; `scenario.load_scenario` reads a file into
-a `Scenario` and merges `--scenario_text` on top, `scenario_validation` checks the result.
+a `Scenario` and merges `--scenario_text` on top, `scenario.validation` checks the result. The
+controllers', contact plant's and model mismatch's settings are data modules of their own beside it.
 """
 
 import dataclasses
@@ -9,10 +10,10 @@ import typing
 
 from pydrake.systems.analysis import SimulatorConfig
 
-from drake_mm.systems.contact_plant import ContactConfig
-from drake_mm.systems.controllers import ControllerConfig
 from drake_mm.io.errors import InputError
-from drake_mm.model.mismatch import ModelMismatch
+from drake_mm.scenario.contact_config import ContactConfig
+from drake_mm.scenario.controller_config import ControllerConfig
+from drake_mm.scenario.mismatch_config import ModelMismatch
 
 FORMULATIONS = ("projection", "reduced", "contact")
 REFERENCE_KINDS = ("line", "quintic", "waypoints")

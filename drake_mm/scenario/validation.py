@@ -10,17 +10,15 @@ import math
 import numpy as np
 from pydrake.systems.analysis import GetIntegrationSchemes
 
-from drake_mm.model.constraints import make_base_constraint
-from drake_mm.systems.contact_plant import WHEEL_CONTACTS
-from drake_mm.systems.controller_defaults import DEFAULT_K0, DEFAULT_K1
-from drake_mm.systems.controllers import NULL_SPACE_OBJECTIVES
 from drake_mm.description.types import DescriptionError
 from drake_mm.description.checks import validate
 from drake_mm.model.description_cache import cached_description
 from drake_mm.io.errors import InputError, raising_as
 from drake_mm.model.mismatch import per_item, perturbed_description
-from drake_mm.systems.task_hierarchy import check_priority_tasks
 from drake_mm.scenario.config import FORMULATIONS, REFERENCE_KINDS, Scenario, ScenarioError
+from drake_mm.scenario.contact_config import WHEEL_CONTACTS
+from drake_mm.scenario.controller_config import NULL_SPACE_OBJECTIVES, TASK_SOURCES
+from drake_mm.scenario.controller_defaults import DEFAULT_K0, DEFAULT_K1
 from drake_mm.io.typed_yaml import require_finite
 
 # Ranges (s): a shorter reference segment makes Drake's PiecewisePolynomial abort (breaks
@@ -54,7 +52,7 @@ def validate_scenario(scenario: Scenario) -> None:
     src = scenario.source or "<scenario>"
     description = _robot_description(scenario.robot, src, "robot")
     n = description.num_positions
-    m = make_base_constraint(description).num_actuators
+    m = description.num_actuators
     p = task_size_of(description)
     with raising_as(ScenarioError):
         _validate_run(scenario, src, n, m)
@@ -135,9 +133,7 @@ def _validate_controller(c, src: str, n: int, p: int) -> None:
     hurwitz = (" (ë + K1 ė + K0 e = 0 is stable iff s² + K1_i s + K0_i is Hurwitz for every i, which for "
                "diagonal gains is exactly K0_i > 0 and K1_i > 0)")
     for name, gains in (("K0", c.K0), ("K1", c.K1)):
-        require_finite(gains, src, f"controller.{name}", size=p, hint=f" (one per task coordinate; the defaults "
-                       f"are K0 = {DEFAULT_K0:g}, K1 = {DEFAULT_K1:g} each)")
-        require_finite(gains, src, f"controller.{name}", positive=True, hint=hurwitz)
+        check_gains(gains, src, f"controller.{name}", p, "task coordinate", hurwitz)
     require_finite(c.damped_least_squares.threshold, src, "controller.damped_least_squares.threshold",
                    nonnegative=True, hint=" (0 disables the damping)")
     require_finite(c.damped_least_squares.max_damping, src, "controller.damped_least_squares.max_damping",
@@ -150,6 +146,51 @@ def _validate_controller(c, src: str, n: int, p: int) -> None:
         require_finite(ns.preferred_arm_positions, src, "controller.null_space.preferred_arm_positions",
                        size=n - 3, hint=" (the arm joints q[3:], n − 3)")
     check_priority_tasks(c.priority, n, p, src, "controller.priority")
+
+
+def check_gains(gains, source: str, field: str, size: int, what: str, hint: str = "") -> None:
+    """Diagonal gains: one positive number per `what` (`size` of them) or one number for all.
+
+    Raises:
+        InputError(source, field, problem) with the fix.
+    """
+    if isinstance(gains, (list, tuple)):
+        require_finite(gains, source, field, size=size, hint=f" (one per {what}), or one number for all (e.g. "
+                       f"{field.rpartition('.')[2]}: {DEFAULT_K0 if field.endswith('K0') else DEFAULT_K1:g})")
+    require_finite(gains, source, field, positive=True, hint=hint)
+
+
+def check_priority_tasks(tasks, n: int, p: int, source: str = "<tasks>", field: str = "controller.priority") -> None:
+    """Checks named levels over rows of r (source "task") or coordinates of q ("configuration").
+
+    Each task needs a unique, non-empty name (a configuration task's input port is named
+    after it), a known source, distinct indices in range (0..p−1 for rows of the task
+    vector r, 0..n−1 for coordinates of q), and, where given, positive finite gains (one per
+    index, or one number for all) and one finite target per index. An empty list is valid
+    (no hierarchy).
+
+    Raises:
+        InputError(source, "<field>[i].<name|source|indices|K0|K1|target>", problem).
+    """
+    names = set()
+    for i, task in enumerate(tasks):
+        f = f"{field}[{i}]"
+        if not task.name or task.name in names:
+            raise InputError(source, f"{f}.name", f"expected a unique, non-empty name, got {task.name!r}")
+        names.add(task.name)
+        if task.source not in TASK_SOURCES:
+            raise InputError(source, f"{f}.source", f"unknown source {task.source!r}; expected one of "
+                             f"{list(TASK_SOURCES)}")
+        bound = p if task.source == "task" else n
+        what = "rows of the task vector r" if task.source == "task" else "coordinates of q"
+        indices = list(task.indices)
+        if not indices or len(set(indices)) != len(indices) or min(indices) < 0 or max(indices) >= bound:
+            raise InputError(source, f"{f}.indices", f"expected distinct {what} in 0..{bound - 1}, got {indices}")
+        for gains in ("K0", "K1"):
+            if getattr(task, gains) is not None:
+                check_gains(getattr(task, gains), source, f"{f}.{gains}", len(indices), "index")
+        if task.target is not None:
+            require_finite(task.target, source, f"{f}.target", size=len(indices))
 
 
 def _validate_simulator(scenario: Scenario, src: str) -> None:
@@ -261,5 +302,5 @@ def _validate_contact(scenario: Scenario, description) -> None:
                             f"{what}; expected formulation projection or reduced, or such a robot")
 
 
-__all__ = ["validate_scenario", "task_size_of", "MAX_STEPS", "MIN_SEGMENT_DURATION", "MIN_LOG_PERIOD",
+__all__ = ["validate_scenario", "task_size_of", "check_gains", "check_priority_tasks", "MAX_STEPS", "MIN_SEGMENT_DURATION", "MIN_LOG_PERIOD",
            "MAX_CONTACT_TIME_STEP"]

@@ -6,13 +6,12 @@ the task hierarchy; task-space references; the contact plant's converters.
 from drake_mm.systems.model_at_state import ModelAtStateEvaluator, ModelAtStateInput
 from drake_mm.systems.projection import ConstraintProjection
 from drake_mm.systems.reduced_plant import ReducedOrderPlant
-from drake_mm.systems.controllers import (
-    ControllerConfig, ReducedInverseDynamicsController, ResolvedAccelerationController)
+from drake_mm.systems.controllers import ReducedInverseDynamicsController, ResolvedAccelerationController
 from drake_mm.systems.priority_controller import PriorityResolvedAccelerationController, priority_controller_factory
 from drake_mm.systems.references import TaskReferenceSource, line, quintic, waypoints
 
 __all__ = [
-    "ConstraintProjection", "ControllerConfig", "ModelAtStateEvaluator", "ModelAtStateInput",
+    "ConstraintProjection", "ModelAtStateEvaluator", "ModelAtStateInput",
     "PriorityResolvedAccelerationController", "ReducedInverseDynamicsController", "ReducedOrderPlant",
     "ResolvedAccelerationController", "TaskReferenceSource", "line", "priority_controller_factory", "quintic",
     "waypoints"

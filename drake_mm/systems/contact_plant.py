@@ -26,7 +26,6 @@ differential drive's mapping (DifferentialDrive.wheel_torques) and the arm's joi
 """
 
 import dataclasses
-import typing
 
 import numpy as np
 from pydrake.geometry import (AddCompliantHydroelasticProperties, AddContactMaterial,
@@ -41,8 +40,8 @@ from drake_mm.model.constraints import DifferentialDrive
 from drake_mm.systems.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.model.plant_builder import add_robot, planar_base_frames
 from drake_mm.systems.plant_cache import declare_plant_context_cache
+from drake_mm.scenario.contact_config import ContactConfig, FrictionConfig
 
-WHEEL_CONTACTS = ("point", "hydroelastic")
 # Hydroelastic wheel: its mesh is a polygon inscribed in the circle, whose flats stand
 # r (1 − cos(π/N)) above the floor; with edges of 0.03 r (N ≈ 210) that is 11 µm, well under the sink.
 HYDRO_HINT = 0.03
@@ -56,36 +55,6 @@ CASTER_STIFFNESS_FRACTION = 0.125
 NUM_CASTERS = 4
 WHEEL_NAMES = ("wheel_left", "wheel_right")   # DifferentialDrive.wheel_speeds/torques order
 FLOOR_SIZE, FLOOR_THICKNESS = 1000.0, 1.0   # m: the floor, a slab whose top is world z = 0
-
-
-@dataclasses.dataclass
-class FrictionConfig:
-    """Coulomb friction of the drive wheels on the floor (both surfaces get these values, so
-    Drake's combination 2 μ₁μ₂/(μ₁ + μ₂) gives them back)."""
-    static: float = 1.0
-    dynamic: typing.Optional[float] = None   # default: the static coefficient; at most it
-
-    def coulomb(self) -> CoulombFriction:
-        return CoulombFriction(self.static, self.static if self.dynamic is None else self.dynamic)
-
-
-@dataclasses.dataclass
-class ContactConfig:
-    """formulation: contact (the other formulations ignore it)."""
-    # s, the discrete plant's step: also the controller's sample period (its τ is held over a
-    # step). At 1 ms the paper example's lateral slip is 8e-5 m/s (it scales with the step) and
-    # its 10 s run costs ~5 s of CPU (README, Wheels on a real floor; tests/test_contact.py).
-    time_step: float = 1e-3
-    friction: FrictionConfig = dataclasses.field(default_factory=FrictionConfig)
-    wheel_contact: str = "point"     # point (a sphere of the wheel's radius) | hydroelastic (a compliant cylinder)
-    wheel_mass: float = 0.1          # kg per drive wheel (a solid disc): the robot file models none
-    wheel_width: float = 0.04        # m, the hydroelastic cylinder's length and the disc's inertia
-    # Each wheel motor's torque-speed envelope (contact_plant.motor_envelope): a Pioneer 3-DX class
-    # drive; the paper example needs < 1 N·m at < 5 rad/s, far inside it.
-    wheel_stall_torque: float = 5.0     # N·m
-    wheel_no_load_speed: float = 25.0   # rad/s (2.4 m/s with the paper robot's 97.5 mm wheels)
-    wheel_stiffness: float = 1e6     # N/m, point contact of a wheel (~0.05 mm under the paper base's weight)
-    hydroelastic_modulus: float = 1e8   # Pa, of the compliant wheel (hydroelastic only; a hard tyre)
 
 
 @dataclasses.dataclass
@@ -117,9 +86,13 @@ def _partner_stiffness(pair: float, floor: float) -> float:
     return pair * floor / (floor - pair)
 
 
+def _coulomb(friction: FrictionConfig) -> CoulombFriction:
+    return CoulombFriction(friction.static, friction.static if friction.dynamic is None else friction.dynamic)
+
+
 def _proximity(friction: FrictionConfig, stiffness: float | None = None) -> ProximityProperties:
     props = ProximityProperties()
-    AddContactMaterial(point_stiffness=stiffness, friction=friction.coulomb(), properties=props)
+    AddContactMaterial(point_stiffness=stiffness, friction=_coulomb(friction), properties=props)
     return props
 
 

@@ -19,74 +19,15 @@ space of B, and z the gradient of a configurable objective (a preferred arm
 posture, or Bayle's manipulability √det(BBᵀ)) minus a damping of η.
 """
 
-import dataclasses
-import typing
-
 import numpy as np
 from pydrake.autodiffutils import InitializeAutoDiff
 
 from drake_mm import kernels
-from drake_mm.systems.controller_defaults import DEFAULT_K0, DEFAULT_K1, DEFAULT_NULL_SPACE_DAMPING
 from drake_mm.systems.leaf_system import LeafSystemWithoutContinuousState, input_vector
 from drake_mm.systems.model_at_state import ModelAtStateInput
 from drake_mm.model.plant_model import PlantModel
 from drake_mm.systems.plant_cache import declare_plant_context_cache
-
-NULL_SPACE_OBJECTIVES = ("none", "posture", "manipulability")
-
-
-@dataclasses.dataclass
-class DampedLeastSquaresConfig:
-    """B# = Bᵀ(BBᵀ + λ²I)⁻¹ with λ² = λ_max² (1 − (σ_min/threshold)²) below the threshold."""
-    threshold: float = 0.02     # smallest singular value of B at which damping starts
-    max_damping: float = 0.05   # λ_max, reached when B is singular
-
-
-@dataclasses.dataclass
-class NullSpaceConfig:
-    """The secondary objective, acting only in the null space of B."""
-    objective: str = "posture"  # none | posture | manipulability
-    gain: float = 25.0          # on the objective's gradient (1/s² for posture)
-    damping: float = DEFAULT_NULL_SPACE_DAMPING   # on η in the null space (1/s); 0 lets null motion drift
-    # Arm joints q[3:] the posture objective pulls towards; default: the initial ones.
-    preferred_arm_positions: typing.Optional[typing.List[float]] = None
-
-
-TASK_SOURCES = ("task", "configuration")
-
-
-@dataclasses.dataclass
-class PriorityTask:
-    """One level of the hierarchy.
-
-    source "task": `indices` are rows of the robot's task vector r (errors as the robot's
-    task_error, so ψ_e is wrapped). source "configuration": `indices` are coordinates of q;
-    `wrap` wraps their errors to [-π, π) (headings, revolute joints); `target` is the
-    constant q value held when the task's reference port is not connected.
-    """
-    name: str = ""
-    indices: typing.List[int] = dataclasses.field(default_factory=list)
-    source: str = "task"
-    K0: typing.Optional[typing.List[float]] = None   # default DEFAULT_K0 per row
-    K1: typing.Optional[typing.List[float]] = None   # default DEFAULT_K1 per row
-    wrap: bool = False
-    target: typing.Optional[typing.List[float]] = None
-
-    def size(self) -> int:
-        return len(self.indices)
-
-
-@dataclasses.dataclass
-class ControllerConfig:
-    """Gains of ë + K1 ė + K0 e = 0 (eq. 10) as diagonals, and redundancy resolution."""
-    K0: typing.List[float] = dataclasses.field(default_factory=lambda: [DEFAULT_K0] * 3)
-    K1: typing.List[float] = dataclasses.field(default_factory=lambda: [DEFAULT_K1] * 3)
-    damped_least_squares: DampedLeastSquaresConfig = dataclasses.field(
-        default_factory=DampedLeastSquaresConfig)
-    null_space: NullSpaceConfig = dataclasses.field(default_factory=NullSpaceConfig)
-    # A strict hierarchy of tasks (drake_mm/systems/priority_controller.py), highest first; empty: the RAC above.
-    priority: typing.List[PriorityTask] = dataclasses.field(default_factory=list)
-
+from drake_mm.scenario.controller_config import ControllerConfig, per_coordinate
 
 class ReducedInverseDynamicsController(LeafSystemWithoutContinuousState):
     """eq. 9, the inverse dynamics of the reduced model (eq. 8): inputs `reduced_state` (q, η)
@@ -135,10 +76,10 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
         self._n, self._m, self._p = n, m, p
         self._terms = terms
         self._constraint = terms.constraint
-        K0, K1 = np.asarray(config.K0, float), np.asarray(config.K1, float)
-        if K0.size != p or K1.size != p:
-            raise ValueError(f"controller gains: expected K0 and K1 of size {p} (the task coordinates "
-                             f"{terms.task_names()}), got {K0.size} and {K1.size}")
+        try:
+            K0, K1 = per_coordinate(config.K0, p), per_coordinate(config.K1, p)
+        except ValueError as e:
+            raise ValueError(f"controller gains K0, K1: {e} (the task coordinates {terms.task_names()})") from None
         self._gains = np.vstack([K0, K1])
         self._dls = config.damped_least_squares
         self._null = config.null_space

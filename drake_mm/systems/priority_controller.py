@@ -36,12 +36,13 @@ import typing
 import numpy as np
 
 from drake_mm import kernels
-from drake_mm.systems.controller_defaults import DEFAULT_K0, DEFAULT_K1, DEFAULT_NULL_SPACE_DAMPING
-from drake_mm.systems.controllers import DampedLeastSquaresConfig, PriorityTask  # noqa: F401 (PriorityTask: re-exported)
 from drake_mm.systems.leaf_system import LeafSystemWithoutContinuousState
 from drake_mm.systems.model_at_state import ModelAtStateInput
 from drake_mm.model.plant_model import PlantModel
-from drake_mm.systems.task_hierarchy import check_priority_tasks, task_gains
+from drake_mm.systems.task_hierarchy import task_gains
+from drake_mm.scenario.controller_config import DampedLeastSquaresConfig, PriorityTask
+from drake_mm.scenario.controller_defaults import DEFAULT_K0, DEFAULT_K1, DEFAULT_NULL_SPACE_DAMPING
+from drake_mm.scenario.validation import check_priority_tasks
 
 RANK_TOLERANCE = 1e-9   # singular values below this × max(1, σ_max) count as zero in the projectors
 
