@@ -161,10 +161,30 @@ def test_priority_from_the_scenario_file_equals_the_python_api():
     assert from_yaml.summary["status"] == "ok"
 
 
+def test_a_hierarchy_of_configuration_tasks_only_runs_and_meets_its_target():
+    """No task selects rows of r, so the controller reads no task_reference; the station still wires
+    the RAC's ports, and the heading obeys ë + 8ė + 16e = 0: e(t) = e0 (1 + 4t) e^{−4t}."""
+    text = ("{formulation: reduced, duration: 3.0, controller: {priority: "
+            "[{name: heading, indices: [2], source: configuration, target: [0.5], K0: 16, K1: 8}]}}")
+    result = run_scenario(load_scenario("paper_5dof", text))
+    assert result.summary["status"] == "ok"
+    t, heading = result.log["t"], result.log["q"][:, 2]
+    expected = 0.5 - 0.5 * (1 + 4 * t) * np.exp(-4 * t)
+    np.testing.assert_allclose(heading, expected, atol=1e-4)
+
+
+def test_a_priority_task_takes_one_gain_for_all_its_indices():
+    from drake_mm.systems.task_hierarchy import task_gains
+    one = load_scenario("paper_5dof", "{controller: {priority: [{name: p, indices: [0, 1], K0: 9, K1: [6, 6]}]}}")
+    K0, K1 = task_gains(one.controller.priority[0])
+    assert K0.tolist() == [9.0, 9.0] and K1.tolist() == [6.0, 6.0]
+
+
 @pytest.mark.parametrize("task,field,words", [
     ("{name: a, indices: [0, 5]}", "controller.priority[0].indices", "0..2"),
     ("{name: a, indices: [3], source: joints}", "controller.priority[0].source", "expected one of"),
     ("{name: a, indices: [0], K0: [1, 2]}", "controller.priority[0].K0", "expected 1 values"),
+    ("{name: a, indices: [0, 1], K0: 0}", "controller.priority[0].K0", "positive"),
     ("{name: '', indices: [0]}", "controller.priority[0].name", "unique"),
 ])
 def test_bad_priority_fields_are_named(task, field, words):

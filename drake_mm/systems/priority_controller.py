@@ -26,7 +26,7 @@ any i < k, damped or not. While B_1 has full row rank, task 1's error therefore 
 
 Ports: `reduced_state` (q, η), `model_at_state` (the shared ModelAtState, optional),
 `task_reference` (r_d, ṙ_d, r̈_d) of the whole robot task vector r (size 3p, the RAC's
-port; present when some task selects rows of r), one `<name>_reference` (3 × its size)
+port; always declared, read only when some task selects rows of r), one `<name>_reference` (3 × its size)
 per configuration task (optional: unconnected, the task holds its `target` at rest), and
 the output `desired_acceleration` a.
 """
@@ -87,9 +87,10 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
             target = np.zeros(k) if task.target is None else np.asarray(task.target, float)
             self._tasks.append((task, idx, K0, K1, port, target))
         self._sizes = np.array([idx.size for _, idx, *_ in self._tasks], dtype=np.int64)
-        self._reference = None
-        if any(t.source == "task" for t in tasks):
-            self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
+        # Declared even when no task selects rows of r (a hierarchy of configuration tasks only), so
+        # the controller has the RAC's ports and a station wires it the same way; read only when used.
+        self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
+        self._reads_reference = any(t.source == "task" for t in tasks)
         self.DeclareVectorOutputPort("desired_acceleration", m, self._calc)
 
     @property
@@ -101,7 +102,7 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
         """Per task: (B_i, Ḃ_iη, w_i) at this context."""
         v = self._model.eval(context) if values is None else values
         out = []
-        ref = None if self._reference is None else self._reference.Eval(context)
+        ref = self._reference.Eval(context) if self._reads_reference else None
         p = self._p
         Bfull_eta = None
         for task, idx, K0, K1, port, target in self._tasks:
