@@ -37,6 +37,40 @@ def test_scenario_text_overrides_fields_and_keeps_the_rest():
     assert s.simulator_config.integration_scheme == "runge_kutta5"
 
 
+def _without_controller(scenario_file: str) -> str:
+    """A bundled scenario's text without its `controller:` block (its gains: the defaults)."""
+    lines = (Path(__file__).parents[1] / "diagrams" / scenario_file).read_text().splitlines()
+    start = lines.index("controller:")
+    end = next(i for i in range(start + 1, len(lines)) if not lines[i].startswith(" "))
+    return "\n".join(lines[:start] + lines[end:]) + "\n"
+
+
+def test_a_pose_task_scenario_without_controller_runs_with_default_gains_of_its_size(tmp_path):
+    """Every field is optional: the default gains are one number, 16 and 8 for each of the 6 rows."""
+    from drake_mm.sim.run import run_scenario
+    s = load_scenario(written(tmp_path / "pose.yaml", _without_controller("puma560_omni.yaml")), "{duration: 0.05}")
+    assert s.controller.K0 == 16.0 and s.controller.K1 == 8.0
+    assert run_scenario(s).summary["status"] == "ok"
+
+
+def test_the_fix_a_gain_size_error_suggests_works():
+    e = scenario_error("puma560_omni", "{controller: {K0: [16, 16, 16]}}")
+    assert e.field == "controller.K0" and "has 3 values; expected 6 values" in e.problem, str(e)
+    suggested = e.problem.split("(e.g. ")[1].split(")")[0]   # "K0: 16"
+    assert load_scenario("puma560_omni", f"{{controller: {{{suggested}}}}}").controller.K0 == 16.0
+
+
+@pytest.mark.parametrize("gains", ["{K0: 9, K1: 6}", "{K0: 9.0, K1: [6, 6, 6]}"])
+def test_a_scalar_gain_is_that_value_for_every_task_coordinate(tmp_path, gains):
+    from drake_mm.scenario.controller_config import per_coordinate
+    from drake_mm.station.builder import build_station
+    in_file = written(tmp_path / "s.yaml", f"robot: paper_5dof\nreference: {{goal: [1, 0, 0]}}\ncontroller: {gains}\n")
+    for s in (load_scenario("paper_5dof", f"{{controller: {gains}}}"), load_scenario(in_file)):
+        assert per_coordinate(s.controller.K0, 3).tolist() == [9.0] * 3
+        assert per_coordinate(s.controller.K1, 3).tolist() == [6.0] * 3
+    build_station(s)   # the RAC takes them as they are
+
+
 def test_loader_does_not_mutate_defaults():
     a = load_scenario("paper_5dof", "{controller: {K0: [1, 1, 1]}}")
     b = load_scenario("paper_5dof")
@@ -51,6 +85,9 @@ BAD = [
     ("{reference: {kind: spiral}}", "reference.kind", "expected one of"),
     ("{reference: {goal: [1, 2]}}", "reference.goal", "expected 3 values"),
     ("{controller: {K0: [16, 0, 16]}}", "controller.K0[1]", "positive"),
+    ("{controller: {K0: 0}}", "controller.K0", "positive"),
+    ("{controller: {K1: fast}}", "controller.K1", "expected a number or a list of numbers"),
+    ("{controller: {K0: [16, 16]}}", "controller.K0", "or one number for all (e.g. K0: 16)"),
     ("{controller: {null_space: {objective: beauty}}}", "controller.null_space.objective", "expected one of"),
     ("{controller: {gains: 3}}", "controller.gains", "unknown field"),
     ("{durration: 3}", "durration", "unknown field"),

@@ -125,6 +125,13 @@ def check_structure(data, schema, source, path: str = "", vector_size: int | Non
                 raise InputError(source, where, f"is {_describe(data)}; expected a number or an "
                                  "expression such as 'pi/2'")
             return
+        lists = [a for a in non_none if typing.get_origin(a) in (list, typing.List)]
+        if lists and all(a in (float, int) for a in non_none if a not in lists):   # a list, or one number for all
+            if not _is_number(data):
+                if not isinstance(data, list):
+                    raise InputError(source, where, f"is {_describe(data)}; expected a number or a list of numbers")
+                check_structure(data, lists[0], source, path)
+            return
         if len(non_none) == 1:
             check_structure(data, non_none[0], source, path)
         return

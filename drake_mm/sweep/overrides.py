@@ -122,6 +122,10 @@ def _list_to_edit(base, head: tuple, path: str) -> list:
     except (AttributeError, IndexError, KeyError, TypeError):
         raise SweepError("<sweep>", path, "does not name a scenario list") from None
     current = copy.deepcopy(_plain(current)) if current is not None else _default_list(base, head)
+    if head in (("controller", "K0"), ("controller", "K1")) and not isinstance(current, list):
+        from drake_mm.model.description_cache import cached_description
+        from drake_mm.scenario.validation import task_size_of
+        current = [current] * task_size_of(cached_description(base.robot))   # one number for all, spelled out
     if not isinstance(current, list):
         raise SweepError("<sweep>", path, f"indexes {'.'.join(map(str, head))}, which is not a list "
                          "in the base scenario; expected the whole value instead")
@@ -182,6 +186,8 @@ def _broadcast(base, parts, value) -> list:
         current = None
     if isinstance(current, list) and current and not isinstance(current[0], list):
         return [value] * len(current)
+    if isinstance(current, (int, float)) and not isinstance(current, bool):
+        return value   # the field takes one number for all (controller.K0 at its default)
     default = _default_list(base, tuple(parts))
     return [value] * len(default) if default else [value]
 
