@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from drake_mm.description.paths import MODELS_DIR
+from drake_mm.io.resources import models_dir
 from drake_mm.description.types import ArmFileNote, DescriptionError
 from drake_mm.model.loader import load_description
 from drake_mm.model.robot import Robot, load_robot
 from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.run import run_scenario
 
-URDF_ROBOT = MODELS_DIR / "paper_5dof_urdf_arm.yaml"
-URDF_TEXT = (MODELS_DIR / "paper_arm_2link.urdf").read_text()
+URDF_ROBOT = models_dir() / "paper_5dof_urdf_arm.yaml"
+URDF_TEXT = (models_dir() / "paper_arm_2link.urdf").read_text()
 TOL = 1e-12
 
 
@@ -129,7 +129,7 @@ def test_an_arm_link_that_moves_nothing_is_rejected_naming_it(tmp_path, text):
 
 
 def test_a_dh_link_with_no_inertia_about_its_axis_is_rejected_naming_it(tmp_path):
-    text = (MODELS_DIR / "paper_5dof.yaml").read_text()
+    text = (models_dir() / "paper_5dof.yaml").read_text()
     start = text.index("  - joint: theta5")
     end = text.index("\n\n", start)
     # A point mass on z4, theta5's axis (frame {5} is a5 = 168 mm along x5 from it).
@@ -147,9 +147,9 @@ def test_a_dh_link_with_no_inertia_about_its_axis_is_rejected_naming_it(tmp_path
 @pytest.mark.parametrize("robot", ["paper_5dof", "puma560_diffdrive", "paper_5dof_urdf_arm"])
 def test_a_rotated_tool_frame(tmp_path, robot):
     """[x, y, z, roll, pitch, yaw] in the file's units: X_WE = X_WL · [RPY, p] (an independent composition)."""
-    path = MODELS_DIR / f"{robot}.yaml"
+    path = models_dir() / f"{robot}.yaml"
     d = load_description(path)
-    text = path.read_text().replace("package://drake_mm/paper_arm_2link.urdf", str(MODELS_DIR / "paper_arm_2link.urdf"))
+    text = path.read_text().replace("package://drake_mm/paper_arm_2link.urdf", str(models_dir() / "paper_arm_2link.urdf"))
     old = next(line for line in text.splitlines() if line.strip().startswith("end_effector_offset:"))
     scale = {"mm": 1000.0, "m": 1.0}[next(line for line in text.splitlines()
                                           if line.startswith("length_unit:")).split(":")[1].split()[0]]
@@ -166,7 +166,7 @@ def test_a_rotated_tool_frame(tmp_path, robot):
 
 
 def test_tool_frame_angles_follow_angle_unit_and_bad_sizes_are_rejected(tmp_path):
-    text = (MODELS_DIR / "paper_5dof.yaml").read_text()
+    text = (models_dir() / "paper_5dof.yaml").read_text()
     old = "end_effector_offset: [0, 0, 0]"
     assert old in text
     path = tmp_path / "r.yaml"

@@ -7,15 +7,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_mm.description.paths import MODELS_DIR
+from drake_mm.io.resources import models_dir
 from drake_mm.description.types import DescriptionError
 from drake_mm.model.loader import load_description
 from drake_mm.scenario.loading import load_scenario
 from drake_mm.io.errors import InputError
 from drake_mm.sim.run import run_scenario
 
-URDF_ROBOT = (MODELS_DIR / "paper_5dof_urdf_arm.yaml").read_text()
-URDF_ARM = (MODELS_DIR / "paper_arm_2link.urdf").read_text()
+URDF_ROBOT = (models_dir() / "paper_5dof_urdf_arm.yaml").read_text()
+URDF_ARM = (models_dir() / "paper_arm_2link.urdf").read_text()
 CUBE_OBJ = "".join(f"v {x} {y} {z}\n" for x in (0, 0.02) for y in (0, 0.02) for z in (0, 0.02)) + \
     "f 1 2 4 3\nf 5 6 8 7\nf 1 2 6 5\nf 3 4 8 7\nf 1 3 7 5\nf 2 4 8 6\n"
 

@@ -10,14 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_mm.description.paths import MODELS_DIR
+from drake_mm.io.resources import models_dir
 from drake_mm.description.types import DescriptionError
 from drake_mm.model.loader import load_description
 from drake_mm.model.robot import Robot
 from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.run import run_scenario
 
-URDF_ROBOT = MODELS_DIR / "paper_5dof_urdf_arm.yaml"
+URDF_ROBOT = models_dir() / "paper_5dof_urdf_arm.yaml"
 TOL = 1e-12
 
 
@@ -32,7 +32,7 @@ def test_description_lists_the_file_joints():
     assert [j.name for j in d.joints] == ["d1", "d2", "theta3"]
     assert d.arm_model.joints == [("theta4", "revolute"), ("theta5", "revolute")]
     assert d.num_positions == 5 and d.position_names == ["d1", "d2", "theta3", "theta4", "theta5"]
-    assert Path(d.arm_model.path) == MODELS_DIR / "paper_arm_2link.urdf"
+    assert Path(d.arm_model.path) == models_dir() / "paper_arm_2link.urdf"
     assert d.arm_model.reach == pytest.approx(0.318)
 
 
@@ -119,7 +119,7 @@ def test_sdformat_arm_with_a_relative_path(tmp_path):
     np.testing.assert_allclose(urdf.mass_matrix(q), dh.mass_matrix(q), atol=TOL, rtol=0)
 
 
-URDF_TEXT = (MODELS_DIR / "paper_arm_2link.urdf").read_text()
+URDF_TEXT = (models_dir() / "paper_arm_2link.urdf").read_text()
 FLOATING = URDF_TEXT.replace('<joint name="theta5" type="continuous">', '<joint name="theta5" type="floating">')
 PLANAR = URDF_TEXT.replace('<joint name="theta5" type="continuous">', '<joint name="theta5" type="planar">')
 TWO_ROOTS = URDF_TEXT.replace('<link name="shoulder_mount"/>', '<link name="shoulder_mount"/><link name="loose"/>')
@@ -163,7 +163,7 @@ def test_closed_form_cli_names_the_massless_root_link(capsys):
 
 def test_mount_pose_is_in_length_unit(tmp_path):
     text = URDF_ROBOT.read_text().replace("file: package://drake_mm/paper_arm_2link.urdf",
-                                          f"file: {MODELS_DIR / 'paper_arm_2link.urdf'}")
+                                          f"file: {models_dir() / 'paper_arm_2link.urdf'}")
     text = text.replace("mount_pose: {translation: [0, 0, 0], rotation: !Rpy {deg: [0, 0, 0]}}",
                         "mount_pose: {translation: [100, 20, 30], rotation: !Rpy {deg: [0, 0, 90]}}")
     path = tmp_path / "moved.yaml"

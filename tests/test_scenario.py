@@ -1,5 +1,6 @@
 """Scenario files: loading, Drake-style overrides, and malformed input named by field."""
 
+import re
 import warnings
 from pathlib import Path
 
@@ -24,7 +25,7 @@ def test_bundled_paper_scenario_is_its_file_over_the_defaults():
     file_data = yaml.safe_load((Path(__file__).parents[1] / "diagrams" / "paper_5dof.yaml").read_text())
     expected = _deep_update(yaml.safe_load(yaml_dump_typed(Scenario())), file_data)
     loaded = yaml.safe_load(yaml_dump_typed(load_scenario("paper_5dof")))
-    loaded.pop("source")   # where it came from, not a YAML field
+    loaded.pop("source"), loaded.pop("reach_source")   # where it came from, not YAML fields
     assert loaded == expected
 
 
@@ -69,6 +70,35 @@ def test_a_scalar_gain_is_that_value_for_every_task_coordinate(tmp_path, gains):
         assert per_coordinate(s.controller.K0, 3).tolist() == [9.0] * 3
         assert per_coordinate(s.controller.K1, 3).tolist() == [6.0] * 3
     build_station(s)   # the RAC takes them as they are
+
+
+def test_merging_text_gives_a_new_scenario_and_keeps_the_one_given(tmp_path):
+    from drake_mm.scenario.loading import merge_scenario_text
+    base = load_scenario("paper_5dof")
+    before = yaml_dump_typed(base)
+    merged = merge_scenario_text(base, "{controller: {K0: [1, 2, 3]}, duration: 2}")
+    assert yaml_dump_typed(base) == before and merged.controller is not base.controller
+    assert merged.source == base.source == str(Path(__file__).parents[1] / "diagrams" / "paper_5dof.yaml")
+    with pytest.raises(ScenarioError, match="^a sweep run: duration: "):
+        merge_scenario_text(base, "{duration: -1}", "a sweep run")
+    assert merge_scenario_text(base, "").controller is not base.controller   # an empty text: still a copy
+
+
+def test_an_error_the_file_introduced_names_the_file_even_with_text(tmp_path):
+    path = written(tmp_path / "bad.yaml", "robot: paper_5dof\nreference: {goal: [1, 0, 0]}\ncontroller: {K0: [16, 0, 16]}\n")
+    with pytest.raises(ScenarioError, match=f"^{path}: controller.K0.1.: "):
+        load_scenario(path, "{duration: 2}")
+    with pytest.raises(ScenarioError, match="^--scenario_text: duration: "):
+        load_scenario("paper_5dof", "{duration: -2}")
+
+
+def test_text_that_completes_the_file_is_what_counts(tmp_path):
+    """Only the merged scenario runs, so only it must be valid (a file of 3 gains, a 6-D robot given as text)."""
+    path = written(tmp_path / "gains.yaml", "robot: paper_5dof\nreference: {goal: [1, 0, 0]}\n"
+                                            "controller: {K0: [16, 16, 16]}\n")
+    s = load_scenario(path, "{robot: puma560_omni, controller: {K0: 16}, "
+                            "reference: {goal: [1.4, 0.3, 0.75, 0.3, -0.4, 0.5]}}")
+    assert s.robot == "puma560_omni" and s.controller.K0 == 16
 
 
 def test_loader_does_not_mutate_defaults():
@@ -180,21 +210,40 @@ def test_messages_are_one_line_with_an_expected_value():
         assert "\n" not in message and "; expected" in message, message
 
 
+def _warnings_of(*args):
+    """The ScenarioWarnings that loading a scenario and building its station give (the reach warning
+    needs the station's Robot), and that loading alone gives none."""
+    from drake_mm.station.builder import build_station
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ScenarioWarning)
+        scenario = load_scenario(*args)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        build_station(scenario)
+    return [str(w.message) for w in caught if issubclass(w.category, ScenarioWarning)]
+
+
 @pytest.mark.parametrize("text,field", [
     ("{reference: {goal: [100, 0, 0], duration: 5}}", "reference.goal"),
     ("{reference: {kind: waypoints, points: [[0.5, 0, 0], [90, 0, 0]], durations: [2, 3]}}", "reference.points[1]"),
 ])
 def test_a_goal_out_of_reach_in_time_is_a_warning_naming_the_field(text, field):
-    with pytest.warns(ScenarioWarning, match=f"^--scenario_text: {field.replace('[', '.').replace(']', '.')}: "
-                      r"is .* m from the (start|previous waypoint) in x-y.*2 m/s.*expected at most"):
-        load_scenario("paper_5dof", text)
+    [message] = _warnings_of("paper_5dof", text)
+    assert re.match(f"^--scenario_text: {re.escape(field)}: is .* m from the (start|previous waypoint) in x-y.*"
+                    "2 m/s.*expected at most", message), message
+
+
+def test_the_reach_warning_names_the_pass_that_set_the_goal(tmp_path):
+    far = written(tmp_path / "far.yaml", "robot: paper_5dof\nreference: {goal: [100, 0, 0], duration: 5}\n")
+    [message] = _warnings_of(far, "{duration: 2}")   # the text sets no goal: the file is named
+    assert message.startswith(f"{far}: reference.goal: "), message
+    [message] = _warnings_of(None, "{reference: {goal: [100, 0, 0], duration: 5}}")   # no file
+    assert message.startswith("--scenario_text: reference.goal: "), message
 
 
 def test_a_reachable_goal_gives_no_warning():
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", ScenarioWarning)
-        load_scenario("paper_5dof")
-        load_scenario("paper_5dof", "{reference: {goal: [10, 0, 0], duration: 5}}")   # 2 m/s x 5 s + the arm
+    assert _warnings_of("paper_5dof") == []
+    assert _warnings_of("paper_5dof", "{reference: {goal: [10, 0, 0], duration: 5}}") == []   # 2 m/s x 5 s + the arm
 
 
 def test_a_position_goal_above_the_arm_is_a_warning(tmp_path):
@@ -202,12 +251,9 @@ def test_a_position_goal_above_the_arm_is_a_warning(tmp_path):
     robot = tmp_path / "robot.yaml"
     robot.write_text(bundled_robot_path("paper_5dof").read_text().replace("kind: planar_posture", "kind: position"))
     text = f"{{robot: {robot}, reference: {{goal: [1.0, 0.5, 0.237]}}}}"
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", ScenarioWarning)
-        load_scenario("paper_5dof", text)   # the arm's plane: reachable
-    with pytest.warns(ScenarioWarning, match=r"reference.goal: z = 2 m is out of the arm's reach; expected z "
-                      r"within 0.237 ± 0.318 m"):
-        load_scenario("paper_5dof", text.replace("0.237]", "2.0]"))
+    assert _warnings_of("paper_5dof", text) == []   # the arm's plane: reachable
+    [message] = _warnings_of("paper_5dof", text.replace("0.237]", "2.0]"))
+    assert "reference.goal: z = 2 m is out of the arm's reach; expected z within 0.237 ± 0.318 m" in message, message
 
 
 def test_cli_bad_scenario_file_exits_2_with_one_line_naming_file_and_field(tmp_path):

@@ -27,12 +27,13 @@ from drake_mm.description.types import DescriptionError
 from drake_mm.description.paths import bundled_robot_path
 from drake_mm.model.loader import load_description
 from drake_mm.model.robot import Robot
-from drake_mm.scenario.loading import DIAGRAMS_DIR, load_scenario
+from drake_mm.io.resources import diagrams_dir
+from drake_mm.scenario.loading import load_scenario
 from drake_mm.scenario.config import ScenarioError, ScenarioWarning
 from drake_mm.station.builder import build_station
 
 PAPER_ROBOT = bundled_robot_path("paper_5dof").read_text()
-PAPER_SCENARIO = (DIAGRAMS_DIR / "paper_5dof.yaml").read_text()
+PAPER_SCENARIO = (diagrams_dir() / "paper_5dof.yaml").read_text()
 # Every field set, so that mutations reach the ones the bundled files leave at their defaults.
 FULL_ROBOT = (PAPER_ROBOT.replace("    box: [168, 50, 50]\n", "    inertia: [2.1e-5, 2.4e-4, 2.4e-4, 0, 0, 0]\n")
               + "actuators:\n  torque_limits: [50, 10, 5, 5]\n  velocity_limits: [1.2, 3.0, 3.0, 3.0]\n")

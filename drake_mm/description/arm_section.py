@@ -10,10 +10,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from drake_mm.io import file_access
-from drake_mm.description.paths import MODELS_DIR, description_directory, resolve_model_file
+from drake_mm.description.paths import description_directory, resolve_model_file
 from drake_mm.description.types import LENGTH_UNITS, PACKAGE_NAME, ArmModel, DescriptionError, RobotDescription
 from drake_mm.description.values import angle, check_fixed_pose, err, lengths
 from drake_mm.io.errors import raising_as
+from drake_mm.io.resources import models_dir
 from drake_mm.description.file_text import ArmFileError, read_joint_types
 
 MOVABLE_TYPES = ("revolute", "continuous", "prismatic")   # as URDF/SDFormat write them
@@ -39,7 +40,7 @@ def check_arm_fields(d: RobotDescription, names: list[str]) -> None:
 
 def arm_roots(d: RobotDescription) -> list[Path]:
     """The directories d's arm file and its meshes may lie in (drake_mm/io/file_access.py)."""
-    return file_access.roots(d.source, MODELS_DIR, d.arm_model.resolved_packages)
+    return file_access.roots(d.source, models_dir(), d.arm_model.resolved_packages)
 
 
 def check_packages(d: RobotDescription, packages: list, section: str) -> list[tuple[str, str]]:

@@ -14,21 +14,20 @@ from drake_mm.description.types import PACKAGE_NAME, DescriptionError, RobotDesc
 from drake_mm.description.file_text import find_package
 from drake_mm.io.resources import models_dir, resolve_bundled_or_path
 
-MODELS_DIR = models_dir()   # models/ in a checkout, drake_mm.models when installed
 MODEL_FILE_SUFFIXES = (".urdf", ".sdf", ".xml")
 
 
 def bundled_robot_path(name: str) -> Path:
-    return MODELS_DIR / f"{name}.yaml"
+    return models_dir() / f"{name}.yaml"   # models/ in a checkout, drake_mm.models when installed
 
 
 def bundled_robot_names() -> list[str]:
-    return sorted(p.stem for p in MODELS_DIR.glob("*.yaml"))
+    return sorted(p.stem for p in models_dir().glob("*.yaml"))
 
 
 def resolve_robot_path(name_or_path: str | Path) -> Path:
     """A bundled name ('paper_5dof') or a path to a description file."""
-    return resolve_bundled_or_path(name_or_path, MODELS_DIR, bundled_robot_names, "robot description",
+    return resolve_bundled_or_path(name_or_path, models_dir(), bundled_robot_names, "robot description",
                                    DescriptionError)
 
 
@@ -63,7 +62,7 @@ def resolve_model_file(d: RobotDescription, field: str, text: str, packages: lis
         if name in known:
             directory, how = Path(known[name]), how + f"{field.split('.')[0]}.packages'"
         elif name == PACKAGE_NAME:
-            directory, how = MODELS_DIR, how + "drake_mm's models/"
+            directory, how = models_dir(), how + "drake_mm's models/"
         else:
             found = find_package(name, description_directory(d), pip_installed=True) if search else None
             if found is None:

@@ -126,7 +126,8 @@ def check_structure(data, schema, source, path: str = "", vector_size: int | Non
                                  "expression such as 'pi/2'")
             return
         lists = [a for a in non_none if typing.get_origin(a) in (list, typing.List)]
-        if lists and all(a in (float, int) for a in non_none if a not in lists):   # a list, or one number for all
+        numbers = [a for a in non_none if a in (float, int)]
+        if lists and numbers and len(lists) + len(numbers) == len(non_none):   # a list, or one number for all
             if not _is_number(data):
                 if not isinstance(data, list):
                     raise InputError(source, where, f"is {_describe(data)}; expected a number or a list of numbers")

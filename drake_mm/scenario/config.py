@@ -87,6 +87,9 @@ class Scenario:
     contact: ContactConfig = dataclasses.field(default_factory=ContactConfig)
     # Where the scenario came from, for error messages and relative robot paths (not a YAML field).
     source: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
+    # The pass (file or --scenario_text) that last set what the reach warning reads (robot,
+    # initial_positions, reference): the station warns after loading, naming it (not a YAML field).
+    reach_source: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
 
 
 __all__ = ["Scenario", "ReferenceConfig", "ScenarioError", "ScenarioWarning", "FORMULATIONS", "REFERENCE_KINDS"]

@@ -2,9 +2,10 @@
 
 A scenario file is loaded into `Scenario`, then `--scenario_text` YAML is
 merged on top of it, as drake/examples/hardware_sim does. Bundled scenarios
-live in `diagrams/<name>.yaml`. The dataclasses are in scenario_config, the
-checks in scenario_validation and the reach warning in scenario_reach; this
-module loads, merges and copies, and re-exports their public names.
+live in `diagrams/<name>.yaml`. The dataclasses are in scenario.config (and the
+controllers', contact's and mismatch's settings beside it), the checks in
+scenario.validation and the reach warning in scenario.reach; this module loads,
+merges and copies. Each pass gives a new Scenario: nothing here mutates one it was given.
 """
 
 import copy
@@ -14,28 +15,27 @@ from pathlib import Path
 from drake_mm.description.paths import bundled_robot_names
 from drake_mm.io.errors import raising_as
 from drake_mm.io.resources import diagrams_dir, names_a_path, resolve_bundled_or_path
-from drake_mm.scenario.config import (FORMULATIONS, REFERENCE_KINDS, ReferenceConfig, Scenario,  # noqa: F401
-                                      ScenarioError, ScenarioWarning)
-from drake_mm.scenario.reach import REACH_FIELDS, warn_if_goal_looks_unreachable
-from drake_mm.scenario.validation import task_size_of, validate_scenario  # noqa: F401 (re-exported)
+from drake_mm.scenario.config import Scenario, ScenarioError
+from drake_mm.scenario.reach import REACH_FIELDS
+from drake_mm.scenario.validation import validate_scenario
 from drake_mm.io.typed_yaml import load_typed
 from drake_mm.io.yaml_input import read_input_file, read_untyped
 
-DIAGRAMS_DIR = diagrams_dir()   # diagrams/ in a checkout, drake_mm.diagrams when installed
-
 
 def bundled_scenario_names() -> list[str]:
-    return sorted(p.stem for p in DIAGRAMS_DIR.glob("*.yaml") if not p.stem.startswith("sweep_"))   # sweep files
+    # diagrams/ in a checkout, drake_mm.diagrams when installed; sweep_*.yaml are sweep files
+    return sorted(p.stem for p in diagrams_dir().glob("*.yaml") if not p.stem.startswith("sweep_"))
 
 
 def resolve_scenario_path(name_or_path: str | Path) -> Path:
     """A bundled scenario's name ('paper_5dof') or a path to a scenario file."""
-    return resolve_bundled_or_path(name_or_path, DIAGRAMS_DIR, bundled_scenario_names, "scenario", ScenarioError)
+    return resolve_bundled_or_path(name_or_path, diagrams_dir(), bundled_scenario_names, "scenario", ScenarioError)
 
 
 def _merge(text: str, source: str, defaults: Scenario) -> Scenario:
-    """`text` merged over `defaults` by Drake's typed loader (an empty text: `defaults`)."""
-    return load_typed(Scenario, text, source, ScenarioError, "a scenario like diagrams/paper_5dof.yaml", defaults)
+    """`text` merged over `defaults` by Drake's typed loader: a new Scenario (an empty text: `defaults`)."""
+    loaded = load_typed(Scenario, text, source, ScenarioError, "a scenario like diagrams/paper_5dof.yaml", defaults)
+    return copy.deepcopy(loaded) if loaded is defaults else loaded   # Drake's loader copies `defaults` itself
 
 
 def target_kind(target: str) -> str:
@@ -65,56 +65,61 @@ def target_kind(target: str) -> str:
 def load_scenario(name_or_path: str | Path | None = None, scenario_text: str = "") -> Scenario:
     """Loads a scenario file (or the defaults), then merges `scenario_text` on top.
 
-    Each pass is validated against its robot, so an error names the part that
-    introduced it: the file, or "--scenario_text". A goal that looks out of reach
-    is a ScenarioWarning (once, after both passes), not an error.
+    The result is validated against its robot once; an error names the part that introduced
+    it: the file (if the file alone is invalid), else "--scenario_text". Whether the goal looks
+    out of reach is checked where the robot's kinematics exist, when the station is built
+    (scenario.reach), and warned about naming the pass that set the goal.
 
     Raises:
         ScenarioError (or DescriptionError for its robot) naming the file and the field.
     """
-    scenario = Scenario()
-    warn_source = None   # the pass that last set what the reach warning looks at
     with raising_as(ScenarioError):
+        scenario = Scenario()
         if name_or_path is not None:
             path = resolve_scenario_path(name_or_path)
             scenario = _merge(read_input_file(path, "scenario .yaml"), str(path), scenario)
-            scenario.source = warn_source = str(path)
-            _resolve_robot_relative_to(scenario, path)
+            scenario = dataclasses.replace(_with_robot_relative_to(scenario, path), source=str(path),
+                                           reach_source=str(path))
+        if not scenario_text:
             validate_scenario(scenario)
-        if scenario_text:
-            file_source = scenario.source
-            scenario = _merge(scenario_text, "--scenario_text", scenario)
-            scenario.source = "--scenario_text"
-            validate_scenario(scenario)
-            data = read_untyped(scenario_text, "--scenario_text")
-            if warn_source is None or (isinstance(data, dict) and set(data) & REACH_FIELDS):
-                warn_source = "--scenario_text"
-            scenario.source = file_source
-        warn_if_goal_looks_unreachable(scenario, warn_source)
-    return scenario
+            return scenario
+        merged = _merged_text(scenario, scenario_text, "--scenario_text")
+        try:
+            validate_scenario(merged, "--scenario_text")
+        except ScenarioError:
+            if name_or_path is not None:
+                validate_scenario(scenario)   # the file's own error first, as a user reads them
+            raise
+    return merged
 
 
-def _resolve_robot_relative_to(scenario: Scenario, path: Path) -> None:
-    """A robot path in a scenario file is relative to that file, as a user would expect."""
-    for holder in (scenario, scenario.model_mismatch):
-        robot = holder.robot
-        if robot is None:
-            continue
-        if ("/" in robot or robot.endswith((".yaml", ".yml"))) and not Path(robot).is_absolute():
-            candidate = path.parent / robot
-            if candidate.is_file():
-                holder.robot = str(candidate)
+def _merged_text(scenario: Scenario, text: str, source: str) -> Scenario:
+    """`text` merged over `scenario` (a new Scenario that keeps its file as `source`); the reach
+    warning names `source` if the text sets what it reads, or if there is no file."""
+    merged = _merge(text, source, scenario)
+    data = read_untyped(text, source)
+    sets_reach = isinstance(data, dict) and bool(set(data) & REACH_FIELDS)
+    reach_source = source if sets_reach or scenario.reach_source is None else scenario.reach_source
+    return dataclasses.replace(merged, source=scenario.source, reach_source=reach_source)
+
+
+def _with_robot_relative_to(scenario: Scenario, path: Path) -> Scenario:
+    """A robot path in a scenario file is relative to that file, as a user would expect (a new Scenario)."""
+    def resolved(robot):
+        if robot is None or not ("/" in robot or robot.endswith((".yaml", ".yml"))) or Path(robot).is_absolute():
+            return robot
+        candidate = path.parent / robot
+        return str(candidate) if candidate.is_file() else robot
+    return dataclasses.replace(scenario, robot=resolved(scenario.robot), model_mismatch=dataclasses.replace(
+        scenario.model_mismatch, robot=resolved(scenario.model_mismatch.robot)))
 
 
 def merge_scenario_text(scenario: Scenario, text: str, source: str = "--scenario_text") -> Scenario:
-    """A copy of a loaded scenario with `text` merged on top and validated (as load_scenario's
-    second pass, without re-reading the file). Warnings are load_scenario's business."""
+    """A new scenario: `text` merged over a loaded one and validated (load_scenario's second pass,
+    without re-reading the file); an error names `source`. `scenario` is left as it was."""
     with raising_as(ScenarioError):
-        file_source = scenario.source
-        merged = _merge(text, source, copy.deepcopy(scenario))
-        merged.source = source
-        validate_scenario(merged)
-        merged.source = file_source
+        merged = _merged_text(scenario, text, source)
+        validate_scenario(merged, source)
     return merged
 
 
@@ -123,6 +128,5 @@ def with_overrides(scenario: Scenario, **fields) -> Scenario:
     return dataclasses.replace(copy.deepcopy(scenario), **fields)
 
 
-__all__ = ["Scenario", "ReferenceConfig", "ScenarioError", "ScenarioWarning", "load_scenario", "validate_scenario",
-           "warn_if_goal_looks_unreachable", "with_overrides", "merge_scenario_text", "target_kind",
-           "bundled_scenario_names", "resolve_scenario_path", "task_size_of"]
+__all__ = ["load_scenario", "with_overrides", "merge_scenario_text", "target_kind", "bundled_scenario_names",
+           "resolve_scenario_path"]

@@ -1,15 +1,15 @@
 """The reach warning: a valid scenario whose goal the robot very likely cannot track in time.
 
 It warns (ScenarioWarning) and never fails: the bounds are generous estimates, and a
-user may mean to watch the robot fall behind.
+user may mean to watch the robot fall behind. It needs the robot's kinematics (the start
+pose f(q0), the base's height), so it takes the Robot the station builds anyway rather
+than building one while a scenario is loaded: loading knows no plant.
 """
 
 import warnings
 
 import numpy as np
 
-from drake_mm.model.description_cache import cached_description
-from drake_mm.model.robot import Robot
 from drake_mm.scenario.config import Scenario, ScenarioWarning
 
 # For the goal warning: an average speed a wheeled base plausibly reaches (m/s).
@@ -18,7 +18,7 @@ PLAUSIBLE_BASE_SPEED = 2.0
 REACH_FIELDS = {"robot", "initial_positions", "reference"}
 
 
-def warn_if_goal_looks_unreachable(scenario: Scenario, source: str | None = None) -> None:
+def warn_if_goal_looks_unreachable(scenario: Scenario, robot, source: str | None = None) -> None:
     """Warns (ScenarioWarning, never fails) about goals the robot very likely cannot track.
 
     A mobile manipulator's workspace is unbounded in x-y (the base drives), so
@@ -30,12 +30,14 @@ def warn_if_goal_looks_unreachable(scenario: Scenario, source: str | None = None
       frame {3} at a fixed height, and the arm cannot reach farther than the sum
       of its |a_i| + |d_i| and the end-effector offset from it.
     The start is reference.start, or the pose f(q0) the run starts from.
-    `source` names the file (or --scenario_text) in the message.
+
+    Args:
+        robot: the scenario's robot (model.Robot: the controller's, nominal one).
+        source: what the message names; default the pass that set the goal (scenario.reach_source).
     """
     ref = scenario.reference
-    src = source or scenario.source or "<scenario>"
-    description = cached_description(scenario.robot)
-    robot = Robot(description)
+    src = source or scenario.reach_source or scenario.source or "<scenario>"
+    description = robot.description
     q0 = np.zeros(robot.num_positions) if scenario.initial_positions is None else np.asarray(
         scenario.initial_positions, float)
     start = robot.task_pose(q0) if ref.start is None else np.asarray(ref.start, float)

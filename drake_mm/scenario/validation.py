@@ -39,17 +39,21 @@ def task_size_of(description) -> int:
     return 6 if description.task.kind == "pose" else 3
 
 
-def validate_scenario(scenario: Scenario) -> None:
+def validate_scenario(scenario: Scenario, source: str | None = None) -> None:
     """Checks types, sizes against the robot (n positions, m = n − k actuators, p task
     coordinates: 3, or 6 for a 'pose' task), finiteness and ranges.
 
-    (load_scenario also warns about unreachable goals: scenario_reach.)
+    About 0.2 ms: the robot's description is the shared, cached one (model/description_cache.py).
+    (The station also warns about unreachable goals: scenario.reach.)
+
+    Args:
+        source: what an error names (e.g. "--scenario_text"); default the scenario's `source`.
 
     Raises:
-        ScenarioError naming the scenario's source and the field; a problem inside the robot
-        file names that file and its field.
+        ScenarioError naming the source and the field; a problem inside the robot file names
+        that file and its field.
     """
-    src = scenario.source or "<scenario>"
+    src = source or scenario.source or "<scenario>"
     description = _robot_description(scenario.robot, src, "robot")
     n = description.num_positions
     m = description.num_actuators
@@ -59,8 +63,8 @@ def validate_scenario(scenario: Scenario) -> None:
         _validate_reference(scenario.reference, src, p)
         _validate_controller(scenario.controller, src, n, p)
         _validate_simulator(scenario, src)
-        _validate_mismatch(scenario, description)
-        _validate_contact(scenario, description)
+        _validate_mismatch(scenario, src, description)
+        _validate_contact(scenario, src, description)
 
 
 def _robot_description(robot: str, src: str, field: str):
@@ -221,13 +225,12 @@ def _validate_simulator(scenario: Scenario, src: str) -> None:
                             f"simulator_config.max_step_size = {cfg.max_step_size:g} s (or 0 to disable it)")
 
 
-def _validate_mismatch(scenario: Scenario, nominal) -> None:
+def _validate_mismatch(scenario: Scenario, src: str, nominal) -> None:
     """model_mismatch: sizes (one per link / DH row, or a single value), positive scales,
     an explicit robot with the same joints and base, and a valid perturbed description."""
     mm = scenario.model_mismatch
     if all(getattr(mm, f) is None for f in mm.FIELDS):   # given fields are checked even if they change nothing
         return
-    src = scenario.source or "<scenario>"
     base = nominal
     if mm.robot is not None:
         base = _robot_description(mm.robot, src, "model_mismatch.robot")
@@ -267,10 +270,10 @@ def _validate_mismatch(scenario: Scenario, nominal) -> None:
         raise ScenarioError(src, "model_mismatch", f"gives an invalid plant robot: {e.field}: {e.problem}") from None
 
 
-def _validate_contact(scenario: Scenario, description) -> None:
+def _validate_contact(scenario: Scenario, src: str, description) -> None:
     """contact: checked always (a file may set it before choosing the formulation); formulation
     contact needs a differential drive whose wheels the robot file sizes."""
-    src, c = scenario.source or "<scenario>", scenario.contact
+    c = scenario.contact
     if not 0 < c.time_step <= MAX_CONTACT_TIME_STEP:
         require_finite(c.time_step, src, "contact.time_step", positive=True)
         raise ScenarioError(src, "contact.time_step", f"is {c.time_step:g} s; expected at most "

@@ -37,6 +37,7 @@ from drake_mm.systems.priority_controller import priority_controller_factory
 from drake_mm.viz.viewer import RobotView
 from drake_mm.model.description_cache import cached_description
 from drake_mm.scenario.config import Scenario
+from drake_mm.scenario.reach import warn_if_goal_looks_unreachable
 from drake_mm.scenario.validation import validate_scenario
 
 
@@ -85,10 +86,13 @@ def build_station(scenario: Scenario, meshcat=None, controller_factory=None, ref
             `task_reference` output (r_d, ṙ_d, r̈_d) drives the controller instead of the
             TaskReferenceSource of the scenario's reference (e.g. teleop.TeleopReference).
     """
+    # The one check of a scenario built or edited in code (~0.2 ms; a loaded one passed it too), then
+    # the reach warning, which needs this Robot's kinematics. The description is the shared one.
+    validate_scenario(scenario)
     description = cached_description(scenario.robot)
     robot = Robot(description)
+    warn_if_goal_looks_unreachable(scenario, robot)
     n, m = robot.num_positions, robot.num_actuators
-    validate_scenario(scenario)
     mismatch = scenario.model_mismatch.active
     true_description = perturbed_description(description, scenario.model_mismatch) if mismatch else description
     controller_robot = robot
