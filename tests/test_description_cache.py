@@ -19,3 +19,14 @@ def test_an_edited_file_is_parsed_again(tmp_path):
     written(path, text.replace("name: paper_5dof", "name: edited"))
     edited = cached_description(path)
     assert edited is not first and edited.name == "edited" and first.name == "paper_5dof"
+
+
+def test_loading_validating_and_building_leave_the_shared_description_as_it_was():
+    """Shared means nobody may change it: a mismatch derives its own, each formulation only reads it."""
+    from drake_mm.scenario.loading import load_scenario
+    from drake_mm.station.builder import build_station
+    before = repr(cached_description("paper_5dof"))
+    for text in ("{model_mismatch: {mass_scale: [1.5], length_scale: [1.1], center_of_mass_offset: [[0, 0, 0.01]]}}",
+                 "{formulation: reduced}", "{formulation: contact}"):
+        build_station(load_scenario("paper_5dof", text))
+    assert repr(cached_description("paper_5dof")) == before
