@@ -17,6 +17,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+from conftest import imported_modules
 from test_architecture import LAYERS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,3 +53,19 @@ def test_loading_every_bundled_scenario_imports_no_layer_above_scenario_and_buil
     assert upper == [], f"the scenario layer imports layers above it: {upper}"
     assert seen["robots_built"] == 0
     assert "drake_mm.scenario.validation" in seen["modules"]   # the probe did load and validate
+
+
+# What a scenario module may name itself: Drake's config structs and the integrators' names, the
+# description layer, and of the model layer only the cached loader and the mismatch it applies.
+ALLOWED_DRAKE = ("pydrake.systems.analysis", "pydrake.common")
+ALLOWED_MODEL = ("drake_mm.model.description_cache", "drake_mm.model.mismatch")
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "drake_mm" / "scenario").glob("*.py")), ids=lambda p: p.stem)
+def test_a_scenario_module_names_no_plant_system_or_kernel(path):
+    named = set(imported_modules(path))
+    drake = sorted(m for m in named if m.startswith("pydrake") and not m.startswith(ALLOWED_DRAKE))
+    ours = sorted(m for m in named if m.startswith("drake_mm.") and m.split(".")[1] not in ("io", "description",
+                                                                                            "scenario")
+                  and not m.startswith(ALLOWED_MODEL))
+    assert not drake and not ours and "numba" not in named, f"{path.name} imports {drake + ours}"
