@@ -64,12 +64,12 @@ def test_the_fix_a_gain_size_error_suggests_works():
 @pytest.mark.parametrize("gains", ["{K0: 9, K1: 6}", "{K0: 9.0, K1: [6, 6, 6]}"])
 def test_a_scalar_gain_is_that_value_for_every_task_coordinate(tmp_path, gains):
     from drake_mm.scenario.controller_config import per_coordinate
-    from drake_mm.station.builder import build_station
+    from drake_mm.station.closed_loop import build_closed_loop
     in_file = written(tmp_path / "s.yaml", f"robot: paper_5dof\nreference: {{goal: [1, 0, 0]}}\ncontroller: {gains}\n")
     for s in (load_scenario("paper_5dof", f"{{controller: {gains}}}"), load_scenario(in_file)):
         assert per_coordinate(s.controller.K0, 3).tolist() == [9.0] * 3
         assert per_coordinate(s.controller.K1, 3).tolist() == [6.0] * 3
-    build_station(s)   # the RAC takes them as they are
+    build_closed_loop(s)   # the RAC takes them as they are
 
 
 def test_merging_text_gives_a_new_scenario_and_keeps_the_one_given(tmp_path):
@@ -213,13 +213,13 @@ def test_messages_are_one_line_with_an_expected_value():
 def _warnings_of(*args):
     """The ScenarioWarnings that loading a scenario and building its station give (the reach warning
     needs the station's Robot), and that loading alone gives none."""
-    from drake_mm.station.builder import build_station
+    from drake_mm.station.closed_loop import build_closed_loop
     with warnings.catch_warnings():
         warnings.simplefilter("error", ScenarioWarning)
         scenario = load_scenario(*args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        build_station(scenario)
+        build_closed_loop(scenario)
     return [str(w.message) for w in caught if issubclass(w.category, ScenarioWarning)]
 
 
