@@ -6,16 +6,27 @@ model, or `run_scenario(load_scenario("paper_5dof"), "out/run")` for a closed-lo
 (`make_station` gives the robot's Drake diagram, `build_closed_loop` the whole loop).
 """
 
-from drake_mm.description.types import DescriptionError, RobotDescription
-from drake_mm.model.loader import load_description
-from drake_mm.model.robot import Robot, load_robot
-from drake_mm.scenario.config import Scenario, ScenarioError
-from drake_mm.scenario.loading import load_scenario
-from drake_mm.io.errors import InputError
-from drake_mm.sim.run import RunResult, run_closed_loop, run_scenario
-from drake_mm.station.closed_loop import ClosedLoop, build_closed_loop, make_controller
-from drake_mm.station.station import StationDiagram, make_station
+from drake_mm.io.faces import lazy_names
 
-__all__ = ["ClosedLoop", "DescriptionError", "InputError", "Robot", "RobotDescription", "RunResult", "Scenario",
-           "ScenarioError", "StationDiagram", "build_closed_loop", "load_description", "load_robot", "load_scenario",
-           "make_controller", "make_station", "run_closed_loop", "run_scenario"]
+# Each public name and the module that defines it, imported on first use (drake_mm/io/faces.py).
+_NAMES = {
+    "DescriptionError": "drake_mm.description.types",
+    "RobotDescription": "drake_mm.description.types",
+    "InputError": "drake_mm.io.errors",
+    "load_description": "drake_mm.model.loader",
+    "Robot": "drake_mm.model.robot",
+    "load_robot": "drake_mm.model.robot",
+    "Scenario": "drake_mm.scenario.config",
+    "ScenarioError": "drake_mm.scenario.config",
+    "load_scenario": "drake_mm.scenario.loading",
+    "RunResult": "drake_mm.sim.run",
+    "run_closed_loop": "drake_mm.sim.run",
+    "run_scenario": "drake_mm.sim.run",
+    "ClosedLoop": "drake_mm.station.closed_loop",
+    "build_closed_loop": "drake_mm.station.closed_loop",
+    "make_controller": "drake_mm.station.closed_loop",
+    "StationDiagram": "drake_mm.station.station",
+    "make_station": "drake_mm.station.station",
+}
+__getattr__, __dir__ = lazy_names(__name__, _NAMES)
+__all__ = sorted(_NAMES)

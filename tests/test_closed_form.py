@@ -16,6 +16,7 @@ from pydrake.symbolic import Expression, Variable, cos, sin
 from sympy.parsing.latex import parse_latex
 
 import drake_mm
+from drake_mm.description.paths import bundled_robot_path
 from drake_mm.cli.app import main
 from drake_mm.symbolic.closed_form import MATRICES, ClosedFormModel
 from drake_mm.symbolic.printing import latex_name
@@ -193,7 +194,7 @@ def test_trig_series_identities():
 
 def test_model_cli_bad_file_is_one_line_and_nonzero(tmp_path):
     bad = tmp_path / "bad.yaml"
-    bad.write_text(drake_mm.description.paths.bundled_robot_path("paper_5dof").read_text().replace("mass: 9.0", "mass: -1"))
+    bad.write_text(bundled_robot_path("paper_5dof").read_text().replace("mass: 9.0", "mass: -1"))
     result = run_cli("model", str(bad), timeout=None)
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1
@@ -212,7 +213,7 @@ def test_model_cli_runs_as_a_command_quickly():
 
 def _planar_arm_file(tmp_path, extra_joints: int):
     """The paper robot with `extra_joints` more vertical revolute links (100 mm, 0.1 kg)."""
-    text = drake_mm.description.paths.bundled_robot_path("paper_5dof").read_text()
+    text = bundled_robot_path("paper_5dof").read_text()
     rows = "".join(f"  - {{name: t{i}, type: revolute, alpha: 0, a: 100, theta: 0, d: 0}}\n"
                    for i in range(6, 6 + extra_joints))
     links = "".join(f"  - {{joint: t{i}, mass: 0.1, box: [100, 50, 50]}}\n" for i in range(6, 6 + extra_joints))

@@ -15,6 +15,7 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.multibody.tree import JacobianWrtVariable
 
 import drake_mm
+from drake_mm.model.plant_model import PlantModel
 from drake_mm import kernels
 from drake_mm.model.constraints import CustomConstraint
 from drake_mm.scenario.controller_config import ControllerConfig
@@ -88,7 +89,7 @@ def test_model_kinematics_against_the_plant_and_autodiff(robot, rng):
     """B = J S and Ḃη from the evaluator's kernel against the plant's translational/rotational
     Jacobians, and Ḃη against d/dt (B(q)) η through the AutoDiff plant; r against the pose."""
     ad_plant = robot.plant.ToAutoDiffXd()
-    ad_terms = drake_mm.model.plant_model.PlantModel(ad_plant, robot.handles, robot.description)
+    ad_terms = PlantModel(ad_plant, robot.handles, robot.description)
     ad_ctx = ad_plant.CreateDefaultContext()
     pc = robot.plant.CreateDefaultContext()
     for q, eta in _states(robot, rng, 3):

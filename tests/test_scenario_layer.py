@@ -1,15 +1,14 @@
 """The scenario layer on its own: loading and validating every bundled scenario needs no layer above it.
 
 Measured in a fresh interpreter (sys.modules is the process's, so a test process that has
-imported the station already would see it). drake_mm/__init__.py, the package's face, imports
-every layer for `from drake_mm import run_scenario`; the probe enters the package without
-running that face, so what it sees is what the scenario layer itself imports.
+imported the station already would see it), through `import drake_mm` as a user would: the
+package's face and the model layer's face import their names on first use (drake_mm/io/faces.py).
 
-What it does import, honestly: the model layer, whose loader parses a description's URDF and
-SDFormat files with Drake (a robot_file robot's size is in its URDF), and through the model
-layer's face its kernels (numba) and Drake's MultibodyPlant; SimulatorConfig brings
-pydrake.systems.framework. What it must not: a LeafSystem module of ours, the station, the
-simulator, and a Robot built while loading (the reach warning takes the station's).
+What it does import, honestly: the model layer's loader, which parses a description's URDF and
+SDFormat files with Drake and checks its inertias on a MultibodyPlant (a robot_file robot's size
+is in its URDF); SimulatorConfig brings pydrake.systems.framework. What it must not: the numba
+kernels, a LeafSystem module of ours, the station, the simulator, and a Robot built while loading
+(the reach warning takes the station's).
 """
 
 import json
@@ -24,24 +23,18 @@ from test_architecture import LAYERS
 ROOT = Path(__file__).resolve().parents[1]
 
 PROBE = """
-import json, sys, types
-package = types.ModuleType("drake_mm")   # the package, without running its face
-package.__path__ = [sys.argv[1] + "/drake_mm"]
-sys.modules["drake_mm"] = package
-from drake_mm.model import robot
-built = []
-init = robot.Robot.__init__
-robot.Robot.__init__ = lambda self, *a, **k: (built.append(1), init(self, *a, **k))[1]
+import json, sys
+sys.path.insert(0, sys.argv[1])
 from drake_mm.scenario import bundled_scenario_names, load_scenario
 names = bundled_scenario_names()
 for name in names:
     load_scenario(name)
     load_scenario(name, "{duration: 1.0}")
-print(json.dumps({"names": names, "robots_built": len(built), "modules": sorted(sys.modules)}))
+print(json.dumps({"names": names, "modules": sorted(sys.modules)}))
 """
 
 
-def test_loading_every_bundled_scenario_imports_no_layer_above_scenario_and_builds_no_robot():
+def test_loading_every_bundled_scenario_imports_no_layer_above_scenario_no_kernel_and_builds_no_robot():
     run = subprocess.run([sys.executable, "-c", PROBE, str(ROOT)], capture_output=True, text=True, timeout=300,
                          cwd=ROOT)
     assert run.returncode == 0, run.stderr[-3000:]
@@ -51,7 +44,8 @@ def test_loading_every_bundled_scenario_imports_no_layer_above_scenario_and_buil
     upper = sorted(m for m in seen["modules"] if m.split(".")[0] == "drake_mm" and len(m.split(".")) > 1
                    and m.split(".")[1] in above)
     assert upper == [], f"the scenario layer imports layers above it: {upper}"
-    assert seen["robots_built"] == 0
+    # No Robot built: its module was never even imported; nor the kernels.
+    assert not {"drake_mm.model.robot", "drake_mm.kernels", "numba"} & set(seen["modules"])
     assert "drake_mm.scenario.validation" in seen["modules"]   # the probe did load and validate
 
 

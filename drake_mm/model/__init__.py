@@ -2,17 +2,25 @@
 plants (PlanarJoint base or the literal DH chain), the base kinds' A(q), S(q), and the `Robot` API.
 """
 
-from drake_mm.model.loader import load_description
-from drake_mm.model.description_cache import cached_description
-from drake_mm.model.arm_file import configure_parser
-from drake_mm.model.plant_builder import RobotHandles, add_robot
-from drake_mm.model.constraints import (
-    CarLike, CustomConstraint, DifferentialDrive, Omnidirectional, make_base_constraint)
-from drake_mm.model.plant_model import ModelAtState, PlantModel, scalar_type_of
-from drake_mm.model.robot import Robot, load_robot
+from drake_mm.io.faces import lazy_names
 
-__all__ = [
-    "CarLike", "CustomConstraint", "DifferentialDrive", "ModelAtState", "Omnidirectional", "PlantModel", "Robot",
-    "RobotHandles", "add_robot", "cached_description", "configure_parser", "load_description", "load_robot",
-    "make_base_constraint", "scalar_type_of"
-]
+# Each public name and the module that defines it, imported on first use (drake_mm/io/faces.py).
+_NAMES = {
+    "configure_parser": "drake_mm.model.arm_file",
+    "CarLike": "drake_mm.model.constraints",
+    "CustomConstraint": "drake_mm.model.constraints",
+    "DifferentialDrive": "drake_mm.model.constraints",
+    "Omnidirectional": "drake_mm.model.constraints",
+    "make_base_constraint": "drake_mm.model.constraints",
+    "cached_description": "drake_mm.model.description_cache",
+    "load_description": "drake_mm.model.loader",
+    "RobotHandles": "drake_mm.model.plant_builder",
+    "add_robot": "drake_mm.model.plant_builder",
+    "ModelAtState": "drake_mm.model.plant_model",
+    "PlantModel": "drake_mm.model.plant_model",
+    "scalar_type_of": "drake_mm.model.plant_model",
+    "Robot": "drake_mm.model.robot",
+    "load_robot": "drake_mm.model.robot",
+}
+__getattr__, __dir__ = lazy_names(__name__, _NAMES)
+__all__ = sorted(_NAMES)
