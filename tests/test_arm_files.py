@@ -285,3 +285,27 @@ def test_package_urls_resolve_through_arm_model_packages_or_an_ancestor(tmp_path
     with pytest.warns(ArmFileNote, match="package://my_arm/ resolved"):
         d = load_description(path)
     _same_robot(Robot(d), load_robot("paper_5dof"))
+
+
+PANDA_ON_OMNI_BASE = UR5_ON_PIONEER.replace("name: ur5_on_pioneer", "name: panda_on_omni").replace(
+    "kind: differential_drive", "kind: omnidirectional").replace(
+    "arm_model: {file: %s, mount_joint: theta3, end_effector_frame: tool0,\n"
+    "            packages: [{name: example-robot-data, path: %s}]}",
+    "arm_model: {file: package://example-robot-data/robots/panda_description/urdf/panda.urdf, mount_joint: theta3,\n"
+    "            end_effector_frame: panda_hand_tcp, locked_joints: [{name: panda_finger_joint1, position: 0}]}")
+
+
+def test_a_pip_installed_package_url_names_the_arm_file_as_it_names_a_robot_file(tmp_path):
+    _ur5_urdf()   # skips without example-robot-data
+    assert "package://example-robot-data" in PANDA_ON_OMNI_BASE
+    path = tmp_path / "panda.yaml"
+    path.write_text(PANDA_ON_OMNI_BASE)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ArmFileNote)
+        d = load_description(path)
+        tiago = load_description("tiago")
+    # The same package found the same way for arm_model.file as for tiago's robot_file.file.
+    assert dict(d.arm_model.resolved_packages)["example-robot-data"] == \
+        dict(tiago.arm_model.resolved_packages)["example-robot-data"]
+    robot = Robot(d)
+    assert robot.num_positions == 10 and robot.description.arm_model.joints[0] == ("panda_joint1", "revolute")

@@ -29,7 +29,7 @@ def check_arm_fields(d: RobotDescription, names: list[str]) -> None:
     check_fixed_pose(d, arm.mount_pose, "arm_model.mount_pose")
     arm.resolved_packages = check_packages(d, arm.packages, arm.field)
     field = f"{arm.field}.file"
-    path, _, _ = resolve_model_file(d, field, arm.file, arm.resolved_packages, search=False)
+    path, _, arm.resolved_packages = resolve_model_file(d, field, arm.file, arm.resolved_packages)
     # What a description may read (drake_mm/io/file_access.py): the arm file, and below its meshes.
     with raising_as(DescriptionError):
         path = file_access.check_under_roots(path, d.source, arm_roots(d), field, arm.file)

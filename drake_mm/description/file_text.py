@@ -74,12 +74,15 @@ def _package_xml_name(path: Path) -> str | None:
     except (ET.ParseError, OSError):
         return None
 
-def find_package(name: str, start: Path, pip_installed: bool = False) -> tuple[Path, str] | None:
+def find_package(name: str, start: Path) -> tuple[Path, str] | None:
     """The directory of ROS package `name` and how it was found, or None: a package.xml named
     `name` in `start` or an ancestor, then ROS_PACKAGE_PATH (each entry and its subdirectories
-    that hold a package.xml), then an ancestor directory called `name`, then (`pip_installed`) a
-    pip-installed ROS package (`<sys.path entry>/cmeel.prefix/share/<name>`, example-robot-data's
-    layout: for the file a description names, whose package it may then read)."""
+    that hold a package.xml), then an ancestor directory called `name`, then a pip-installed ROS
+    package (`<sys.path entry>/cmeel.prefix/share/<name>`, example-robot-data's layout).
+
+    The one lookup for a description's model file (`paths.resolve_model_file`) and for the
+    package:// URLs inside that file (`arm_file.register_packages`); which files a description
+    may then read is drake_mm/io/file_access.py's rule, not this one's."""
     start = Path(start).resolve()
     for directory in [start, *start.parents]:
         xml = directory / "package.xml"
@@ -94,7 +97,7 @@ def find_package(name: str, start: Path, pip_installed: bool = False) -> tuple[P
     ancestor = next((a for a in [start, *start.parents] if a.name == name), None)
     if ancestor is not None:
         return ancestor, f"the file's ancestor directory {str(ancestor)!r}"
-    for entry in sys.path if pip_installed else []:
+    for entry in sys.path:
         directory = Path(entry or ".") / "cmeel.prefix" / "share" / name
         if directory.is_dir():
             return directory.resolve(), f"the pip-installed ROS package {str(directory.resolve())!r}"

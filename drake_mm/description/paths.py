@@ -37,25 +37,28 @@ def description_directory(d: RobotDescription) -> Path:
     return Path(d.source).resolve().parent if d.source and Path(d.source).is_file() else Path.cwd()
 
 
-def resolve_model_file(d: RobotDescription, field: str, text: str, packages: list[tuple[str, str]],
-                       search: bool) -> tuple[Path, str, tuple[str, str] | None]:
-    """A URDF/SDFormat file named by `text` (the value of `field`), how it was found, and its package.
+def resolve_model_file(d: RobotDescription, field: str, text: str,
+                       packages: list[tuple[str, str]]) -> tuple[Path, str, list[tuple[str, str]]]:
+    """A URDF/SDFormat file named by `text` (the value of `field`), how it was found, and the packages
+    the description may read with it.
 
-    'package://NAME/<file>' resolves through `packages` ((name, directory) pairs), drake_mm
-    (models/) and, with `search`, `model_file_text.find_package` from the description's
-    directory (a package.xml there or above, ROS_PACKAGE_PATH, a pip-installed ROS package).
-    Anything else is a path relative to the description file.
+    One rule for an arm_model's and a robot_file's file: 'package://NAME/<file>' resolves through
+    `packages` ((name, directory) pairs), drake_mm (models/), then `file_text.find_package` from the
+    description's directory (a package.xml there or above, ROS_PACKAGE_PATH, an ancestor called
+    NAME, a pip-installed ROS package such as example-robot-data's). Anything else is a path
+    relative to the description file.
 
     Returns:
-        (path, how it was found, (package name, its real directory) or None for a plain path).
+        (path, how it was found, `packages` plus the package found by the search, if any: the
+        description names it, so it may read that package's files, e.g. the file's meshes).
 
     Raises:
         DescriptionError naming `field`: no text, an unknown package, no such file, not .urdf/.sdf.
     """
-    naming = f"'package://{'NAME' if search else PACKAGE_NAME}/<file>' or a path relative to the description file"
+    naming = "'package://NAME/<file>' or a path relative to the description file"
     if not text:
         raise DescriptionError(d.source, field, f"missing; expected a URDF or SDFormat file ({naming})")
-    package = None
+    packages = list(packages)
     if text.startswith("package://"):
         name, _, rest = text[len("package://"):].partition("/")
         known = dict(packages)
@@ -65,16 +68,15 @@ def resolve_model_file(d: RobotDescription, field: str, text: str, packages: lis
         elif name == PACKAGE_NAME:
             directory, how = MODELS_DIR, how + "drake_mm's models/"
         else:
-            found = find_package(name, description_directory(d), pip_installed=True) if search else None
+            found = find_package(name, description_directory(d))
             if found is None:
-                elsewhere = (f", a package.xml named {name} next to the description, ROS_PACKAGE_PATH, or the pip "
-                             "package that installs it") if search else ""
                 raise DescriptionError(d.source, field, f"{text!r}: unknown package {name!r}; expected "
                                        f"{field.split('.')[0]}.packages: [{{name: {name}, path: <its directory>}}]"
-                                       f"{elsewhere}")
+                                       f", a package.xml named {name} next to the description, ROS_PACKAGE_PATH, "
+                                       "or the pip package that installs it")
             directory, how = found[0], how + found[1]
+            packages.append((name, str(Path(directory).resolve())))
         path = directory / rest
-        package = (name, str(Path(directory).resolve()))
     else:
         path = Path(text) if Path(text).is_absolute() else description_directory(d) / text
         how = "a path"
@@ -83,4 +85,4 @@ def resolve_model_file(d: RobotDescription, field: str, text: str, packages: lis
                                f"SDFormat file ({naming})")
     if path.suffix.lower() not in MODEL_FILE_SUFFIXES:
         raise DescriptionError(d.source, field, f"{text!r} is not a .urdf or .sdf file")
-    return path.resolve(), how, package
+    return path.resolve(), how, packages

@@ -8,9 +8,10 @@ says what it did in `ArmParts.notes`:
   is dropped: the description's `arm_model.mount_pose` places the root link instead.
   A moving joint to the world (a floating base) is an error.
 * `package://NAME/...` URLs (meshes) resolve, in this order, through `arm_model.packages`,
-  a package.xml named NAME in the file's directory or an ancestor of it, ROS_PACKAGE_PATH, or
-  the file's nearest ancestor directory called NAME (the layout of an installed ROS
-  share/NAME directory, e.g. example-robot-data's); drake_mm/io/file_access.py then allows only
+  then `file_text.find_package`, the same lookup as for the description's file: a package.xml
+  named NAME in the file's directory or an ancestor of it, ROS_PACKAGE_PATH, the file's nearest
+  ancestor directory called NAME (the layout of an installed ROS share/NAME directory), or a
+  pip-installed ROS package (example-robot-data's); drake_mm/io/file_access.py then allows only
   files under the description's roots.
 * joint damping (`<dynamics damping>`) is set to zero: the paper's model (eq. 7) has no joint
   friction, and the simulated plant must be the model the controllers and the projection use.

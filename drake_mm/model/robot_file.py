@@ -36,7 +36,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from drake_mm.model.arm_check import parse_model_file
 from drake_mm.description.arm_section import check_packages, locked_position
 from drake_mm.description.paths import resolve_model_file
-from drake_mm.description.types import ANGLE_UNITS, LENGTH_UNITS, PACKAGE_NAME, ArmModel, ArmPackage, Base, DescriptionError, DhJoint, LockedJoint, RobotDescription
+from drake_mm.description.types import ANGLE_UNITS, LENGTH_UNITS, ArmModel, ArmPackage, Base, DescriptionError, DhJoint, LockedJoint, RobotDescription
 from drake_mm.description.file_text import ArmFileError, read_joint_types
 from drake_mm.model.plant_builder import welded_group
 
@@ -193,10 +193,7 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
         if value is not None and not (math.isfinite(value) and value > 0):
             raise _err(d, field, f"is {value}; expected a positive length in {d.length_unit}")
     packages = check_packages(d, rf.packages, "robot_file")
-    path, how, package = resolve_model_file(d, "robot_file.file", rf.file, packages, search=True)
-    if package is not None and package[0] not in dict(packages) and package[0] != PACKAGE_NAME:
-        # The description names this package in robot_file.file: one it may read (drake_mm/io/file_access.py).
-        packages = packages + [package]
+    path, how, packages = resolve_model_file(d, "robot_file.file", rf.file, packages)
     try:
         types = read_joint_types(path)
     except ArmFileError as e:
