@@ -22,8 +22,11 @@
 #  - Links 1 and 2 are massless virtual links (the prismatic "joints" of the
 #    floor); the paper gives them no data.
 #  - The arm moves in a horizontal plane, so gravity does no work (g(q) = 0).
-#  - Wheels are drawn for looks only (Pioneer 3-DX: 195 mm wheels); the model
-#    is the paper's unicycle (eq. 12-13), wheel inertia is not modelled.
+#  - Wheels are drawn for looks only (Pioneer 3-DX: 195 mm wheels, 40 mm wide
+#    as drawn); the model is the paper's unicycle (eq. 12-13), wheel inertia is
+#    not modelled. They are drawn where the model puts them: centred at
+#    +-axle_track/2 = +-190.5 mm across and one wheel radius above the floor
+#    (-139.5 mm = 97.5 - 237 below frame {3}), so partly inside the 393 mm box.
 name: paper_5dof
 length_unit: mm        # a, d, sizes and positions below are in mm, as printed
 angle_unit: rad        # alpha and theta accept expressions such as -pi/2
@@ -45,8 +48,8 @@ links:
     center_of_mass: [0, 0, -118.5]
     visuals:
       - {shape: box, size: [445, 393, 237], position: [0, 0, -118.5], color: [0.75, 0.1, 0.1, 1.0]}
-      - {shape: cylinder, size: [97.5, 40], position: [0, 221.5, -139.5], rpy_deg: [90, 0, 0], color: [0.1, 0.1, 0.1, 1.0]}
-      - {shape: cylinder, size: [97.5, 40], position: [0, -221.5, -139.5], rpy_deg: [90, 0, 0], color: [0.1, 0.1, 0.1, 1.0]}
+      - {shape: cylinder, size: [97.5, 40], position: [0, 190.5, -139.5], rpy_deg: [90, 0, 0], color: [0.1, 0.1, 0.1, 1.0]}
+      - {shape: cylinder, size: [97.5, 40], position: [0, -190.5, -139.5], rpy_deg: [90, 0, 0], color: [0.1, 0.1, 0.1, 1.0]}
   - joint: theta4                     # Cyton link, shoulder to elbow
     mass: 0.1
     box: [150, 50, 50]

@@ -16,14 +16,22 @@ from drake_mm.io.errors import InputError, one_line
 
 
 def _cmd_model(args) -> int:
-    from drake_mm.symbolic.closed_form import ClosedFormModel
+    from drake_mm.symbolic.closed_form import ClosedFormModel, parse_entries
     from drake_mm.symbolic.printing import as_json, format_latex, format_report
     from drake_mm.model.robot import load_robot
 
     if args.max_terms is None:
         args.max_terms = 0 if args.latex else 8
     robot = load_robot(args.robot)
-    model = ClosedFormModel(robot)
+    entries = None
+    if args.entries is not None:
+        try:
+            entries = parse_entries(args.entries)
+        except ValueError as e:
+            raise InputError("drake-mm model", "--entries", str(e)) from None
+    # A long derivation says how far it got (stderr: stdout stays the model alone).
+    model = ClosedFormModel(robot, entries, progress=lambda line: print(f"drake-mm model: {line}", file=sys.stderr,
+                                                                       flush=True))
     if args.json:
         print(json.dumps(as_json(robot, model), indent=2))
     elif args.latex:
@@ -84,6 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--factored", action="store_true",
                    help="take sines and cosines of single angles out where that shortens an entry "
                         "(Craig's c23 s4 s5 style for a wrist); default: one trig function per term")
+    p.add_argument("--entries", metavar="LIST",
+                   help="derive and print only these entries, 1-based, e.g. D[1,1],M[2,3],g[3] (for robots whose "
+                        "whole D takes minutes: the output says when D and M were left out)")
     p.set_defaults(func=_cmd_model)
     from drake_mm.cli import simulate as cli_simulate   # noqa: E402 (keeps this module small)
     cli_simulate.add_commands(sub)

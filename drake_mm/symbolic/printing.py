@@ -195,15 +195,27 @@ TITLES = {"A": "A(q), constraint matrix (eq. 12): A(q)^T qdot = 0",
 
 
 def _entries(model, name):
-    """(i, j, series) of the entries to print: nonzero ones, the upper triangle if symmetric."""
+    """(i, j, series) of the entries to print: nonzero ones, the upper triangle if symmetric;
+    of a model derived for `entries`, those asked for (zero or not)."""
     matrix = getattr(model, name)
+    if matrix is None:
+        return []
+    if model.entries is not None:
+        return [(i, j, matrix[i, j]) for n, i, j in model.entries if n == name]
     return [(i, j, matrix[i, j]) for i in range(matrix.shape[0]) for j in range(matrix.shape[1])
             if len(matrix[i, j]) and not (name in SYMMETRIC and j < i)]
+
+
+def _shown(model, name) -> bool:
+    """Whether `name` has a section: always for a whole model, if asked for with `entries`."""
+    return model.entries is None or any(n == name for n, _, _ in model.entries)
 
 
 def _shape_note(model, name) -> str:
     rows, cols = getattr(model, name).shape
     note = f"[{rows}x{cols}]"
+    if model.entries is not None:
+        return note + "; only the entries asked for (--entries)"
     if name in SYMMETRIC:
         note += f"; symmetric, so only the upper triangle is printed ({name}[j,i] = {name}[i,j])"
     return note + "; entries not listed are 0"
@@ -232,6 +244,9 @@ def format_report(robot, model, digits: int = 6, max_terms: int = 8, factored: b
                      + ", ".join(f"{name} ({kind})" for name, kind in d.arm_model.joints))
     if model.massless_bodies:
         lines.append(f"  massless bodies {model.massless_bodies}: taken as the limit of mass -> 0")
+    if model.lumped.bodies != model.lumped.plant.num_bodies() - 1:
+        lines.append(f"  {model.lumped.bodies} bodies, {model.lumped.plant.num_bodies() - 1} once the welded ones "
+                     "are lumped into the body their joint moves (exact: welds are rigid)")
     names = model.names
     lines += ["", f"q   = ({', '.join(names['q'])})", f"eta = ({', '.join(names['eta'])})",
               f"r   = ({', '.join(names['r'])})",
@@ -240,6 +255,11 @@ def format_report(robot, model, digits: int = 6, max_terms: int = 8, factored: b
                   if factored else "each term one sine or cosine of a sum of angles.")]
     cut = []
     for name in MATRICES:
+        if not _shown(model, name):
+            continue
+        if getattr(model, name) is None:
+            lines += ["", f"{TITLES[name]}: not derived; {model.left_out}"]
+            continue
         entries = _entries(model, name)
         lines += ["", f"{TITLES[name]}  {_shape_note(model, name)}" if entries else f"{TITLES[name]}: {name} = 0"]
         for i, j, series in entries:
@@ -266,6 +286,11 @@ def format_latex(robot, model, digits: int = 6, max_terms: int = 0, factored: bo
     out = [f"% drake-mm model {robot.name}: closed-form model, q = ({symbols}); SI units, "
            f"{digits} significant digits"]
     for name in MATRICES:
+        if not _shown(model, name):
+            continue
+        if getattr(model, name) is None:
+            out += ["", f"% {TITLES[name]}: not derived; {model.left_out}"]
+            continue
         entries = _entries(model, name)
         out += ["", f"% {TITLES[name]} {_shape_note(model, name)}"]
         if not entries:
@@ -283,14 +308,22 @@ def format_latex(robot, model, digits: int = 6, max_terms: int = 0, factored: bo
 
 
 def as_json(robot, model) -> dict:
-    """Everything, full precision and every term, entries in Python/SymPy syntax."""
+    """Everything, full precision and every term, entries in Python/SymPy syntax (null: not derived)."""
     d = robot.description
-    to_str = np.vectorize(lambda s: format_series(s, "json")[0], otypes=[object])
+    to_str = np.vectorize(lambda s: None if s is None else format_series(s, "json")[0], otypes=[object])
+
+    def matrix(name):
+        value = getattr(model, name)
+        return None if value is None else to_str(value[:, 0] if name == "g" else value).tolist()
     return {"robot": robot.name, "dh_convention": d.dh_convention, "base_kind": d.base.kind,
             "task_kind": d.task.kind, "dh_table": dh_table_rows(robot), **model.names,
             "massless_bodies": model.massless_bodies,
-            **{name: to_str(getattr(model, name)).tolist() for name in MATRICES if name != "g"},
-            "g": to_str(model.g[:, 0]).tolist()}
+            "bodies": {"in_plant": model.lumped.bodies, "lumped": model.lumped.plant.num_bodies() - 1},
+            # null: not derived (a matrix: `left_out` says why; an entry: not among `entries`).
+            "entries": None if model.entries is None else [
+                f"{n}[{i + 1}]" if n == "g" else f"{n}[{i + 1},{j + 1}]" for n, i, j in model.entries],
+            "left_out": model.left_out or None,
+            **{name: matrix(name) for name in MATRICES}}
 
 
 __all__ = ["as_json", "format_latex", "format_report", "format_series", "latex_name"]
