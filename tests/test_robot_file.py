@@ -475,3 +475,18 @@ def test_posture_objective_leaves_the_wheel_angles_alone(small, tmp_path):
     gradient = controller.null_space_gradient(None, values)
     np.testing.assert_allclose(gradient[:2], 0.0, atol=1e-15)                  # the wheel rates
     np.testing.assert_allclose(gradient[2:], [-0.05, -0.1, 0.0, 0.1], atol=1e-15)   # lift, shoulder, elbow, wrist
+
+
+def test_paper_robot_draws_its_wheels_where_its_axle_track_puts_them():
+    """The drawn wheels (the base link's two cylinders) are centred at ±axle_track/2 across the base,
+    one wheel radius above the floor, with the wheel radius: the picture is the model's unicycle."""
+    d = load_description("paper_5dof")
+    base = d.link_for("theta3")
+    wheels = [v for v in base.visuals if v.shape == "cylinder"]
+    assert len(wheels) == 2   # the description's values are SI (the file's are mm)
+    assert sorted(v.position[1] for v in wheels) == pytest.approx(
+        [-d.base.axle_track / 2, d.base.axle_track / 2], abs=1e-12)
+    frame3_height = d.joints[2].d   # frame {3} above the floor
+    for v in wheels:
+        assert v.size[0] == pytest.approx(d.base.wheel_radius, abs=1e-12)
+        assert frame3_height + v.position[2] == pytest.approx(d.base.wheel_radius, abs=1e-12)

@@ -60,23 +60,43 @@ def _parse(d: RobotDescription, path: Path, packages, locked: dict) -> tuple:
     return plant, parts
 
 
-def _wheel_cylinder_radius(path: Path, link_name: str, axis_in_link) -> float | None:
-    """The radius of the link's <collision> or <visual> cylinder whose axis is the wheel's axis (URDF)."""
-    if path.suffix.lower() != ".urdf":
-        return None
+def _link_cylinders(path: Path, link_name: str) -> list[tuple[float, np.ndarray]]:
+    """(radius, the cylinder's axis in the link frame) of each <collision> or <visual> cylinder of
+    the link, read from a URDF (<origin rpy>, <cylinder radius>) or an SDFormat file (<pose> in
+    the link frame, <cylinder><radius>); a pose relative to another frame is not read."""
     root = ET.parse(path).getroot()
     link = next((l for l in root.iter("link") if l.get("name") == link_name), None)
     if link is None:
-        return None
+        return []
+    out = []
+    sdf = path.suffix.lower() != ".urdf"
     for element in list(link.findall("collision")) + list(link.findall("visual")):
-        cylinder = element.find("geometry/cylinder")
-        if cylinder is None or cylinder.get("radius") is None:
-            continue
-        origin = element.find("origin")
-        rpy = [float(x) for x in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
-        z = RollPitchYaw(rpy).ToRotationMatrix().matrix()[:, 2]
+        if sdf:
+            radius = element.findtext("geometry/cylinder/radius")
+            pose = element.find("pose")
+            if radius is None or pose is not None and pose.get("relative_to") not in (None, "", link_name):
+                continue
+            values = [float(x) for x in (pose.text or "").split()] if pose is not None else []
+            values = (values + [0.0] * 6)[:6] if len(values) in (0, 6) else None
+            if values is None:
+                continue   # a quaternion pose (rotation_format="quat_xyzw"): not a wheel's usual form
+            rpy = np.radians(values[3:]) if pose is not None and pose.get("degrees") == "true" else values[3:]
+        else:
+            cylinder = element.find("geometry/cylinder")
+            if cylinder is None or cylinder.get("radius") is None:
+                continue
+            radius = cylinder.get("radius")
+            origin = element.find("origin")
+            rpy = [float(x) for x in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
+        out.append((float(radius), RollPitchYaw(rpy).ToRotationMatrix().matrix()[:, 2]))
+    return out
+
+
+def _wheel_cylinder_radius(path: Path, link_name: str, axis_in_link) -> float | None:
+    """The radius of the link's <collision> or <visual> cylinder whose axis is the wheel's axis."""
+    for radius, z in _link_cylinders(path, link_name):
         if abs(abs(z @ axis_in_link) - 1.0) < GEOMETRY_TOLERANCE:
-            return float(cylinder.get("radius"))
+            return radius
     return None
 
 
