@@ -20,10 +20,12 @@ from drake_mm.cli.app import main
 from drake_mm.symbolic.closed_form import MATRICES, ClosedFormModel
 from drake_mm.symbolic.printing import latex_name
 from drake_mm.description.paths import bundled_robot_names
+from drake_mm.description.types import ArmFileNote
 from drake_mm.symbolic.trig_series import TrigBasis, TrigSeries
 
-# TIAGo (a robot_file robot: 11 coordinates, ~70 bodies with its held head and hand) has no
-# closed form in minutes; its numeric model is checked against Pinocchio (tests/test_robot_file.py).
+# TIAGo (a robot_file robot: 11 coordinates, 79 bodies, 9 once lumped) has no whole D in minutes
+# (test_tiago_has_a_closed_form_without_d_and_says_why); its numeric model is checked against
+# Pinocchio (tests/test_robot_file.py).
 ROBOTS = [name for name in bundled_robot_names() if name != "tiago"]
 
 
@@ -283,14 +285,77 @@ def test_factored_trees_equal_the_series(models, name, rng):
             assert abs(value(factor(rows), theta) - flat) <= 1e-12 * max(1.0, abs(flat))
 
 
-def test_a_robot_too_large_for_a_closed_form_is_refused_at_once(capsys):
+def _tiago_or_skip():
     import site
-    import time
     from pathlib import Path
     if not any((Path(p) / "cmeel.prefix/share/example-robot-data/robots/tiago_description").is_dir()
                for p in site.getsitepackages()):
         pytest.skip("example-robot-data (the stock_arms extra) is not installed")
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ArmFileNote)   # what mounting changed: tests/test_robot_file.py
+        return drake_mm.load_robot("tiago")
+
+
+def test_lumping_welded_bodies_keeps_the_dynamics(rng):
+    """TIAGo's 79 bodies (casters, held wheels, head and hand, sensors) as the 9 its joints move:
+    the lumped plant's D(q) and g(q) are the robot's to round-off."""
+    from drake_mm.symbolic.lumped_plant import lump_welded_bodies
+    robot = _tiago_or_skip()
+    lumped = lump_welded_bodies(robot.plant, robot.handles)
+    assert lumped.bodies == robot.plant.num_bodies() - 1 == 79 and lumped.plant.num_bodies() - 1 == 9
+    ctx = lumped.plant.CreateDefaultContext()
+    for _ in range(3):
+        q = random_q(rng, robot)
+        lumped.plant.SetPositions(ctx, q)
+        assert_close(lumped.plant.CalcMassMatrix(ctx), robot.mass_matrix(q), 1e-12, "D")
+        assert_close(lumped.plant.CalcGravityGeneralizedForces(ctx), -robot.gravity(q), 1e-12, "g")
+        X = lumped.plant.GetFrameByName("end_effector", lumped.handles.model_instance).CalcPoseInWorld(ctx)
+        np.testing.assert_allclose(X.GetAsMatrix4(), robot.end_effector_pose(q).GetAsMatrix4(), atol=1e-12)
+
+
+def test_tiago_has_a_closed_form_without_d_and_says_why(rng, capsys):
+    """TIAGo (11 coordinates) was refused for its 79 bodies; now A, S, B and g come out in
+    seconds, and D and M, whose entries run to 10^5 terms, are left out with the reason."""
+    import time
+    _tiago_or_skip()
     start = time.perf_counter()
-    assert main(["model", "tiago"]) == 2
+    assert main(["model", "tiago", "--max-terms", "2"]) == 0
+    seconds = time.perf_counter() - start
+    captured = capsys.readouterr()
+    assert seconds < 60.0, f"drake-mm model tiago took {seconds:.0f} s"   # 17 s on the busy 2-core machine
+    assert "79 bodies, 9 once the welded ones are lumped" in captured.out
+    assert "\n  B[1,1] = cos(base_heading)\n" in captured.out   # x_e moves with v along the heading
+    assert re.search(r"^  B\[4,10\] = ", captured.out, re.M) and re.search(r"^  g\[6\] = ", captured.out, re.M)
+    assert "D(q), mass matrix (eq. 7): not derived; J has entries of up to" in captured.out
+    assert "--entries D[i,j]" in captured.out
+    # Progress on stderr: one line per stage, not one per entry.
+    progress = [line for line in captured.err.splitlines() if line.startswith("drake-mm model: ")]
+    assert progress and "11 coordinates, 9 bodies once welds are lumped (79 in the plant)" in progress[0]
+    assert len(progress) < 20, progress
+
+
+def test_entries_derive_only_those_and_equal_the_whole_model(models, rng, capsys):
+    from drake_mm.symbolic.closed_form import parse_entries
+    from drake_mm.symbolic.printing import format_series
+    robot, whole = models("puma560_diffdrive")
+    asked = "D[4,5],M[2,3],B[1,3],g[5]"
+    part = ClosedFormModel(robot, parse_entries(asked))
+    assert part.D[3, 4] is not None and part.D[0, 0] is None and part.g[4, 0] is not None and part.g[3, 0] is None
+    for name, i, j in parse_entries(asked):
+        assert format_series(getattr(part, name)[i, j], "json")[0] == \
+            format_series(getattr(whole, name)[i, j], "json")[0], (name, i, j)
+    assert main(["model", "puma560_diffdrive", "--entries", asked]) == 0
+    out = capsys.readouterr().out
+    printed = re.findall(r"^  ([ASBDMg]\[[\d,]+\]) = ", out, re.M)
+    assert printed == ["B[1,3]", "D[4,5]", "M[2,3]", "g[5]"], printed
+    assert "A(q)" not in out and "only the entries asked for (--entries)" in out
+
+
+@pytest.mark.parametrize("text, words", [("D[0,1]", "'D[0,1]' is not an entry"), ("X[1,1]", "'X[1,1]' is not"),
+                                         ("D[1]", "'D[1]' is not an entry"),
+                                         ("D[99,1]", "D[99,1] is outside D, which is 9x9")])
+def test_bad_entries_are_one_line_errors(text, words, capsys):
+    assert main(["model", "puma560_diffdrive", "--entries", text]) == 2
     err = capsys.readouterr().err
-    assert "bodies" in err and "numeric model" in err and time.perf_counter() - start < 30
+    assert err.count("\n") == 1 and "--entries" in err and words in err, err

@@ -87,6 +87,13 @@ class ClosedFormModel:
         start = time.perf_counter()
         self.robot = robot
         self.entries = None if entries is None else list(dict.fromkeys(entries))
+        n, p, m = robot.num_positions, len(robot.task_names), robot.num_actuators
+        shapes = {"A": (n, robot.num_constraints), "S": (n, m), "B": (p, m), "D": (n, n), "M": (m, m), "g": (n, 1)}
+        for name, i, j in self.entries or []:
+            rows, cols = shapes[name]
+            if i >= rows or j >= cols:
+                raise DescriptionError(robot.description.source, "--entries", f"{name}[{i + 1},{j + 1}] is outside "
+                                       f"{name}, which is {rows}x{cols}; expected 1-based indices within it")
         self.left_out = ""
         self._progress = progress or (lambda line: None)
         self._held = []
@@ -158,14 +165,7 @@ class ClosedFormModel:
         """{"J"|"g"|"D": set of (i, j) to read} for `entries`, or {} (read all)."""
         if self.entries is None:
             return {}
-        n, p = robot.num_positions, len(robot.task_names)
-        m = robot.num_actuators
-        shapes = {"A": (n, robot.num_constraints), "S": (n, m), "B": (p, m), "D": (n, n), "M": (m, m), "g": (n, 1)}
-        for name, i, j in self.entries:
-            rows, cols = shapes[name]
-            if i >= rows or j >= cols:
-                raise DescriptionError(robot.description.source, "--entries", f"{name}[{i + 1},{j + 1}] is outside "
-                                       f"{name}, which is {rows}x{cols}; expected 1-based indices within it")
+        n = robot.num_positions
         want = {"J": set(), "g": set(), "D": set()}
         S_nonzero = getattr(self, "S", None)
         for name, i, j in self.entries:
