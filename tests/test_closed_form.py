@@ -106,20 +106,25 @@ def test_puma_in_sums_of_angles(models):
 
 def test_massless_body_is_the_limit_of_zero_mass(models):
     """Drake's symbolic plant throws on a massless body (its composite-inertia sum divides
-    by the total mass without the 0/0 guard that double has); the closed form takes the
-    massless root link of the URDF arm as mass → 0, and gets the DH robot's model."""
+    by the total mass without the 0/0 guard that double has). The URDF arm's massless root
+    link is welded to the base, so lumping gives it the base's mass; the literal DH chain's
+    massless virtual links d1, d2 move, and the closed form takes them as mass → 0. Both
+    give the DH robot's model."""
+    from drake_mm.symbolic.printing import format_series
     robot, model = models("paper_5dof_urdf_arm")
     plant = robot.plant.ToSymbolic()
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, [Expression(Variable(n)) for n in robot.position_names])
     with pytest.raises(RuntimeError, match="Division by zero"):
         plant.CalcMassMatrix(context)
-    assert model.massless_bodies == ["shoulder_mount"]
+    assert model.massless_bodies == [] and model.lumped.groups["link_theta3"] == ["link_theta3", "shoulder_mount"]
+    literal = ClosedFormModel(drake_mm.load_robot("paper_5dof", plant_kind="dh"))
+    assert literal.massless_bodies == ["link_d1", "link_d2"]
     _, dh = models("paper_5dof")
-    from drake_mm.symbolic.printing import format_series
-    for name in ("B", "M"):
-        assert [format_series(s)[0] for s in getattr(model, name).flat] == \
-            [format_series(s)[0] for s in getattr(dh, name).flat]
+    for other in (model, literal):
+        for name in ("B", "M"):
+            assert [format_series(s)[0] for s in getattr(other, name).flat] == \
+                [format_series(s)[0] for s in getattr(dh, name).flat]
 
 
 def test_size_cut_off_says_what_it_left_out(capsys):

@@ -155,10 +155,10 @@ def test_unknown_package_url(tmp_path):
         load_description(path)
 
 
-def test_closed_form_cli_names_the_massless_root_link(capsys):
+def test_closed_form_cli_lumps_the_massless_root_link(capsys):
     from drake_mm.cli.app import main
-    assert main(["model", "paper_5dof_urdf_arm"]) == 0   # the limit of mass -> 0 (tests/test_closed_form.py)
-    assert "massless bodies ['shoulder_mount']" in capsys.readouterr().out
+    assert main(["model", "paper_5dof_urdf_arm"]) == 0   # welded to the base (tests/test_closed_form.py)
+    assert "4 bodies, 3 once the welded ones are lumped" in capsys.readouterr().out
 
 
 def test_mount_pose_is_in_length_unit(tmp_path):
