@@ -355,6 +355,12 @@ def test_entries_derive_only_those_and_equal_the_whole_model(models, rng, capsys
     printed = re.findall(r"^  ([ASBDMg]\[[\d,]+\]) = ", out, re.M)
     assert printed == ["B[1,3]", "D[4,5]", "M[2,3]", "g[5]"], printed
     assert "A(q)" not in out and "only the entries asked for (--entries)" in out
+    assert main(["model", "puma560_diffdrive", "--entries", asked, "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["entries"] == ["D[4,5]", "M[2,3]", "B[1,3]", "g[5]"] and data["D"][0][0] is None and data["A"] is not None
+    assert sympy.sympify(data["D"][3][4]) is not None
+    assert main(["model", "puma560_diffdrive", "--entries", asked, "--latex"]) == 0
+    assert re.findall(r"^  ([ASBDMg])_\{", capsys.readouterr().out, re.M) == ["B", "D", "M", "g"]
 
 
 @pytest.mark.parametrize("text, words", [("D[0,1]", "'D[0,1]' is not an entry"), ("X[1,1]", "'X[1,1]' is not"),

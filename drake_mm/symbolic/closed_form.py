@@ -41,9 +41,10 @@ from drake_mm.symbolic.trig_series import TrigBasis, TrigSeries, evaluate_atoms
 
 MATRICES = ("A", "S", "B", "D", "M", "g")
 SYMMETRIC = ("D", "M")
-# D's entries grow like products of J's: the PUMA's J has 23 terms at most (D 54), TIAGo's
-# 21 394 (D 252 554, minutes per entry). Above this, a whole model leaves D and M out.
-MAX_WHOLE_JACOBIAN_TERMS = 2000
+# D's entries grow like products of J's: the PUMA's J has 23 terms at most (D 54, 0.4 s), a Panda
+# on an omnidirectional base 3 506 (D 6 129, 242 s), TIAGo 21 394 (D 252 554, minutes per entry).
+# Above this, a whole model leaves D and M out: its D would take a minute or more.
+MAX_WHOLE_JACOBIAN_TERMS = 1000
 QUIET_SECONDS = 5.0   # a derivation this short prints no progress (every bundled DH robot, even on a busy machine)
 _ENTRY = re.compile(r"\s*([ASBDMg])\[\s*(\d+)\s*(?:,\s*(\d+)\s*)?\]\s*")
 
