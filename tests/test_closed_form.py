@@ -319,11 +319,14 @@ def test_lumping_welded_bodies_keeps_the_dynamics(rng):
         np.testing.assert_allclose(X.GetAsMatrix4(), robot.end_effector_pose(q).GetAsMatrix4(), atol=1e-12)
 
 
-def test_tiago_has_a_closed_form_without_d_and_says_why(rng, capsys):
+def test_tiago_has_a_closed_form_without_d_and_says_why(capsys, monkeypatch):
     """TIAGo (11 coordinates) was refused for its 79 bodies; now A, S, B and g come out in
     seconds, and D and M, whose entries run to 10^5 terms, are left out with the reason."""
     import time
+    from drake_mm.symbolic import closed_form
     _tiago_or_skip()
+    # Progress starts after QUIET_SECONDS (5 s): at once here, so that its lines are seen however fast.
+    monkeypatch.setattr(closed_form, "QUIET_SECONDS", 0.0)
     start = time.perf_counter()
     assert main(["model", "tiago", "--max-terms", "2"]) == 0
     seconds = time.perf_counter() - start

@@ -137,7 +137,7 @@ def test_degrees_and_metres_give_the_same_robot(tmp_path):
     text = (PAPER.replace("length_unit: mm", "length_unit: m").replace("angle_unit: rad", "angle_unit: deg")
             .replace("alpha: -pi/2", "alpha: -90").replace("alpha: pi/2", "alpha: 90")
             .replace("theta: -pi/2", "theta: -90"))
-    for mm in ("237", "150", "168", "445", "393", "118.5", "75", "84", "50", "97.5", "40", "221.5",
+    for mm in ("237", "150", "168", "445", "393", "118.5", "75", "84", "50", "97.5", "40", "190.5",
                "139.5", "381", "20", "25"):
         text = re.sub(rf"(?<![\w.]){re.escape(mm)}(?![\w.])", str(float(mm) / 1000), text)
     path = tmp_path / "robot_si.yaml"

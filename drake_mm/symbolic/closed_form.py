@@ -163,18 +163,17 @@ class ClosedFormModel:
         return None if self.entries is None else {(i, j) for n, i, j in self.entries if n == name}
 
     def _wanted(self, robot) -> dict:
-        """{"J"|"g"|"D": set of (i, j) to read} for `entries`, or {} (read all)."""
+        """{"J"|"g"|"D": set of (i, j) to read} for `entries`, or {} (read all); needs S."""
         if self.entries is None:
             return {}
         n = robot.num_positions
         want = {"J": set(), "g": set(), "D": set()}
-        S_nonzero = getattr(self, "S", None)
         for name, i, j in self.entries:
             if name == "g":
                 want["g"].add((i, 0))
             elif name == "D":
                 want["D"].add((min(i, j), max(i, j)))
-            elif name in ("B", "M") and S_nonzero is not None:
+            elif name in ("B", "M"):   # B = J S, M = Sᵀ D S: the J and D entries that meet S's nonzeros
                 ks = [k for k in range(n) if len(self.S[k, j])]
                 if name == "B":
                     want["J"] |= {(i, k) for k in ks}
@@ -184,13 +183,13 @@ class ClosedFormModel:
         return want
 
     def _read(self, name, matrix, memo, only=None, symmetric=False) -> np.ndarray:
-        """The matrix's entries as TrigSeries (None where `only` leaves them out), saying how far it got."""
+        """The matrix's entries as TrigSeries, all or the (i, j) in `only` (the others None),
+        saying how far it got; `symmetric` reads the upper triangle and mirrors it."""
         matrix = np.asarray(matrix)
         out = np.full(matrix.shape, None, dtype=object)
         rows, cols = matrix.shape
         todo = [(i, j) for i in range(rows) for j in range(cols) if not (symmetric and j < i)
-                and (only is None and self.entries is None or only is not None and (i, j) in only
-                     or name in ("A", "S"))]
+                and (only is None or (i, j) in only)]
         done, said = 0, time.perf_counter()
         for i, j in todo:
             out[i, j] = TrigSeries.from_expression(self.basis, matrix[i, j], memo)
