@@ -26,7 +26,9 @@ from drake_mm.symbolic.trig_series import TrigBasis, TrigSeries
 # TIAGo (a robot_file robot: 11 coordinates, 79 bodies, 9 once lumped) has no whole D in minutes
 # (test_tiago_has_a_closed_form_without_d_and_says_why); its numeric model is checked against
 # Pinocchio (tests/test_robot_file.py).
-ROBOTS = [name for name in bundled_robot_names() if name != "tiago"]
+# The PR2 (18 coordinates: a heading and two 7-DOF arms, 15 joint angles) is beyond the series
+# encoding's 12 angles: a one-line refusal (test_pr2_closed_form_is_refused_in_one_line).
+ROBOTS = [name for name in bundled_robot_names() if name not in ("tiago", "pr2")]
 
 
 @pytest.fixture(scope="module")
@@ -373,3 +375,10 @@ def test_bad_entries_are_one_line_errors(text, words, capsys):
     assert main(["model", "puma560_diffdrive", "--entries", text]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--entries" in err and words in err, err
+
+
+def test_pr2_closed_form_is_refused_in_one_line(capsys):
+    _tiago_or_skip()   # the same package holds the PR2
+    assert main(["model", "pr2"]) == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("drake-mm: error:")]
+    assert len(err) == 1 and "at most 12 joint angles, got 15" in err[0] and "numeric model" in err[0]

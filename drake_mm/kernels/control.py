@@ -7,9 +7,8 @@ One damping rule serves both: λ² = λ_max² (1 − (σ_min/threshold)²) below
 """
 
 import numpy as np
-from numba import njit
 
-from drake_mm.kernels import cache as kernels_cache  # noqa: F401 (drops numba's cache when any kernel source changed)
+from drake_mm.kernels.cache import cached_njit
 from drake_mm.kernels.linalg import cholesky, cholesky_solve, gram, matmul, matvec, smallest_singular_value, svd_rows
 from drake_mm.kernels.task import POSE, pose_error_reference, task_error
 
@@ -18,7 +17,7 @@ OBJECTIVE_NONE, OBJECTIVE_POSTURE, OBJECTIVE_GIVEN = 0, 1, 2
 VELOCITY_LIMIT_TIME_CONSTANT = 0.05
 
 
-@njit(cache=True)
+@cached_njit
 def damping_rule(sigma_min, threshold, max_damping):
     """λ² of the damped least-squares inverse: λ_max² (1 − (σ_min/threshold)²) when σ_min is below
     the threshold (> 0), else 0."""
@@ -27,7 +26,7 @@ def damping_rule(sigma_min, threshold, max_damping):
     return max_damping ** 2 * (1.0 - (sigma_min / threshold) ** 2)
 
 
-@njit(cache=True)
+@cached_njit
 def damping_from_gram(G, det, B, threshold, max_damping):
     """`damping_rule` for σ_min(B), skipping the SVD when G = BBᵀ shows σ_min ≥ threshold.
     `det` is det G when known (≤ 0: not positive definite)."""
@@ -43,7 +42,7 @@ def damping_from_gram(G, det, B, threshold, max_damping):
     return damping_rule(smallest_singular_value(B, svd_rows(B)[1]), threshold, max_damping)
 
 
-@njit(cache=True)
+@cached_njit
 def damped_inverse(B, lam2):
     """(B#, N): B# = V diag(s/(s² + λ²)) Uᵀ, the damped least-squares inverse (B⁺ for λ = 0), and
     N = I − V Vᵀ, the projector onto the null space of B."""
@@ -61,7 +60,7 @@ def damped_inverse(B, lam2):
     return B_sharp, N
 
 
-@njit(cache=True)
+@cached_njit
 def null_space_motion(objective, gain, damping, eta, q, S, preferred, gradient):
     """z = gain ∇_η w − damping η: w = −½ |q_arm − q_pref|² (posture; ∇_η = Sᵀ ∇_q), a given
     ∇_η w (OBJECTIVE_GIVEN, e.g. manipulability), or none."""
@@ -76,7 +75,7 @@ def null_space_motion(objective, gain, damping, eta, q, S, preferred, gradient):
     return z
 
 
-@njit(cache=True)
+@cached_njit
 def bound_by_velocity_limits(a, eta, velocity_limits, time_constant):
     """a clipped so that η + T a stays within ±η_max (empty limits: a unchanged), in place."""
     for i in range(velocity_limits.shape[0]):
@@ -85,18 +84,19 @@ def bound_by_velocity_limits(a, eta, velocity_limits, time_constant):
     return a
 
 
-@njit(cache=True)
-def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, q, S, preferred, gradient, gains, settings,
-                          velocity_limits):
-    """a with B a = w, w = r̈_d + K1 ė + K0 e − Ḃη (eq. 10-11), plus the null-space motion z.
+@cached_njit
+def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, z, gains, threshold, max_damping, velocity_limits,
+                          time_constant):
+    """a with B a = w, w = r̈_d + K1 ė + K0 e − Ḃη (eq. 10-11), plus z (`null_space_motion`) in the
+    null space of B.
 
     ref = (r_d, ṙ_d, r̈_d) and e = r_d − r, ψ_e's entry wrapped to [−π, π) for a planar posture;
     for a pose e = (p_d − p, log(R_d R_eᵀ)) and the RPY rates become (ω_d, α_d)
-    (`pose_error_reference`). gains = (K0; K1),
-    settings = (threshold, λ_max, objective code, gain, damping, velocity-limit time constant).
+    (`pose_error_reference`). gains = (K0; K1); threshold and max_damping (λ_max) are the damped
+    least-squares inverse's (`damping_rule`).
     Away from singularities a = z + Bᵀ(BBᵀ)⁻¹(w − B z) = B⁺ w + N z; below the threshold
     a = B# w + N z with the damped inverse. Empty velocity_limits: no limits; else a is bounded
-    so that η reaches its limit ±η_max in the time constant T, not beyond it.
+    so that η reaches its limit ±η_max in time_constant, not beyond it.
     """
     p = r.shape[0]
     if task == POSE:
@@ -106,19 +106,18 @@ def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, q, S, preferred, gradi
         e = task_error(task, ref[:p], r)
     edot = ref[p:2 * p] - matvec(B, eta)
     w = ref[2 * p:] + gains[1] * edot + gains[0] * e - Bdot_eta
-    z = null_space_motion(int(settings[2]), settings[3], settings[4], eta, q, S, preferred, gradient)
     G = gram(B)
     L, det = cholesky(G)
-    lam2 = damping_from_gram(G, det, B, settings[0], settings[1])
+    lam2 = damping_from_gram(G, det, B, threshold, max_damping)
     if lam2 == 0.0 and det > 0.0:
         a = z + matvec(B.T, cholesky_solve(L, w - matvec(B, z)))
     else:
         B_sharp, N = damped_inverse(B, lam2)
         a = matvec(B_sharp, w) + matvec(N, z)
-    return bound_by_velocity_limits(a, eta, velocity_limits, settings[5])
+    return bound_by_velocity_limits(a, eta, velocity_limits, time_constant)
 
 
-@njit(cache=True)
+@cached_njit
 def priority_resolve(Bs, ws, sizes, threshold, max_damping, rank_tolerance):
     """The recursive task-priority resolution (systems/priority_controller.py's module doc), tasks stacked:
     rows sizes[0] of Bs/ws are task 1's (B_1, w_1), and so on. Per task C = B_k N_{k−1},

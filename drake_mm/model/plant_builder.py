@@ -32,6 +32,7 @@ from pydrake.multibody.tree import (
     UnitInertia,
 )
 
+from drake_mm.description.arm_section import arm_roots
 from drake_mm.model.arm_file import add_arm_file, configure_parser
 from drake_mm.description.types import DescriptionError, RobotDescription
 from drake_mm.model.dh import dh_transform, joint_frames, snap_rotation
@@ -221,7 +222,7 @@ def _add_arm_model(plant, d: RobotDescription, bodies, joints, instance):
     mount = bodies[names.index(arm.mount_joint)]
     parser = configure_parser(Parser(plant, plant.GetModelInstanceName(instance)))
     parts = add_arm_file(plant, parser, arm.path, arm.resolved_packages,   # arm_model_check parsed it
-                         dict(arm.resolved_locked))
+                         dict(arm.resolved_locked), readable=arm_roots(d))
     instances, root = parts.instances, parts.root
     X = arm.mount_pose.GetDeterministicValue()
     plant.WeldFrames(mount.body_frame(), root.body_frame(), RigidTransform(snap_rotation(X.rotation()),
@@ -292,7 +293,10 @@ def check_moving_inertias(description: RobotDescription) -> None:
             field, link = f"links[{dh_links[name]}]", f"the link of joint {name[len('link_'):]!r}"
             fix = "a positive mass and a box or inertia that is not zero about the joint axis"
         else:
-            field, link = "arm_model.file", f"link {name!r} of {d.arm_model.file!r}"
+            # A robot_file robot's arm_model is made from robot_file: name the section the user wrote.
+            whole = d.arm_model.field == "robot_file" and d.robot_file is not None
+            field = f"{d.arm_model.field}.file"
+            link = f"link {name!r} of {(d.robot_file.file if whole else d.arm_model.file)!r}"
             fix = "a positive <mass> and an <inertia> that is not zero about the joint axis in its <inertial>"
         welded = len(group) - 1
         moved_by = "the base's planar joint" if joint.type_name() == "planar" else f"joint {joint.name()!r}"
