@@ -98,8 +98,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="take sines and cosines of single angles out where that shortens an entry "
                         "(Craig's c23 s4 s5 style for a wrist); default: one trig function per term")
     p.add_argument("--entries", metavar="LIST",
-                   help="derive and print only these entries, 1-based, e.g. D[1,1],M[2,3],g[3] (for robots whose "
-                        "whole D takes minutes: the output says when D and M were left out)")
+                   help="derive and print only these entries, 1-based, e.g. D[1,1],M[2,3],g[3], for robots whose "
+                        "whole D takes minutes (the output says when D and M were left out); entries of A, S, B and "
+                        "g take seconds, one of an arm's D or M can take minutes")
     p.set_defaults(func=_cmd_model)
     from drake_mm.cli import simulate as cli_simulate   # noqa: E402 (keeps this module small)
     cli_simulate.add_commands(sub)
