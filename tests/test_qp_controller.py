@@ -4,11 +4,17 @@ Independent references: the RAC (eq. 10-11) and inverse dynamics (eq. 9) LeafSys
 inputs; the reduced dynamics M a + m = SᵀSτ (eq. 8) recomputed from the robot; the bounds themselves.
 """
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
 import drake_mm
+from drake_mm.description.paths import bundled_robot_path
+from drake_mm.scenario import ScenarioError, load_scenario
+from drake_mm.sim.run import run_scenario
 from drake_mm.model.plant_builder import add_robot
 from drake_mm.model.plant_model import PlantModel
 from drake_mm.scenario.controller_config import ControllerConfig
@@ -156,3 +162,51 @@ def test_bad_limits_name_the_field(paper, limits, words):
     _, plant, terms = paper
     with pytest.raises(ValueError, match=words.replace("(", r"\(").replace(")", r"\)")):
         TaskSpaceQpController(plant, terms, ControllerConfig(), Q0, limits)
+
+
+# -- in a scenario: controller {kind: qp, rate} ----------------------------------------------------------------
+
+def _limited_paper(tmp_path, actuators: str) -> Path:
+    path = tmp_path / "paper_limited.yaml"
+    path.write_text(bundled_robot_path("paper_5dof").read_text() + "\nactuators:\n" + actuators)
+    return path
+
+
+def test_the_paper_example_under_the_qp_at_500_hz_converges():
+    """controller {kind: qp}: sampled at its default 500 Hz (zero-order hold), the paper's line is tracked to
+    the same final error as the continuous cascade's order (≤ 1e-6), one integrator step per period."""
+    scenario = load_scenario("paper_5dof", "{controller: {kind: qp}}")
+    result = run_scenario(scenario, replay=False)
+    s = result.summary
+    assert s["status"] == "ok" and s["final_task_error_norm"] < 1e-6
+    assert s["steps"] >= 500 * scenario.duration   # the holds end a step at every sample
+    # The samples: every step ends on a multiple of the 2 ms period.
+    np.testing.assert_allclose(np.round(result.log["t"] / 0.002) * 0.002, result.log["t"], atol=1e-12)
+
+
+def test_a_velocity_limit_the_qp_keeps_and_hands_to_the_base(tmp_path):
+    """θ4's rate limited to 0.15 rad/s: the RAC clips its acceleration (the task loses), the QP bounds η over the
+    next period and lets the heading, which moves the end effector alike, take θ4's share: both hold the limit
+    (to the hold's 1e-5), the QP's peak task error is smaller."""
+    robot = _limited_paper(tmp_path, "  velocity_limits: [1.0, 5.0, 0.15, 5.0]\n")
+    peaks = {}
+    for kind in ("rac", "qp"):
+        result = run_scenario(load_scenario("paper_5dof", f"{{robot: {robot}, controller: {{kind: {kind}}}}}"),
+                              replay=False)
+        assert result.summary["status"] == "ok"
+        assert np.abs(result.log["eta"][:, 2]).max() <= 0.15 * (1 + 1e-5)
+        peaks[kind] = result.summary["peak_task_error_norm"]
+    assert peaks["qp"] < 0.8 * peaks["rac"]
+
+
+@pytest.mark.parametrize("text, words", [
+    ("{controller: {kind: mpc}}", "controller.kind: unknown controller kind 'mpc'"),
+    ("{controller: {rate: 0}}", "controller.rate: is 0"),
+    ("{controller: {rate: -5}}", "controller.rate: is -5"),
+    ("{controller: {rate: 1.0e6}}", "controller.rate: is 1e+06 Hz; expected at most 100000 Hz"),
+    ("{controller: {kind: qp, null_space: {objective: manipulability}}}", "controller.null_space.objective"),
+    ("{controller: {kind: qp, priority: [{name: xy, indices: [0, 1]}]}}", "controller.priority: is given with kind qp"),
+])
+def test_bad_controller_kinds_and_rates_are_one_line(text, words):
+    with pytest.raises(ScenarioError, match=re.escape(words)):
+        load_scenario("paper_5dof", text)

@@ -12,6 +12,9 @@ import numpy as np
 from drake_mm.scenario.controller_defaults import DEFAULT_K0, DEFAULT_K1, DEFAULT_NULL_SPACE_DAMPING
 
 NULL_SPACE_OBJECTIVES = ("none", "posture", "manipulability")
+CONTROLLER_KINDS = ("rac", "qp")   # the paper's cascade (eq. 9-11); the task-space QP under the limits
+DEFAULT_QP_RATE = 500.0           # Hz: the QP runs sampled unless told otherwise
+MAX_CONTROL_RATE = 1e5            # Hz: above it a "rate" is a typo (a 10 µs period)
 TASK_SOURCES = ("task", "configuration")
 
 # Diagonal gains: one per coordinate, or one number for all of them. `int` is there because
@@ -85,7 +88,19 @@ class ControllerConfig:
     null_space: NullSpaceConfig = dataclasses.field(default_factory=NullSpaceConfig)
     # A strict hierarchy of tasks (drake_mm/systems/priority_controller.py), highest first; empty: the RAC above.
     priority: typing.List[PriorityTask] = dataclasses.field(default_factory=list)
+    # rac: inverse dynamics (eq. 9) under the RAC (eq. 10-11), torques clipped to the limits; qp: the same
+    # task and redundancy resolution as a QP under the torque, velocity and position limits
+    # (drake_mm/systems/qp_controller.py).
+    kind: str = "rac"
+    # Hz: run the controller sampled, its actuation held between samples (zero-order hold); None:
+    # continuous for rac, DEFAULT_QP_RATE for qp.
+    rate: typing.Optional[float] = None
+
+    def sample_rate(self) -> float | None:
+        """The control rate in Hz, None for a continuous controller."""
+        return DEFAULT_QP_RATE if self.rate is None and self.kind == "qp" else self.rate
 
 
-__all__ = ["ControllerConfig", "DampedLeastSquaresConfig", "NullSpaceConfig", "PriorityTask", "Gains",
-           "NULL_SPACE_OBJECTIVES", "TASK_SOURCES", "per_coordinate"]
+__all__ = ["CONTROLLER_KINDS", "ControllerConfig", "DEFAULT_QP_RATE", "DampedLeastSquaresConfig", "Gains",
+           "MAX_CONTROL_RATE", "NULL_SPACE_OBJECTIVES", "NullSpaceConfig", "PriorityTask", "TASK_SOURCES",
+           "per_coordinate"]

@@ -17,7 +17,7 @@ from drake_mm.io.errors import InputError, raising_as
 from drake_mm.model.mismatch import per_item, perturbed_description
 from drake_mm.scenario.config import FORMULATIONS, REFERENCE_KINDS, Scenario, ScenarioError
 from drake_mm.scenario.contact_config import WHEEL_CONTACTS
-from drake_mm.scenario.controller_config import NULL_SPACE_OBJECTIVES, TASK_SOURCES
+from drake_mm.scenario.controller_config import CONTROLLER_KINDS, MAX_CONTROL_RATE, NULL_SPACE_OBJECTIVES, TASK_SOURCES
 from drake_mm.scenario.controller_defaults import DEFAULT_K0, DEFAULT_K1
 from drake_mm.io.typed_yaml import require_finite
 
@@ -150,6 +150,19 @@ def _validate_controller(c, src: str, n: int, p: int) -> None:
         require_finite(ns.preferred_arm_positions, src, "controller.null_space.preferred_arm_positions",
                        size=n - 3, hint=" (the arm joints q[3:], n − 3)")
     check_priority_tasks(c.priority, n, p, src, "controller.priority")
+    _one_of(c.kind, CONTROLLER_KINDS, src, "controller.kind", "controller kind")
+    if c.rate is not None:
+        require_finite(c.rate, src, "controller.rate", positive=True, hint=" (Hz; leave it out for a continuous rac)")
+        if c.rate > MAX_CONTROL_RATE:
+            raise ScenarioError(src, "controller.rate", f"is {c.rate:g} Hz; expected at most {MAX_CONTROL_RATE:g} Hz "
+                                "(a period of at least 10 µs)")
+    if c.kind == "qp":
+        if c.priority:
+            raise ScenarioError(src, "controller.priority", "is given with kind qp; expected one of them (the QP's "
+                                "task is the RAC's, its lowest task the null-space motion)")
+        if ns.objective == "manipulability":
+            raise ScenarioError(src, "controller.null_space.objective", "is manipulability with kind qp; expected "
+                                "posture or none")
 
 
 def check_gains(gains, source: str, field: str, size: int, what: str, hint: str = "") -> None:

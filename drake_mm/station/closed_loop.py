@@ -17,6 +17,7 @@ import dataclasses
 
 import numpy as np
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
+from pydrake.systems.primitives import ZeroOrderHold
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_mm.model.plant_model import PlantModel
@@ -27,6 +28,7 @@ from drake_mm.station.station import StationDiagram, make_station
 from drake_mm.systems import references
 from drake_mm.systems.controllers import ReducedInverseDynamicsController, ResolvedAccelerationController
 from drake_mm.systems.priority_controller import priority_controller_factory
+from drake_mm.systems.qp_controller import QpLimits, TaskSpaceQpController
 
 CONTROLLER_PORTS = ("reduced_state", "model_at_state", "task_reference")   # inputs; output: actuation
 
@@ -123,6 +125,9 @@ def make_controller(station: StationDiagram, outer_loop: System | None = None) -
     """
     scenario, plant, terms = station.scenario, station.controller_plant, station.controller_terms
     limits = station.controller_robot.description.actuators
+    rate = scenario.controller.sample_rate()
+    if outer_loop is None and scenario.controller.kind == "qp":
+        return _sampled(_qp_controller(station, rate), rate, ("actuation", "qp_status"))
     if outer_loop is None and scenario.controller.priority:
         outer_loop = priority_controller_factory(scenario.controller.priority)(
             plant, terms, scenario, station.q0, limits.velocity_limits)
@@ -143,6 +148,41 @@ def make_controller(station: StationDiagram, outer_loop: System | None = None) -
     builder.Connect(outer_loop.GetOutputPort("desired_acceleration"),
                     inverse_dynamics.GetInputPort("desired_acceleration"))
     builder.ExportOutput(inverse_dynamics.GetOutputPort("actuation"), "actuation")
+    diagram = builder.Build()
+    diagram.set_name("controller")
+    return diagram if rate is None else _sampled(diagram, rate, ("actuation",))
+
+
+def _qp_controller(station: StationDiagram, rate: float | None) -> System:
+    """The task-space QP on the station's (nominal) model, bounded by its description's limits."""
+    d = station.controller_robot.description
+    torque, velocity = d.actuators.torque_limits, d.actuators.velocity_limits
+    limits = QpLimits(torque_lower=None if torque is None else -np.asarray(torque, float),
+                      torque_upper=None if torque is None else np.asarray(torque, float),
+                      velocity=None if velocity is None else np.asarray(velocity, float))
+    qp = TaskSpaceQpController(station.controller_plant, station.controller_terms, station.scenario.controller,
+                               station.q0, limits, period=None if rate is None else 1.0 / rate)
+    qp.set_name("task_space_qp")
+    return qp
+
+
+def _sampled(controller: System, rate: float | None, outputs: tuple[str, ...]) -> Diagram:
+    """`controller` run at `rate` Hz: each output held between samples by a ZeroOrderHold, so the
+    controller is evaluated at the sample times only (None: `controller`'s outputs passed through)."""
+    builder = DiagramBuilder()
+    builder.AddSystem(controller)
+    for name in CONTROLLER_PORTS:
+        if controller.HasInputPort(name):
+            builder.ExportInput(controller.GetInputPort(name), name)
+    for name in outputs:
+        port = controller.GetOutputPort(name)
+        if rate is None:
+            builder.ExportOutput(port, name)
+            continue
+        hold = builder.AddSystem(ZeroOrderHold(1.0 / rate, port.size()))
+        hold.set_name(f"{name}_hold")
+        builder.Connect(port, hold.get_input_port())
+        builder.ExportOutput(hold.get_output_port(), name)
     diagram = builder.Build()
     diagram.set_name("controller")
     return diagram
