@@ -19,7 +19,7 @@ from drake_mm.model.plant_builder import add_robot
 from drake_mm.model.plant_model import PlantModel
 from drake_mm.scenario.controller_config import ControllerConfig
 from drake_mm.systems.controllers import ReducedInverseDynamicsController, ResolvedAccelerationController
-from drake_mm.systems.qp_controller import (POSITION_HORIZON, TICK_INFEASIBLE, TICK_SOLVED, TICK_UNCONSTRAINED,
+from drake_mm.systems.qp_controller import (POSITION_TIME_CONSTANT, TICK_INFEASIBLE, TICK_SOLVED, TICK_UNCONSTRAINED,
                                             QpLimits, TaskSpaceQpController)
 
 Q0 = np.array([0.0, 0.0, 0.3, 0.5, -0.4])
@@ -111,9 +111,9 @@ def test_an_active_torque_bound_holds_and_the_task_is_kept(paper, rng):
 
 
 def test_a_position_bound_brakes_the_joint_and_the_base_turns_instead(paper, rng):
-    """θ4 moving at 2 rad/s towards an upper limit 0.05 rad away: the QP's acceleration keeps the constant-
-    acceleration prediction over POSITION_HORIZON inside the limit, and the task is kept: the heading takes
-    over θ4's share (φ̇ and θ̇4 move the end effector alike)."""
+    """θ4 moving at 2 rad/s towards an upper limit 0.05 rad away: the QP's θ̈4 is at most the critically
+    damped approach's ω²(hi − q) − 2ω q̇, and the task is kept: the heading takes over θ4's share (φ̇ and θ̇4
+    move the end effector alike)."""
     robot, plant, terms = paper
     state = np.concatenate([Q0, [0.1, 0.0, 2.0, 0.0]])
     ref = _reference(robot, Q0, rng)
@@ -123,10 +123,11 @@ def test_a_position_bound_brakes_the_joint_and_the_base_turns_instead(paper, rng
     tau = _eval(qp, state, ref)
     assert _eval(qp, state, ref, "qp_status")[0] == TICK_SOLVED
     a = _acceleration(robot, state, tau)
-    T = POSITION_HORIZON
-    assert Q0[3] + T * 2.0 + 0.5 * T * T * a[2] <= upper[3] + 1e-6
+    omega = 1.0 / POSITION_TIME_CONSTANT
+    bound = omega ** 2 * (upper[3] - Q0[3]) - 2 * omega * 2.0   # θ4 is q[3] = η[2]: Ṡη has no θ4 entry
+    assert a[2] <= bound + 1e-6
     _, a_cascade = _cascade_tau(paper, state, ref)
-    assert Q0[3] + T * 2.0 + 0.5 * T * T * a_cascade[2] > upper[3] + 1e-3   # the cascade would pass it
+    assert a_cascade[2] > bound + 1.0   # the cascade would drive on
     B = robot.posture_kinematics(Q0)
     np.testing.assert_allclose(B @ a, B @ a_cascade, atol=1e-6)
     assert a[1] - a_cascade[1] == pytest.approx(-(a[2] - a_cascade[2]), rel=1e-6)   # the heading took it
@@ -210,3 +211,19 @@ def test_a_velocity_limit_the_qp_keeps_and_hands_to_the_base(tmp_path):
 def test_bad_controller_kinds_and_rates_are_one_line(text, words):
     with pytest.raises(ScenarioError, match=re.escape(words)):
         load_scenario("paper_5dof", text)
+
+
+def test_a_joint_limit_the_rac_passes_the_qp_holds_and_the_task_is_kept(tmp_path):
+    """θ4 limited to 0.35 rad (the paper example takes it to 0.408 under ID + RAC): the QP stops it at its
+    limit, the heading taking over, and the line is still tracked to the end."""
+    robot = tmp_path / "paper_theta4_limited.yaml"
+    robot.write_text(bundled_robot_path("paper_5dof").read_text().replace(
+        "a: 150, theta: 0,     d: 0}", "a: 150, theta: 0,     d: 0, limits: [-1.0, 0.35]}"))
+    assert drake_mm.load_description(robot).position_limits()[1][3] == 0.35
+    theta4 = {}
+    for kind in ("rac", "qp"):
+        result = run_scenario(load_scenario("paper_5dof", f"{{robot: {robot}, controller: {{kind: {kind}}}}}"),
+                              replay=False)
+        assert result.summary["status"] == "ok" and result.summary["final_task_error_norm"] < 1e-6
+        theta4[kind] = result.log["q"][:, 3].max()
+    assert theta4["rac"] > 0.40 and theta4["qp"] <= 0.35 + 1e-5

@@ -63,6 +63,8 @@ def check_fields(d: RobotDescription) -> None:
         angle(d, j.theta, f"{f}.theta")
         lengths(d, j.a, f"{f}.a")
         lengths(d, j.d, f"{f}.d")
+        if j.limits is not None:
+            check_limits(d, j.limits, f"{f}.limits", "m" if j.type == "prismatic" else "rad")
 
     # Base: the first three DH rows are x, y (prismatic) and heading (revolute).
     b = d.base
@@ -169,3 +171,16 @@ def _check_tool_frame(d: RobotDescription) -> None:
     lengths(d, list(offset[:3]), field)
     for i, value in enumerate(offset[3:], start=3):
         angle(d, value, f"{field}[{i}]")
+
+
+def check_limits(d: RobotDescription, limits, field: str, unit: str) -> None:
+    """[lower, upper]: two numbers, no NaN, lower ≤ upper (±inf for an open side)."""
+    values = list(limits) if isinstance(limits, (list, tuple)) else [limits]
+    if len(values) != 2 or any(not isinstance(v, (int, float)) or isinstance(v, bool) for v in values):
+        raise err(d, field, f"is {limits!r}; expected [lower, upper] (-.inf or .inf for an open side)")
+    lower, upper = (float(v) for v in values)
+    if lower != lower or upper != upper:
+        raise err(d, field, f"is {limits!r}; expected numbers, not NaN")
+    if lower > upper:
+        raise err(d, field, f"lower {lower:g} is above upper {upper:g}; expected lower ≤ upper")
+

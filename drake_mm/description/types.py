@@ -64,6 +64,9 @@ class DhJoint:
     a: float = 0.0             # link length, in length_unit
     theta: Angle = 0.0         # joint angle offset, in angle_unit
     d: float = 0.0             # link offset, in length_unit
+    # [lower, upper] of the joint variable, in length_unit (prismatic) or angle_unit (revolute);
+    # -.inf / .inf for one side; none: unlimited.
+    limits: typing.Optional[typing.List[float]] = None
 
 
 @dataclasses.dataclass
@@ -165,6 +168,10 @@ class ArmModel:
     path: typing.Optional[str] = dataclasses.field(default=None, metadata={"yaml": False})
     joints: typing.List[typing.Tuple[str, str]] = dataclasses.field(default_factory=list, metadata={"yaml": False})
     reach: float = dataclasses.field(default=0.0, metadata={"yaml": False})
+    # Each of `joints`' [lower, upper] position limits from the file (m or rad; ±inf where it gives none,
+    # e.g. a URDF continuous joint).
+    position_limits: typing.List[typing.Tuple[float, float]] = dataclasses.field(default_factory=list,
+                                                                                metadata={"yaml": False})
     # What the loader changed to mount a stock file (a world joint dropped, mimic joints locked).
     notes: typing.List[str] = dataclasses.field(default_factory=list, metadata={"yaml": False})
     # `packages` as (name, absolute directory) pairs.
@@ -250,6 +257,20 @@ class RobotDescription:
         """(name, type) of every position: the DH rows, then the arm file's joints."""
         rows = [(j.name, j.type) for j in self.joints]
         return rows + (list(self.arm_model.joints) if self.arm_model is not None else [])
+
+    def position_limits(self):
+        """(lower, upper): each coordinate of q's limits in SI (m, rad), ±inf where it has none: the DH
+        rows' `limits`, then the arm file's joints as the file limits them. Call on the loaded (SI)
+        description."""
+        import numpy as np   # the description layer's dataclasses need no numpy otherwise
+        lower, upper = np.full(self.num_positions, -np.inf), np.full(self.num_positions, np.inf)
+        for i, joint in enumerate(self.joints):
+            if joint.limits is not None:
+                lower[i], upper[i] = joint.limits
+        if self.arm_model is not None:
+            for k, (lo, hi) in enumerate(self.arm_model.position_limits):
+                lower[len(self.joints) + k], upper[len(self.joints) + k] = lo, hi
+        return lower, upper
 
     def link_for(self, joint_name: str) -> Link | None:
         return next((link for link in self.links if link.joint == joint_name), None)

@@ -126,8 +126,14 @@ def to_si(d: RobotDescription) -> RobotDescription:
     def scale_one(x):
         return None if x is None else x / s
 
+    def joint_limits(j):
+        if j.limits is None:
+            return None
+        unit = 1.0 / s if j.type == "prismatic" else ANGLE_UNITS[d.angle_unit]
+        return [float(x) * unit for x in j.limits]
+
     joints = [dataclasses.replace(j, alpha=angle(d, j.alpha, ""), theta=angle(d, j.theta, ""),
-                                  a=j.a / s, d=j.d / s) for j in d.joints]
+                                  a=j.a / s, d=j.d / s, limits=joint_limits(j)) for j in d.joints]
     links = []
     for link in d.links:
         # Radius and length scale alike; only sizes and positions carry units.
@@ -145,7 +151,7 @@ def to_si(d: RobotDescription) -> RobotDescription:
         locked = [dataclasses.replace(lock, position=value) for lock, (_, value) in zip(arm.locked_joints,
                                                                                         arm.resolved_locked)]
         arm = dataclasses.replace(arm, mount_pose=_pose_in_metres(arm.mount_pose, s), locked_joints=locked,
-                                  joints=list(arm.joints),
+                                  joints=list(arm.joints), position_limits=list(arm.position_limits),
                                   notes=list(arm.notes), resolved_packages=list(arm.resolved_packages),
                                   resolved_locked=list(arm.resolved_locked))
     return dataclasses.replace(d, length_unit="m", angle_unit="rad", joints=joints, links=links, base=base,

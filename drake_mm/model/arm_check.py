@@ -150,6 +150,10 @@ def complete_arm_model(d: RobotDescription) -> None:
         note.summary = mount_summary(d.source, path, parts.notes)
         note.details = list(parts.notes)
         warnings.warn(note, stacklevel=3)
-    arm.joints = [(j.name(), j.type_name()) for j in sorted(moving, key=lambda j: j.position_start())]
+    ordered = sorted(moving, key=lambda j: j.position_start())
+    arm.joints = [(j.name(), j.type_name()) for j in ordered]
+    # The file's <limit lower upper> (URDF) or <axis><limit> (SDFormat), as Drake's parser read them.
+    arm.position_limits = [(float(j.position_lower_limits()[0]), float(j.position_upper_limits()[0]))
+                           for j in ordered]
     mount = float(np.linalg.norm(arm.mount_pose.GetDeterministicValue().translation())) / LENGTH_UNITS[d.length_unit]
     arm.reach = mount + sum(float(np.linalg.norm(X.translation())) for X in offsets)

@@ -157,9 +157,12 @@ def _qp_controller(station: StationDiagram, rate: float | None) -> System:
     """The task-space QP on the station's (nominal) model, bounded by its description's limits."""
     d = station.controller_robot.description
     torque, velocity = d.actuators.torque_limits, d.actuators.velocity_limits
+    lower, upper = d.position_limits()
+    bounded = bool(np.isfinite(lower).any() or np.isfinite(upper).any())
     limits = QpLimits(torque_lower=None if torque is None else -np.asarray(torque, float),
                       torque_upper=None if torque is None else np.asarray(torque, float),
-                      velocity=None if velocity is None else np.asarray(velocity, float))
+                      velocity=None if velocity is None else np.asarray(velocity, float),
+                      position_lower=lower if bounded else None, position_upper=upper if bounded else None)
     qp = TaskSpaceQpController(station.controller_plant, station.controller_terms, station.scenario.controller,
                                station.q0, limits, period=None if rate is None else 1.0 / rate)
     qp.set_name("task_space_qp")

@@ -7,7 +7,7 @@ Variables x = (a, τ): a = η̇ (m) and the actuation τ (m). Per tick, with the
                B a = w                                  the RAC task (eq. 10-11): w = r̈_d + K1 ė + K0 e − Ḃη
                τ_lo ≤ τ ≤ τ_hi                          torque bounds
                −η_max ≤ η + h a ≤ η_max                 velocity bounds over the next period h
-               lo ≤ q + T q̇ + ½T² (Ṡη + S a) ≤ hi       position bounds, T = POSITION_HORIZON
+               ω²(lo − q) − 2ω q̇ ≤ Ṡη + S a ≤ ω²(hi − q) − 2ω q̇   position bounds, ω = 1/POSITION_TIME_CONSTANT
 
 z is the RAC's null-space motion (gain ∇w − damping η), so without an active bound the minimizer is
 a = z + B⁺(w − B z) = B⁺w + N z: the RAC's own redundancy resolution (eq. 10-11 with its projector),
@@ -19,9 +19,12 @@ singularity of B (σ_min below the damped least-squares threshold) the task beco
 ½|B a − w|² / λ² instead of an equality, the damped least-squares solution of the RAC up to its
 row-space weighting.
 
-Position bounds: a constant-acceleration prediction over the horizon T (not the next period alone:
-a bound one period ahead lets the joint reach its limit at a speed no torque can stop), linear in a,
-inactive far from the limits, so that the unconstrained ticks are exactly the RAC's.
+Position bounds: a velocity damper at the acceleration level. Where the bound binds, the distance to the
+limit e obeys ë + 2ω ė + ω² e = 0, critically damped, so the joint comes to rest at its limit without
+crossing it (a bound one period ahead lets it reach the limit at a speed no torque can stop; a
+constant-acceleration prediction over a horizon T gives ë + (2/T) ė + (2/T²) e = 0, damping ratio 0.71,
+and overshot the paper robot's θ4 limit by 1.4 mrad, measured). Linear in a and inactive far from the
+limits, so that the unconstrained ticks are exactly the RAC's.
 
 The programs are built once (pydrake MathematicalProgram; OSQP, Clarabel for the slack program) and its coefficients are updated per
 tick. A tick whose unconstrained optimum already satisfies every bound (checked to BOUND_TOLERANCE)
@@ -42,7 +45,7 @@ from drake_mm.systems.leaf_system import LeafSystemWithoutContinuousState, input
 from drake_mm.systems.model_at_state import ModelAtStateInput
 from drake_mm.scenario.controller_config import ControllerConfig, per_coordinate
 
-POSITION_HORIZON = 0.1        # s: the prediction of the position bounds
+POSITION_TIME_CONSTANT = 0.05  # s: 1/ω of the position bounds' critically damped approach
 # On |s|² when the task cannot hold with the bounds: it outweighs the posture term (|a − z|², ~1-100) by
 # 1e2-1e4; 1e6 stalls Clarabel (InsufficientProgress, measured) and OSQP (20000 iterations).
 TASK_SLACK_WEIGHT = 1e4
@@ -226,15 +229,15 @@ class _BoundRows:
         lo = limits.position_lower
         hi = limits.position_upper
         if lo is not None or hi is not None:
-            T = POSITION_HORIZON
+            omega = 1.0 / POSITION_TIME_CONSTANT
             n = v.q.shape[0]
             lo = np.full(n, -np.inf) if lo is None else lo
             hi = np.full(n, np.inf) if hi is None else hi
             bounded = _bounded_positions(limits, n)
-            predicted = v.q + T * v.qdot + 0.5 * T * T * v.Sdot_eta
-            G.append(0.5 * T * T * v.S[bounded])
-            lower.append((lo - predicted)[bounded])
-            upper.append((hi - predicted)[bounded])
+            damper = -2.0 * omega * v.qdot - v.Sdot_eta   # q̈ = Ṡη + S a
+            G.append(v.S[bounded])
+            lower.append((omega * omega * (lo - v.q) + damper)[bounded])
+            upper.append((omega * omega * (hi - v.q) + damper)[bounded])
         self.G = np.vstack(G) if G else np.zeros((0, m))
         self.lower = np.concatenate(lower) if lower else np.zeros(0)
         self.upper = np.concatenate(upper) if upper else np.zeros(0)
