@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from drake_mm.description.paths import MODELS_DIR
+from drake_mm.io.resources import models_dir
 from drake_mm.description.types import ArmFileNote, DescriptionError
 from drake_mm.model.loader import load_description
 from drake_mm.model.robot import Robot, load_robot
 from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.run import run_scenario
 
-URDF_ROBOT = MODELS_DIR / "paper_5dof_urdf_arm.yaml"
-URDF_TEXT = (MODELS_DIR / "paper_arm_2link.urdf").read_text()
+URDF_ROBOT = models_dir() / "paper_5dof_urdf_arm.yaml"
+URDF_TEXT = (models_dir() / "paper_arm_2link.urdf").read_text()
 TOL = 1e-12
 
 
@@ -129,7 +129,7 @@ def test_an_arm_link_that_moves_nothing_is_rejected_naming_it(tmp_path, text):
 
 
 def test_a_dh_link_with_no_inertia_about_its_axis_is_rejected_naming_it(tmp_path):
-    text = (MODELS_DIR / "paper_5dof.yaml").read_text()
+    text = (models_dir() / "paper_5dof.yaml").read_text()
     start = text.index("  - joint: theta5")
     end = text.index("\n\n", start)
     # A point mass on z4, theta5's axis (frame {5} is a5 = 168 mm along x5 from it).
@@ -147,9 +147,9 @@ def test_a_dh_link_with_no_inertia_about_its_axis_is_rejected_naming_it(tmp_path
 @pytest.mark.parametrize("robot", ["paper_5dof", "puma560_diffdrive", "paper_5dof_urdf_arm"])
 def test_a_rotated_tool_frame(tmp_path, robot):
     """[x, y, z, roll, pitch, yaw] in the file's units: X_WE = X_WL · [RPY, p] (an independent composition)."""
-    path = MODELS_DIR / f"{robot}.yaml"
+    path = models_dir() / f"{robot}.yaml"
     d = load_description(path)
-    text = path.read_text().replace("package://drake_mm/paper_arm_2link.urdf", str(MODELS_DIR / "paper_arm_2link.urdf"))
+    text = path.read_text().replace("package://drake_mm/paper_arm_2link.urdf", str(models_dir() / "paper_arm_2link.urdf"))
     old = next(line for line in text.splitlines() if line.strip().startswith("end_effector_offset:"))
     scale = {"mm": 1000.0, "m": 1.0}[next(line for line in text.splitlines()
                                           if line.startswith("length_unit:")).split(":")[1].split()[0]]
@@ -166,7 +166,7 @@ def test_a_rotated_tool_frame(tmp_path, robot):
 
 
 def test_tool_frame_angles_follow_angle_unit_and_bad_sizes_are_rejected(tmp_path):
-    text = (MODELS_DIR / "paper_5dof.yaml").read_text()
+    text = (models_dir() / "paper_5dof.yaml").read_text()
     old = "end_effector_offset: [0, 0, 0]"
     assert old in text
     path = tmp_path / "r.yaml"
@@ -285,3 +285,27 @@ def test_package_urls_resolve_through_arm_model_packages_or_an_ancestor(tmp_path
     with pytest.warns(ArmFileNote, match="package://my_arm/ resolved"):
         d = load_description(path)
     _same_robot(Robot(d), load_robot("paper_5dof"))
+
+
+PANDA_ON_OMNI_BASE = UR5_ON_PIONEER.replace("name: ur5_on_pioneer", "name: panda_on_omni").replace(
+    "kind: differential_drive", "kind: omnidirectional").replace(
+    "arm_model: {file: %s, mount_joint: theta3, end_effector_frame: tool0,\n"
+    "            packages: [{name: example-robot-data, path: %s}]}",
+    "arm_model: {file: package://example-robot-data/robots/panda_description/urdf/panda.urdf, mount_joint: theta3,\n"
+    "            end_effector_frame: panda_hand_tcp, locked_joints: [{name: panda_finger_joint1, position: 0}]}")
+
+
+def test_a_pip_installed_package_url_names_the_arm_file_as_it_names_a_robot_file(tmp_path):
+    _ur5_urdf()   # skips without example-robot-data
+    assert "package://example-robot-data" in PANDA_ON_OMNI_BASE
+    path = tmp_path / "panda.yaml"
+    path.write_text(PANDA_ON_OMNI_BASE)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ArmFileNote)
+        d = load_description(path)
+        tiago = load_description("tiago")
+    # The same package found the same way for arm_model.file as for tiago's robot_file.file.
+    assert dict(d.arm_model.resolved_packages)["example-robot-data"] == \
+        dict(tiago.arm_model.resolved_packages)["example-robot-data"]
+    robot = Robot(d)
+    assert robot.num_positions == 10 and robot.description.arm_model.joints[0] == ("panda_joint1", "revolute")

@@ -9,10 +9,11 @@ import pytest
 from drake_mm.scenario.config import ScenarioError
 from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.run import run_scenario
-from drake_mm.systems.controller_defaults import DEFAULT_K0, DEFAULT_K1, default_gains
-from drake_mm.systems.controllers import PriorityTask
+from drake_mm.scenario.controller_config import ControllerConfig, PriorityTask, per_coordinate
+from drake_mm.scenario.controller_defaults import DEFAULT_K0, DEFAULT_K1, default_gains
 from drake_mm.io.errors import InputError
-from drake_mm.systems.task_hierarchy import check_priority_tasks, task_gains
+from drake_mm.scenario.validation import check_priority_tasks
+from drake_mm.systems.task_hierarchy import task_gains
 
 
 def test_a_scenario_without_gains_closes_the_loop_critically_damped(paper_robot):
@@ -34,13 +35,24 @@ def test_a_scenario_without_gains_closes_the_loop_critically_damped(paper_robot)
 
 
 def test_the_default_gains_fit_a_six_row_pose_task():
-    """default_gains(p) gives one gain per task row: a pose robot (p = 6) takes it, while
-    leaving the gains out is refused with the field named (ControllerConfig's defaults are 3 rows)."""
+    """default_gains(p) gives one gain per task row, and leaving the gains out gives one number for
+    every row (ControllerConfig's default), so a pose robot (p = 6) takes either."""
     base = {"robot": "puma560_omni", "reference": {"goal": [0.5] * 6}}
     scenario = load_scenario(None, json.dumps({**base, "controller": default_gains(6)}))
     assert scenario.controller.K0 == [16.0] * 6 and scenario.controller.K1 == [8.0] * 6
+    scenario = load_scenario(None, json.dumps(base))
+    assert scenario.controller.K0 == DEFAULT_K0 and scenario.controller.K1 == DEFAULT_K1
     with pytest.raises(ScenarioError, match="controller.K0: has 3 values; expected 6"):
-        load_scenario(None, json.dumps(base))
+        load_scenario(None, json.dumps({**base, "controller": default_gains(3)}))
+
+
+def test_the_default_config_is_the_critically_damped_pair_for_every_task_size():
+    # s² + K1 s + K0 has a double root exactly when K1² = 4 K0.
+    assert DEFAULT_K1 ** 2 == 4 * DEFAULT_K0 and DEFAULT_K0 > 0
+    config = ControllerConfig()   # one number for all coordinates
+    for size in (3, 6):
+        assert {"K0": per_coordinate(config.K0, size).tolist(),
+                "K1": per_coordinate(config.K1, size).tolist()} == default_gains(size)
 
 
 def test_task_gains_default_per_index_and_keep_given_ones():
@@ -48,6 +60,8 @@ def test_task_gains_default_per_index_and_keep_given_ones():
     assert K0.tolist() == [DEFAULT_K0] * 2 and K1.tolist() == [DEFAULT_K1] * 2
     K0, K1 = task_gains(PriorityTask("a", [0, 2], K0=[1.0, 2.0], K1=[3.0, 4.0]))
     assert K0.tolist() == [1.0, 2.0] and K1.tolist() == [3.0, 4.0]
+    K0, K1 = task_gains(PriorityTask("a", [0, 2], K0=4, K1=4.0))   # a number: that value for each index
+    assert K0.tolist() == [4.0, 4.0] and K1.tolist() == [4.0, 4.0]
 
 
 @pytest.mark.parametrize("tasks,field,words", [

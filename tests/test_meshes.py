@@ -16,7 +16,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_mm.description.meshes import MeshConversionError, drawable_mesh
-from drake_mm.description.paths import MODELS_DIR
+from drake_mm.io.resources import models_dir
 from drake_mm.description.types import DescriptionError
 from drake_mm.io.file_access import mesh_cache_dirs, mesh_cache_root
 from drake_mm.model.loader import load_description
@@ -168,8 +168,8 @@ def test_unreadable_stl_data_is_an_error():
 
 # ------------------------------------------------------------------ through a description's URDF visuals
 
-URDF_ROBOT = (MODELS_DIR / "paper_5dof_urdf_arm.yaml").read_text()
-URDF_ARM = (MODELS_DIR / "paper_arm_2link.urdf").read_text()
+URDF_ROBOT = (models_dir() / "paper_5dof_urdf_arm.yaml").read_text()
+URDF_ARM = (models_dir() / "paper_arm_2link.urdf").read_text()
 
 
 def _robot(tmp_path, mesh_url: str, stl: bytes | None = None) -> Path:

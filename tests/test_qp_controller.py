@@ -4,16 +4,22 @@ Independent references: the RAC (eq. 10-11) and inverse dynamics (eq. 9) LeafSys
 inputs; the reduced dynamics M a + m = SᵀSτ (eq. 8) recomputed from the robot; the bounds themselves.
 """
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
 import drake_mm
+from drake_mm.description.paths import bundled_robot_path
+from drake_mm.scenario import ScenarioError, load_scenario
+from drake_mm.sim.run import run_scenario
 from drake_mm.model.plant_builder import add_robot
 from drake_mm.model.plant_model import PlantModel
-from drake_mm.systems.controllers import (ControllerConfig, ReducedInverseDynamicsController,
-                                          ResolvedAccelerationController)
-from drake_mm.systems.qp_controller import (POSITION_HORIZON, TICK_INFEASIBLE, TICK_SOLVED, TICK_UNCONSTRAINED,
+from drake_mm.scenario.controller_config import ControllerConfig
+from drake_mm.systems.controllers import ReducedInverseDynamicsController, ResolvedAccelerationController
+from drake_mm.systems.qp_controller import (POSITION_TIME_CONSTANT, TICK_INFEASIBLE, TICK_SOLVED, TICK_UNCONSTRAINED,
                                             QpLimits, TaskSpaceQpController)
 
 Q0 = np.array([0.0, 0.0, 0.3, 0.5, -0.4])
@@ -105,9 +111,9 @@ def test_an_active_torque_bound_holds_and_the_task_is_kept(paper, rng):
 
 
 def test_a_position_bound_brakes_the_joint_and_the_base_turns_instead(paper, rng):
-    """θ4 moving at 2 rad/s towards an upper limit 0.05 rad away: the QP's acceleration keeps the constant-
-    acceleration prediction over POSITION_HORIZON inside the limit, and the task is kept: the heading takes
-    over θ4's share (φ̇ and θ̇4 move the end effector alike)."""
+    """θ4 moving at 2 rad/s towards an upper limit 0.05 rad away: the QP's θ̈4 is at most the critically
+    damped approach's ω²(hi − q) − 2ω q̇, and the task is kept: the heading takes over θ4's share (φ̇ and θ̇4
+    move the end effector alike)."""
     robot, plant, terms = paper
     state = np.concatenate([Q0, [0.1, 0.0, 2.0, 0.0]])
     ref = _reference(robot, Q0, rng)
@@ -117,10 +123,11 @@ def test_a_position_bound_brakes_the_joint_and_the_base_turns_instead(paper, rng
     tau = _eval(qp, state, ref)
     assert _eval(qp, state, ref, "qp_status")[0] == TICK_SOLVED
     a = _acceleration(robot, state, tau)
-    T = POSITION_HORIZON
-    assert Q0[3] + T * 2.0 + 0.5 * T * T * a[2] <= upper[3] + 1e-6
+    omega = 1.0 / POSITION_TIME_CONSTANT
+    bound = omega ** 2 * (upper[3] - Q0[3]) - 2 * omega * 2.0   # θ4 is q[3] = η[2]: Ṡη has no θ4 entry
+    assert a[2] <= bound + 1e-6
     _, a_cascade = _cascade_tau(paper, state, ref)
-    assert Q0[3] + T * 2.0 + 0.5 * T * T * a_cascade[2] > upper[3] + 1e-3   # the cascade would pass it
+    assert a_cascade[2] > bound + 1.0   # the cascade would drive on
     B = robot.posture_kinematics(Q0)
     np.testing.assert_allclose(B @ a, B @ a_cascade, atol=1e-6)
     assert a[1] - a_cascade[1] == pytest.approx(-(a[2] - a_cascade[2]), rel=1e-6)   # the heading took it
@@ -156,3 +163,67 @@ def test_bad_limits_name_the_field(paper, limits, words):
     _, plant, terms = paper
     with pytest.raises(ValueError, match=words.replace("(", r"\(").replace(")", r"\)")):
         TaskSpaceQpController(plant, terms, ControllerConfig(), Q0, limits)
+
+
+# -- in a scenario: controller {kind: qp, rate} ----------------------------------------------------------------
+
+def _limited_paper(tmp_path, actuators: str) -> Path:
+    path = tmp_path / "paper_limited.yaml"
+    path.write_text(bundled_robot_path("paper_5dof").read_text() + "\nactuators:\n" + actuators)
+    return path
+
+
+def test_the_paper_example_under_the_qp_at_500_hz_converges():
+    """controller {kind: qp}: sampled at its default 500 Hz (zero-order hold), the paper's line is tracked to
+    the same final error as the continuous cascade's order (≤ 1e-6), one integrator step per period."""
+    scenario = load_scenario("paper_5dof", "{controller: {kind: qp}}")
+    result = run_scenario(scenario, replay=False)
+    s = result.summary
+    assert s["status"] == "ok" and s["final_task_error_norm"] < 1e-6
+    assert s["steps"] >= 500 * scenario.duration   # the holds end a step at every sample
+    # The samples: every step ends on a multiple of the 2 ms period.
+    np.testing.assert_allclose(np.round(result.log["t"] / 0.002) * 0.002, result.log["t"], atol=1e-12)
+
+
+def test_a_velocity_limit_the_qp_keeps_and_hands_to_the_base(tmp_path):
+    """θ4's rate limited to 0.15 rad/s: the RAC clips its acceleration (the task loses), the QP bounds η over the
+    next period and lets the heading, which moves the end effector alike, take θ4's share: both hold the limit
+    (to the hold's 1e-5), the QP's peak task error is smaller."""
+    robot = _limited_paper(tmp_path, "  velocity_limits: [1.0, 5.0, 0.15, 5.0]\n")
+    peaks = {}
+    for kind in ("rac", "qp"):
+        result = run_scenario(load_scenario("paper_5dof", f"{{robot: {robot}, controller: {{kind: {kind}}}}}"),
+                              replay=False)
+        assert result.summary["status"] == "ok"
+        assert np.abs(result.log["eta"][:, 2]).max() <= 0.15 * (1 + 1e-5)
+        peaks[kind] = result.summary["peak_task_error_norm"]
+    assert peaks["qp"] < 0.8 * peaks["rac"]
+
+
+@pytest.mark.parametrize("text, words", [
+    ("{controller: {kind: mpc}}", "controller.kind: unknown controller kind 'mpc'"),
+    ("{controller: {rate: 0}}", "controller.rate: is 0"),
+    ("{controller: {rate: -5}}", "controller.rate: is -5"),
+    ("{controller: {rate: 1.0e6}}", "controller.rate: is 1e+06 Hz; expected at most 100000 Hz"),
+    ("{controller: {kind: qp, null_space: {objective: manipulability}}}", "controller.null_space.objective"),
+    ("{controller: {kind: qp, priority: [{name: xy, indices: [0, 1]}]}}", "controller.priority: is given with kind qp"),
+])
+def test_bad_controller_kinds_and_rates_are_one_line(text, words):
+    with pytest.raises(ScenarioError, match=re.escape(words)):
+        load_scenario("paper_5dof", text)
+
+
+def test_a_joint_limit_the_rac_passes_the_qp_holds_and_the_task_is_kept(tmp_path):
+    """θ4 limited to 0.35 rad (the paper example takes it to 0.408 under ID + RAC): the QP stops it at its
+    limit, the heading taking over, and the line is still tracked to the end."""
+    robot = tmp_path / "paper_theta4_limited.yaml"
+    robot.write_text(bundled_robot_path("paper_5dof").read_text().replace(
+        "a: 150, theta: 0,     d: 0}", "a: 150, theta: 0,     d: 0, limits: [-1.0, 0.35]}"))
+    assert drake_mm.load_description(robot).position_limits()[1][3] == 0.35
+    theta4 = {}
+    for kind in ("rac", "qp"):
+        result = run_scenario(load_scenario("paper_5dof", f"{{robot: {robot}, controller: {{kind: {kind}}}}}"),
+                              replay=False)
+        assert result.summary["status"] == "ok" and result.summary["final_task_error_norm"] < 1e-6
+        theta4[kind] = result.log["q"][:, 3].max()
+    assert theta4["rac"] > 0.40 and theta4["qp"] <= 0.35 + 1e-5

@@ -462,7 +462,8 @@ def test_tiago_wheel_coordinates_closed_loop(tmp_path):
 def test_posture_objective_leaves_the_wheel_angles_alone(small, tmp_path):
     """A wheel angle is no posture: the RAC's posture gradient has no wheel component (it would
     pull the wheels back to their start angles and fight the base's motion)."""
-    from drake_mm.systems.controllers import ControllerConfig, ResolvedAccelerationController
+    from drake_mm.scenario.controller_config import ControllerConfig
+    from drake_mm.systems.controllers import ResolvedAccelerationController
     robot = Robot(load_description(_with_wheel_coordinates(small[0], tmp_path / "wheels.yaml")))
     q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.4, -0.6, 0.2])
     controller = ResolvedAccelerationController(robot.plant, robot.terms, ControllerConfig(K0=[16.0] * 6,
@@ -510,3 +511,18 @@ def test_tiago_without_example_robot_data_names_the_pip_package(monkeypatch):
         load_description("tiago")
     assert "pip install example-robot-data" in str(e.value) and "drake_mm[stock_arms]" in str(e.value)
     assert "\n" not in str(e.value)
+
+
+def test_paper_robot_draws_its_wheels_where_its_axle_track_puts_them():
+    """The drawn wheels (the base link's two cylinders) are centred at ±axle_track/2 across the base,
+    one wheel radius above the floor, with the wheel radius: the picture is the model's unicycle."""
+    d = load_description("paper_5dof")
+    base = d.link_for("theta3")
+    wheels = [v for v in base.visuals if v.shape == "cylinder"]
+    assert len(wheels) == 2   # the description's values are SI (the file's are mm)
+    assert sorted(v.position[1] for v in wheels) == pytest.approx(
+        [-d.base.axle_track / 2, d.base.axle_track / 2], abs=1e-12)
+    frame3_height = d.joints[2].d   # frame {3} above the floor
+    for v in wheels:
+        assert v.size[0] == pytest.approx(d.base.wheel_radius, abs=1e-12)
+        assert frame3_height + v.position[2] == pytest.approx(d.base.wheel_radius, abs=1e-12)

@@ -26,7 +26,7 @@ from drake_mm.io import file_access
 from drake_mm.description.file_text import ArmFileError
 from drake_mm.model.arm_file import add_arm_file, configure_parser
 from drake_mm.description.arm_section import arm_roots
-from drake_mm.description.paths import MODELS_DIR
+from drake_mm.io.resources import models_dir
 from drake_mm.description.types import JOINT_TYPES, LENGTH_UNITS, ArmFileNote, DescriptionError, RobotDescription
 from drake_mm.description.values import err
 from drake_mm.io.errors import one_line_error, raising_as
@@ -50,7 +50,7 @@ def parse_model_file(d: RobotDescription, field: str, where: str, plant, parser,
     ArmFileError is what drake_mm cannot mount, RuntimeError what Drake's parser refuses."""
     try:
         return add_arm_file(plant, parser, path, packages, locked,
-                            readable=file_access.roots(d.source, MODELS_DIR, packages))
+                            readable=file_access.roots(d.source, models_dir(), packages))
     except ArmFileError as e:
         text = str(e)
         raise err(d, field, f"{where}{' ' if text.startswith(('has ', 'could ')) else ': '}{text}") from None
@@ -150,6 +150,10 @@ def complete_arm_model(d: RobotDescription) -> None:
         note.summary = mount_summary(d.source, path, parts.notes)
         note.details = list(parts.notes)
         warnings.warn(note, stacklevel=3)
-    arm.joints = [(j.name(), j.type_name()) for j in sorted(moving, key=lambda j: j.position_start())]
+    ordered = sorted(moving, key=lambda j: j.position_start())
+    arm.joints = [(j.name(), j.type_name()) for j in ordered]
+    # The file's <limit lower upper> (URDF) or <axis><limit> (SDFormat), as Drake's parser read them.
+    arm.position_limits = [(float(j.position_lower_limits()[0]), float(j.position_upper_limits()[0]))
+                           for j in ordered]
     mount = float(np.linalg.norm(arm.mount_pose.GetDeterministicValue().translation())) / LENGTH_UNITS[d.length_unit]
     arm.reach = mount + sum(float(np.linalg.norm(X.translation())) for X in offsets)

@@ -36,7 +36,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from drake_mm.model.arm_check import parse_model_file
 from drake_mm.description.arm_section import check_packages, locked_position
 from drake_mm.description.paths import resolve_model_file
-from drake_mm.description.types import ANGLE_UNITS, LENGTH_UNITS, PACKAGE_NAME, ArmModel, ArmPackage, Base, DescriptionError, DhJoint, LockedJoint, RobotDescription
+from drake_mm.description.types import ANGLE_UNITS, LENGTH_UNITS, ArmModel, ArmPackage, Base, DescriptionError, DhJoint, LockedJoint, RobotDescription
 from drake_mm.description.file_text import ArmFileError, read_joint_types
 from drake_mm.model.plant_builder import welded_group
 
@@ -63,23 +63,43 @@ def _parse(d: RobotDescription, path: Path, packages, locked: dict) -> tuple:
     return plant, parts
 
 
-def _wheel_cylinder_radius(path: Path, link_name: str, axis_in_link) -> float | None:
-    """The radius of the link's <collision> or <visual> cylinder whose axis is the wheel's axis (URDF)."""
-    if path.suffix.lower() != ".urdf":
-        return None
+def _link_cylinders(path: Path, link_name: str) -> list[tuple[float, np.ndarray]]:
+    """(radius, the cylinder's axis in the link frame) of each <collision> or <visual> cylinder of
+    the link, read from a URDF (<origin rpy>, <cylinder radius>) or an SDFormat file (<pose> in
+    the link frame, <cylinder><radius>); a pose relative to another frame is not read."""
     root = ET.parse(path).getroot()
     link = next((l for l in root.iter("link") if l.get("name") == link_name), None)
     if link is None:
-        return None
+        return []
+    out = []
+    sdf = path.suffix.lower() != ".urdf"
     for element in list(link.findall("collision")) + list(link.findall("visual")):
-        cylinder = element.find("geometry/cylinder")
-        if cylinder is None or cylinder.get("radius") is None:
-            continue
-        origin = element.find("origin")
-        rpy = [float(x) for x in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
-        z = RollPitchYaw(rpy).ToRotationMatrix().matrix()[:, 2]
+        if sdf:
+            radius = element.findtext("geometry/cylinder/radius")
+            pose = element.find("pose")
+            if radius is None or pose is not None and pose.get("relative_to") not in (None, "", link_name):
+                continue
+            values = [float(x) for x in (pose.text or "").split()] if pose is not None else []
+            values = (values + [0.0] * 6)[:6] if len(values) in (0, 6) else None
+            if values is None:
+                continue   # a quaternion pose (rotation_format="quat_xyzw"): not a wheel's usual form
+            rpy = np.radians(values[3:]) if pose is not None and pose.get("degrees") == "true" else values[3:]
+        else:
+            cylinder = element.find("geometry/cylinder")
+            if cylinder is None or cylinder.get("radius") is None:
+                continue
+            radius = cylinder.get("radius")
+            origin = element.find("origin")
+            rpy = [float(x) for x in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
+        out.append((float(radius), RollPitchYaw(rpy).ToRotationMatrix().matrix()[:, 2]))
+    return out
+
+
+def _wheel_cylinder_radius(path: Path, link_name: str, axis_in_link) -> float | None:
+    """The radius of the link's <collision> or <visual> cylinder whose axis is the wheel's axis."""
+    for radius, z in _link_cylinders(path, link_name):
         if abs(abs(z @ axis_in_link) - 1.0) < GEOMETRY_TOLERANCE:
-            return float(cylinder.get("radius"))
+            return radius
     return None
 
 
@@ -197,16 +217,13 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
             raise _err(d, field, f"is {value}; expected a positive length in {d.length_unit}")
     packages = check_packages(d, rf.packages, "robot_file")
     try:
-        path, how, package = resolve_model_file(d, "robot_file.file", rf.file, packages, search=True)
+        path, how, packages = resolve_model_file(d, "robot_file.file", rf.file, packages)
     except DescriptionError as e:
         name = rf.file[len("package://"):].partition("/")[0] if rf.file.startswith("package://") else None
         if name not in PIP_ROS_PACKAGES or f"unknown package {name!r}" not in e.problem:
             raise
         raise DescriptionError(e.source, e.field, f"{rf.file!r}: ROS package {name!r} is not installed; expected "
                                f"it installed: {PIP_ROS_PACKAGES[name]}") from None
-    if package is not None and package[0] not in dict(packages) and package[0] != PACKAGE_NAME:
-        # The description names this package in robot_file.file: one it may read (drake_mm/io/file_access.py).
-        packages = packages + [package]
     try:
         types = read_joint_types(path)
     except ArmFileError as e:

@@ -10,17 +10,15 @@ import math
 import numpy as np
 from pydrake.systems.analysis import GetIntegrationSchemes
 
-from drake_mm.model.constraints import make_base_constraint
-from drake_mm.systems.contact_plant import WHEEL_CONTACTS
-from drake_mm.systems.controller_defaults import DEFAULT_K0, DEFAULT_K1
-from drake_mm.systems.controllers import NULL_SPACE_OBJECTIVES
 from drake_mm.description.types import DescriptionError
 from drake_mm.description.checks import validate
 from drake_mm.model.description_cache import cached_description
 from drake_mm.io.errors import InputError, raising_as
 from drake_mm.model.mismatch import per_item, perturbed_description
-from drake_mm.systems.task_hierarchy import check_priority_tasks
 from drake_mm.scenario.config import FORMULATIONS, REFERENCE_KINDS, Scenario, ScenarioError
+from drake_mm.scenario.contact_config import WHEEL_CONTACTS
+from drake_mm.scenario.controller_config import CONTROLLER_KINDS, MAX_CONTROL_RATE, NULL_SPACE_OBJECTIVES, TASK_SOURCES
+from drake_mm.scenario.controller_defaults import DEFAULT_K0, DEFAULT_K1
 from drake_mm.io.typed_yaml import require_finite
 
 # Ranges (s): a shorter reference segment makes Drake's PiecewisePolynomial abort (breaks
@@ -41,28 +39,32 @@ def task_size_of(description) -> int:
     return 6 if description.task.kind == "pose" else 3
 
 
-def validate_scenario(scenario: Scenario) -> None:
+def validate_scenario(scenario: Scenario, source: str | None = None) -> None:
     """Checks types, sizes against the robot (n positions, m = n − k actuators, p task
     coordinates: 3, or 6 for a 'pose' task), finiteness and ranges.
 
-    (load_scenario also warns about unreachable goals: scenario_reach.)
+    About 0.2 ms: the robot's description is the shared, cached one (model/description_cache.py).
+    (The station also warns about unreachable goals: scenario.reach.)
+
+    Args:
+        source: what an error names (e.g. "--scenario_text"); default the scenario's `source`.
 
     Raises:
-        ScenarioError naming the scenario's source and the field; a problem inside the robot
-        file names that file and its field.
+        ScenarioError naming the source and the field; a problem inside the robot file names
+        that file and its field.
     """
-    src = scenario.source or "<scenario>"
+    src = source or scenario.source or "<scenario>"
     description = _robot_description(scenario.robot, src, "robot")
     n = description.num_positions
-    m = make_base_constraint(description).num_actuators
+    m = description.num_actuators
     p = task_size_of(description)
     with raising_as(ScenarioError):
         _validate_run(scenario, src, n, m)
         _validate_reference(scenario.reference, src, p)
         _validate_controller(scenario.controller, src, n, p)
         _validate_simulator(scenario, src)
-        _validate_mismatch(scenario, description)
-        _validate_contact(scenario, description)
+        _validate_mismatch(scenario, src, description)
+        _validate_contact(scenario, src, description)
 
 
 def _robot_description(robot: str, src: str, field: str):
@@ -135,9 +137,7 @@ def _validate_controller(c, src: str, n: int, p: int) -> None:
     hurwitz = (" (ë + K1 ė + K0 e = 0 is stable iff s² + K1_i s + K0_i is Hurwitz for every i, which for "
                "diagonal gains is exactly K0_i > 0 and K1_i > 0)")
     for name, gains in (("K0", c.K0), ("K1", c.K1)):
-        require_finite(gains, src, f"controller.{name}", size=p, hint=f" (one per task coordinate; the defaults "
-                       f"are K0 = {DEFAULT_K0:g}, K1 = {DEFAULT_K1:g} each)")
-        require_finite(gains, src, f"controller.{name}", positive=True, hint=hurwitz)
+        check_gains(gains, src, f"controller.{name}", p, "task coordinate", hurwitz)
     require_finite(c.damped_least_squares.threshold, src, "controller.damped_least_squares.threshold",
                    nonnegative=True, hint=" (0 disables the damping)")
     require_finite(c.damped_least_squares.max_damping, src, "controller.damped_least_squares.max_damping",
@@ -150,6 +150,64 @@ def _validate_controller(c, src: str, n: int, p: int) -> None:
         require_finite(ns.preferred_arm_positions, src, "controller.null_space.preferred_arm_positions",
                        size=n - 3, hint=" (the arm joints q[3:], n − 3)")
     check_priority_tasks(c.priority, n, p, src, "controller.priority")
+    _one_of(c.kind, CONTROLLER_KINDS, src, "controller.kind", "controller kind")
+    if c.rate is not None:
+        require_finite(c.rate, src, "controller.rate", positive=True, hint=" (Hz; leave it out for a continuous rac)")
+        if c.rate > MAX_CONTROL_RATE:
+            raise ScenarioError(src, "controller.rate", f"is {c.rate:g} Hz; expected at most {MAX_CONTROL_RATE:g} Hz "
+                                "(a period of at least 10 µs)")
+    if c.kind == "qp":
+        if c.priority:
+            raise ScenarioError(src, "controller.priority", "is given with kind qp; expected one of them (the QP's "
+                                "task is the RAC's, its lowest task the null-space motion)")
+        if ns.objective == "manipulability":
+            raise ScenarioError(src, "controller.null_space.objective", "is manipulability with kind qp; expected "
+                                "posture or none")
+
+
+def check_gains(gains, source: str, field: str, size: int, what: str, hint: str = "") -> None:
+    """Diagonal gains: one positive number per `what` (`size` of them) or one number for all.
+
+    Raises:
+        InputError(source, field, problem) with the fix.
+    """
+    if isinstance(gains, (list, tuple)):
+        require_finite(gains, source, field, size=size, hint=f" (one per {what}), or one number for all (e.g. "
+                       f"{field.rpartition('.')[2]}: {DEFAULT_K0 if field.endswith('K0') else DEFAULT_K1:g})")
+    require_finite(gains, source, field, positive=True, hint=hint)
+
+
+def check_priority_tasks(tasks, n: int, p: int, source: str = "<tasks>", field: str = "controller.priority") -> None:
+    """Checks named levels over rows of r (source "task") or coordinates of q ("configuration").
+
+    Each task needs a unique, non-empty name (a configuration task's input port is named
+    after it), a known source, distinct indices in range (0..p−1 for rows of the task
+    vector r, 0..n−1 for coordinates of q), and, where given, positive finite gains (one per
+    index, or one number for all) and one finite target per index. An empty list is valid
+    (no hierarchy).
+
+    Raises:
+        InputError(source, "<field>[i].<name|source|indices|K0|K1|target>", problem).
+    """
+    names = set()
+    for i, task in enumerate(tasks):
+        f = f"{field}[{i}]"
+        if not task.name or task.name in names:
+            raise InputError(source, f"{f}.name", f"expected a unique, non-empty name, got {task.name!r}")
+        names.add(task.name)
+        if task.source not in TASK_SOURCES:
+            raise InputError(source, f"{f}.source", f"unknown source {task.source!r}; expected one of "
+                             f"{list(TASK_SOURCES)}")
+        bound = p if task.source == "task" else n
+        what = "rows of the task vector r" if task.source == "task" else "coordinates of q"
+        indices = list(task.indices)
+        if not indices or len(set(indices)) != len(indices) or min(indices) < 0 or max(indices) >= bound:
+            raise InputError(source, f"{f}.indices", f"expected distinct {what} in 0..{bound - 1}, got {indices}")
+        for gains in ("K0", "K1"):
+            if getattr(task, gains) is not None:
+                check_gains(getattr(task, gains), source, f"{f}.{gains}", len(indices), "index")
+        if task.target is not None:
+            require_finite(task.target, source, f"{f}.target", size=len(indices))
 
 
 def _validate_simulator(scenario: Scenario, src: str) -> None:
@@ -180,13 +238,12 @@ def _validate_simulator(scenario: Scenario, src: str) -> None:
                             f"simulator_config.max_step_size = {cfg.max_step_size:g} s (or 0 to disable it)")
 
 
-def _validate_mismatch(scenario: Scenario, nominal) -> None:
+def _validate_mismatch(scenario: Scenario, src: str, nominal) -> None:
     """model_mismatch: sizes (one per link / DH row, or a single value), positive scales,
     an explicit robot with the same joints and base, and a valid perturbed description."""
     mm = scenario.model_mismatch
     if all(getattr(mm, f) is None for f in mm.FIELDS):   # given fields are checked even if they change nothing
         return
-    src = scenario.source or "<scenario>"
     base = nominal
     if mm.robot is not None:
         base = _robot_description(mm.robot, src, "model_mismatch.robot")
@@ -226,10 +283,10 @@ def _validate_mismatch(scenario: Scenario, nominal) -> None:
         raise ScenarioError(src, "model_mismatch", f"gives an invalid plant robot: {e.field}: {e.problem}") from None
 
 
-def _validate_contact(scenario: Scenario, description) -> None:
+def _validate_contact(scenario: Scenario, src: str, description) -> None:
     """contact: checked always (a file may set it before choosing the formulation); formulation
     contact needs a differential drive whose wheels the robot file sizes."""
-    src, c = scenario.source or "<scenario>", scenario.contact
+    c = scenario.contact
     if not 0 < c.time_step <= MAX_CONTACT_TIME_STEP:
         require_finite(c.time_step, src, "contact.time_step", positive=True)
         raise ScenarioError(src, "contact.time_step", f"is {c.time_step:g} s; expected at most "
@@ -261,5 +318,5 @@ def _validate_contact(scenario: Scenario, description) -> None:
                             f"{what}; expected formulation projection or reduced, or such a robot")
 
 
-__all__ = ["validate_scenario", "task_size_of", "MAX_STEPS", "MIN_SEGMENT_DURATION", "MIN_LOG_PERIOD",
+__all__ = ["validate_scenario", "task_size_of", "check_gains", "check_priority_tasks", "MAX_STEPS", "MIN_SEGMENT_DURATION", "MIN_LOG_PERIOD",
            "MAX_CONTACT_TIME_STEP"]

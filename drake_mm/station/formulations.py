@@ -30,7 +30,8 @@ from drake_mm.description.types import RobotDescription
 from drake_mm.model.plant_builder import add_robot
 from drake_mm.model.plant_model import PlantModel
 from drake_mm.scenario.config import Scenario
-from drake_mm.systems.contact_plant import (ContactConfig, ContactHandles, ContactStateConverter, WheelTorqueMapper,
+from drake_mm.scenario.contact_config import ContactConfig
+from drake_mm.systems.contact_plant import (ContactHandles, ContactStateConverter, WheelTorqueMapper,
                                             build_contact_plant, initial_contact_state)
 from drake_mm.systems.model_at_state import ModelAtStateEvaluator
 from drake_mm.systems.projection import ConstraintProjection

@@ -21,6 +21,7 @@ from drake_mm.model.description_cache import cached_description
 from drake_mm.model.mismatch import describe, perturbed_description
 from drake_mm.model.robot import Robot
 from drake_mm.scenario.config import Scenario
+from drake_mm.scenario.reach import warn_if_goal_looks_unreachable
 from drake_mm.scenario.validation import validate_scenario
 from drake_mm.station.formulations import Contact, Formulation, Physics, formulation_of
 
@@ -46,9 +47,12 @@ class StationDiagram(Diagram):
 
     def __init__(self, scenario: Scenario, meshcat=None, name: str = "station"):
         super().__init__()
+        # The one check of a scenario built or edited in code (~0.2 ms; a loaded one passed it too), then
+        # the reach warning, which needs this Robot's kinematics. The description is the shared one.
+        validate_scenario(scenario)
         description = cached_description(scenario.robot)
         self.controller_robot = Robot(description)
-        validate_scenario(scenario)
+        warn_if_goal_looks_unreachable(scenario, self.controller_robot)
         true_description = perturbed_description(description, scenario.model_mismatch) \
             if scenario.model_mismatch.active else description
         self.scenario = scenario
