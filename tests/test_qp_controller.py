@@ -220,10 +220,16 @@ def test_a_joint_limit_the_rac_passes_the_qp_holds_and_the_task_is_kept(tmp_path
     robot.write_text(bundled_robot_path("paper_5dof").read_text().replace(
         "a: 150, theta: 0,     d: 0}", "a: 150, theta: 0,     d: 0, limits: [-1.0, 0.35]}"))
     assert drake_mm.load_description(robot).position_limits()[1][3] == 0.35
-    theta4 = {}
+    theta4, summary = {}, {}
     for kind in ("rac", "qp"):
         result = run_scenario(load_scenario("paper_5dof", f"{{robot: {robot}, controller: {{kind: {kind}}}}}"),
                               replay=False)
-        assert result.summary["status"] == "ok" and result.summary["final_task_error_norm"] < 1e-6
-        theta4[kind] = result.log["q"][:, 3].max()
+        assert result.summary["final_task_error_norm"] < 1e-6
+        theta4[kind], summary[kind] = result.log["q"][:, 3].max(), result.summary
     assert theta4["rac"] > 0.40 and theta4["qp"] <= 0.35 + 1e-5
+    # The summary reports it, whatever the controller: the RAC's run broke the limit, the QP's did not.
+    assert summary["rac"]["status"] == "limit_exceeded" and "theta4" in summary["rac"]["reason"]
+    assert summary["rac"]["max_position_limit_violation"] == pytest.approx(theta4["rac"] - 0.35, rel=1e-12)
+    assert summary["qp"]["status"] == "ok" and summary["qp"]["max_position_limit_violation"] <= 1e-5
+    assert (summary["qp"]["controller"], summary["qp"]["control_rate_hz"]) == ("qp", 500.0)
+    assert (summary["rac"]["controller"], summary["rac"]["control_rate_hz"]) == ("rac", None)

@@ -14,6 +14,9 @@ import numpy as np
 
 VELOCITY_LIMITED_FRACTION = 0.99
 VELOCITY_LIMIT_TOLERANCE = 0.01
+# m or rad beyond a joint's position limit that a run reports as a violation: above what a sampled QP
+# lets a joint cross between its samples (1.9e-6 rad for the paper robot's θ4 at 500 Hz, measured).
+POSITION_LIMIT_TOLERANCE = 1e-5
 
 
 def saturation_time(t, tau, limits, eta=None, velocity_limits=None) -> float:
@@ -52,3 +55,22 @@ def velocity_limit_report(t, eta, velocity_limits) -> tuple[dict, int | None]:
             "velocity_limit_exceeded_time_s": float(np.sum(dt[over[:-1]])),
             "velocity_limit_exceeded_fraction": float(np.mean(over))}, \
         int(np.unravel_index(np.argmax(ratio), ratio.shape)[1])
+
+
+def position_limit_report(q, lower, upper, names) -> tuple[dict, str]:
+    """How far q went beyond its position limits (m or rad, 0 when held), and why, if beyond the tolerance.
+
+    Returns:
+        ({"max_position_limit_violation": ...}, "" or a sentence naming the coordinate).
+    """
+    if len(q) == 0 or not (np.isfinite(lower).any() or np.isfinite(upper).any()):
+        return {"max_position_limit_violation": 0.0}, ""
+    over = np.maximum(np.maximum(q - upper, lower - q), 0.0)
+    i = int(np.unravel_index(np.argmax(over), over.shape)[1])
+    worst = float(over[:, i].max())
+    if worst <= POSITION_LIMIT_TOLERANCE:
+        return {"max_position_limit_violation": worst}, ""
+    return {"max_position_limit_violation": worst}, (
+        f"{names[i]} went {worst:.3g} beyond its limits [{lower[i]:g}, {upper[i]:g}] (controller kind rac "
+        "does not know them; kind qp holds them)")
+

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from drake_mm.sim.actuator_limits import saturation_time, velocity_limit_report
+from drake_mm.sim.actuator_limits import position_limit_report, saturation_time, velocity_limit_report
 from drake_mm.sim.log import peak_error_norm, slip_summary
 from drake_mm.sim.results import SUMMARY
 from drake_mm.station.closed_loop import ClosedLoop
@@ -45,6 +45,7 @@ class RunFacts:
     numbers: dict | None = None          # the log's numbers (`measure`); None: the log could not be gathered
     last_task_error: tuple = ()          # r̃ at the last step
     velocity_breach: str = ""            # why η broke its velocity limits; "" if it did not
+    position_breach: str = ""            # why q went beyond its position limits; "" if it did not
 
 
 def _reference_rate(station: ClosedLoop):
@@ -74,6 +75,8 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         f"{actuators.velocity_limits[i]:g} and was beyond it in "
         f"{100 * velocity['velocity_limit_exceeded_fraction']:.0f} % of the samples (the velocity damper "
         "cannot hold it with these torque limits; raise torque_limits or lower the gains)")
+    lower, upper = robot.description.position_limits()
+    position, position_breach = position_limit_report(log["q"], lower, upper, robot.position_names)
     numbers = {
         "last_task_error_norm": finite_or_none(np.linalg.norm(last)),
         # Between the steps too (run_log.peak_error_norm): a peak inside a long step is not missed.
@@ -87,6 +90,7 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
                                              actuators.velocity_limits),
         "torque_saturation_time_s": saturation_time(log["t"], log["tau"], actuators.torque_limits),
         **velocity,
+        **position,
         # A discrete plant (formulation contact) takes fixed steps without the integrator.
         "steps": int(integrator.get_num_steps_taken()) if steps is None else int(steps),
         "derivative_evaluations": int(integrator.get_num_derivative_evaluations()),
@@ -94,14 +98,16 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         # Formulation contact: the wheels' slip measured on the contact plant (else None: ideal rolling).
         **slip_summary(log),
     }
-    return RunFacts(station, status, reason, exception, sim_time, wall, numbers, tuple(last), breach)
+    return RunFacts(station, status, reason, exception, sim_time, wall, numbers, tuple(last), breach,
+                    position_breach)
 
 
 def summarize(facts: RunFacts, written: Written | None = None) -> dict:
     """The run's summary: its status and every field, decided here only.
 
     The status is the run's outcome, except that a run that ended "ok" is "limit_exceeded" when η
-    broke its velocity limits by more than actuator_limits.VELOCITY_LIMIT_TOLERANCE, and "failed"
+    broke its velocity limits by more than actuator_limits.VELOCITY_LIMIT_TOLERANCE or q its position
+    limits by more than actuator_limits.POSITION_LIMIT_TOLERANCE, and "failed"
     when a file could not be written (`written.errors`, also in the reason). A run that did not
     finish ("failed", "error", "interrupted") has no final error (None; its last one is
     `last_task_error_norm`); a file that could not be written does not unfinish it.
@@ -112,8 +118,8 @@ def summarize(facts: RunFacts, written: Written | None = None) -> dict:
     """
     station, status, reason = facts.station, facts.status, facts.reason
     scenario, robot = station.scenario, station.robot
-    if status == "ok" and facts.velocity_breach:
-        status, reason = "limit_exceeded", facts.velocity_breach
+    if status == "ok" and (facts.velocity_breach or facts.position_breach):
+        status, reason = "limit_exceeded", "; ".join(b for b in (facts.position_breach, facts.velocity_breach) if b)
     finished = facts.numbers is not None and status in ("ok", "limit_exceeded")
     if written is not None and written.errors:
         note = f"results could not be written ({'; '.join(written.errors)})"
@@ -122,7 +128,9 @@ def summarize(facts: RunFacts, written: Written | None = None) -> dict:
             status = "failed"
     summary = {"status": status, "reason": reason, "exception": facts.exception,
                "failure_time_s": None if finished else finite_or_none(facts.sim_time),
-               "robot": robot.name, "formulation": scenario.formulation}
+               "robot": robot.name, "formulation": scenario.formulation,
+               # The controller of the scenario (a user's own controller: what the scenario would have run).
+               "controller": scenario.controller.kind, "control_rate_hz": scenario.controller.sample_rate()}
     if facts.numbers is None:   # a bug while gathering the log: what is known
         summary.update({"final_task_error": None, "final_task_error_norm": None})
     else:
