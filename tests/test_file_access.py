@@ -87,18 +87,19 @@ def test_a_missing_mesh_is_found_by_validation(tmp_path):
 
 
 def test_another_package_is_read_only_when_named_in_arm_model_packages(tmp_path):
-    pkg = tmp_path / "example-robot-data"
+    # A name no pip package has: an installed package of the name would be found first (one package lookup).
+    pkg = tmp_path / "other-robot-data"
     pkg.mkdir()
-    (pkg / "package.xml").write_text('<?xml version="1.0"?><package format="2"><name>example-robot-data</name>'
+    (pkg / "package.xml").write_text('<?xml version="1.0"?><package format="2"><name>other-robot-data</name>'
                                      '<version>1.0.0</version><description>x</description>'
                                      '<maintainer email="a@b.c">a</maintainer><license>BSD</license></package>')
     (pkg / "cube.obj").write_text(CUBE_OBJ)
-    url = "package://example-robot-data/cube.obj"
+    url = "package://other-robot-data/cube.obj"
     with pytest.raises(DescriptionError, match="arm_model.packages"):
         load_description(_robot(tmp_path, url))
-    path = _robot(tmp_path, url, packages="[{name: example-robot-data, path: ../example-robot-data}]")
+    path = _robot(tmp_path, url, packages="[{name: other-robot-data, path: ../other-robot-data}]")
     d = load_description(path)
-    assert [(n, Path(p).resolve()) for n, p in d.arm_model.resolved_packages] == [("example-robot-data", pkg)]
+    assert [(n, Path(p).resolve()) for n, p in d.arm_model.resolved_packages] == [("other-robot-data", pkg)]
     result = run_scenario(load_scenario(None, f"{{robot: {path}, duration: 0.05, "
                                               "reference: {goal: [0.3, 0.2, 0.1]}}"))
     assert result.summary["status"] == "ok" and np.all(np.isfinite(result.log["q"]))

@@ -66,7 +66,7 @@ def test_formulation_variants_come_from_the_scenario_once():
     projection = formulation_of(load_scenario("paper_5dof", "{constraint_stabilization: 5.0, "
                                                             "velocity_projection: false}"))
     assert projection == Projection(stabilization=5.0, velocity_projection=False) and not projection.discrete
-    assert projection.drifts_off_constraints and not Reduced.drifts_off_constraints
+    assert not Reduced.discrete
 
 
 @pytest.mark.parametrize("formulation", ["projection", "reduced"])

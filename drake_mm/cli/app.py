@@ -34,8 +34,7 @@ def _cmd_model(args) -> int:
         except ValueError as e:
             raise InputError("drake-mm model", "--entries", str(e)) from None
     # A long derivation says how far it got (stderr: stdout stays the model alone).
-    model = ClosedFormModel(robot, entries, progress=lambda line: print(f"drake-mm model: {line}", file=sys.stderr,
-                                                                       flush=True))
+    model = ClosedFormModel(robot, entries, progress=lambda line: args.console.say(f"drake-mm model: {line}"))
     if args.json:
         print(json.dumps(as_json(robot, model), indent=2))
     elif args.latex:
@@ -153,7 +152,7 @@ def _main(args) -> int:
         path = traceback_path(e)
         if path is None:   # not a run's: the interpreter shows the traceback
             raise
-        # A bug that ended a run (run_outcome): the results are written, the traceback is beside them.
+        # A bug that ended a run (sim/outcome): the results are written, the traceback is beside them.
         console.error(f"drake-mm: error: {type(e).__name__} (a bug, not the physics): {one_line(e)}; the results so "
                       f"far and the full traceback are in {path.parent}/ (see {path.name})")
         return 1

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_mm.cli.console import QUIET
 from drake_mm.cli.simulate import add_subcommand
 from drake_mm.io.resources import diagrams_dir, resolve_bundled_or_path
 from drake_mm.sweep.runner import SweepInterrupted, run_sweep
@@ -65,7 +66,7 @@ def _cmd_sweep(args) -> int:
         return 0
     try:
         table = run_sweep(spec, out, workers=args.workers, dask_address=args.dask, plots=not args.no_plots,
-                          max_runs=args.max_runs)
+                          max_runs=args.max_runs, quiet=args.console.verbosity == QUIET)
     except SweepInterrupted as e:
         print(f"sweep: {e}; the rows so far are in {out / 'results.csv'}; rerun the same command to resume "
               "(interrupted runs are run again)", file=sys.stderr)

@@ -141,7 +141,7 @@ class TeleopReference(LeafSystem):
 
 @dataclasses.dataclass
 class TeleopResult:
-    status: str        # ok | interrupted | stopped (the Meshcat button) | failed (run_outcome)
+    status: str        # ok | interrupted | stopped (the Meshcat button) | failed (sim/outcome)
     reason: str
     sim_time: float
     wall_time: float
@@ -198,6 +198,7 @@ class Teleop:
         end = math.inf if duration is None else float(duration)
         with guarded() as outcome:   # a singular target fails the run; a bug is raised below
             simulator.Initialize()
+            simulator.ResetStatistics()   # pacing counts from here, as sim/simulator.advance does
             while context.get_time() < end:
                 simulator.AdvanceTo(min(context.get_time() + chunk, end))
                 if self.meshcat.GetButtonClicks(STOP_BUTTON) > clicks:

@@ -12,7 +12,7 @@ from __future__ import annotations
 from pydrake.multibody.tree import RotationalInertia
 
 from drake_mm.description.arm_section import check_arm_fields
-from drake_mm.description.types import ANGLE_UNITS, BASE_CONSTRAINTS, BASE_KINDS, DH_CONVENTIONS, JOINT_TYPES, LENGTH_UNITS, MAX_INERTIA_KG_M2, MAX_MASS_KG, RESERVED_JOINT_NAMES, RESERVED_JOINT_SUFFIXES, RESERVED_ROBOT_NAMES, TASK_KINDS, VISUAL_SIZES, RobotDescription
+from drake_mm.description.types import ANGLE_UNITS, BASE_KINDS, DH_CONVENTIONS, JOINT_TYPES, LENGTH_UNITS, MAX_INERTIA_KG_M2, MAX_MASS_KG, RESERVED_JOINT_NAMES, RESERVED_JOINT_SUFFIXES, RESERVED_ROBOT_NAMES, TASK_KINDS, VISUAL_SIZES, RobotDescription
 from drake_mm.description.values import angle, check_fixed_pose, err, lengths, one_of
 from drake_mm.io.typed_yaml import require_finite
 
@@ -32,9 +32,9 @@ def check_fields(d: RobotDescription) -> None:
 
     Types and unknown fields are checked before (check_structure); here: values,
     sizes, finiteness and ranges, and the consistency of joints, links, base, task and
-    the arm_model section (description_arm). What needs Drake's parser (the arm file's
+    the arm_model section (description/arm_section). What needs Drake's parser (the arm file's
     joints, meshes and inertias) is checked when the loader parses the file
-    (arm_model_check, plant_builder.check_moving_inertias).
+    (model/arm_check, plant_builder.check_moving_inertias).
     """
     src = d.source
     if not d.name:
@@ -64,7 +64,7 @@ def check_fields(d: RobotDescription) -> None:
         lengths(d, j.a, f"{f}.a")
         lengths(d, j.d, f"{f}.d")
         if j.limits is not None:
-            check_limits(d, j.limits, f"{f}.limits", "m" if j.type == "prismatic" else "rad")
+            check_limits(d, j.limits, f"{f}.limits")
 
     # Base: the first three DH rows are x, y (prismatic) and heading (revolute).
     b = d.base
@@ -151,7 +151,7 @@ def check_fields(d: RobotDescription) -> None:
 def check_actuators(d: RobotDescription) -> None:
     """One limit per actuator (n − k of them): n counts the arm file's joints, so this runs once they are known."""
     kind = d.base.kind
-    num_actuators = d.num_positions - BASE_CONSTRAINTS[kind]
+    num_actuators = d.num_actuators
     for field in ("torque_limits", "velocity_limits"):
         value = getattr(d.actuators, field)
         if value is not None:
@@ -173,7 +173,7 @@ def _check_tool_frame(d: RobotDescription) -> None:
         angle(d, value, f"{field}[{i}]")
 
 
-def check_limits(d: RobotDescription, limits, field: str, unit: str) -> None:
+def check_limits(d: RobotDescription, limits, field: str) -> None:
     """[lower, upper]: two numbers, no NaN, lower ≤ upper (±inf for an open side)."""
     values = list(limits) if isinstance(limits, (list, tuple)) else [limits]
     if len(values) != 2 or any(not isinstance(v, (int, float)) or isinstance(v, bool) for v in values):

@@ -18,14 +18,13 @@ URDF visual's <material>, as it does any .obj without an .mtl.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import io
 import os
 import re
-import tempfile
 from pathlib import Path
 
+from drake_mm.io import atomic_io
 from drake_mm.io.file_access import mesh_cache_dirs, mesh_cache_fallback, mesh_cache_root
 
 CONVERTED_SUFFIXES = (".stl",)   # what drawable_mesh converts to .obj (Meshcat draws .obj, .gltf, .dae)
@@ -79,9 +78,9 @@ def _cached_or_converted(path: Path, data: bytes) -> Path:
     root = mesh_cache_root()
     try:
         root.mkdir(parents=True, exist_ok=True)
-        return _write_atomically(root / name, text)
+        return atomic_io.write_text(root / name, text)
     except OSError:
-        return _write_atomically(mesh_cache_fallback() / name, text)
+        return atomic_io.write_text(mesh_cache_fallback() / name, text)
 
 
 def stl_to_obj(data: bytes) -> str:
@@ -101,17 +100,3 @@ def stl_to_obj(data: bytes) -> str:
     return trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_color=False,
                                            include_texture=False, write_texture=False, digits=OBJ_DIGITS,
                                            header=None)
-
-
-def _write_atomically(path: Path, text: str) -> Path:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return path

@@ -4,7 +4,7 @@ A description is the paper's view of a wheeled mobile manipulator (Section 3):
 one Denavit-Hartenberg chain whose first joints are the base's (x, y prismatic,
 heading revolute, Table 1), link inertial data (Table 2), the wheel constraint
 kind (eq. 12) and the task coordinates (eq. 4). Each field's comment says its unit;
-Drake's `yaml_load_typed` fills them, `description_checks` checks them, and
+Drake's `yaml_load_typed` fills them, `description/checks` checks them, and
 `plant_builder` turns a description into a MultibodyPlant.
 """
 

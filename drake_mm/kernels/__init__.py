@@ -31,7 +31,8 @@ from drake_mm.kernels.base_kinds import (  # noqa: F401 (the kernels' one namesp
     configuration_velocities, num_constraints, plant_state, term_size)
 from drake_mm.kernels.control import (  # noqa: F401
     OBJECTIVE_GIVEN, OBJECTIVE_NONE, OBJECTIVE_POSTURE, VELOCITY_LIMIT_TIME_CONSTANT, bound_by_velocity_limits,
-    damped_inverse, damping_from_gram, damping_rule, null_space_motion, priority_resolve, resolved_acceleration)
+    damped_inverse, damping_from_gram, damping_rule, null_space_motion, priority_resolve, resolved_acceleration,
+    task_acceleration)
 from drake_mm.kernels.dynamics import (  # noqa: F401
     constraint_force, constraint_force_from, inverse_dynamics, reduced_derivatives, reduced_model)
 from drake_mm.kernels.linalg import (  # noqa: F401
@@ -128,6 +129,7 @@ def warm_up() -> None:
                 reduced_derivatives(D, h, S, Sdot_eta, eta, view)
                 resolved_acceleration(ref, np.zeros(p), task, B, Bdot_eta, eta, np.zeros(m), np.ones((2, p)), 0.02,
                                       0.05, np.zeros(0), VELOCITY_LIMIT_TIME_CONSTANT)
+                task_acceleration(ref, np.zeros(p), task, B, Bdot_eta, eta, np.ones((2, p)))
             null_space_motion(OBJECTIVE_POSTURE, 1.0, 0.0, eta, q, S, np.zeros(n - 3), np.zeros(m))
             bound_by_velocity_limits(np.ones(m), eta, np.ones(m), VELOCITY_LIMIT_TIME_CONSTANT)
             G = gram(B)
@@ -139,8 +141,9 @@ def warm_up() -> None:
             task_bias_from_spatial(task, np.ones(6), np.zeros(p))
             posture_kinematics(J, S, np.zeros(p), Sdot_eta, np.zeros((p, m)), np.zeros(p))
             task_position_part(task, np.ones(3), q, 0.1, h, np.zeros(p))
-            constraint_force_from(S, base_matrix(CONSTRAINT_MATRIX, kind, 0.5, q),
-                                  base_vector(CONSTRAINT_RATE_TERM, kind, 0.5, q, qdot), 20.0, qdot, D, h, eta)
+            for tau in (eta, eta_view):   # ConstraintProjection's drift-corrected path passes a read-only τ
+                constraint_force_from(S, base_matrix(CONSTRAINT_MATRIX, kind, 0.5, q),
+                                      base_vector(CONSTRAINT_RATE_TERM, kind, 0.5, q, qdot), 20.0, qdot, D, h, tau)
     spd_solve(D, h)
     svd_rows(np.ones((3, 4)))
     for m in (4, 6):

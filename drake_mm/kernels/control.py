@@ -85,6 +85,21 @@ def bound_by_velocity_limits(a, eta, velocity_limits, time_constant):
 
 
 @cached_njit
+def task_acceleration(ref, r, task, B, Bdot_eta, eta, gains):
+    """w = r̈_d + K1 ė + K0 e − Ḃη (eq. 10-11), what B a must equal: ref = (r_d, ṙ_d, r̈_d), e = r_d − r
+    with ψ_e's entry wrapped to [−π, π) for a planar posture; for a pose e = (p_d − p, log(R_d R_eᵀ)) and
+    the RPY rates become (ω_d, α_d) (`pose_error_reference`). gains = (K0; K1)."""
+    p = r.shape[0]
+    if task == POSE:
+        ref = pose_error_reference(ref, r)
+        e = ref[:p].copy()
+    else:
+        e = task_error(task, ref[:p], r)
+    edot = ref[p:2 * p] - matvec(B, eta)
+    return ref[2 * p:] + gains[1] * edot + gains[0] * e - Bdot_eta
+
+
+@cached_njit
 def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, z, gains, threshold, max_damping, velocity_limits,
                           time_constant):
     """a with B a = w, w = r̈_d + K1 ė + K0 e − Ḃη (eq. 10-11), plus z (`null_space_motion`) in the
@@ -98,14 +113,7 @@ def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, z, gains, threshold, m
     a = B# w + N z with the damped inverse. Empty velocity_limits: no limits; else a is bounded
     so that η reaches its limit ±η_max in time_constant, not beyond it.
     """
-    p = r.shape[0]
-    if task == POSE:
-        ref = pose_error_reference(ref, r)
-        e = ref[:p].copy()
-    else:
-        e = task_error(task, ref[:p], r)
-    edot = ref[p:2 * p] - matvec(B, eta)
-    w = ref[2 * p:] + gains[1] * edot + gains[0] * e - Bdot_eta
+    w = task_acceleration(ref, r, task, B, Bdot_eta, eta, gains)
     G = gram(B)
     L, det = cholesky(G)
     lam2 = damping_from_gram(G, det, B, threshold, max_damping)

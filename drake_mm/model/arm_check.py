@@ -102,7 +102,7 @@ def file_frame_names(path: Path) -> set[str]:
 
 
 def complete_arm_model(d: RobotDescription) -> None:
-    """Parses d.arm_model's file (checked by description_arm.check_arm_fields) into a scratch
+    """Parses d.arm_model's file (checked by description/arm_section.check_arm_fields) into a scratch
     plant and fills arm_model.joints (plant order), .reach and .notes.
 
     Raises:

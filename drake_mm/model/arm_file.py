@@ -16,7 +16,7 @@ says what it did in `ArmParts.notes`:
 * joint damping (`<dynamics damping>`) is set to zero: the paper's model (eq. 7) has no joint
   friction, and the simulated plant must be the model the controllers and the projection use.
 * a URDF `<inertia>` that is not physically valid (example-robot-data's TIAGo antennas) loses its
-  products of inertia (see `model_file_text._repair_inertia`), so every engine reading the prepared text agrees.
+  products of inertia (see `description/file_text._repair_inertia`), so every engine reading the prepared text agrees.
 * a URDF's `<collision>` geometry is left out: drake_mm simulates no contact, and Drake
   cannot register some collision meshes (.stl, .dae) at all. Relative mesh file names
   are made absolute, as the file is parsed from text.

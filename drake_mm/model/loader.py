@@ -1,10 +1,10 @@
 """load_description: a robot description file to a checked RobotDescription in SI units.
 
 The file is read with the input guards (drake_mm/io/yaml_input.py), checked against the
-schema with field paths and loaded by Drake's typed loader (schema_check.load_typed),
-its values checked (description_checks), and the files it names parsed by Drake: a
+schema with field paths and loaded by Drake's typed loader (io/typed_yaml.load_typed),
+its values checked (description/checks), and the files it names parsed by Drake: a
 whole-robot file expanded into base rows and an arm (robot_file), an arm file's joints
-and meshes (arm_model_check), and every joint's moved inertia (plant_builder). Those
+and meshes (model/arm_check), and every joint's moved inertia (plant_builder). Those
 last steps build scratch plants, which is why loading sits in the plant layer while
 the checks of the file's own fields sit below it.
 """

@@ -221,7 +221,7 @@ def _add_arm_model(plant, d: RobotDescription, bodies, joints, instance):
     names = [j.name for j in d.joints]
     mount = bodies[names.index(arm.mount_joint)]
     parser = configure_parser(Parser(plant, plant.GetModelInstanceName(instance)))
-    parts = add_arm_file(plant, parser, arm.path, arm.resolved_packages,   # arm_model_check parsed it
+    parts = add_arm_file(plant, parser, arm.path, arm.resolved_packages,   # model/arm_check parsed it
                          dict(arm.resolved_locked), readable=arm_roots(d))
     instances, root = parts.instances, parts.root
     X = arm.mount_pose.GetDeterministicValue()

@@ -71,6 +71,5 @@ def position_limit_report(q, lower, upper, names) -> tuple[dict, str]:
     if worst <= POSITION_LIMIT_TOLERANCE:
         return {"max_position_limit_violation": worst}, ""
     return {"max_position_limit_violation": worst}, (
-        f"{names[i]} went {worst:.3g} beyond its limits [{lower[i]:g}, {upper[i]:g}] (controller kind rac "
-        "does not know them; kind qp holds them)")
+        f"{names[i]} went {worst:.3g} beyond its limits [{lower[i]:g}, {upper[i]:g}]")
 

@@ -3,7 +3,7 @@ and, for a run that raised, traceback.txt.
 
 A run that fails or is interrupted is summarized and written all the same, with `status`
 "failed" or "interrupted", the reason and the time. A run that ends in a bug (status "error",
-run_outcome) is written too, and then its exception is raised again.
+sim/outcome) is written too, and then its exception is raised again.
 """
 
 import dataclasses

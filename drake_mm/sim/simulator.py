@@ -22,7 +22,7 @@ from drake_mm.viz.viewer import LIVE_FRAME_RATE, RobotView
 class RunMonitor:
     """The simulator's monitor, called after every step (and at Initialize); it only observes.
 
-    It stops a run whose state turns non-finite, records the step (run_log.StepRecorder),
+    It stops a run whose state turns non-finite, records the step (sim/log.StepRecorder),
     draws the live viewer (throttled by wall time) and prints progress. It never writes to
     the context (Drake hands a monitor a const one): the physics, the projection
     formulation's drift correction included, is in the diagram (systems/projection.py). None
@@ -68,7 +68,7 @@ class RunMonitor:
         visualizer.ForcedPublish(visualizer.GetMyContextFromRoot(self.simulator.get_context()))
 
     def log(self, log_period: float | None = None, per_step: dict | None = None) -> dict:
-        """The per-step log (log_period 0) or its resampling (run_log.resample).
+        """The per-step log (log_period 0) or its resampling (sim/log.resample).
 
         Args:
             per_step: `log(0.0)` if the caller has it already (it is derived row by row).
@@ -95,7 +95,7 @@ def advance(simulator, duration: float) -> tuple[RunOutcome, float]:
 
     Returns:
         (how the run ended, wall seconds of AdvanceTo). A failure or a bug is recorded in the
-        RunOutcome rather than raised (run_outcome.guarded), so that whatever was computed is
+        RunOutcome rather than raised (sim/outcome.guarded), so that whatever was computed is
         kept and written; the caller raises a bug afterwards (`RunOutcome.raise_if_bug`).
     """
     start = None

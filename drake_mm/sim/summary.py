@@ -37,7 +37,7 @@ class RunFacts:
     are written (for the plots' titles) and after (with what could be written).
     """
     station: ClosedLoop
-    status: str                 # run_outcome.RunOutcome.status
+    status: str                 # sim/outcome.RunOutcome.status
     reason: str
     exception: str | None       # the type name of what ended the run, if it raised
     sim_time: float
@@ -60,7 +60,7 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
     """The run's facts, from the per-step `log` (so no output option changes them).
 
     Args:
-        status, reason, exception: how the run ended (run_outcome.RunOutcome).
+        status, reason, exception: how the run ended (sim/outcome.RunOutcome).
         log_samples: rows of the saved (maybe resampled) log; default the per-step log's.
         steps: the step count when the integrator did not take the steps (a discrete plant).
     """
@@ -73,13 +73,19 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
     breach = "" if velocity["velocity_limit_exceeded_time_s"] <= 0 else (
         f"eta[{i}] reached {velocity['peak_velocity_limit_ratio']:.3g} x its velocity limit "
         f"{actuators.velocity_limits[i]:g} and was beyond it in "
-        f"{100 * velocity['velocity_limit_exceeded_fraction']:.0f} % of the samples (the velocity damper "
-        "cannot hold it with these torque limits; raise torque_limits or lower the gains)")
+        f"{100 * velocity['velocity_limit_exceeded_fraction']:.0f} % of the samples ("
+        + ("the QP's velocity bound did not hold between its samples; raise the rate"
+           if station.scenario.controller.kind == "qp" else
+           "the velocity damper cannot hold it with these torque limits; raise torque_limits or lower the gains")
+        + ")")
     lower, upper = robot.description.position_limits()
     position, position_breach = position_limit_report(log["q"], lower, upper, robot.position_names)
+    if position_breach:
+        position_breach += (" (between the QP's samples; raise controller.rate)" if station.scenario.controller.kind
+                            == "qp" else " (controller kind rac does not know them; controller {kind: qp} holds them)")
     numbers = {
         "last_task_error_norm": finite_or_none(np.linalg.norm(last)),
-        # Between the steps too (run_log.peak_error_norm): a peak inside a long step is not missed.
+        # Between the steps too (sim/log.peak_error_norm): a peak inside a long step is not missed.
         "peak_task_error_norm": finite_or_none(peak_error_norm(robot, log, reference_rate=_reference_rate(station)))
         if have else None,
         # |Aᵀq̇| at every step end, as the integrator left it (the monitor only observes; the drift

@@ -7,7 +7,10 @@
 
 The default controller (`make_controller`) is the paper's: inverse dynamics (eq. 9) under the
 resolved-acceleration law (eq. 10–11), or the strict task hierarchy of
-systems/priority_controller.py when `scenario.controller.priority` is set. Any system with the
+systems/priority_controller.py when `scenario.controller.priority` is set, or, with
+`controller.kind: qp`, the task-space QP of systems/qp_controller.py under the robot's limits; with a
+`controller.rate` (the QP's default 500 Hz) it runs sampled, its actuation held by a ZeroOrderHold
+between samples. Any system with the
 same ports (inputs `reduced_state`, `model_at_state`, `task_reference`; output `actuation`) takes
 its place, e.g. a torque-level controller of the user's; any system with a `task_reference`
 output (r_d, ṙ_d, r̈_d) takes the reference's (e.g. teleop's sliders).
@@ -121,7 +124,9 @@ def make_controller(station: StationDiagram, outer_loop: System | None = None) -
 
     Returns:
         inputs `reduced_state`, `model_at_state`, `task_reference`; output `actuation`: the reduced
-        inverse dynamics (eq. 9) of the outer loop's acceleration, clipped to the torque limits.
+        inverse dynamics (eq. 9) of the outer loop's acceleration, clipped to the torque limits; or,
+        for `controller.kind: qp`, the QP's τ (and its `qp_status`). Sampled at `controller.rate`
+        through a ZeroOrderHold when the controller has one.
     """
     scenario, plant, terms = station.scenario, station.controller_plant, station.controller_terms
     limits = station.controller_robot.description.actuators
@@ -153,25 +158,24 @@ def make_controller(station: StationDiagram, outer_loop: System | None = None) -
     return diagram if rate is None else _sampled(diagram, rate, ("actuation",))
 
 
-def _qp_controller(station: StationDiagram, rate: float | None) -> System:
+def _qp_controller(station: StationDiagram, rate: float) -> System:
     """The task-space QP on the station's (nominal) model, bounded by its description's limits."""
     d = station.controller_robot.description
     torque, velocity = d.actuators.torque_limits, d.actuators.velocity_limits
     lower, upper = d.position_limits()
-    bounded = bool(np.isfinite(lower).any() or np.isfinite(upper).any())
     limits = QpLimits(torque_lower=None if torque is None else -np.asarray(torque, float),
                       torque_upper=None if torque is None else np.asarray(torque, float),
                       velocity=None if velocity is None else np.asarray(velocity, float),
-                      position_lower=lower if bounded else None, position_upper=upper if bounded else None)
+                      position_lower=lower, position_upper=upper)
     qp = TaskSpaceQpController(station.controller_plant, station.controller_terms, station.scenario.controller,
-                               station.q0, limits, period=None if rate is None else 1.0 / rate)
+                               station.q0, limits, period=1.0 / rate)
     qp.set_name("task_space_qp")
     return qp
 
 
-def _sampled(controller: System, rate: float | None, outputs: tuple[str, ...]) -> Diagram:
+def _sampled(controller: System, rate: float, outputs: tuple[str, ...]) -> Diagram:
     """`controller` run at `rate` Hz: each output held between samples by a ZeroOrderHold, so the
-    controller is evaluated at the sample times only (None: `controller`'s outputs passed through)."""
+    controller is evaluated at the sample times only."""
     builder = DiagramBuilder()
     builder.AddSystem(controller)
     for name in CONTROLLER_PORTS:
@@ -179,9 +183,6 @@ def _sampled(controller: System, rate: float | None, outputs: tuple[str, ...]) -
             builder.ExportInput(controller.GetInputPort(name), name)
     for name in outputs:
         port = controller.GetOutputPort(name)
-        if rate is None:
-            builder.ExportOutput(port, name)
-            continue
         hold = builder.AddSystem(ZeroOrderHold(1.0 / rate, port.size()))
         hold.set_name(f"{name}_hold")
         builder.Connect(port, hold.get_input_port())

@@ -59,8 +59,6 @@ class Projection:
     stabilization: float = 20.0     # γ of the drift correction, 1/s (0 disables)
     velocity_projection: bool = True   # ConstraintProjection's per-step drift correction (systems/projection.py)
     discrete: typing.ClassVar[bool] = False
-    # The plant integrates q̇ freely, so it drifts off Aᵀq̇ = 0 within a step (the log measures it).
-    drifts_off_constraints: typing.ClassVar[bool] = True
 
     def add_physics(self, builder: DiagramBuilder, description: RobotDescription,
                     true_description: RobotDescription) -> Physics:
@@ -89,8 +87,6 @@ class Projection:
 class Reduced:
     """The reduced dynamics M η̇ + m = SᵀSτ (eq. 8) integrated in (q, η): Aᵀq̇ = 0 by construction."""
     discrete: typing.ClassVar[bool] = False
-    drifts_off_constraints: typing.ClassVar[bool] = False
-    velocity_projection: typing.ClassVar[bool] = False
 
     def add_physics(self, builder: DiagramBuilder, description: RobotDescription,
                     true_description: RobotDescription) -> Physics:
@@ -126,8 +122,6 @@ class Contact:
     config: ContactConfig = dataclasses.field(default_factory=ContactConfig)
     discrete: typing.ClassVar[bool] = True
     # Rolling is the floor's job here: nothing to measure against Aᵀq̇ = 0 in the plant's own state.
-    drifts_off_constraints: typing.ClassVar[bool] = False
-    velocity_projection: typing.ClassVar[bool] = False
 
     def add_physics(self, builder: DiagramBuilder, description: RobotDescription,
                     true_description: RobotDescription) -> Physics:

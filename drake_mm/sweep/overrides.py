@@ -175,11 +175,10 @@ def _is_list_type(tp) -> bool:
 
 def _default_list(base, parts):
     """The list an index path changes when the base has none (zeros, unit scales, no offsets)."""
-    from drake_mm.description.types import BASE_CONSTRAINTS
     from drake_mm.model.description_cache import cached_description
     d = cached_description(base.robot)
     n = d.num_positions
-    m = n - BASE_CONSTRAINTS[d.base.kind]   # n − k actuators: k = 1 differential drive, 2 car-like, 0 omni
+    m = d.num_actuators   # n − k: k = 1 differential drive, 2 car-like, 0 omni
     head = ".".join(str(p) for p in parts)
     defaults = {"initial_positions": [0.0] * n, "initial_velocities": [0.0] * m,
                 "model_mismatch.mass_scale": [1.0] * len(d.links),

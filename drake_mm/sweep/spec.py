@@ -14,7 +14,7 @@ A sweep file (YAML):
 
 The file passes the scenarios' guards (yaml_input: size, alias bombs, deep nesting;
 YAML 1.2 numbers: 1e-6 is a number; here also no tags or keys given twice anywhere),
-then `schema_check.load_typed` names the first field that does not fit `SweepSpec`
+then `io/typed_yaml.load_typed` names the first field that does not fit `SweepSpec`
 and loads it with Drake's `yaml_load_typed`, as scenarios and robot descriptions are.
 A grid's values are scenario values: their type is the scenario field's at the
 path, so they stay plain YAML here and are typed when a run's override is merged
@@ -173,7 +173,7 @@ def _given(dist: Distribution) -> str:
 def _plain_yaml(data, source, path=""):
     """Plain dicts, lists and scalars; a key given twice or a !tag anywhere is a SweepError.
 
-    (schema_check does the same for the fields it types; the grid's values are plain YAML.)
+    (io/typed_yaml does the same for the fields it types; the grid's values are plain YAML.)
     """
     where = path or "(top level)"
     if getattr(data, "yaml_tag", None):

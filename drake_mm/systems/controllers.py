@@ -34,6 +34,64 @@ _OBJECTIVE_CODES = {"none": kernels.OBJECTIVE_NONE, "posture": kernels.OBJECTIVE
                     "manipulability": kernels.OBJECTIVE_GIVEN}
 
 
+class ResolvedAccelerationLaw:
+    """eq. 10-11 on the model at a state: a ControllerConfig's gains, damped least-squares inverse and
+    null-space motion. The RAC system and the task-space QP (systems/qp_controller.py) share it, so they
+    resolve the redundancy alike."""
+
+    def __init__(self, terms: PlantModel, config: ControllerConfig, initial_positions):
+        p = terms.task_size
+        try:
+            K0, K1 = per_coordinate(config.K0, p), per_coordinate(config.K1, p)
+        except ValueError as e:
+            raise ValueError(f"controller gains K0, K1: {e} (the task coordinates {terms.task_names()})") from None
+        self.gains = np.vstack([K0, K1])
+        self.task_code = terms.task_code
+        # Typed once here: numba compiles one specialization per argument type (NullSpaceConfig(gain=25) holds an int).
+        dls, null = config.damped_least_squares, config.null_space
+        self.threshold, self.max_damping = float(dls.threshold), float(dls.max_damping)
+        self.objective_code = _OBJECTIVE_CODES[null.objective]
+        self.null_gain, self.null_damping = float(null.gain), float(null.damping)
+        preferred = null.preferred_arm_positions
+        self.preferred = np.asarray(initial_positions[3:] if preferred is None else preferred, float)
+        # Coordinates without a preferred value (wheel angles in q, drake_mm/model/wheel_rolling.py).
+        self._unposed = np.asarray(getattr(terms.constraint, "unposed_positions", ()), dtype=int)
+        self._no_gradient = np.zeros(terms.constraint.num_actuators)
+
+    def damping(self, B) -> float:
+        """λ² of the damped least-squares inverse for this B (0 away from singularities)."""
+        B = np.asarray(B, float)
+        G = kernels.gram(B)
+        return kernels.damping_from_gram(G, kernels.cholesky(G)[1], B, self.threshold, self.max_damping)
+
+    def task_acceleration(self, values, ref) -> np.ndarray:
+        """w = r̈_d + K1 ė + K0 e − Ḃη: what B a must equal (eq. 10-11)."""
+        return kernels.task_acceleration(ref, values.r, self.task_code, values.B, values.Bdot_eta, values.eta,
+                                         self.gains)
+
+    def null_space_motion(self, values, gradient=None, gain=None, damping=None) -> np.ndarray:
+        """z = gain ∇_η w − damping η (∇_η = Sᵀ ∇_q; the posture's inside `kernels.null_space_motion`;
+        `gradient`: a given ∇_η w, the manipulability's)."""
+        return kernels.null_space_motion(self.objective_code, self.null_gain if gain is None else float(gain),
+                                         self.null_damping if damping is None else float(damping), values.eta,
+                                         self.posture_q(values.q), values.S, self.preferred,
+                                         self._no_gradient if gradient is None else gradient)
+
+    def posture_q(self, q):
+        """q as the posture objective sees it: unposed coordinates at their preferred value (no pull)."""
+        if self._unposed.size == 0:
+            return q
+        q = q.copy()
+        q[self._unposed] = self.preferred[self._unposed - 3]
+        return q
+
+    def acceleration(self, values, ref, z, velocity_limits, time_constant) -> np.ndarray:
+        """a = B⁺w + N z (the damped inverse near a singularity), bounded by the velocity damper."""
+        return kernels.resolved_acceleration(ref, values.r, self.task_code, values.B, values.Bdot_eta, values.eta, z,
+                                             self.gains, self.threshold, self.max_damping, velocity_limits,
+                                             time_constant)
+
+
 class ReducedInverseDynamicsController(LeafSystemWithoutContinuousState):
     """eq. 9, the inverse dynamics of the reduced model (eq. 8): inputs `reduced_state` (q, η)
     (or the shared `model_at_state`) and `desired_acceleration` a = η̇_d; output `actuation`
@@ -81,27 +139,12 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
         self._n, self._m, self._p = n, m, p
         self._terms = terms
         self._constraint = terms.constraint
-        try:
-            K0, K1 = per_coordinate(config.K0, p), per_coordinate(config.K1, p)
-        except ValueError as e:
-            raise ValueError(f"controller gains K0, K1: {e} (the task coordinates {terms.task_names()})") from None
-        self._gains = np.vstack([K0, K1])
-        self._dls = config.damped_least_squares
-        self._null = config.null_space
-        # Typed once here: numba compiles one specialization per argument type (NullSpaceConfig(gain=25) holds an int).
-        self._threshold, self._max_damping = float(self._dls.threshold), float(self._dls.max_damping)
-        self._objective_code = _OBJECTIVE_CODES[self._null.objective]
-        self._null_gain, self._null_damping = float(self._null.gain), float(self._null.damping)
+        self._law = ResolvedAccelerationLaw(terms, config, initial_positions)
+        self._manipulability = config.null_space.objective == "manipulability"
         self._velocity_limits = np.zeros(0) if velocity_limits is None else np.asarray(velocity_limits, float)
-        preferred = self._null.preferred_arm_positions
-        self._preferred = np.asarray(initial_positions[3:] if preferred is None else preferred, float)
-        # Coordinates without a preferred value (wheel angles in q, drake_mm/model/wheel_rolling.py).
-        self._unposed = np.asarray(getattr(terms.constraint, "unposed_positions", ()), dtype=int)
         self._model = ModelAtStateInput(self, plant, terms)
-        self._no_gradient = np.zeros(m)
-        self._task_code = terms.task_code
         self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
-        if self._null.objective == "manipulability":
+        if self._manipulability:
             # Exact ∇w through AutoDiff of the same plant, kept in its own cache entry.
             self._ad_terms = PlantModel(plant.ToAutoDiffXd(), terms.handles, terms.description)
             self._ad_context = declare_plant_context_cache(
@@ -114,9 +157,7 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
 
     def damping(self, B) -> float:
         """λ² of the damped least-squares inverse for this B (0 away from singularities)."""
-        B = np.asarray(B, float)
-        G = kernels.gram(B)
-        return kernels.damping_from_gram(G, kernels.cholesky(G)[1], B, self._dls.threshold, self._dls.max_damping)
+        return self._law.damping(B)
 
     def damped_inverse(self, B):
         """(B#, N, λ²): damped least-squares inverse, null-space projector, damping used."""
@@ -135,23 +176,12 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
             gain, damping: default the scenario's `controller.null_space.gain` and `damping`.
         """
         v = self._model.eval(context) if values is None else values
-        gradient = (self._manipulability_gradient(context, v) if self._objective_code == kernels.OBJECTIVE_GIVEN
-                    else self._no_gradient)
-        return kernels.null_space_motion(self._objective_code, self._null_gain if gain is None else float(gain),
-                                         self._null_damping if damping is None else float(damping), v.eta,
-                                         self._posture_q(v.q), v.S, self._preferred, gradient)
+        gradient = self._manipulability_gradient(context, v) if self._manipulability else None
+        return self._law.null_space_motion(v, gradient, gain, damping)
 
     def null_space_gradient(self, context, values=None) -> np.ndarray:
         """∇_η of the objective w: `null_space_motion` with gain 1 and no damping (zeros for none)."""
         return self.null_space_motion(context, values, gain=1.0, damping=0.0)
-
-    def _posture_q(self, q):
-        """q as the posture objective sees it: unposed coordinates at their preferred value (no pull)."""
-        if self._unposed.size == 0:
-            return q
-        q = q.copy()
-        q[self._unposed] = self._preferred[self._unposed - 3]
-        return q
 
     def _manipulability_gradient(self, context, values) -> np.ndarray:
         """∇_η √det(BBᵀ), exact through AutoDiff of B(q)."""
@@ -174,7 +204,6 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
     def _calc(self, context, output):
         v = self._model.eval(context)
         ref = input_vector(self._reference, context)
-        output.SetFromVector(kernels.resolved_acceleration(
-            ref, v.r, self._task_code, v.B, v.Bdot_eta, v.eta, self.null_space_motion(context, v), self._gains,
-            self._threshold, self._max_damping, self._velocity_limits, self.VELOCITY_LIMIT_TIME_CONSTANT))
+        output.SetFromVector(self._law.acceleration(v, ref, self.null_space_motion(context, v), self._velocity_limits,
+                                                    self.VELOCITY_LIMIT_TIME_CONSTANT))
 

@@ -43,7 +43,8 @@ from drake_mm import kernels
 from drake_mm.model.plant_model import PlantModel
 from drake_mm.systems.leaf_system import LeafSystemWithoutContinuousState, input_vector
 from drake_mm.systems.model_at_state import ModelAtStateInput
-from drake_mm.scenario.controller_config import ControllerConfig, per_coordinate
+from drake_mm.scenario.controller_config import ControllerConfig
+from drake_mm.systems.controllers import ResolvedAccelerationLaw
 
 POSITION_TIME_CONSTANT = 0.05  # s: 1/ω of the position bounds' critically damped approach
 # On |s|² when the task cannot hold with the bounds: it outweighs the posture term (|a − z|², ~1-100) by
@@ -54,6 +55,7 @@ SOLVER_TOLERANCE = 1e-10      # OSQP's eps_abs and eps_rel (with polishing: the 
 
 # The `qp_status` output: what the tick did.
 TICK_UNCONSTRAINED, TICK_SOLVED, TICK_INFEASIBLE, TICK_FAILED = 0.0, 1.0, 2.0, 3.0
+_NO_LIMITS = np.zeros(0)
 
 
 @dataclasses.dataclass
@@ -79,27 +81,20 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
         """
         super().__init__()
         n, m, p = terms.n, terms.constraint.num_actuators, terms.task_size
-        self._n, self._m, self._p = n, m, p
-        self._terms = terms
-        try:
-            K0, K1 = per_coordinate(config.K0, p), per_coordinate(config.K1, p)
-        except ValueError as e:
-            raise ValueError(f"controller gains K0, K1: {e} (the task coordinates {terms.task_names()})") from None
+        self._m = m
         if config.null_space.objective == "manipulability":
             raise ValueError("controller.null_space.objective: 'manipulability' is not available with kind qp; "
                              "expected posture or none")
-        self._gains = np.vstack([K0, K1])
-        self._dls = config.damped_least_squares
-        null = config.null_space
-        self._objective = kernels.OBJECTIVE_POSTURE if null.objective == "posture" else kernels.OBJECTIVE_NONE
-        self._null_gain, self._null_damping = float(null.gain), float(null.damping)
-        preferred = null.preferred_arm_positions
-        self._preferred = np.asarray(initial_positions[3:] if preferred is None else preferred, float)
-        self._unposed = np.asarray(getattr(terms.constraint, "unposed_positions", ()), dtype=int)
+        self._law = ResolvedAccelerationLaw(terms, config, initial_positions)   # the RAC's own: the same resolution
         self._orthonormal = bool(terms.constraint.orthonormal_columns)
         self._h = kernels.VELOCITY_LIMIT_TIME_CONSTANT if period is None else float(period)
         self._solve_every_tick = solve_every_tick
         self._limits = _checked_limits(limits, n, m)
+        bounded = _bounded_positions(self._limits, n)
+        lo, hi = self._limits.position_lower, self._limits.position_upper
+        self._positions = None if not bounded.any() else (
+            bounded, np.full(n, -np.inf)[bounded] if lo is None else lo[bounded],
+            np.full(n, np.inf)[bounded] if hi is None else hi[bounded])
         self._model = ModelAtStateInput(self, plant, terms)
         self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
         self._programs = {"task": _Program(n, m, p, self._limits, slack=False),
@@ -124,45 +119,19 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
         self.DeclareVectorOutputPort("qp_status", 1, lambda c, o: o.SetAtIndex(0, self._tick.Eval(c).status),
                                      prerequisites_of_calc={self._tick.ticket()})
 
-    # --- the pieces of the RAC law (eq. 10-11) ----------------------------------------------------------
-    def task_target(self, values, ref) -> np.ndarray:
-        """w = r̈_d + K1 ė + K0 e − Ḃη: the task's acceleration (B a = w), as the RAC computes it."""
-        p = self._p
-        if self._terms.task_code == kernels.POSE:
-            ref = kernels.pose_error_reference(*kernels.floats(ref, values.r))
-            e = ref[:p]
-        else:
-            e = kernels.task_error(self._terms.task_code, *kernels.floats(ref[:p], values.r))
-        edot = ref[p:2 * p] - values.B @ values.eta
-        return ref[2 * p:] + self._gains[1] * edot + self._gains[0] * e - values.Bdot_eta
-
-    def null_space_motion(self, values) -> np.ndarray:
-        """z = gain ∇_η w − damping η, the RAC's lowest task."""
-        q = values.q
-        if self._unposed.size:
-            q = q.copy()
-            q[self._unposed] = self._preferred[self._unposed - 3]
-        return kernels.null_space_motion(self._objective, self._null_gain, self._null_damping, values.eta, q,
-                                         values.S, self._preferred, np.zeros(self._m))
-
-    def damping(self, B) -> float:
-        """λ² of the RAC's damped least-squares inverse for this B (0 away from singularities)."""
-        G = kernels.gram(B)
-        return kernels.damping_from_gram(G, kernels.cholesky(G)[1], B, self._dls.threshold, self._dls.max_damping)
-
     # --- one tick ------------------------------------------------------------------------------------------
     def _calc_tick(self, context, tick):
         v = self._model.eval(context)
         ref = np.array(input_vector(self._reference, context))
-        w, z, lam2 = self.task_target(v, ref), self.null_space_motion(v), self.damping(v.B)
+        law = self._law
+        w, z, lam2 = law.task_acceleration(v, ref), law.null_space_motion(v), law.damping(v.B)
+        # The unconstrained optimum: the RAC's a (B⁺w + N z, or its damped inverse near a singularity, also
+        # where B loses rank with the damping disabled) and its inverse dynamics (eq. 9).
+        a = law.acceleration(v, ref, z, _NO_LIMITS, 0.0)
+        tau = kernels.inverse_dynamics(v.D, v.h, v.S, v.Sdot_eta, a, self._orthonormal, _NO_LIMITS)
         M, m_bias = v.reduced()
-        if lam2 == 0.0:
-            a = z + v.B.T @ np.linalg.solve(v.B @ v.B.T, w - v.B @ z)
-        else:
-            a = np.linalg.solve(v.B.T @ v.B / lam2 + np.eye(self._m), v.B.T @ w / lam2 + z)
         SS = v.S.T @ v.S
-        tau = np.linalg.solve(SS, M @ a + m_bias)
-        rows = _BoundRows(self._limits, v, self._h)
+        rows = _BoundRows(self._limits, self._positions, v, self._h)
         if not self._solve_every_tick and rows.hold(a, tau):
             tick.set_value(_Tick(tau, TICK_UNCONSTRAINED))
             return
@@ -217,27 +186,23 @@ def _bounded_positions(limits: QpLimits, n: int) -> np.ndarray:
 
 
 class _BoundRows:
-    """The inequality rows on a: lower ≤ G a ≤ upper (velocity and position bounds), at one state."""
+    """The inequality rows on a: lower ≤ G a ≤ upper (velocity and position bounds), at one state.
+    `positions`: (mask of the bounded coordinates, their lower and upper limits), found once."""
 
-    def __init__(self, limits: QpLimits, v, h: float):
+    def __init__(self, limits: QpLimits, positions, v, h: float):
         G, lower, upper = [], [], []
         m = v.eta.shape[0]
         if limits.velocity is not None:
             G.append(h * np.eye(m))
             lower.append(-limits.velocity - v.eta)
             upper.append(limits.velocity - v.eta)
-        lo = limits.position_lower
-        hi = limits.position_upper
-        if lo is not None or hi is not None:
+        if positions is not None:
+            bounded, lo, hi = positions
             omega = 1.0 / POSITION_TIME_CONSTANT
-            n = v.q.shape[0]
-            lo = np.full(n, -np.inf) if lo is None else lo
-            hi = np.full(n, np.inf) if hi is None else hi
-            bounded = _bounded_positions(limits, n)
-            damper = -2.0 * omega * v.qdot - v.Sdot_eta   # q̈ = Ṡη + S a
+            damper = (-2.0 * omega * v.qdot - v.Sdot_eta)[bounded]   # q̈ = Ṡη + S a
             G.append(v.S[bounded])
-            lower.append((omega * omega * (lo - v.q) + damper)[bounded])
-            upper.append((omega * omega * (hi - v.q) + damper)[bounded])
+            lower.append(omega * omega * (lo - v.q[bounded]) + damper)
+            upper.append(omega * omega * (hi - v.q[bounded]) + damper)
         self.G = np.vstack(G) if G else np.zeros((0, m))
         self.lower = np.concatenate(lower) if lower else np.zeros(0)
         self.upper = np.concatenate(upper) if upper else np.zeros(0)

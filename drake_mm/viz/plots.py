@@ -1,5 +1,5 @@
 """The plots of a run, from its log.npz alone: written by every run, redrawn and overlaid by
-`drake-mm plot OUT_DIR [OUT_DIR ...]` (cli_plot).
+`drake-mm plot OUT_DIR [OUT_DIR ...]` (cli/plot).
 
 | file | what |
 |---|---|

@@ -121,7 +121,10 @@ def add_stand_in_visuals(plant, scene_graph, handles, description: RobotDescript
                 X, length = segment_pose(start, e)
                 shapes.append((Capsule(radius, length), X))
         else:
-            size, X_BBox = inertia_box(body.default_spatial_inertia())
+            box = inertia_box(body.default_spatial_inertia())
+            if box is None:   # no mass to size a box from
+                continue
+            size, X_BBox = box
             if largest > 0 and np.linalg.norm(size) > largest:
                 size = size * (largest / np.linalg.norm(size))
             shapes.append((Box(*size), X_BBox))
@@ -223,8 +226,7 @@ class RobotView:
 
     def _robot_size(self) -> float:
         """The diagonal of the robot's bounding box at q = 0 (m): sets marker and tube sizes."""
-        corners = self._framed.corners(self._plant_context)
-        return float(np.linalg.norm(np.ptp(corners, axis=0))) if len(corners) else 0.5
+        return robot_extent(self._framed, self._plant_context) or 0.5
 
     def _points(self):
         """(base trail point on the floor, end-effector point) at the plant context's positions."""
