@@ -30,7 +30,7 @@ def paper_robot_dh():
 
 
 @pytest.fixture(scope="session")
-def plant_and_terms(paper_robot):
+def plant_and_model(paper_robot):
     """A standalone MultibodyPlant of the paper robot and its PlantModel, for LeafSystem tests."""
     plant = MultibodyPlant(time_step=0.0)
     handles = add_robot(plant, paper_robot.description)
@@ -80,16 +80,16 @@ def coast(description, q0, eta0, formulation, duration=2.0, constraint=None):
         plant = MultibodyPlant(0.0)
     handles = add_robot(plant, description)
     plant.Finalize()
-    terms = PlantModel(plant, handles, description, constraint)
-    zero = builder.AddSystem(ConstantVectorSource(np.zeros(terms.constraint.num_actuators)))
+    plant_model = PlantModel(plant, handles, description, constraint)
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(plant_model.constraint.num_actuators)))
     if formulation == "projection":
-        proj = builder.AddSystem(ConstraintProjection(plant, terms, stabilization=20.0))
+        proj = builder.AddSystem(ConstraintProjection(plant, plant_model, stabilization=20.0))
         builder.Connect(plant.get_state_output_port(), proj.GetInputPort("state"))
         builder.Connect(zero.get_output_port(), proj.GetInputPort("actuation"))
         builder.Connect(proj.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
         logger = LogVectorOutput(plant.get_state_output_port(), builder, 0.0)
     else:
-        reduced = builder.AddSystem(ReducedOrderPlant(plant, terms))
+        reduced = builder.AddSystem(ReducedOrderPlant(plant, plant_model))
         builder.Connect(zero.get_output_port(), reduced.GetInputPort("actuation"))
         logger = LogVectorOutput(reduced.GetOutputPort("plant_state"), builder, 0.0)
     sim = Simulator(builder.Build())
@@ -97,7 +97,7 @@ def coast(description, q0, eta0, formulation, duration=2.0, constraint=None):
     if formulation == "projection":
         pc = plant.GetMyMutableContextFromRoot(ctx)
         plant.SetPositions(pc, q0)
-        plant.SetVelocities(pc, terms.constraint.configuration_kinematics(q0) @ eta0)
+        plant.SetVelocities(pc, plant_model.constraint.configuration_kinematics(q0) @ eta0)
     else:
         reduced.set_initial_state(reduced.GetMyMutableContextFromRoot(ctx), q0, eta0)
     sim.get_mutable_integrator().set_target_accuracy(1e-10)

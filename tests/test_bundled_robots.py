@@ -37,7 +37,7 @@ def _task_derivative(robot, q, dq):
 def test_description_and_sizes(robot):
     steer, q0, kind = ROBOTS[robot.name]
     assert robot.description.task.kind == kind
-    assert robot.terms.task_size == (6 if kind == "pose" else 3)
+    assert robot.plant_model.task_size == (6 if kind == "pose" else 3)
     assert robot.num_positions == len(q0)
 
 

@@ -70,7 +70,7 @@ def test_base_kinds_rates_are_the_exact_derivatives(robot, rng):
 
 def _reference_jacobians(robot, q, qdot):
     """(J, J̇q̇) from the plant's translational and rotational calls (not the spatial ones)."""
-    p, ctx, t = robot.plant, robot.plant.CreateDefaultContext(), robot.terms
+    p, ctx, t = robot.plant, robot.plant.CreateDefaultContext(), robot.plant_model
     p.SetPositions(ctx, q)
     p.SetVelocities(ctx, qdot)
     o, W = np.zeros(3), p.world_frame()
@@ -89,7 +89,7 @@ def test_model_kinematics_against_the_plant_and_autodiff(robot, rng):
     """B = J S and Ḃη from the evaluator's kernel against the plant's translational/rotational
     Jacobians, and Ḃη against d/dt (B(q)) η through the AutoDiff plant; r against the pose."""
     ad_plant = robot.plant.ToAutoDiffXd()
-    ad_terms = PlantModel(ad_plant, robot.handles, robot.description)
+    ad_plant_model = PlantModel(ad_plant, robot.handles, robot.description)
     ad_ctx = ad_plant.CreateDefaultContext()
     pc = robot.plant.CreateDefaultContext()
     for q, eta in _states(robot, rng, 3):
@@ -97,17 +97,17 @@ def test_model_kinematics_against_the_plant_and_autodiff(robot, rng):
         qdot = S @ eta
         robot.plant.SetPositions(pc, q)
         robot.plant.SetVelocities(pc, qdot)
-        v = robot.terms.evaluate(pc, q, qdot)
+        v = robot.plant_model.evaluate(pc, q, qdot)
         J, Jdot_qdot = _reference_jacobians(robot, q, qdot)
         np.testing.assert_allclose(v.eta, eta, atol=1e-14)
-        np.testing.assert_allclose(robot.terms.task_jacobian(pc), J, atol=1e-14)
+        np.testing.assert_allclose(robot.plant_model.task_jacobian(pc), J, atol=1e-14)
         np.testing.assert_allclose(v.B, J @ S, atol=1e-13)
         np.testing.assert_allclose(v.Bdot_eta, Jdot_qdot + J @ v.Sdot_eta, atol=1e-12)
         np.testing.assert_allclose(v.r, robot.task_pose(q), atol=1e-15)
         # d/dt B(q(t)) η with q̇ = S η, exactly (B through the AutoDiff plant's Jacobian and S).
         q_ad = InitializeAutoDiff(q, qdot.reshape(-1, 1))[:, 0]
         ad_plant.SetPositions(ad_ctx, q_ad)
-        B_ad = ad_terms.task_jacobian(ad_ctx) @ robot.constraint.configuration_kinematics(q_ad)
+        B_ad = ad_plant_model.task_jacobian(ad_ctx) @ robot.constraint.configuration_kinematics(q_ad)
         dB = np.vectorize(lambda x: x.derivatives()[0] if isinstance(x, AutoDiffXd) and x.derivatives().size
                           else 0.0, otypes=[float])(B_ad)
         np.testing.assert_allclose(v.Bdot_eta, dB @ eta, atol=1e-12)
@@ -119,17 +119,17 @@ def test_model_kinematics_against_the_plant_and_autodiff(robot, rng):
 
 
 @pytest.fixture(scope="module")
-def plant_terms(robot):
+def plant_and_model(robot):
     plant = robot.plant
-    return plant, robot.terms
+    return plant, robot.plant_model
 
 
-def test_constraint_force_matches_the_saddle_point_solve(robot, plant_terms, rng):
+def test_constraint_force_matches_the_saddle_point_solve(robot, plant_and_model, rng):
     """S τ + A λ of the kernel = the KKT solve [[D, −A], [Aᵀ, 0]] [q̈; λ] = [S τ − h; −Ȧᵀq̇ − γAᵀq̇],
     off the constraint too (drift correction), for k = 0, 1, 2."""
-    plant, terms = plant_terms
+    plant, plant_model = plant_and_model
     gamma = 7.0
-    system = ConstraintProjection(plant, terms, stabilization=gamma)
+    system = ConstraintProjection(plant, plant_model, stabilization=gamma)
     for q, eta in _states(robot, rng, 3):
         A, S = robot.constraint_matrix(q), robot.configuration_kinematics(q)
         qdot = S @ eta + (0.05 * A.sum(axis=1) if A.size else 0.0)
@@ -146,12 +146,12 @@ def test_constraint_force_matches_the_saddle_point_solve(robot, plant_terms, rng
         np.testing.assert_allclose(force, S @ tau + A @ sol[n:], atol=1e-12 * scale)
 
 
-def test_inverse_dynamics_and_reduced_plant_against_the_robot_api(robot, plant_terms, rng):
+def test_inverse_dynamics_and_reduced_plant_against_the_robot_api(robot, plant_and_model, rng):
     """τ = (SᵀS)⁻¹(M a + m) (eq. 9) and η̇ = M⁻¹(SᵀSτ − m) (eq. 8), with M, m of the Robot API
     (m through CalcBiasTerm + gravity, not the inverse-dynamics pass the kernels get)."""
-    plant, terms = plant_terms
-    idc = ReducedInverseDynamicsController(plant, terms)
-    reduced = ReducedOrderPlant(plant, terms)
+    plant, plant_model = plant_and_model
+    idc = ReducedInverseDynamicsController(plant, plant_model)
+    reduced = ReducedOrderPlant(plant, plant_model)
     rctx = reduced.CreateDefaultContext()
     m_act = robot.num_actuators
     for q, eta in _states(robot, rng, 3):
@@ -233,12 +233,12 @@ def test_orientation_error_and_rates_against_drake(rng):
 def test_rac_law_in_both_branches(paper_robot, rng):
     """a = B⁺w + N z undamped (B a + Ḃη = r̈_d + K1ė + K0e) and a = B#w + N z damped, with the
     posture null-space term z = g Sᵀ∇_q w − d η, against numpy."""
-    plant, terms = paper_robot.plant, paper_robot.terms
+    plant, plant_model = paper_robot.plant, paper_robot.plant_model
     q0 = np.array([0.0, 0.0, 0.0, 0.3, 0.4])
     for threshold in (0.02, 50.0):   # 50: always damped
         config = ControllerConfig(K0=[16.0, 9.0, 4.0], K1=[8.0, 7.0, 5.0])
         config.damped_least_squares.threshold = threshold
-        rac = ResolvedAccelerationController(plant, terms, config, q0)
+        rac = ResolvedAccelerationController(plant, plant_model, config, q0)
         for q, eta in _states(paper_robot, rng, 3):
             ref = rng.uniform(-1, 1, 9)
             a = evaluate(rac, rac.CreateDefaultContext(), "desired_acceleration",
@@ -264,7 +264,7 @@ def test_rac_law_in_both_branches(paper_robot, rng):
 def test_the_rac_output_and_its_null_space_gradient_agree(paper_robot, rng, objective):
     """`desired_acceleration` = B⁺w + N (g ∇_η w − d η) with ∇_η w = `null_space_gradient`, which is
     checked against central differences of w along S's columns (δq = S δη)."""
-    plant, terms = paper_robot.plant, paper_robot.terms
+    plant, plant_model = paper_robot.plant, paper_robot.plant_model
     q0 = np.array([0.0, 0.0, 0.0, 0.3, 0.4])
     config = ControllerConfig()
     config.null_space.objective = objective
@@ -275,7 +275,7 @@ def test_the_rac_output_and_its_null_space_gradient_agree(paper_robot, rng, obje
         B = paper_robot.posture_kinematics(q)
         return np.sqrt(np.linalg.det(B @ B.T)) if objective == "manipulability" else 0.0
 
-    rac = ResolvedAccelerationController(plant, terms, config, q0)
+    rac = ResolvedAccelerationController(plant, plant_model, config, q0)
     for q, eta in _states(paper_robot, rng, 3):
         ctx = rac.CreateDefaultContext()
         ref = rng.uniform(-1, 1, 9)
@@ -310,11 +310,11 @@ def test_a_custom_constraint_uses_the_same_force_formula(paper_robot, rng):
         np.testing.assert_allclose(b, a, atol=1e-11)   # the custom rates are exact (AutoDiffXd through A)
 
 
-def test_model_evaluator_outputs_for_every_base_kind(robot, plant_terms, rng):
+def test_model_evaluator_outputs_for_every_base_kind(robot, plant_and_model, rng):
     """The evaluator's shared values equal the Robot API for plant and reduced states."""
-    plant, terms = plant_terms
+    plant, plant_model = plant_and_model
     for kind in ("plant", "reduced"):
-        system = ModelAtStateEvaluator(plant, terms, kind)
+        system = ModelAtStateEvaluator(plant, plant_model, kind)
         q, eta = next(_states(robot, rng, 1))
         qdot = robot.configuration_kinematics(q) @ eta
         v = evaluate(system, system.CreateDefaultContext(), "model_at_state",

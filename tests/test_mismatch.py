@@ -111,8 +111,8 @@ def test_station_wiring_under_mismatch():
     scenario = load_scenario("paper_5dof", SHORT % ("projection", ", model_mismatch: {mass_scale: [2.0]}"))
     station = build_closed_loop(scenario)
     assert station.controller_plant is not station.plant
-    assert station.controller_terms.description.links[0].mass == pytest.approx(9.0)
-    assert station.terms.description.links[0].mass == pytest.approx(18.0)
+    assert station.controller_plant_model.description.links[0].mass == pytest.approx(9.0)
+    assert station.plant_model.description.links[0].mass == pytest.approx(18.0)
     projection = station.station.GetSubsystemByName("constraint_projection")
     context = station.diagram.CreateDefaultContext()
     # The projection is physics: it computes the true model itself, not the controller's shared values.

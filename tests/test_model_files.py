@@ -39,7 +39,7 @@ def test_description_lists_the_file_joints():
 def test_urdf_arm_equals_dh_arm(robot_pair):
     dh, urdf = robot_pair
     assert urdf.position_names == dh.position_names and urdf.velocity_names == dh.velocity_names
-    assert urdf.terms._gravity_free == dh.terms._gravity_free
+    assert urdf.plant_model._gravity_free == dh.plant_model._gravity_free
     rng = np.random.default_rng(7)
     for _ in range(5):
         q = rng.uniform(-3, 3, 5)
@@ -56,7 +56,7 @@ def test_urdf_arm_equals_dh_arm(robot_pair):
         # The bias as the controllers see it (one inverse-dynamics pass).
         for robot in (urdf, dh):
             robot._set(q, qdot)
-        np.testing.assert_allclose(urdf.terms.bias(urdf._context), dh.terms.bias(dh._context), atol=TOL, rtol=0)
+        np.testing.assert_allclose(urdf.plant_model.bias(urdf._context), dh.plant_model.bias(dh._context), atol=TOL, rtol=0)
 
 
 def test_closed_loop_run_matches_the_dh_robot():

@@ -35,7 +35,7 @@ def _step_end_drift(station, simulator):
     plant = station.plant
     plant_context = plant.GetMyContextFromRoot(simulator.get_context())
     q, v = plant.GetPositions(plant_context), plant.GetVelocities(plant_context)
-    return float(np.max(np.abs(station.terms.constraint.constraint_matrix(q).T @ v), initial=0.0))
+    return float(np.max(np.abs(station.plant_model.constraint.constraint_matrix(q).T @ v), initial=0.0))
 
 
 @pytest.mark.parametrize("formulation, duration", [("projection", 1.0), ("reduced", 1.0), ("contact", 0.05)])
@@ -103,7 +103,7 @@ def test_the_drift_a_step_leaves_is_gone_after_the_next_fixed_step():
         plant = station.plant
         plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
         q = plant.GetPositions(plant_context)
-        A = station.terms.constraint.constraint_matrix(q)
+        A = station.plant_model.constraint.constraint_matrix(q)
         plant.SetVelocities(plant_context, plant.GetVelocities(plant_context) + 0.1 * A[:, 0])   # sliding sideways
         simulator.Initialize()
         drift[correct] = []
@@ -119,12 +119,12 @@ def test_the_drift_a_step_leaves_is_gone_after_the_next_fixed_step():
     assert drift[True][1] < 1e-3 * drift[True][0] and drift[True][2] < 1e-6 * drift[True][0]
 
 
-def test_the_drift_rate_enters_the_constraint_acceleration(paper_robot, plant_and_terms, rng):
+def test_the_drift_rate_enters_the_constraint_acceleration(paper_robot, plant_and_model, rng):
     """With ρ in its discrete state the plant's forward dynamics under the generalized force give
     Aᵀq̈ + Ȧᵀq̇ = −γ Aᵀq̇ − ρ, off the constraint too (the plant's own dynamics as the oracle)."""
-    plant, terms = plant_and_terms
+    plant, plant_model = plant_and_model
     gamma = 7.0
-    system = ConstraintProjection(plant, terms, stabilization=gamma)
+    system = ConstraintProjection(plant, plant_model, stabilization=gamma)
     ctx = system.CreateDefaultContext()
     assert ctx.num_discrete_state_groups() == 2   # drift_rate (k), step_starts (2)
     rho = np.array([0.37])

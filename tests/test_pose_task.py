@@ -22,7 +22,7 @@ def puma():
 
 
 def test_sizes_and_names(puma):
-    assert puma.terms.task_size == 6
+    assert puma.plant_model.task_size == 6
     assert puma.task_names == ["x_e", "y_e", "z_e", "roll_e", "pitch_e", "yaw_e"]
     assert puma.task_units == ["m", "m", "m", "rad", "rad", "rad"]
     q = random_q(np.random.default_rng(1), 9)
@@ -47,7 +47,7 @@ def test_pose_bias_acceleration_against_finite_differences(puma, rng):
     for q, eta in random_states(rng, puma, 8):
         qdot = puma.configuration_kinematics(q) @ eta
         puma._set(q, qdot)
-        Jdot_qdot = puma.terms.task_jacobian_rate_term(puma._context)
+        Jdot_qdot = puma.plant_model.task_jacobian_rate_term(puma._context)
         np.testing.assert_allclose(Jdot_qdot, along(puma.task_jacobian, q, qdot) @ qdot, atol=1e-7)
         dB = along(puma.posture_kinematics, q, qdot)
         np.testing.assert_allclose(puma.posture_kinematics_bias(q, eta), dB @ eta, atol=1e-7)
@@ -89,7 +89,7 @@ def test_reference_rates_are_world_angular_velocity_and_acceleration(puma, rng):
     h = 1e-6
     for _ in range(5):
         r, rdot, rddot = rng.uniform(-1, 1, (3, 6))
-        v, a = puma.terms.task_reference_rates(r, rdot, rddot)
+        v, a = puma.plant_model.task_reference_rates(r, rdot, rddot)
         np.testing.assert_array_equal(v[:3], rdot[:3])   # the position part is untouched
         np.testing.assert_array_equal(a[:3], rddot[:3])
         np.testing.assert_allclose(v[3:], RollPitchYaw(r[3:]).CalcAngularVelocityInParentFromRpyDt(rdot[3:]),

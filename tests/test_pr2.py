@@ -34,7 +34,7 @@ def pr2():
 
 def test_pr2_description(pr2):
     assert pr2.position_names == ["base_x", "base_y", "base_heading", "torso_lift_joint"] + ARMS
-    assert pr2.num_constraints == 0 and pr2.num_actuators == 18 and pr2.terms.task_size == 6
+    assert pr2.num_constraints == 0 and pr2.num_actuators == 18 and pr2.plant_model.task_size == 6
     np.testing.assert_array_equal(pr2.configuration_kinematics(np.zeros(18)), np.eye(18))
     held = dict(pr2.description.arm_model.resolved_locked)
     assert held["head_tilt_joint"] == 0.5 and held["head_pan_joint"] == 0.0

@@ -49,9 +49,9 @@ def _eval(system, state, ref, port="actuation"):
 
 
 def _cascade_tau(paper, state, ref):
-    robot, plant, terms = paper
-    rac = ResolvedAccelerationController(plant, terms, ControllerConfig(), Q0)
-    idc = ReducedInverseDynamicsController(plant, terms)
+    robot, plant, plant_model = paper
+    rac = ResolvedAccelerationController(plant, plant_model, ControllerConfig(), Q0)
+    idc = ReducedInverseDynamicsController(plant, plant_model)
     a = _eval(rac, state, ref, "desired_acceleration")
     context = idc.CreateDefaultContext()
     idc.GetInputPort("reduced_state").FixValue(context, state)
@@ -76,10 +76,10 @@ def _acceleration(robot, state, tau):
 def test_without_active_bounds_the_qp_is_the_paper_cascade(paper, rng, solve_every_tick):
     """Same redundancy resolution: τ of the QP (through OSQP, or its unconstrained optimum) equals
     ID + RAC's at random states, with bounds present but far away."""
-    robot, plant, terms = paper
+    robot, plant, plant_model = paper
     far = QpLimits(torque_lower=np.full(4, -1e4), torque_upper=np.full(4, 1e4), velocity=np.full(4, 1e3),
                    position_lower=np.full(5, -1e3), position_upper=np.full(5, 1e3))
-    qp = TaskSpaceQpController(plant, terms, ControllerConfig(), Q0, far, solve_every_tick=solve_every_tick)
+    qp = TaskSpaceQpController(plant, plant_model, ControllerConfig(), Q0, far, solve_every_tick=solve_every_tick)
     for state in _states(robot, rng, 5):
         ref = _reference(robot, state[:5], rng)
         tau_cascade, _ = _cascade_tau(paper, state, ref)
@@ -93,14 +93,14 @@ def test_an_active_torque_bound_holds_and_the_task_is_kept(paper, rng):
     """A bound on the heading's torque below what the cascade asks: the QP holds it and still meets B a = w
     (the paper robot's one redundant direction, φ̇ = −θ̇4, moves the heading's torque alone: M δa = (0, 0.265,
     0, 0) at Q0, so a bound on θ4's or θ5's torque cannot be met this way, only the heading's)."""
-    robot, plant, terms = paper
+    robot, plant, plant_model = paper
     state = next(_states(robot, rng, 1))
     ref = _reference(robot, state[:5], rng)
     tau_cascade, a_cascade = _cascade_tau(paper, state, ref)
     bound = 0.5 * abs(tau_cascade[1])
     limits = QpLimits(torque_lower=np.array([-np.inf, -bound, -np.inf, -np.inf]),
                       torque_upper=np.array([np.inf, bound, np.inf, np.inf]))
-    qp = TaskSpaceQpController(plant, terms, ControllerConfig(), Q0, limits)
+    qp = TaskSpaceQpController(plant, plant_model, ControllerConfig(), Q0, limits)
     tau = _eval(qp, state, ref)
     assert _eval(qp, state, ref, "qp_status")[0] == TICK_SOLVED
     assert abs(tau[1]) <= bound + 1e-6
@@ -114,12 +114,12 @@ def test_a_position_bound_brakes_the_joint_and_the_base_turns_instead(paper, rng
     """θ4 moving at 2 rad/s towards an upper limit 0.05 rad away: the QP's θ̈4 is at most the critically
     damped approach's ω²(hi − q) − 2ω q̇, and the task is kept: the heading takes over θ4's share (φ̇ and θ̇4
     move the end effector alike)."""
-    robot, plant, terms = paper
+    robot, plant, plant_model = paper
     state = np.concatenate([Q0, [0.1, 0.0, 2.0, 0.0]])
     ref = _reference(robot, Q0, rng)
     upper = np.full(5, np.inf)
     upper[3] = Q0[3] + 0.05
-    qp = TaskSpaceQpController(plant, terms, ControllerConfig(), Q0, QpLimits(position_upper=upper))
+    qp = TaskSpaceQpController(plant, plant_model, ControllerConfig(), Q0, QpLimits(position_upper=upper))
     tau = _eval(qp, state, ref)
     assert _eval(qp, state, ref, "qp_status")[0] == TICK_SOLVED
     a = _acceleration(robot, state, tau)
@@ -136,17 +136,17 @@ def test_a_position_bound_brakes_the_joint_and_the_base_turns_instead(paper, rng
 def test_bounds_that_cannot_all_hold_give_the_least_violating_task(paper, rng):
     """Torques all bounded to ±1e-3: no τ meets the task; the tick says infeasible and the bounds hold.
     Also θ4's torque bounded at half the cascade's: the task fixes it (above), so infeasible too."""
-    robot, plant, terms = paper
+    robot, plant, plant_model = paper
     state = next(_states(robot, rng, 1))
     ref = _reference(robot, state[:5], rng)
-    qp = TaskSpaceQpController(plant, terms, ControllerConfig(), Q0,
+    qp = TaskSpaceQpController(plant, plant_model, ControllerConfig(), Q0,
                                QpLimits(torque_lower=np.full(4, -1e-3), torque_upper=np.full(4, 1e-3)))
     tau = _eval(qp, state, ref)
     assert _eval(qp, state, ref, "qp_status")[0] == TICK_INFEASIBLE
     assert np.all(np.abs(tau) <= 1e-3 + 1e-7)
     tau_cascade, _ = _cascade_tau(paper, state, ref)
     bound = 0.5 * abs(tau_cascade[2])
-    qp = TaskSpaceQpController(plant, terms, ControllerConfig(), Q0,
+    qp = TaskSpaceQpController(plant, plant_model, ControllerConfig(), Q0,
                                QpLimits(torque_lower=np.array([-np.inf, -np.inf, -bound, -np.inf]),
                                         torque_upper=np.array([np.inf, np.inf, bound, np.inf])))
     tau = _eval(qp, state, ref)
@@ -160,9 +160,9 @@ def test_bounds_that_cannot_all_hold_give_the_least_violating_task(paper, rng):
     (QpLimits(velocity=-np.ones(4)), "velocity: expected non-negative"),
 ])
 def test_bad_limits_name_the_field(paper, limits, words):
-    _, plant, terms = paper
+    _, plant, plant_model = paper
     with pytest.raises(ValueError, match=words.replace("(", r"\(").replace(")", r"\)")):
-        TaskSpaceQpController(plant, terms, ControllerConfig(), Q0, limits)
+        TaskSpaceQpController(plant, plant_model, ControllerConfig(), Q0, limits)
 
 
 # -- in a scenario: controller {kind: qp, rate} ----------------------------------------------------------------

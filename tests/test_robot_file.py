@@ -310,7 +310,7 @@ def test_tiago_description(tiago):
     d = tiago.description
     assert tiago.position_names == ["base_x", "base_y", "base_heading", "torso_lift_joint"] + [
         f"arm_{i}_joint" for i in range(1, 8)]
-    assert tiago.num_actuators == 10 and tiago.terms.task_size == 6
+    assert tiago.num_actuators == 10 and tiago.plant_model.task_size == 6
     assert d.base.wheel_radius == pytest.approx(0.0985, abs=1e-15)
     assert d.base.axle_track == pytest.approx(0.4044, abs=1e-15)
     # REP 105: base_footprint is on the floor under the axle midpoint, so P is base_footprint itself.
@@ -470,13 +470,13 @@ def test_posture_objective_leaves_the_wheel_angles_alone(small, tmp_path):
     from drake_mm.systems.controllers import ResolvedAccelerationController
     robot = Robot(load_description(_with_wheel_coordinates(small[0], tmp_path / "wheels.yaml")))
     q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.4, -0.6, 0.2])
-    controller = ResolvedAccelerationController(robot.plant, robot.terms, ControllerConfig(K0=[16.0] * 6,
+    controller = ResolvedAccelerationController(robot.plant, robot.plant_model, ControllerConfig(K0=[16.0] * 6,
                                                                                            K1=[8.0] * 6), q0)
     q = q0 + np.array([0.3, 0.1, 0.2, 1.0, -2.0, 0.05, 0.1, 0.0, -0.1])   # the wheels turned by 1 and -2 rad
     context = robot.plant.CreateDefaultContext()
     robot.plant.SetPositions(context, q)
     eta = np.zeros(robot.num_actuators)
-    values = robot.terms.evaluate(context, q, np.zeros(robot.num_positions), eta)
+    values = robot.plant_model.evaluate(context, q, np.zeros(robot.num_positions), eta)
     gradient = controller.null_space_gradient(None, values)
     np.testing.assert_allclose(gradient[:2], 0.0, atol=1e-15)                  # the wheel rates
     np.testing.assert_allclose(gradient[2:], [-0.05, -0.1, 0.0, 0.1], atol=1e-15)   # lift, shoulder, elbow, wrist

@@ -214,7 +214,7 @@ def test_the_task_space_qp_is_a_controller_the_closed_loop_takes_as_it_is():
     from drake_mm.systems.qp_controller import QpLimits, TaskSpaceQpController
     scenario = load_scenario("paper_5dof", "{formulation: reduced}")
     station = make_station(scenario)
-    qp = TaskSpaceQpController(station.controller_plant, station.controller_terms, scenario.controller, station.q0,
+    qp = TaskSpaceQpController(station.controller_plant, station.controller_plant_model, scenario.controller, station.q0,
                                QpLimits())
     qp.set_name("task_space_qp")
     loop = build_closed_loop(scenario, controller=qp, station=station)

@@ -36,10 +36,10 @@ def _plant_accelerations(plant, q, qdot, force):
 
 
 @pytest.mark.parametrize("violate", [False, True])
-def test_constraint_projection_matches_saddle_point_solution(paper_robot, plant_and_terms, rng, violate):
-    plant, terms = plant_and_terms
+def test_constraint_projection_matches_saddle_point_solution(paper_robot, plant_and_model, rng, violate):
+    plant, plant_model = plant_and_model
     gamma = 7.0
-    system = ConstraintProjection(plant, terms, stabilization=gamma)
+    system = ConstraintProjection(plant, plant_model, stabilization=gamma)
     ctx = system.CreateDefaultContext()
     for q, eta in random_states(rng, paper_robot, 5):
         qdot = paper_robot.configuration_kinematics(q) @ eta
@@ -78,9 +78,9 @@ def _paper_reduced(expected):
 
 
 @pytest.mark.parametrize("kind", ["plant", "reduced"])
-def test_model_evaluator_matches_the_paper_closed_form(paper_robot, plant_and_terms, rng, kind):
-    plant, terms = plant_and_terms
-    system = ModelAtStateEvaluator(plant, terms, kind)
+def test_model_evaluator_matches_the_paper_closed_form(paper_robot, plant_and_model, rng, kind):
+    plant, plant_model = plant_and_model
+    system = ModelAtStateEvaluator(plant, plant_model, kind)
     ctx = system.CreateDefaultContext()
     for q, eta in random_states(rng, paper_robot, 3):
         expected = _paper_model(q, eta)
@@ -95,11 +95,11 @@ def test_model_evaluator_matches_the_paper_closed_form(paper_robot, plant_and_te
             np.testing.assert_allclose(got, want, atol=1e-8, err_msg=f"{kind}: {name}")
 
 
-def test_shared_model_values_are_the_ones_used(paper_robot, plant_and_terms, rng):
+def test_shared_model_values_are_the_ones_used(paper_robot, plant_and_model, rng):
     """A controller reading the ModelAtStateEvaluator's values computes eq. 9 from them, not from its own
     state input: shared values of another state give that state's τ."""
-    plant, terms = plant_and_terms
-    evaluator = ModelAtStateEvaluator(plant, terms, "reduced")
+    plant, plant_model = plant_and_model
+    evaluator = ModelAtStateEvaluator(plant, plant_model, "reduced")
     ectx = evaluator.CreateDefaultContext()
     (q, eta), (q_other, eta_other) = random_state(rng, paper_robot), random_state(rng, paper_robot)
     shared = evaluate(evaluator, ectx, "model_at_state", state=np.concatenate([q_other, eta_other]))   # holds .values
@@ -111,7 +111,7 @@ def test_shared_model_values_are_the_ones_used(paper_robot, plant_and_terms, rng
         S = expected["S"]
         return np.linalg.solve(S.T @ S, m + M @ a)
 
-    idc = ReducedInverseDynamicsController(plant, terms)
+    idc = ReducedInverseDynamicsController(plant, plant_model)
     ctx = idc.CreateDefaultContext()
     tau = evaluate(idc, ctx, "actuation", reduced_state=np.concatenate([q, eta]), desired_acceleration=a)
     np.testing.assert_allclose(tau, eq9(q, eta), atol=1e-8)
@@ -119,11 +119,11 @@ def test_shared_model_values_are_the_ones_used(paper_robot, plant_and_terms, rng
     np.testing.assert_allclose(idc.GetOutputPort("actuation").Eval(ctx), eq9(q_other, eta_other), atol=1e-8)
 
 
-def test_reduced_plant_derivatives_match_eq8_and_the_constrained_plant(paper_robot, plant_and_terms, rng):
-    plant, terms = plant_and_terms
-    reduced = ReducedOrderPlant(plant, terms)
+def test_reduced_plant_derivatives_match_eq8_and_the_constrained_plant(paper_robot, plant_and_model, rng):
+    plant, plant_model = plant_and_model
+    reduced = ReducedOrderPlant(plant, plant_model)
     ctx = reduced.CreateDefaultContext()
-    projection = ConstraintProjection(plant, terms, stabilization=0.0)
+    projection = ConstraintProjection(plant, plant_model, stabilization=0.0)
     pctx = projection.CreateDefaultContext()
     for q, eta in random_states(rng, paper_robot, 5):
         tau = rng.uniform(-3, 3, 4)
@@ -142,9 +142,9 @@ def test_reduced_plant_derivatives_match_eq8_and_the_constrained_plant(paper_rob
         np.testing.assert_allclose(reduced.GetOutputPort("plant_state").Eval(ctx), np.concatenate([q, qdot]))
 
 
-def test_inverse_dynamics_cancels_the_reduced_dynamics(paper_robot, plant_and_terms, rng):
-    plant, terms = plant_and_terms
-    idc, reduced = ReducedInverseDynamicsController(plant, terms), ReducedOrderPlant(plant, terms)
+def test_inverse_dynamics_cancels_the_reduced_dynamics(paper_robot, plant_and_model, rng):
+    plant, plant_model = plant_and_model
+    idc, reduced = ReducedInverseDynamicsController(plant, plant_model), ReducedOrderPlant(plant, plant_model)
     ctx, rctx = idc.CreateDefaultContext(), reduced.CreateDefaultContext()
     for q, eta in random_states(rng, paper_robot, 5):
         a = rng.uniform(-2, 2, 4)
@@ -155,18 +155,18 @@ def test_inverse_dynamics_cancels_the_reduced_dynamics(paper_robot, plant_and_te
         np.testing.assert_allclose(reduced_derivatives(reduced, rctx, q, eta, tau)[5:], a, atol=1e-9)  # η̇ = a
 
 
-def _rac(plant, terms, q0, **null):
+def _rac(plant, plant_model, q0, **null):
     config = ControllerConfig(K0=[16.0, 9.0, 4.0], K1=[8.0, 7.0, 5.0])
     for key, value in null.items():
         setattr(config.null_space, key, value)
-    return ResolvedAccelerationController(plant, terms, config, q0)
+    return ResolvedAccelerationController(plant, plant_model, config, q0)
 
 
-def test_rac_imposes_the_error_dynamics(paper_robot, plant_and_terms, rng):
+def test_rac_imposes_the_error_dynamics(paper_robot, plant_and_model, rng):
     """B a + Ḃη = r̈_d + K1 ė + K0 e (eq. 10-11) whenever B has full row rank."""
-    plant, terms = plant_and_terms
+    plant, plant_model = plant_and_model
     for objective in ("none", "posture", "manipulability"):
-        rac = _rac(plant, terms, np.zeros(5), objective=objective)
+        rac = _rac(plant, plant_model, np.zeros(5), objective=objective)
         ctx = rac.CreateDefaultContext()
         for q, eta in random_states(rng, paper_robot, 4):
             q[3] = rng.uniform(-1.0, 1.0)   # away from cos θ4 = 0
@@ -184,11 +184,11 @@ def test_rac_imposes_the_error_dynamics(paper_robot, plant_and_terms, rng):
                 np.testing.assert_allclose(a, a_expected, atol=1e-10)
 
 
-def test_rac_null_space_objectives(paper_robot, plant_and_terms):
+def test_rac_null_space_objectives(paper_robot, plant_and_model):
     """At rest on the reference only the null-space motion acts: a = N k ∇_η w with N = I − B⁺B,
     ∇_η = Sᵀ ∇_q and w = −½|q_arm − q_pref|² (posture: k ∇_η w = −k Sᵀ(q − q_pref), arm rows) or √det(BBᵀ)
     (manipulability: its gradient by central differences), all from the paper's closed form."""
-    plant, terms = plant_and_terms
+    plant, plant_model = plant_and_model
     q = np.array([0.0, 0.0, 0.2, 0.9, 0.4])
     q_pref = np.array([0, 0, 0, 0.3, 0.4])
     gain = 25.0   # NullSpaceConfig's default
@@ -204,7 +204,7 @@ def test_rac_null_space_objectives(paper_robot, plant_and_terms):
     gradients = {"posture": -S.T @ arm_offset,
                  "manipulability": S.T @ np.array([along(manipulability, q, e) for e in np.eye(5)])}
     for objective, gradient in gradients.items():
-        rac = _rac(plant, terms, q_pref, objective=objective, damping=0.0)
+        rac = _rac(plant, plant_model, q_pref, objective=objective, damping=0.0)
         ctx = rac.CreateDefaultContext()
         a = evaluate(rac, ctx, "desired_acceleration",
                      reduced_state=np.concatenate([q, np.zeros(4)]), task_reference=ref_here)
@@ -212,10 +212,10 @@ def test_rac_null_space_objectives(paper_robot, plant_and_terms):
         np.testing.assert_allclose(a, gain * N @ gradient, atol=1e-8, err_msg=objective)
 
 
-def test_rac_damped_least_squares_near_singularity(paper_robot, plant_and_terms):
+def test_rac_damped_least_squares_near_singularity(paper_robot, plant_and_model):
     """At cos θ4 = 0, B loses rank: the damped inverse stays bounded where B⁺ explodes."""
-    plant, terms = plant_and_terms
-    rac = _rac(plant, terms, np.zeros(5), objective="none")
+    plant, plant_model = plant_and_model
+    rac = _rac(plant, plant_model, np.zeros(5), objective="none")
     q = np.array([0.0, 0.0, 0.0, np.pi / 2 - 1e-7, 0.3])
     B = paper_robot.posture_kinematics(q)
     assert np.linalg.svd(B, compute_uv=False)[-1] < 1e-6

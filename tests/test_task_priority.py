@@ -37,13 +37,13 @@ def _output(controller, ctx, q, eta, ref, heading=None):
     return controller.GetOutputPort("desired_acceleration").Eval(ctx)
 
 
-def test_a_lower_task_never_disturbs_a_higher_one(paper_robot, plant_and_terms, rng):
-    plant, terms = plant_and_terms
+def test_a_lower_task_never_disturbs_a_higher_one(paper_robot, plant_and_model, rng):
+    plant, plant_model = plant_and_model
     # Position (x_e, y_e) > orientation ψ_e > base heading: 4 rows on 4 actuators, then a
     # 2-row arm posture that cannot also be met (conflict, damped).
     tasks = paper_hierarchy() + [heading_task(0.0),
                                  PriorityTask("arm", [3, 4], source="configuration", target=[0.0, 0.0])]
-    controller = PriorityResolvedAccelerationController(plant, terms, tasks)
+    controller = PriorityResolvedAccelerationController(plant, plant_model, tasks)
     ctx = controller.CreateDefaultContext()
     K = np.full(3, 16.0), np.full(3, 8.0)
     for _ in range(5):
@@ -62,9 +62,9 @@ def test_a_lower_task_never_disturbs_a_higher_one(paper_robot, plant_and_terms, 
             assert not np.allclose(a2, a)   # the lower tasks did act
 
 
-def test_compatible_tasks_are_all_met(paper_robot, plant_and_terms, rng):
-    plant, terms = plant_and_terms
-    controller = PriorityResolvedAccelerationController(plant, terms, paper_hierarchy() + [heading_task()])
+def test_compatible_tasks_are_all_met(paper_robot, plant_and_model, rng):
+    plant, plant_model = plant_and_model
+    controller = PriorityResolvedAccelerationController(plant, plant_model, paper_hierarchy() + [heading_task()])
     ctx = controller.CreateDefaultContext()
     S = paper_robot.configuration_kinematics
     for _ in range(5):
@@ -79,10 +79,10 @@ def test_compatible_tasks_are_all_met(paper_robot, plant_and_terms, rng):
         assert np.isclose(S(q)[2] @ a, heading[2] + 8.0 * (heading[1] - S(q)[2] @ eta) + 16.0 * e, atol=1e-8)
 
 
-def test_single_task_is_the_rac(paper_robot, plant_and_terms, rng):
+def test_single_task_is_the_rac(paper_robot, plant_and_model, rng):
     """One task on all of r with the same gains: the RAC law's task part (B a + Ḃη = w)."""
-    plant, terms = plant_and_terms
-    controller = PriorityResolvedAccelerationController(plant, terms, [PriorityTask("r", [0, 1, 2])])
+    plant, plant_model = plant_and_model
+    controller = PriorityResolvedAccelerationController(plant, plant_model, [PriorityTask("r", [0, 1, 2])])
     ctx = controller.CreateDefaultContext()
     q, eta = _state(rng, paper_robot)
     ref = rng.uniform(-1, 1, 9)
@@ -91,18 +91,18 @@ def test_single_task_is_the_rac(paper_robot, plant_and_terms, rng):
     assert np.allclose(B @ a + bias, _commanded(paper_robot, q, eta, ref, np.full(3, 16.0), np.full(3, 8.0)))
 
 
-def test_bad_tasks_are_rejected(plant_and_terms):
-    plant, terms = plant_and_terms
+def test_bad_tasks_are_rejected(plant_and_model):
+    plant, plant_model = plant_and_model
     with pytest.raises(ValueError, match="indices"):
-        PriorityResolvedAccelerationController(plant, terms, [PriorityTask("x", [3])])
+        PriorityResolvedAccelerationController(plant, plant_model, [PriorityTask("x", [3])])
     with pytest.raises(ValueError, match="source"):
-        PriorityResolvedAccelerationController(plant, terms, [PriorityTask("x", [0], source="joint")])
+        PriorityResolvedAccelerationController(plant, plant_model, [PriorityTask("x", [0], source="joint")])
     with pytest.raises(ValueError, match=r"tasks\[1\]\.name: .*unique"):
-        PriorityResolvedAccelerationController(plant, terms, [PriorityTask("x", [0]), PriorityTask("x", [1])])
+        PriorityResolvedAccelerationController(plant, plant_model, [PriorityTask("x", [0]), PriorityTask("x", [1])])
     with pytest.raises(ValueError, match=r"tasks\[0\]\.indices: .*distinct"):
-        PriorityResolvedAccelerationController(plant, terms, [PriorityTask("x", [1, 1])])
+        PriorityResolvedAccelerationController(plant, plant_model, [PriorityTask("x", [1, 1])])
     with pytest.raises(ValueError, match=r"indices: .*coordinates of q in 0\.\.4"):
-        PriorityResolvedAccelerationController(plant, terms, [PriorityTask("h", [5], source="configuration")])
+        PriorityResolvedAccelerationController(plant, plant_model, [PriorityTask("h", [5], source="configuration")])
 
 
 def test_closed_loop_top_task_follows_its_error_dynamics_under_conflict(paper_robot):
@@ -132,7 +132,7 @@ def test_closed_loop_top_task_follows_its_error_dynamics_under_conflict(paper_ro
 def _with_priority(scenario, tasks):
     """The closed loop with the hierarchy `tasks` (priority_controller_factory) as the controller's outer loop."""
     station = make_station(scenario)
-    outer_loop = priority_controller_factory(tasks)(station.controller_plant, station.controller_terms, scenario,
+    outer_loop = priority_controller_factory(tasks)(station.controller_plant, station.controller_plant_model, scenario,
                                                      station.q0, station.description.actuators.velocity_limits)
     outer_loop.set_name("user_priority")
     return build_closed_loop(scenario, controller=make_controller(station, outer_loop), station=station)
@@ -203,13 +203,13 @@ def test_bad_priority_fields_are_named(task, field, words):
     assert field in str(info.value) and words in str(info.value), str(info.value)
 
 
-def test_null_space_damping_acts_on_eta_in_the_null_space_of_the_hierarchy(paper_robot, plant_and_terms, rng):
+def test_null_space_damping_acts_on_eta_in_the_null_space_of_the_hierarchy(paper_robot, plant_and_model, rng):
     """a = B_1⁺ w_1 − d (I − B_1⁺ B_1) η for one well-conditioned task (no DLS damping): the
     motion the task leaves free is damped at rate d, computed here with numpy's pinv."""
-    plant, terms = plant_and_terms
+    plant, plant_model = plant_and_model
     task = [PriorityTask("position", [0, 1])]
     for damping in (0.0, 3.0, 10.0):
-        controller = PriorityResolvedAccelerationController(plant, terms, task, null_space_damping=damping)
+        controller = PriorityResolvedAccelerationController(plant, plant_model, task, null_space_damping=damping)
         ctx = controller.CreateDefaultContext()
         for _ in range(3):
             q, eta = _state(rng, paper_robot)

@@ -227,7 +227,7 @@ def load_teleop_scenario(target: str, scenario_text: str = ""):
     if target_kind(target) == "scenario":
         return load_scenario(target, scenario_text)
     robot = load_robot(target)
-    gains = default_gains(robot.terms.task_size)
+    gains = default_gains(robot.plant_model.task_size)
     goal = robot.task_pose(np.zeros(robot.num_positions)).tolist()
     scenario = load_scenario(None, json.dumps({"robot": str(target), "reference": {"goal": goal},
                                                "controller": gains}))

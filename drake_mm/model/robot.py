@@ -82,8 +82,8 @@ class Robot:
         if not np.array_equal(position_indices(self.handles), np.arange(plant.num_positions())):
             raise AssertionError("plant position order differs from the description's")
         self.plant = plant
-        self.terms = PlantModel(plant, self.handles, description, constraint)
-        self.constraint = self.terms.constraint
+        self.plant_model = PlantModel(plant, self.handles, description, constraint)
+        self.constraint = self.plant_model.constraint
         self._context = plant.CreateDefaultContext()
 
     # --- sizes and names ------------------------------------------------------
@@ -93,9 +93,9 @@ class Robot:
     num_positions = _forwarded("description.num_positions", "n, the size of q.")
     num_constraints = _forwarded("constraint.num_constraints", "k, the columns of A(q).")
     num_actuators = _forwarded("constraint.num_actuators", "m = n − k, the size of η and τ.")
-    task_names = _forwarded("terms.task_names", "Names of r's rows.", call=True)
-    task_units = _forwarded("terms.task_units", "Units of r's rows (and of task_error's).", call=True)
-    task_error_names = _forwarded("terms.task_error_names", "The rows of task_error (for a pose: position, "
+    task_names = _forwarded("plant_model.task_names", "Names of r's rows.", call=True)
+    task_units = _forwarded("plant_model.task_units", "Units of r's rows (and of task_error's).", call=True)
+    task_error_names = _forwarded("plant_model.task_error_names", "The rows of task_error (for a pose: position, "
                                   "then the axis·angle rotation error).", call=True)
 
     # --- state helpers --------------------------------------------------------
@@ -119,20 +119,20 @@ class Robot:
     # --- kinematics -----------------------------------------------------------
     def end_effector_pose(self, q) -> RigidTransform:
         """X_WE, the end-effector frame in the world."""
-        return self.terms.end_effector_pose(self._context_at(q))
+        return self.plant_model.end_effector_pose(self._context_at(q))
 
     def task_pose(self, q) -> np.ndarray:
         """r = f(q) (eq. 4); for a planar posture (x_e, y_e, ψ_e), ψ_e unwrapped; for a pose
         (x, y, z, roll, pitch, yaw) of the end-effector frame, Drake's RPY in (−π, π]."""
         q = self._set(q)
-        return self.terms.task_pose(self._context, q)
+        return self.plant_model.task_pose(self._context, q)
 
     def task_jacobian(self, q) -> np.ndarray:
         """J = ∂f/∂q (eq. 5), p×n; for a pose (J_v; J_ω), so J q̇ = (v, ω) of the end effector in world."""
-        return self.terms.task_jacobian(self._context_at(q))
+        return self.plant_model.task_jacobian(self._context_at(q))
 
     def task_error(self, r_desired, r) -> np.ndarray:
-        return self.terms.task_error(r_desired, r)
+        return self.plant_model.task_error(r_desired, r)
 
     def constraint_matrix(self, q) -> np.ndarray:
         """A(q), n×k (eq. 3, 12): the constraints are Aᵀq̇ = 0."""
@@ -146,14 +146,14 @@ class Robot:
         """B(q) = J(q) S(q) (eq. 6): ṙ = B η."""
         q = self._set(q)
         S = self.constraint.configuration_kinematics(q)
-        return self.terms.posture_kinematics(self._context, S, np.zeros(self.num_positions))[1]
+        return self.plant_model.posture_kinematics(self._context, S, np.zeros(self.num_positions))[1]
 
     def posture_kinematics_bias(self, q, eta) -> np.ndarray:
         """Ḃ(q, η) η = J̇ S η + J Ṡ η, exact (the paper estimates it)."""
         q, eta = self._q(q), self._eta(eta)
         S = self.constraint.configuration_kinematics(q)
         self._set(q, S @ eta)
-        return self.terms.posture_kinematics(self._context, S,
+        return self.plant_model.posture_kinematics(self._context, S,
                                              self.constraint.configuration_kinematics_rate(q, eta))[2]
 
     def actuator_velocities(self, q, qdot) -> np.ndarray:
@@ -191,15 +191,15 @@ class Robot:
     # --- dynamics -------------------------------------------------------------
     def mass_matrix(self, q) -> np.ndarray:
         """D(q), n×n (eq. 7)."""
-        return self.terms.mass_matrix(self._context_at(q))
+        return self.plant_model.mass_matrix(self._context_at(q))
 
     def coriolis(self, q, qdot) -> np.ndarray:
         """C(q, q̇) q̇ (eq. 7)."""
-        return self.terms.coriolis(self._context_at(q, _as_vector(qdot, self.num_positions, "qdot", "")))
+        return self.plant_model.coriolis(self._context_at(q, _as_vector(qdot, self.num_positions, "qdot", "")))
 
     def gravity(self, q) -> np.ndarray:
         """g(q) (eq. 7)."""
-        return self.terms.gravity(self._context_at(q))
+        return self.plant_model.gravity(self._context_at(q))
 
     def kinetic_energy(self, q, qdot) -> float:
         qdot = _as_vector(qdot, self.num_positions, "qdot", "")
@@ -220,8 +220,8 @@ class Robot:
         q, eta = self._q(q), self._eta(eta)
         S = self.constraint.configuration_kinematics(q)
         self._set(q, S @ eta)
-        D = self.terms.mass_matrix(self._context)
-        h = self.terms.coriolis(self._context) + self.terms.gravity(self._context)
+        D = self.plant_model.mass_matrix(self._context)
+        h = self.plant_model.coriolis(self._context) + self.plant_model.gravity(self._context)
         return kernels.reduced_model(D, h, S, self.constraint.configuration_kinematics_rate(q, eta))[1]
 
 

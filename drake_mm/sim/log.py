@@ -64,7 +64,7 @@ class StepRecorder:
         self._ports = station.log_ports
         self._contexts = None
         robot = station.robot
-        n, m, p = robot.num_positions, robot.num_actuators, robot.terms.task_size
+        n, m, p = robot.num_positions, robot.num_actuators, robot.plant_model.task_size
         self._n, self._m, self._p = n, m, p
         # Measured columns (formulation contact's wheel slip), recorded after the state's.
         self._extra = {k: self._ports[k].size() for k in SLIP_FIELDS if k in self._ports}
@@ -110,7 +110,7 @@ class StepRecorder:
 
 def with_derived(robot, log: dict) -> dict:
     """Adds r, task_error, constraint_residual (and the wheels) computed from q, q̇, η, τ."""
-    q, v, size, p = log["q"], log["v"], len(log["t"]), robot.terms.task_size
+    q, v, size, p = log["q"], log["v"], len(log["t"]), robot.plant_model.task_size
     r = np.array([robot.task_pose(qi) for qi in q]).reshape(size, p)
     error = np.array([robot.task_error(rd, ri) for rd, ri in zip(log["r_des"], r)]).reshape(size, p)
     residual = np.array([robot.constraint_residual(qi, vi) for qi, vi in zip(q, v)]).reshape(
@@ -185,7 +185,7 @@ def peak_error_norm(robot, log: dict, points_per_step: int = 16, reference_rate=
     if len(t) == 0:
         return math.nan
     at_steps = float(np.max(np.linalg.norm(e, axis=1)))
-    if len(t) < 2 or robot.terms.task_kind == "pose":
+    if len(t) < 2 or robot.plant_model.task_kind == "pose":
         return at_steps
     rate = np.array([robot.posture_kinematics(q) @ eta for q, eta in zip(log["q"], log["eta"])])
     edot = log["rdot_des"] - rate

@@ -67,7 +67,7 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
     robot = station.robot
     error = log["task_error"]
     have = len(error) > 0
-    last = error[-1] if have else np.full(robot.terms.task_size, math.nan)
+    last = error[-1] if have else np.full(robot.plant_model.task_size, math.nan)
     actuators = robot.description.actuators
     velocity, i = velocity_limit_report(log["t"], log["eta"], actuators.velocity_limits)
     breach = "" if velocity["velocity_limit_exceeded_time_s"] <= 0 else (

@@ -40,7 +40,7 @@ CONTROLLER_PORTS = ("reduced_state", "model_at_state", "task_reference")   # inp
 class ClosedLoop:
     """One scenario's whole closed loop as a Diagram, and the handles a runner needs.
 
-    The station's handles (robot, plant, terms, q0, ...) are read through it (the properties below).
+    The station's handles (robot, plant, plant_model, q0, ...) are read through it (the properties below).
     """
     scenario: Scenario
     diagram: Diagram               # station + reference + controller, nothing else
@@ -69,16 +69,16 @@ class ClosedLoop:
         return self.station.plant
 
     @property
-    def terms(self) -> PlantModel:
-        return self.station.terms
+    def plant_model(self) -> PlantModel:
+        return self.station.plant_model
 
     @property
     def controller_plant(self):
         return self.station.controller_plant
 
     @property
-    def controller_terms(self) -> PlantModel:
-        return self.station.controller_terms
+    def controller_plant_model(self) -> PlantModel:
+        return self.station.controller_plant_model
 
     @property
     def q0(self) -> np.ndarray:
@@ -128,22 +128,22 @@ def make_controller(station: StationDiagram, outer_loop: System | None = None) -
         for `controller.kind: qp`, the QP's τ (and its `qp_status`). Sampled at `controller.rate`
         through a ZeroOrderHold when the controller has one.
     """
-    scenario, plant, terms = station.scenario, station.controller_plant, station.controller_terms
+    scenario, plant, plant_model = station.scenario, station.controller_plant, station.controller_plant_model
     limits = station.controller_robot.description.actuators
     rate = scenario.controller.sample_rate()
     if outer_loop is None and scenario.controller.kind == "qp":
         return _sampled(_qp_controller(station, rate), rate, ("actuation", "qp_status"))
     if outer_loop is None and scenario.controller.priority:
         outer_loop = priority_controller_factory(scenario.controller.priority)(
-            plant, terms, scenario, station.q0, limits.velocity_limits)
+            plant, plant_model, scenario, station.q0, limits.velocity_limits)
         outer_loop.set_name("task_priority")
     elif outer_loop is None:
-        outer_loop = ResolvedAccelerationController(plant, terms, scenario.controller, station.q0,
+        outer_loop = ResolvedAccelerationController(plant, plant_model, scenario.controller, station.q0,
                                                     velocity_limits=limits.velocity_limits)
         outer_loop.set_name("resolved_acceleration")
     builder = DiagramBuilder()
     builder.AddSystem(outer_loop)
-    inverse_dynamics = builder.AddSystem(ReducedInverseDynamicsController(plant, terms,
+    inverse_dynamics = builder.AddSystem(ReducedInverseDynamicsController(plant, plant_model,
                                                                           torque_limits=limits.torque_limits))
     inverse_dynamics.set_name("inverse_dynamics")
     for name in ("reduced_state", "model_at_state"):   # one exported input feeds both
@@ -167,7 +167,7 @@ def _qp_controller(station: StationDiagram, rate: float) -> System:
                       torque_upper=None if torque is None else np.asarray(torque, float),
                       velocity=None if velocity is None else np.asarray(velocity, float),
                       position_lower=lower, position_upper=upper)
-    qp = TaskSpaceQpController(station.controller_plant, station.controller_terms, station.scenario.controller,
+    qp = TaskSpaceQpController(station.controller_plant, station.controller_plant_model, station.scenario.controller,
                                station.q0, limits, period=1.0 / rate)
     qp.set_name("task_space_qp")
     return qp

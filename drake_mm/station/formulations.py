@@ -41,9 +41,9 @@ from drake_mm.systems.reduced_plant import ReducedOrderPlant
 class Physics(typing.NamedTuple):
     """What a formulation added to a station's builder, as the station exports it."""
     plant: MultibodyPlant          # the simulated plant (reduced: a model driving the geometry, not in the diagram)
-    terms: PlantModel              # its model (contact: of the simulated robot's planar model)
+    plant_model: PlantModel              # its model (contact: of the simulated robot's planar model)
     controller_plant: MultibodyPlant   # the controllers' model: `plant` itself, or a standalone nominal plant
-    controller_terms: PlantModel
+    controller_plant_model: PlantModel
     evaluator: ModelAtStateEvaluator   # the controllers' model values, once per state
     plant_state: OutputPort        # the simulated (q, q̇) the runner logs (contact: the planar one)
     actuation: InputPort           # τ, the m actuator forces along η (eq. 8)
@@ -63,24 +63,24 @@ class Projection:
     def add_physics(self, builder: DiagramBuilder, description: RobotDescription,
                     true_description: RobotDescription) -> Physics:
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-        terms = finalized_terms(plant, true_description)
-        controller_plant, controller_terms = _controller_model(plant, terms, description, true_description)
-        evaluator = _add_evaluator(builder, controller_plant, controller_terms, "plant")
-        projection = builder.AddSystem(ConstraintProjection(plant, terms, self.stabilization, self.velocity_projection))
+        plant_model = finalized_plant_model(plant, true_description)
+        controller_plant, controller_plant_model = _controller_model(plant, plant_model, description, true_description)
+        evaluator = _add_evaluator(builder, controller_plant, controller_plant_model, "plant")
+        projection = builder.AddSystem(ConstraintProjection(plant, plant_model, self.stabilization, self.velocity_projection))
         projection.set_name("constraint_projection")
         builder.Connect(plant.get_state_output_port(), projection.GetInputPort("state"))
         builder.Connect(projection.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port())
         builder.Connect(plant.get_state_output_port(), evaluator.GetInputPort("state"))
         if controller_plant is plant:   # the evaluator's values are the projection's own: share them
             builder.Connect(evaluator.GetOutputPort("model_at_state"), projection.GetInputPort("model_at_state"))
-        return Physics(plant, terms, controller_plant, controller_terms, evaluator, plant.get_state_output_port(),
+        return Physics(plant, plant_model, controller_plant, controller_plant_model, evaluator, plant.get_state_output_port(),
                        projection.GetInputPort("actuation"), scene_graph, projection, {})
 
     def set_initial_state(self, physics: Physics, context: Context, q0, eta0) -> None:
         """q0 and q̇0 = S(q0) η0 into the plant's context (any context of a diagram holding it)."""
         plant_context = physics.plant.GetMyMutableContextFromRoot(context)
         physics.plant.SetPositions(plant_context, q0)
-        physics.plant.SetVelocities(plant_context, physics.terms.constraint.configuration_kinematics(q0) @ eta0)
+        physics.plant.SetVelocities(plant_context, physics.plant_model.constraint.configuration_kinematics(q0) @ eta0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,10 +94,10 @@ class Reduced:
         scene_graph.set_name("scene_graph")
         plant = MultibodyPlant(time_step=0.0)   # not in the diagram: a model and a geometry source
         plant.RegisterAsSourceForSceneGraph(scene_graph)
-        terms = finalized_terms(plant, true_description)
-        controller_plant, controller_terms = _controller_model(plant, terms, description, true_description)
-        evaluator = _add_evaluator(builder, controller_plant, controller_terms, "reduced")
-        reduced = builder.AddSystem(ReducedOrderPlant(plant, terms))
+        plant_model = finalized_plant_model(plant, true_description)
+        controller_plant, controller_plant_model = _controller_model(plant, plant_model, description, true_description)
+        evaluator = _add_evaluator(builder, controller_plant, controller_plant_model, "reduced")
+        reduced = builder.AddSystem(ReducedOrderPlant(plant, plant_model))
         reduced.set_name("reduced_plant")
         to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant))
         to_pose.set_name("positions_to_poses")
@@ -106,7 +106,7 @@ class Reduced:
         builder.Connect(reduced.GetOutputPort("state"), evaluator.GetInputPort("state"))
         if controller_plant is plant:
             builder.Connect(evaluator.GetOutputPort("model_at_state"), reduced.GetInputPort("model_at_state"))
-        return Physics(plant, terms, controller_plant, controller_terms, evaluator,
+        return Physics(plant, plant_model, controller_plant, controller_plant_model, evaluator,
                        reduced.GetOutputPort("plant_state"), reduced.GetInputPort("actuation"), scene_graph,
                        reduced, {})
 
@@ -125,24 +125,24 @@ class Contact:
 
     def add_physics(self, builder: DiagramBuilder, description: RobotDescription,
                     true_description: RobotDescription) -> Physics:
-        """The controllers always get a standalone planar plant of the nominal robot; `terms` is the
+        """The controllers always get a standalone planar plant of the nominal robot; `plant_model` is the
         simulated robot's planar model and `plant_state` its planar state."""
         plant, scene_graph, handles = build_contact_plant(builder, true_description, self.config)
         controller_plant = MultibodyPlant(time_step=0.0)
-        controller_terms = finalized_terms(controller_plant, description)
-        terms = controller_terms if true_description is description else \
-            finalized_terms(MultibodyPlant(time_step=0.0), true_description)
+        controller_plant_model = finalized_plant_model(controller_plant, description)
+        plant_model = controller_plant_model if true_description is description else \
+            finalized_plant_model(MultibodyPlant(time_step=0.0), true_description)
         converter = builder.AddSystem(ContactStateConverter(handles))
         converter.set_name("contact_state_converter")
         mapper = builder.AddSystem(WheelTorqueMapper(handles, self.config))
         mapper.set_name("wheel_torque_mapper")
-        evaluator = _add_evaluator(builder, controller_plant, controller_terms, "plant")
+        evaluator = _add_evaluator(builder, controller_plant, controller_plant_model, "plant")
         for system in (converter, mapper):
             builder.Connect(plant.get_state_output_port(), system.GetInputPort("contact_state"))
         builder.Connect(converter.GetOutputPort("state"), evaluator.GetInputPort("state"))
         builder.Connect(mapper.GetOutputPort("actuation"), plant.get_actuation_input_port())
         slip = {f"wheel_{k}": converter.GetOutputPort(k) for k in ("lateral_slip", "longitudinal_slip")}
-        return Physics(plant, terms, controller_plant, controller_terms, evaluator, converter.GetOutputPort("state"),
+        return Physics(plant, plant_model, controller_plant, controller_plant_model, evaluator, converter.GetOutputPort("state"),
                        mapper.GetInputPort("generalized_force"), scene_graph, mapper, slip, handles)
 
     def set_initial_state(self, physics: Physics, context: Context, q0, eta0) -> None:
@@ -168,23 +168,23 @@ def formulation_of(scenario: Scenario) -> Formulation:
                      "set formulation to one of them")
 
 
-def finalized_terms(plant: MultibodyPlant, description: RobotDescription) -> PlantModel:
-    """Adds the robot to `plant`, finalizes it and returns its model terms."""
+def finalized_plant_model(plant: MultibodyPlant, description: RobotDescription) -> PlantModel:
+    """Adds the robot to `plant`, finalizes it and returns its PlantModel."""
     handles = add_robot(plant, description)
     plant.Finalize()
     return PlantModel(plant, handles, description)
 
 
-def _controller_model(plant, terms, description, true_description):
-    """The controllers' (plant, terms): the simulated ones, or with mismatch a standalone plant
+def _controller_model(plant, plant_model, description, true_description):
+    """The controllers' (plant, plant_model): the simulated ones, or with mismatch a standalone plant
     (not in the diagram) of the nominal description."""
     if true_description is description:
-        return plant, terms
+        return plant, plant_model
     controller_plant = MultibodyPlant(time_step=0.0)
-    return controller_plant, finalized_terms(controller_plant, description)
+    return controller_plant, finalized_plant_model(controller_plant, description)
 
 
-def _add_evaluator(builder, plant, terms, state_kind) -> ModelAtStateEvaluator:
-    evaluator = builder.AddSystem(ModelAtStateEvaluator(plant, terms, state_kind))
+def _add_evaluator(builder, plant, plant_model, state_kind) -> ModelAtStateEvaluator:
+    evaluator = builder.AddSystem(ModelAtStateEvaluator(plant, plant_model, state_kind))
     evaluator.set_name("model_evaluator")
     return evaluator

@@ -35,9 +35,9 @@ class StationDiagram(Diagram):
         robot: the model API of the simulated robot (the perturbed one with model mismatch), for
             post-processing a log: task error, constraint residual.
         controller_robot: the nominal robot's model API, the one controllers are designed on.
-        plant, terms: the simulated MultibodyPlant and its PlantModel (reduced: the plant is a model
-            driving the geometry, not in the diagram; contact: `terms` is its planar model's).
-        controller_plant, controller_terms: the controllers' model (the same objects as plant, terms
+        plant, plant_model: the simulated MultibodyPlant and its PlantModel (reduced: the plant is a model
+            driving the geometry, not in the diagram; contact: `plant_model` is its planar model's).
+        controller_plant, controller_plant_model: the controllers' model (the same objects as plant, plant_model
             unless there is model mismatch or contact).
         q0, eta0: the initial positions (n) and actuator velocities (m).
         mismatch: the summary's model_mismatch fields (model/mismatch.py `describe`).
@@ -66,8 +66,8 @@ class StationDiagram(Diagram):
 
         builder = DiagramBuilder()
         physics = self._physics = self.formulation.add_physics(builder, description, true_description)
-        self.plant, self.terms = physics.plant, physics.terms
-        self.controller_plant, self.controller_terms = physics.controller_plant, physics.controller_terms
+        self.plant, self.plant_model = physics.plant, physics.plant_model
+        self.controller_plant, self.controller_plant_model = physics.controller_plant, physics.controller_plant_model
         self.contact_visualizer = _add_contact_visualizer(builder, physics, meshcat) \
             if isinstance(self.formulation, Contact) else None
         _export(builder, physics)

@@ -135,14 +135,14 @@ class ClosedFormModel:
     def _derive(self, plant, context, robot, handles):
         q = np.array([Expression(v) for v in self.q])
         plant.SetPositions(context, q)
-        terms = PlantModel(plant, handles, robot.description)
+        plant_model = PlantModel(plant, handles, robot.description)
         memo = {}
         with np.errstate(invalid="ignore"):   # numpy flags object-array products spuriously
-            self.A = _pruned(self._read("A", terms.constraint.constraint_matrix(q), memo))
-            self.S = _pruned(self._read("S", terms.constraint.configuration_kinematics(q), memo))
+            self.A = _pruned(self._read("A", plant_model.constraint.constraint_matrix(q), memo))
+            self.S = _pruned(self._read("S", plant_model.constraint.configuration_kinematics(q), memo))
             wanted = self._wanted(robot)   # needs S: which J and D entries B and M need
-            J = self._read("J", terms.task_jacobian(context), memo, wanted.get("J"))
-            self.g = _pruned(self._read("g", terms.gravity(context).reshape(-1, 1), memo, wanted.get("g")))
+            J = self._read("J", plant_model.task_jacobian(context), memo, wanted.get("J"))
+            self.g = _pruned(self._read("g", plant_model.gravity(context).reshape(-1, 1), memo, wanted.get("g")))
             largest = max((len(s) for s in J.flat if s is not None), default=0)
             if self.entries is None and largest > MAX_WHOLE_JACOBIAN_TERMS:
                 self.left_out = (f"J has entries of up to {largest} terms (more than {MAX_WHOLE_JACOBIAN_TERMS}), "
@@ -152,7 +152,7 @@ class ClosedFormModel:
                 self._say(f"D and M not derived: {self.left_out}")
                 self.D = None
             else:
-                self.D = _pruned(self._read("D", terms.mass_matrix(context), memo, wanted.get("D"),
+                self.D = _pruned(self._read("D", plant_model.mass_matrix(context), memo, wanted.get("D"),
                                             symmetric=True))
         self.B = _pruned(_matmul(J, self.S, self._rows("B")))
         self.M = None if self.D is None else _pruned(_matmul(_matmul(self.S.T, self.D), self.S, self._rows("M")))

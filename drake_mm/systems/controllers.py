@@ -39,14 +39,14 @@ class ResolvedAccelerationLaw:
     null-space motion. The RAC system and the task-space QP (systems/qp_controller.py) share it, so they
     resolve the redundancy alike."""
 
-    def __init__(self, terms: PlantModel, config: ControllerConfig, initial_positions):
-        p = terms.task_size
+    def __init__(self, plant_model: PlantModel, config: ControllerConfig, initial_positions):
+        p = plant_model.task_size
         try:
             K0, K1 = per_coordinate(config.K0, p), per_coordinate(config.K1, p)
         except ValueError as e:
-            raise ValueError(f"controller gains K0, K1: {e} (the task coordinates {terms.task_names()})") from None
+            raise ValueError(f"controller gains K0, K1: {e} (the task coordinates {plant_model.task_names()})") from None
         self.gains = np.vstack([K0, K1])
-        self.task_code = terms.task_code
+        self.task_code = plant_model.task_code
         # Typed once here: numba compiles one specialization per argument type (NullSpaceConfig(gain=25) holds an int).
         dls, null = config.damped_least_squares, config.null_space
         self.threshold, self.max_damping = float(dls.threshold), float(dls.max_damping)
@@ -55,8 +55,8 @@ class ResolvedAccelerationLaw:
         preferred = null.preferred_arm_positions
         self.preferred = np.asarray(initial_positions[3:] if preferred is None else preferred, float)
         # Coordinates without a preferred value (wheel angles in q, drake_mm/model/wheel_rolling.py).
-        self._unposed = np.asarray(getattr(terms.constraint, "unposed_positions", ()), dtype=int)
-        self._no_gradient = np.zeros(terms.constraint.num_actuators)
+        self._unposed = np.asarray(getattr(plant_model.constraint, "unposed_positions", ()), dtype=int)
+        self._no_gradient = np.zeros(plant_model.constraint.num_actuators)
 
     def damping(self, B) -> float:
         """λ² of the damped least-squares inverse for this B (0 away from singularities)."""
@@ -103,15 +103,15 @@ class ReducedInverseDynamicsController(LeafSystemWithoutContinuousState):
     thing (m + M a = Sᵀ(D Ṡη + h + D S a)) without forming M and m.
     """
 
-    def __init__(self, plant, terms: PlantModel, torque_limits=None):
+    def __init__(self, plant, plant_model: PlantModel, torque_limits=None):
         """Args:
             torque_limits: optional |τ_i| bounds; τ is clipped to them (exact cancellation is then lost)."""
         super().__init__()
-        self._orthonormal = bool(terms.constraint.orthonormal_columns)
+        self._orthonormal = bool(plant_model.constraint.orthonormal_columns)
         self._limits = np.zeros(0) if torque_limits is None else np.asarray(torque_limits, float)
-        self._model = ModelAtStateInput(self, plant, terms)
-        self._accel = self.DeclareVectorInputPort(name="desired_acceleration", size=terms.constraint.num_actuators)
-        self.DeclareVectorOutputPort("actuation", terms.constraint.num_actuators, self._calc)
+        self._model = ModelAtStateInput(self, plant, plant_model)
+        self._accel = self.DeclareVectorInputPort(name="desired_acceleration", size=plant_model.constraint.num_actuators)
+        self.DeclareVectorOutputPort("actuation", plant_model.constraint.num_actuators, self._calc)
 
     def _calc(self, context, output):
         v = self._model.eval(context)
@@ -132,28 +132,28 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
     # limit in this time (s), never beyond it.
     VELOCITY_LIMIT_TIME_CONSTANT = kernels.VELOCITY_LIMIT_TIME_CONSTANT
 
-    def __init__(self, plant, terms: PlantModel, config: ControllerConfig, initial_positions,
+    def __init__(self, plant, plant_model: PlantModel, config: ControllerConfig, initial_positions,
                  velocity_limits=None):
         super().__init__()
-        n, m, p = terms.n, terms.constraint.num_actuators, terms.task_size
+        n, m, p = plant_model.n, plant_model.constraint.num_actuators, plant_model.task_size
         self._n, self._m, self._p = n, m, p
-        self._terms = terms
-        self._constraint = terms.constraint
-        self._law = ResolvedAccelerationLaw(terms, config, initial_positions)
+        self._plant_model = plant_model
+        self._constraint = plant_model.constraint
+        self._law = ResolvedAccelerationLaw(plant_model, config, initial_positions)
         self._manipulability = config.null_space.objective == "manipulability"
         self._velocity_limits = np.zeros(0) if velocity_limits is None else np.asarray(velocity_limits, float)
-        self._model = ModelAtStateInput(self, plant, terms)
+        self._model = ModelAtStateInput(self, plant, plant_model)
         self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
         if self._manipulability:
             # Exact ∇w through AutoDiff of the same plant, kept in its own cache entry.
-            self._ad_terms = PlantModel(plant.ToAutoDiffXd(), terms.handles, terms.description)
+            self._ad_plant_model = PlantModel(plant.ToAutoDiffXd(), plant_model.handles, plant_model.description)
             self._ad_context = declare_plant_context_cache(
-                self, self._ad_terms.plant, [self.all_input_ports_ticket()], self._set_ad_positions)
+                self, self._ad_plant_model.plant, [self.all_input_ports_ticket()], self._set_ad_positions)
         self.DeclareVectorOutputPort("desired_acceleration", m, self._calc)
 
     def _set_ad_positions(self, context, ad_context):
         q = self._model.eval(context).q
-        self._ad_terms.plant.SetPositions(ad_context, InitializeAutoDiff(q)[:, 0])
+        self._ad_plant_model.plant.SetPositions(ad_context, InitializeAutoDiff(q)[:, 0])
 
     def damping(self, B) -> float:
         """λ² of the damped least-squares inverse for this B (0 away from singularities)."""
@@ -187,8 +187,8 @@ class ResolvedAccelerationController(LeafSystemWithoutContinuousState):
         """∇_η √det(BBᵀ), exact through AutoDiff of B(q)."""
         B = values.B
         ad = self._ad_context.Eval(context)
-        q_ad = self._ad_terms.plant.GetPositions(ad)
-        B_ad = self._ad_terms.task_jacobian(ad) @ self._constraint.configuration_kinematics(q_ad)
+        q_ad = self._ad_plant_model.plant.GetPositions(ad)
+        B_ad = self._ad_plant_model.task_jacobian(ad) @ self._constraint.configuration_kinematics(q_ad)
         # Constant entries (the yaw row, S's ones) are plain floats: zero gradient.
         dB = np.array([[b.derivatives() if hasattr(b, "derivatives") else np.zeros(self._n)
                         for b in row] for row in B_ad])   # p × m × n

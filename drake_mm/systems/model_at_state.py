@@ -32,9 +32,9 @@ def placeholder() -> AbstractValue:
     return AbstractValue.Make(_NotComputed())
 
 
-def split_state(terms: PlantModel, x, kind: str):
+def split_state(plant_model: PlantModel, x, kind: str):
     """(q, q̇, η) from a plant state (q, q̇) or a reduced state (q, η)."""
-    n, c = terms.n, terms.constraint
+    n, c = plant_model.n, plant_model.constraint
     q = x[:n]
     if kind == "reduced":
         eta = x[n:]
@@ -43,8 +43,8 @@ def split_state(terms: PlantModel, x, kind: str):
     return q, qdot, c.actuator_velocities(q, qdot)
 
 
-def state_size(terms: PlantModel, kind: str) -> int:
-    return terms.n + (terms.constraint.num_actuators if kind == "reduced" else terms.n)
+def state_size(plant_model: PlantModel, kind: str) -> int:
+    return plant_model.n + (plant_model.constraint.num_actuators if kind == "reduced" else plant_model.n)
 
 
 class _ModelSlot:
@@ -60,10 +60,10 @@ class _ModelSlot:
 class _ModelFromState:
     """Computes ModelAtState from a state port into a `_ModelSlot` (one plant context update)."""
 
-    def __init__(self, system: LeafSystem, plant, terms: PlantModel, port, kind: str):
+    def __init__(self, system: LeafSystem, plant, plant_model: PlantModel, port, kind: str):
         if kind not in STATE_KINDS:
             raise ValueError(f"state kind: expected one of {STATE_KINDS}, got {kind!r}")
-        self._plant, self._terms, self._port, self._kind = plant, terms, port, kind
+        self._plant, self._plant_model, self._port, self._kind = plant, plant_model, port, kind
         self.ticket = system.input_port_ticket(port.get_index())
 
     def allocate(self) -> AbstractValue:
@@ -72,21 +72,21 @@ class _ModelFromState:
     def calc(self, context, abstract_value) -> None:
         slot = abstract_value.get_mutable_value()
         x = input_vector(self._port, context).copy()   # our own copy: q, q̇ in ModelAtState are views of it
-        n = self._terms.n
+        n = self._plant_model.n
         if self._kind == "plant":   # η = η(q̇) inside the model's kernel
             self._plant.SetPositionsAndVelocities(slot.plant_context, x)
-            slot.values = self._terms.evaluate(slot.plant_context, x[:n], x[n:])
+            slot.values = self._plant_model.evaluate(slot.plant_context, x[:n], x[n:])
             return
-        c = self._terms.constraint
+        c = self._plant_model.constraint
         if hasattr(c, "code"):   # a built-in base kind: (q, S η) in one kernel call
             plant_x = kernels.plant_state(c.code, c.wheelbase, x, n)
             self._plant.SetPositionsAndVelocities(slot.plant_context, plant_x)
-            slot.values = self._terms.evaluate(slot.plant_context, plant_x[:n], plant_x[n:], x[n:])
+            slot.values = self._plant_model.evaluate(slot.plant_context, plant_x[:n], plant_x[n:], x[n:])
             return
-        q, qdot, eta = split_state(self._terms, x, self._kind)
+        q, qdot, eta = split_state(self._plant_model, x, self._kind)
         self._plant.SetPositions(slot.plant_context, q)
         self._plant.SetVelocities(slot.plant_context, qdot)
-        slot.values = self._terms.evaluate(slot.plant_context, q, qdot, eta)
+        slot.values = self._plant_model.evaluate(slot.plant_context, q, qdot, eta)
 
 
 class ModelAtStateEvaluator(LeafSystemWithoutContinuousState):
@@ -94,15 +94,15 @@ class ModelAtStateEvaluator(LeafSystemWithoutContinuousState):
     reduced plant ("reduced"). Outputs `model_at_state` (ModelAtState),
     `reduced_state` (q, η) and `task_pose` r = f(q) (eq. 4), both read from it."""
 
-    def __init__(self, plant, terms: PlantModel, state_kind: str = "plant"):
+    def __init__(self, plant, plant_model: PlantModel, state_kind: str = "plant"):
         super().__init__()
-        state = self.DeclareVectorInputPort(name="state", size=state_size(terms, state_kind))
-        model = _ModelFromState(self, plant, terms, state, state_kind)
+        state = self.DeclareVectorInputPort(name="state", size=state_size(plant_model, state_kind))
+        model = _ModelFromState(self, plant, plant_model, state, state_kind)
         self._values = self.DeclareAbstractOutputPort(
             "model_at_state", model.allocate, model.calc, prerequisites_of_calc={model.ticket})
-        self.DeclareVectorOutputPort(REDUCED_STATE, terms.n + terms.constraint.num_actuators,
+        self.DeclareVectorOutputPort(REDUCED_STATE, plant_model.n + plant_model.constraint.num_actuators,
                                      self._calc_reduced_state, {model.ticket})
-        self.DeclareVectorOutputPort("task_pose", terms.task_size, self._calc_task_pose, {model.ticket})
+        self.DeclareVectorOutputPort("task_pose", plant_model.task_size, self._calc_task_pose, {model.ticket})
 
     def _calc_reduced_state(self, context, output):
         values = self._values.Eval(context).values
@@ -122,10 +122,10 @@ class ModelAtStateInput:
             with kind "reduced", or "state" (q, q̇) with kind "plant".
     """
 
-    def __init__(self, system: LeafSystem, plant, terms: PlantModel, port_name=REDUCED_STATE, kind="reduced"):
-        self.state = system.DeclareVectorInputPort(name=port_name, size=state_size(terms, kind))
+    def __init__(self, system: LeafSystem, plant, plant_model: PlantModel, port_name=REDUCED_STATE, kind="reduced"):
+        self.state = system.DeclareVectorInputPort(name=port_name, size=state_size(plant_model, kind))
         self.shared = system.DeclareAbstractInputPort("model_at_state", placeholder())
-        model = _ModelFromState(system, plant, terms, self.state, kind)
+        model = _ModelFromState(system, plant, plant_model, self.state, kind)
         self._own = system.DeclareCacheEntry(
             description="own_model_at_state", value_producer=ValueProducer(allocate=model.allocate, calc=model.calc),
             prerequisites_of_calc={model.ticket})

@@ -62,20 +62,20 @@ def heading_task(target: float = 0.0, K0=DEFAULT_K0, K1=DEFAULT_K1, heading_inde
 class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
     """Strict task priority (see the module doc); same ports as ResolvedAccelerationController."""
 
-    def __init__(self, plant, terms: PlantModel, tasks: typing.Sequence[PriorityTask],
+    def __init__(self, plant, plant_model: PlantModel, tasks: typing.Sequence[PriorityTask],
                  damped_least_squares: DampedLeastSquaresConfig | None = None,
                  null_space_damping: float = DEFAULT_NULL_SPACE_DAMPING, velocity_limits=None):
         super().__init__()
         if not tasks:
             raise ValueError("tasks: expected at least one task")
-        self._terms = terms
-        n, m, p = terms.n, terms.constraint.num_actuators, terms.task_size
+        self._plant_model = plant_model
+        n, m, p = plant_model.n, plant_model.constraint.num_actuators, plant_model.task_size
         self._n, self._m, self._p = n, m, p
         self._dls = damped_least_squares or DampedLeastSquaresConfig()
         self._null_damping = float(null_space_damping)
         self._velocity_limits = np.zeros(0) if velocity_limits is None else np.asarray(velocity_limits, float)
         self._tasks = []
-        self._model = ModelAtStateInput(self, plant, terms)
+        self._model = ModelAtStateInput(self, plant, plant_model)
         check_priority_tasks(tasks, n, p, field="tasks")   # raises InputError, a ValueError
         for task in tasks:
             idx = np.asarray(task.indices, int)
@@ -109,7 +109,7 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
             if task.source == "task":
                 if Bfull_eta is None:
                     Bfull_eta = v.B @ v.eta
-                e = self._terms.task_error(ref[:p], v.r)[idx]
+                e = self._plant_model.task_error(ref[:p], v.r)[idx]
                 edot = ref[p:2 * p][idx] - Bfull_eta[idx]
                 acc = ref[2 * p:][idx]
                 Bi, bias = v.B[idx], v.Bdot_eta[idx]
@@ -128,10 +128,10 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
             out.append((Bi, bias, acc + K1 * edot + K0 * e - bias))
         return out
 
-    def resolve(self, terms):
+    def resolve(self, plant_model):
         """(a without the null-space term, N_K, [λ²_k]) from `task_terms` output (kernels.priority_resolve)."""
-        Bs = np.ascontiguousarray(np.vstack([Bi for Bi, _, _ in terms]), float)
-        ws = np.ascontiguousarray(np.concatenate([w for _, _, w in terms]), float)
+        Bs = np.ascontiguousarray(np.vstack([Bi for Bi, _, _ in plant_model]), float)
+        ws = np.ascontiguousarray(np.concatenate([w for _, _, w in plant_model]), float)
         a, N, damping = kernels.priority_resolve(Bs, ws, self._sizes, self._dls.threshold, self._dls.max_damping,
                                                  RANK_TOLERANCE)
         return a, N, list(damping)
@@ -145,12 +145,12 @@ class PriorityResolvedAccelerationController(LeafSystemWithoutContinuousState):
 
 
 def priority_controller_factory(tasks, null_space_damping=None, use_velocity_limits=True):
-    """`f(plant, terms, scenario, q0, velocity_limits)` making the outer loop of station.make_controller:
+    """`f(plant, plant_model, scenario, q0, velocity_limits)` making the outer loop of station.make_controller:
     the hierarchy `tasks` with the scenario's damped least-squares settings and null-space damping."""
-    def factory(plant, terms, scenario, q0, velocity_limits):
+    def factory(plant, plant_model, scenario, q0, velocity_limits):
         c = scenario.controller
         damping = c.null_space.damping if null_space_damping is None else null_space_damping
         return PriorityResolvedAccelerationController(
-            plant, terms, tasks, c.damped_least_squares, damping,
+            plant, plant_model, tasks, c.damped_least_squares, damping,
             velocity_limits if use_velocity_limits else None)
     return factory

@@ -47,15 +47,15 @@ class ConstraintProjection(LeafSystemWithoutContinuousState):
     start of every step (module docstring).
     """
 
-    def __init__(self, plant, terms: PlantModel, stabilization: float = 20.0, drift_correction: bool = True):
+    def __init__(self, plant, plant_model: PlantModel, stabilization: float = 20.0, drift_correction: bool = True):
         super().__init__()
-        self._constraint = terms.constraint
+        self._constraint = plant_model.constraint
         self._gamma = float(stabilization)
-        self._compiled = hasattr(terms.constraint, "code")   # a built-in base kind: drake_mm.kernels
-        self._model = ModelAtStateInput(self, plant, terms, port_name="state", kind="plant")
-        self._actuation = self.DeclareVectorInputPort(name="actuation", size=terms.constraint.num_actuators)
-        self.DeclareVectorOutputPort("generalized_force", terms.n, self._calc_force)
-        k = terms.constraint.num_constraints
+        self._compiled = hasattr(plant_model.constraint, "code")   # a built-in base kind: drake_mm.kernels
+        self._model = ModelAtStateInput(self, plant, plant_model, port_name="state", kind="plant")
+        self._actuation = self.DeclareVectorInputPort(name="actuation", size=plant_model.constraint.num_actuators)
+        self.DeclareVectorOutputPort("generalized_force", plant_model.n, self._calc_force)
+        k = plant_model.constraint.num_constraints
         self._corrects = drift_correction and k > 0
         if self._corrects:
             self._rate = self.DeclareDiscreteState(k)

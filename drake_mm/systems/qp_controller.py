@@ -72,7 +72,7 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
     """Inputs `reduced_state` (q, η) (or the shared `model_at_state`) and `task_reference` (r_d, ṙ_d, r̈_d);
     outputs `actuation` τ and `qp_status` (one of the TICK_* codes: the solver's part in this tick)."""
 
-    def __init__(self, plant, terms: PlantModel, config: ControllerConfig, initial_positions, limits: QpLimits,
+    def __init__(self, plant, plant_model: PlantModel, config: ControllerConfig, initial_positions, limits: QpLimits,
                  period: float | None = None, solve_every_tick: bool = False):
         """Args:
             period: the control period h of the velocity bounds (None: the RAC's velocity damper's time
@@ -80,13 +80,13 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
             solve_every_tick: always solve the program (else only when a bound would be violated).
         """
         super().__init__()
-        n, m, p = terms.n, terms.constraint.num_actuators, terms.task_size
+        n, m, p = plant_model.n, plant_model.constraint.num_actuators, plant_model.task_size
         self._m = m
         if config.null_space.objective == "manipulability":
             raise ValueError("controller.null_space.objective: 'manipulability' is not available with kind qp; "
                              "expected posture or none")
-        self._law = ResolvedAccelerationLaw(terms, config, initial_positions)   # the RAC's own: the same resolution
-        self._orthonormal = bool(terms.constraint.orthonormal_columns)
+        self._law = ResolvedAccelerationLaw(plant_model, config, initial_positions)   # the RAC's own: the same resolution
+        self._orthonormal = bool(plant_model.constraint.orthonormal_columns)
         self._h = kernels.VELOCITY_LIMIT_TIME_CONSTANT if period is None else float(period)
         self._solve_every_tick = solve_every_tick
         self._limits = _checked_limits(limits, n, m)
@@ -95,7 +95,7 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
         self._positions = None if not bounded.any() else (
             bounded, np.full(n, -np.inf)[bounded] if lo is None else lo[bounded],
             np.full(n, np.inf)[bounded] if hi is None else hi[bounded])
-        self._model = ModelAtStateInput(self, plant, terms)
+        self._model = ModelAtStateInput(self, plant, plant_model)
         self._reference = self.DeclareVectorInputPort(name="task_reference", size=3 * p)
         self._programs = {"task": _Program(n, m, p, self._limits, slack=False),
                           "slack": _Program(n, m, p, self._limits, slack=True)}

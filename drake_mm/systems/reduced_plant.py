@@ -21,12 +21,12 @@ from drake_mm.systems.plant_cache import declare_plant_context_cache
 class ReducedOrderPlant(LeafSystem):
     """Input `actuation` τ; outputs `state` (q, η), `plant_state` (q, Sη), `positions` q."""
 
-    def __init__(self, plant, terms: PlantModel):
+    def __init__(self, plant, plant_model: PlantModel):
         super().__init__()
-        n, m = terms.n, terms.constraint.num_actuators
+        n, m = plant_model.n, plant_model.constraint.num_actuators
         self._n, self._m = n, m
-        self._terms = terms
-        self._constraint = terms.constraint
+        self._plant_model = plant_model
+        self._constraint = plant_model.constraint
         self.DeclareContinuousState(n + m)   # x = (q, η); q̇ ≠ η, so no second-order structure
         self._actuation = self.DeclareVectorInputPort(name="actuation", size=m)
         # Optional: the ModelAtStateEvaluator's values at this plant's own state (saves recomputing D, h).
@@ -44,7 +44,7 @@ class ReducedOrderPlant(LeafSystem):
 
     def _set_plant_state(self, context, plant_context):
         q, eta = self._split(context)
-        plant = self._terms.plant
+        plant = self._plant_model.plant
         plant.SetPositions(plant_context, q)
         plant.SetVelocities(plant_context, self._constraint.configuration_velocities(q, eta))
 
@@ -57,7 +57,7 @@ class ReducedOrderPlant(LeafSystem):
             return self._shared.Eval(context).values
         q, eta = self._split(context)
         qdot = self._constraint.configuration_velocities(q, eta)
-        return self._terms.evaluate(self._plant_context.Eval(context), q, qdot, eta)
+        return self._plant_model.evaluate(self._plant_context.Eval(context), q, qdot, eta)
 
     def reduced_dynamics(self, context):
         """(M, m, SᵀS) at the current state, from the shared `model_at_state` when connected."""
