@@ -233,3 +233,25 @@ def test_a_joint_limit_the_rac_passes_the_qp_holds_and_the_task_is_kept(tmp_path
     assert summary["qp"]["status"] == "ok" and summary["qp"]["max_position_limit_violation"] <= 1e-5
     assert (summary["qp"]["controller"], summary["qp"]["control_rate_hz"]) == ("qp", 500.0)
     assert (summary["rac"]["controller"], summary["rac"]["control_rate_hz"]) == ("rac", None)
+
+
+def test_at_every_tick_of_the_paper_example_the_solved_qp_is_the_cascade():
+    """The paper example at 500 Hz, once with ID + RAC and once with the QP solving every tick (OSQP, bounds
+    present but far): the logged τ agree to 1e-6 relative at every tick."""
+    from drake_mm.station.closed_loop import _sampled, build_closed_loop
+    from drake_mm.station.station import make_station
+    from drake_mm.sim.run import run_closed_loop
+
+    cascade = run_scenario(load_scenario("paper_5dof", "{controller: {rate: 500}}"), replay=False)
+    scenario = load_scenario("paper_5dof", "{controller: {rate: 500}}")
+    station = make_station(scenario)
+    far = QpLimits(torque_lower=np.full(4, -1e4), torque_upper=np.full(4, 1e4), velocity=np.full(4, 1e3),
+                   position_lower=np.full(5, -1e3), position_upper=np.full(5, 1e3))
+    qp = TaskSpaceQpController(station.controller_plant, station.controller_plant_model, scenario.controller,
+                               station.q0, far, period=0.002, solve_every_tick=True)
+    solved = run_closed_loop(build_closed_loop(scenario, controller=_sampled(qp, 500.0, ("actuation",)),
+                                               station=station), replay=False)
+    assert solved.summary["status"] == "ok" and solved.summary["steps"] == cascade.summary["steps"]
+    tau, tau_cascade = solved.log["tau"], cascade.log["tau"]
+    scale = np.abs(tau_cascade).max(axis=0)
+    np.testing.assert_allclose(tau, tau_cascade, rtol=1e-6, atol=1e-6 * scale.max())
