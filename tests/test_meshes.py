@@ -14,9 +14,9 @@ import pytest
 from pydrake.geometry import Mesh, Role
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
+from test_file_access import _robot as file_access_robot
 
 from drake_mm.description.meshes import MeshConversionError, drawable_mesh
-from drake_mm.io.resources import models_dir
 from drake_mm.description.types import DescriptionError
 from drake_mm.io.file_access import mesh_cache_dirs, mesh_cache_root
 from drake_mm.model.loader import load_description
@@ -168,20 +168,12 @@ def test_unreadable_stl_data_is_an_error():
 
 # ------------------------------------------------------------------ through a description's URDF visuals
 
-URDF_ROBOT = (models_dir() / "paper_5dof_urdf_arm.yaml").read_text()
-URDF_ARM = (models_dir() / "paper_arm_2link.urdf").read_text()
-
-
 def _robot(tmp_path, mesh_url: str, stl: bytes | None = None) -> Path:
-    """The URDF robot with a mesh visual on link2, written in tmp_path/robot (tests/test_file_access.py's)."""
-    d = tmp_path / "robot"
-    d.mkdir(exist_ok=True)
-    visual = f'<visual><geometry><mesh filename="{mesh_url}"/></geometry></visual>\n  </link>\n  <joint name="theta4"'
-    (d / "arm.urdf").write_text(URDF_ARM.replace('</link>\n  <joint name="theta4"', visual, 1))
+    """tests/test_file_access.py's URDF robot with a mesh visual on link2, and `stl` as robot/mesh.stl."""
+    path = file_access_robot(tmp_path, mesh_url)
     if stl is not None:
-        (d / "mesh.stl").write_bytes(stl)
-    (d / "robot.yaml").write_text(URDF_ROBOT.replace("file: package://drake_mm/paper_arm_2link.urdf", "file: arm.urdf"))
-    return d / "robot.yaml"
+        (path.parent / "mesh.stl").write_bytes(stl)
+    return path
 
 
 def _illustration_meshes(description) -> list[str]:
