@@ -206,9 +206,12 @@ def _entries(model, name):
             if len(matrix[i, j]) and not (name in SYMMETRIC and j < i)]
 
 
-def _shown(model, name) -> bool:
-    """Whether `name` has a section: always for a whole model, if asked for with `entries`."""
-    return model.entries is None or any(n == name for n, _, _ in model.entries)
+def _sections(model):
+    """(name, entries) of each matrix with a section (every one for a whole model, those asked for with
+    `entries`): its entries to print, or None where the matrix was not derived."""
+    for name in MATRICES:
+        if model.entries is None or any(n == name for n, _, _ in model.entries):
+            yield name, None if getattr(model, name) is None else _entries(model, name)
 
 
 def _shape_note(model, name) -> str:
@@ -254,13 +257,10 @@ def format_report(robot, model, digits: int = 6, max_terms: int = 8, factored: b
                   "sines and cosines of single angles factored out where that shortens an entry (--factored)."
                   if factored else "each term one sine or cosine of a sum of angles.")]
     cut = []
-    for name in MATRICES:
-        if not _shown(model, name):
-            continue
-        if getattr(model, name) is None:
+    for name, entries in _sections(model):
+        if entries is None:
             lines += ["", f"{TITLES[name]}: not derived; {model.left_out}"]
             continue
-        entries = _entries(model, name)
         lines += ["", f"{TITLES[name]}  {_shape_note(model, name)}" if entries else f"{TITLES[name]}: {name} = 0"]
         for i, j, series in entries:
             text, left_out = format_series(series, "text", digits, max_terms, factored)
@@ -285,13 +285,10 @@ def format_latex(robot, model, digits: int = 6, max_terms: int = 0, factored: bo
     symbols = ", ".join(latex_name(n) for n in names["q"])
     out = [f"% drake-mm model {robot.name}: closed-form model, q = ({symbols}); SI units, "
            f"{digits} significant digits"]
-    for name in MATRICES:
-        if not _shown(model, name):
-            continue
-        if getattr(model, name) is None:
+    for name, entries in _sections(model):
+        if entries is None:
             out += ["", f"% {TITLES[name]}: not derived; {model.left_out}"]
             continue
-        entries = _entries(model, name)
         out += ["", f"% {TITLES[name]} {_shape_note(model, name)}"]
         if not entries:
             out.append(f"% {name} = 0")
