@@ -5,7 +5,9 @@ venv whose only other path is the test venv's site-packages (for drake, numpy,
 matplotlib: the declared dependencies) and runs from a directory outside the tree.
 The test venv's editable drake_mm cannot leak in: its finder is hooked up by a .pth
 file, and .pth files are only read in the new venv's own site-packages.
-.ci/run does the full version (the wheel with its dependencies from the registry).
+The installed kernels start from a copy of this tree's numba cache (the same kernel sources, so the
+same entries); .ci/run does the full version (the wheel with its dependencies from the registry, its
+kernels compiled on the first run).
 """
 
 import json
@@ -50,7 +52,25 @@ def installed(tmp_path_factory):
     (Path(purelib) / "drake_mm_test_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     work = tmp / "elsewhere"
     work.mkdir()
+    _copy_kernel_cache(python, work)
     return wheel, python, work
+
+
+def _copy_kernel_cache(python, work):
+    """Seeds the installed kernels' numba cache with this tree's entries: compiling them all again costs
+    ~30 s of CPU (most of this file's), and numba loads an entry only if its stamp, the digest of every
+    kernel source (drake_mm/kernels/cache.py), is that of the installed sources, as it is for a wheel
+    built from this tree. An entry that does not match is compiled, as on a user's first run."""
+    from drake_mm import kernels
+    where = "from drake_mm import kernels; print(kernels.model_kinematics.stats.cache_path)"
+    out = _run(python, work, "-c", where)
+    assert out.returncode == 0, out.stderr
+    installed = Path(out.stdout.strip())
+    tree = Path(kernels.model_kinematics.stats.cache_path)
+    assert installed.is_absolute() and installed != tree, installed   # the installed package's own cache
+    installed.mkdir(parents=True, exist_ok=True)
+    for entry in tree.glob("*.nb[ic]"):
+        shutil.copy2(entry, installed)
 
 
 def _run(python, work, *args, timeout=300):
