@@ -6,11 +6,17 @@ from pathlib import Path
 README = (Path(__file__).resolve().parent.parent / "README.md").read_text()
 
 
-def test_python_example_runs():
+def test_python_example_runs(tmp_path, monkeypatch):
+    """Every Python block but "Build on the station"'s, which tests/test_station.py runs and checks what it
+    computes; in a directory of its own, as the examples write out/."""
+    from test_station import _station_section_code
     blocks = re.findall(r"```python\n(.*?)```", README, flags=re.S)
-    assert blocks
+    station = _station_section_code()
+    assert station in blocks
+    monkeypatch.chdir(tmp_path)
     for block in blocks:
-        exec(compile(block, "README.md", "exec"), {})
+        if block != station:
+            exec(compile(block, "README.md", "exec"), {})
 
 
 def test_first_two_commands_are_setup_and_tests():
@@ -31,6 +37,10 @@ NOT_RUN = {
     "sweep diagrams/sweep_bench.yaml --bench": "a benchmark (minutes)",
     "sweep diagrams/sweep_contact.yaml --workers 2": "15 contact runs (minutes; tests/test_contact.py runs its cases)",
     "bench": "a benchmark (minutes)",
+    # The same scenario is run by a test that checks more of it than the exit status.
+    "simulate paper_5dof --no-replay --scenario_text {formulation: contact}":
+        "tests/test_contact.py (paper_runs: contact at the default time step 0.001, status ok and the ideal's path)",
+    "simulate tiago": "tests/test_robot_file.py (test_tiago_pose_scenario_converges[projection]: the goal reached)",
 }
 
 
@@ -61,18 +71,18 @@ def test_every_command_is_prefixed_the_same_way():
             assert line.startswith((".venv/bin/", "bash setup.sh")), line
 
 
-def test_readme_commands_work_as_written(tmp_path):
+def test_readme_commands_work_as_written(tmp_path, monkeypatch, capsys):
     """Runs each command from a directory where `diagrams/` and `models/` are the checkout's
-    (as in the checkout, without writing out/ into it), with the tree's drake_mm."""
-    import os
-    import subprocess
-    import sys
-    from drake_mm.cli.app import build_parser
+    (as in the checkout, without writing out/ into it), with the tree's drake_mm. In this process:
+    `drake-mm` is `drake_mm.cli.app:main`, and starting an interpreter per command cost more than most of
+    them; the console script itself runs in tests/test_wheel.py, `python -m drake_mm.cli` in
+    tests/test_cli_simulate.py and tests/test_console.py."""
+    from drake_mm.cli.app import build_parser, main
     commands = _readme_commands()
     assert any(c[:2] == ["simulate", "paper_5dof"] for c in commands)
     for folder in ("diagrams", "models"):
         (tmp_path / folder).symlink_to(ROOT / folder)
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+    monkeypatch.chdir(tmp_path)
     ran = 0
     for argv in commands:
         key = " ".join(argv)
@@ -85,9 +95,8 @@ def test_readme_commands_work_as_written(tmp_path):
         # A live viewer on any free port (teleop always; simulate with --live).
         live = argv[0] == "teleop" or (argv[0] == "simulate" and "--live" in argv)
         extra = ["--meshcat-port", "0"] if live and "--no-meshcat" not in argv else []
-        done = subprocess.run([sys.executable, "-m", "drake_mm.cli", *argv, *extra], cwd=tmp_path, env=env,
-                              capture_output=True, text=True, timeout=600)
-        assert done.returncode == 0, f"{key}: exit {done.returncode}: {done.stderr[-2000:]}"
+        code = main([*argv, *extra])
+        assert code == 0, f"{key}: exit {code}: {capsys.readouterr().err[-2000:]}"
         ran += 1
     assert ran >= 5
     assert (tmp_path / "out" / "paper_5dof" / "summary.json").is_file()
