@@ -48,15 +48,26 @@ def _assert_same(a, b):
     assert (a / "log.npz").read_bytes() == (b / "log.npz").read_bytes()
 
 
+@pytest.fixture(scope="module")
+def first_runs(tmp_path_factory):
+    """{formulation: the output directory of its first run in this process}, which both tests compare with."""
+    runs = {}
+
+    def run(formulation):
+        if formulation not in runs:
+            runs[formulation] = tmp_path_factory.mktemp(f"first_{formulation}")
+            _run(runs[formulation], formulation)
+        return runs[formulation]
+    return run
+
+
 @pytest.mark.parametrize("formulation", ["projection", "reduced"])
-def test_two_runs_are_identical(tmp_path, formulation):
-    _run(tmp_path / "a", formulation)
+def test_two_runs_are_identical(tmp_path, formulation, first_runs):
     _run(tmp_path / "b", formulation)
-    _assert_same(tmp_path / "a", tmp_path / "b")
+    _assert_same(first_runs(formulation), tmp_path / "b")
 
 
-def test_a_fresh_process_gives_the_same_results(tmp_path):
+def test_a_fresh_process_gives_the_same_results(tmp_path, first_runs):
     """No state carried inside one process (plant caches, warm starts) changes the numbers."""
-    _run(tmp_path / "a", "projection")
     _run(tmp_path / "b", "projection", in_process=False)
-    _assert_same(tmp_path / "a", tmp_path / "b")
+    _assert_same(first_runs("projection"), tmp_path / "b")
