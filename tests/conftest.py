@@ -17,6 +17,7 @@ from drake_mm.systems.projection import ConstraintProjection
 from drake_mm.systems.reduced_plant import ReducedOrderPlant
 from drake_mm.scenario.config import ScenarioError
 from drake_mm.scenario.loading import load_scenario
+from drake_mm.sim.run import run_scenario
 
 
 @pytest.fixture(scope="session")
@@ -36,6 +37,25 @@ def plant_and_model(paper_robot):
     handles = add_robot(plant, paper_robot.description)
     plant.Finalize()
     return plant, PlantModel(plant, handles, paper_robot.description)
+
+
+@pytest.fixture(scope="session")
+def paper_run():
+    """The paper example as bundled (diagrams/paper_5dof.yaml: 10 s, projection), run once for the tests
+    that check its result; they read it and never change it."""
+    return run_scenario(load_scenario("paper_5dof"))
+
+
+# A plain pseudo-inverse (no null-space objective, no damping) on a goal 0.5 m to the side of the paper
+# example's start: θ4 runs to π/2, B turns singular and the integrator's step collapses during the line.
+SINGULAR_LATERAL = ("{reference: {goal: [0.248, 0.676, 0.9]}, controller: {null_space: {objective: none}, "
+                    "damped_least_squares: {threshold: 0.0}}}")
+
+
+@pytest.fixture(scope="session")
+def singular_lateral_run(tmp_path_factory):
+    """The SINGULAR_LATERAL run, once, with its files written (its `out_dir`); read, never changed."""
+    return run_scenario(load_scenario("paper_5dof", SINGULAR_LATERAL), tmp_path_factory.mktemp("singular_lateral"))
 
 
 @pytest.fixture

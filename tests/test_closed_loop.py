@@ -87,8 +87,8 @@ def test_projection_and_reduced_formulations_agree():
     np.testing.assert_allclose(a.log["tau"], b.log["tau"], atol=1e-5)
 
 
-def test_paper_example_at_default_accuracy():
-    result = run_scenario(load_scenario("paper_5dof"))
+def test_paper_example_at_default_accuracy(paper_run):
+    result = paper_run
     s = result.summary
     assert s["status"] == "ok" and s["sim_time_s"] == 10.0
     assert s["final_task_error_norm"] <= 1e-6
@@ -121,14 +121,12 @@ def test_references_in_every_direction_complete(paper_robot, move, objective):
     assert np.max(np.abs(result.log["tau"])) < 100
 
 
-def test_plain_pseudo_inverse_fails_on_a_lateral_goal(paper_robot):
+def test_plain_pseudo_inverse_fails_on_a_lateral_goal(paper_robot, singular_lateral_run):
     """Why redundancy resolution is needed: without it θ4 runs to π/2 and B becomes singular."""
     q0 = np.array([0.0, 0.0, 0.0, 0.3, 0.6])
     goal = paper_robot.task_pose(q0) + np.array([0, 0.5, 0])
-    result = run_scenario(load_scenario("paper_5dof", f"{{reference: {{goal: {goal.tolist()}}}, controller: "
-                                                      "{null_space: {objective: none}, "
-                                                      "damped_least_squares: {threshold: 0.0}}}"))
-    s, q = result.summary, result.log["q"]
+    np.testing.assert_allclose(goal, [0.248, 0.676, 0.9], atol=5e-4)   # SINGULAR_LATERAL's goal, to 3 digits
+    s, q = singular_lateral_run.summary, singular_lateral_run.log["q"]
     # The run stops during the line (5 s), as the integrator's step collapses at cos θ4 = 0.
     assert s["status"] == "failed" and "step smaller than minimum" in s["reason"], s["reason"]
     assert s["failure_time_s"] < 5.0

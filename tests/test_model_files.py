@@ -59,8 +59,8 @@ def test_urdf_arm_equals_dh_arm(robot_pair):
         np.testing.assert_allclose(urdf.plant_model.bias(urdf._context), dh.plant_model.bias(dh._context), atol=TOL, rtol=0)
 
 
-def test_closed_loop_run_matches_the_dh_robot():
-    a = run_scenario(load_scenario("paper_5dof"))
+def test_closed_loop_run_matches_the_dh_robot(paper_run):
+    a = paper_run
     b = run_scenario(load_scenario("paper_5dof", f"{{robot: {URDF_ROBOT}}}"))
     assert b.summary["status"] == "ok"
     assert abs(a.summary["final_task_error_norm"] - b.summary["final_task_error_norm"]) <= 1e-9

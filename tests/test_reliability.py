@@ -14,19 +14,17 @@ from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.run import run_scenario
 
 
-def test_integrator_failure_keeps_everything_up_to_the_failure(tmp_path):
+def test_integrator_failure_keeps_everything_up_to_the_failure(singular_lateral_run):
     # A plain pseudo-inverse on a lateral goal drives B singular (test_closed_loop explains).
-    text = ("{reference: {goal: [0.248, 0.676, 0.9]}, controller: {null_space: {objective: none}, "
-            "damped_least_squares: {threshold: 0.0}}}")
-    result = run_scenario(load_scenario("paper_5dof", text), tmp_path)
+    result, out = singular_lateral_run, singular_lateral_run.out_dir
     s = result.summary
     assert s["status"] == "failed" and "step" in s["reason"]
     assert 0 < s["failure_time_s"] < 10 and s["sim_time_s"] == s["failure_time_s"]
-    log = np.load(tmp_path / "log.npz")
+    log = np.load(out / "log.npz")
     assert len(log["t"]) > 10 and log["t"][-1] <= s["failure_time_s"]
     assert np.all(np.isfinite(log["q"])) and np.all(np.isfinite(log["tau"]))
-    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "failed"
-    assert (tmp_path / "posture_error.png").stat().st_size > 1000
+    assert json.loads((out / "summary.json").read_text())["status"] == "failed"
+    assert (out / "posture_error.png").stat().st_size > 1000
 
 
 def test_non_finite_actuation_stops_the_run_with_a_reason(tmp_path):
@@ -70,7 +68,7 @@ def limited_robot(tmp_path):
     return path
 
 
-def test_actuator_limits_saturate_without_nan(limited_robot):
+def test_actuator_limits_saturate_without_nan(limited_robot, paper_run):
     result = run_scenario(load_scenario("paper_5dof", f"{{robot: {limited_robot}}}"))
     s, log = result.summary, result.log
     assert s["status"] == "ok", s["reason"]
@@ -80,8 +78,7 @@ def test_actuator_limits_saturate_without_nan(limited_robot):
     # The velocity damper keeps η within its limits (up to the damper's overshoot of one step).
     assert np.all(np.abs(log["eta"]) <= np.array([0.25, 0.8, 1.0, 1.0]) * 1.01)
     # Limits make the line harder to follow, but the error still converges once the line ends.
-    unlimited = run_scenario(load_scenario("paper_5dof"))
-    assert s["peak_task_error_norm"] > unlimited.summary["peak_task_error_norm"]
+    assert s["peak_task_error_norm"] > paper_run.summary["peak_task_error_norm"]
     assert s["final_task_error_norm"] < 1e-3
 
 

@@ -192,8 +192,12 @@ BEFORE_THE_STATION = {
 
 
 @pytest.mark.parametrize("formulation", BEFORE_THE_STATION)
-def test_the_default_closed_loop_reproduces_the_run_before_the_station(formulation):
-    summary = drake_mm.run_scenario(load_scenario("paper_5dof", f"{{formulation: {formulation}}}")).summary
+def test_the_default_closed_loop_reproduces_the_run_before_the_station(formulation, paper_run):
+    if formulation == "projection":   # the bundled scenario's formulation: its run, shared
+        summary = paper_run.summary
+        assert summary["formulation"] == "projection"
+    else:
+        summary = drake_mm.run_scenario(load_scenario("paper_5dof", f"{{formulation: {formulation}}}")).summary
     assert summary["status"] == "ok"
     assert {k: summary[k] for k in BEFORE_THE_STATION[formulation]} == BEFORE_THE_STATION[formulation]
 
