@@ -201,14 +201,16 @@ def test_trig_series_identities():
         read(cos(x) ** 16)
 
 
-def test_model_cli_bad_file_is_one_line_and_nonzero(tmp_path):
+def test_model_cli_bad_file_is_one_line_and_nonzero(tmp_path, capsys):
+    # In this process (a traceback would be the exception itself); the command runs in a fresh interpreter in
+    # test_model_cli_runs_as_a_command_quickly.
     bad = tmp_path / "bad.yaml"
     bad.write_text(bundled_robot_path("paper_5dof").read_text().replace("mass: 9.0", "mass: -1"))
-    result = run_cli("model", str(bad), timeout=None)
-    assert result.returncode == 2
-    assert result.stderr.count("\n") == 1
-    assert "links[0].mass" in result.stderr and str(bad) in result.stderr
-    assert "Traceback" not in result.stderr
+    assert main(["model", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "links[0].mass" in err and str(bad) in err
+    assert "Traceback" not in err
 
 
 def test_model_cli_runs_as_a_command_quickly():

@@ -2,8 +2,6 @@
 alias bombs, and inputs that would never finish are refused in one line within seconds."""
 
 import os
-import subprocess
-import sys
 import time
 
 import pytest
@@ -97,9 +95,11 @@ def test_runs_that_cannot_finish_are_refused(text, field):
         load_scenario("paper_5dof", text)
 
 
-def test_cli_prints_one_line_for_a_latin1_scenario(tmp_path):
+def test_cli_prints_one_line_for_a_latin1_scenario(tmp_path, capsys):
+    # In this process: tests/test_cli_simulate.py runs a one-line error in a fresh `python -m drake_mm.cli`.
+    from drake_mm.cli.app import main
     path = tmp_path / "latin1.yaml"
     path.write_bytes("robot: paper_5dof  # é\n".encode("latin-1"))
-    result = subprocess.run([sys.executable, "-m", "drake_mm.cli", "simulate", str(path), "--out",
-                             str(tmp_path / "out"), "--no-meshcat"], capture_output=True, text=True, timeout=60)
-    assert result.returncode == 2 and result.stderr.count("\n") == 1 and "UTF-8" in result.stderr
+    code = main(["simulate", str(path), "--out", str(tmp_path / "out"), "--no-meshcat"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "UTF-8" in err

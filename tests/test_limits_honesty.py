@@ -2,12 +2,12 @@
 teleop's numeric options are checked."""
 
 import json
-import subprocess
-import sys
+import signal
 
 import numpy as np
 import pytest
 
+from drake_mm.cli.app import main
 from drake_mm.description.paths import bundled_robot_path
 from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.actuator_limits import VELOCITY_LIMIT_TOLERANCE
@@ -32,10 +32,9 @@ def test_eta_beyond_its_velocity_limit_is_reported_as_limit_exceeded(tmp_path):
     assert s["peak_velocity_limit_ratio"] == pytest.approx(ratio[worst])
     assert 0 < s["velocity_limit_exceeded_time_s"] < s["sim_time_s"]
     assert s["final_task_error_norm"] is not None   # the run did finish
-    code = subprocess.run([sys.executable, "-m", "drake_mm.cli", "simulate", "paper_5dof", "--scenario_text",
-                           f"{{robot: {robot}, duration: 3.0}}", "--out", str(tmp_path / "cli"), "--no-meshcat",
-                           "--no-replay"], capture_output=True, text=True, timeout=120).returncode
-    assert code == 1
+    # drake-mm's exit status for it (in this process: tests/test_cli_simulate.py starts the command itself)
+    assert main(["simulate", "paper_5dof", "--scenario_text", f"{{robot: {robot}, duration: 3.0}}", "--out",
+                 str(tmp_path / "cli"), "--no-meshcat", "--no-replay"]) == 1
 
 
 def test_velocity_limiting_counts_as_saturation(tmp_path):
@@ -60,8 +59,19 @@ def test_a_failed_run_reports_no_final_error(tmp_path):
 @pytest.mark.parametrize("option, value", [("--duration", "-1"), ("--duration", "nan"), ("--duration", "0"),
                                            ("--filter-omega", "nan"), ("--filter-omega", "-2"),
                                            ("--realtime-rate", "inf")])
-def test_teleop_numeric_options_are_checked(option, value):
-    result = subprocess.run([sys.executable, "-m", "drake_mm.cli", "teleop", "paper_5dof", option, value],
-                            capture_output=True, text=True, timeout=60)
-    assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
-    assert option in result.stderr and "expected" in result.stderr and result.stdout == ""
+def test_teleop_numeric_options_are_checked(option, value, capsys):
+    # In this process (an interpreter per case cost more than the check); tests/test_cli_simulate.py runs a
+    # one-line error in a fresh `python -m drake_mm.cli`. An option let through starts a run until Ctrl-C:
+    # the alarm is that Ctrl-C, so the test fails (not 2) instead of hanging, as the subprocess's timeout did.
+    def ctrl_c(signum, frame):
+        raise KeyboardInterrupt
+    before = signal.signal(signal.SIGALRM, ctrl_c)
+    signal.alarm(60)
+    try:
+        code = main(["teleop", "paper_5dof", option, value])
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, before)
+    out, err = capsys.readouterr()
+    assert code == 2 and err.count("\n") == 1, err
+    assert option in err and "expected" in err and out == ""

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import run_cli, scenario_error, written
+from conftest import scenario_error, written
 from pydrake.common.yaml import yaml_dump_typed
 
 from drake_mm.scenario.config import Scenario, ScenarioError, ScenarioWarning
@@ -256,14 +256,17 @@ def test_a_position_goal_above_the_arm_is_a_warning(tmp_path):
     assert "reference.goal: z = 2 m is out of the arm's reach; expected z within 0.237 ± 0.318 m" in message, message
 
 
-def test_cli_bad_scenario_file_exits_2_with_one_line_naming_file_and_field(tmp_path):
+def test_cli_bad_scenario_file_exits_2_with_one_line_naming_file_and_field(tmp_path, capsys):
+    # In this process: tests/test_cli_simulate.py runs a one-line error in a fresh `python -m drake_mm.cli`.
+    from drake_mm.cli.app import main
     path = written(tmp_path / "bad.yaml",
                    "robot: paper_5dof\nreference: {goal: [1, 0, 0]}\ncontroller:\n  K0: [16, 0, 16]\n")
     out = tmp_path / "out"
-    run = run_cli("simulate", str(path), "--no-meshcat", "--no-replay", "--out", str(out))
-    assert run.returncode == 2, run.stderr
-    lines = run.stderr.strip().splitlines()
-    assert len(lines) == 1, run.stderr
+    code = main(["simulate", str(path), "--no-meshcat", "--no-replay", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
     assert f"{path}: controller.K0[1]: is 0.0; expected a positive number" in lines[0]
     assert "Hurwitz" in lines[0]
     assert not out.exists()
