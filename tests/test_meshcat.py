@@ -5,7 +5,10 @@ network namespace that has nothing but loopback).
 """
 
 import contextlib
+import dataclasses
 import html.parser
+import io
+import logging
 import os
 import re
 import shutil
@@ -208,13 +211,10 @@ def test_cli_live_meshcat_prints_its_url(tmp_path, capsys):
     assert "warning" not in err and (tmp_path / "replay.html").exists()
 
 
-def test_no_meshcat_prints_no_url_but_records_the_replay(tmp_path, capsys, caplog):
-    code = main(["simulate", "paper_5dof", "--scenario_text", "{duration: 0.05}", "--out", str(tmp_path),
-                 "--no-meshcat"])
-    err = capsys.readouterr().err
-    assert code == 0 and (tmp_path / "replay.html").stat().st_size > 10000
-    assert "http://" not in err and "Meshcat is live" not in err
-    assert "listening for connections" not in caplog.text   # Drake's INFO line is hidden too
+def test_no_meshcat_prints_no_url_but_records_the_replay(replay_run):
+    assert replay_run.code == 0 and replay_run.replay.stat().st_size > 10000
+    assert "http://" not in replay_run.err and "Meshcat is live" not in replay_run.err
+    assert "listening for connections" not in replay_run.logged   # Drake's INFO line is hidden too
 
 
 # ---------------------------------------------------------------------------------------------- replay.html
@@ -247,12 +247,36 @@ class _ResourceTags(html.parser.HTMLParser):
                 self.refs.append((tag, name, value))
 
 
+@dataclasses.dataclass
+class _ReplayRun:
+    code: int      # the exit status
+    err: str       # what it printed on stderr
+    logged: str    # every log record's message, one a line
+    replay: Path
+
+
 @pytest.fixture(scope="module")
-def replay(tmp_path_factory) -> Path:
+def replay_run(tmp_path_factory) -> _ReplayRun:
+    """`drake-mm simulate paper_5dof --no-meshcat` (0.3 s): what it says, what it logs, its replay.html;
+    one run for the tests of what --no-meshcat prints and of the replay."""
     out = tmp_path_factory.mktemp("replay")
-    code = main(["simulate", "paper_5dof", "--scenario_text", "{duration: 0.3}", "--out", str(out), "--no-meshcat"])
-    assert code == 0
-    return out / "replay.html"
+    records = []
+    handler = logging.Handler(logging.DEBUG)
+    handler.emit = lambda record: records.append(record.getMessage())
+    logging.getLogger().addHandler(handler)
+    try:
+        with contextlib.redirect_stderr(io.StringIO()) as err:
+            code = main(["simulate", "paper_5dof", "--scenario_text", "{duration: 0.3}", "--out", str(out),
+                         "--no-meshcat"])
+    finally:
+        logging.getLogger().removeHandler(handler)
+    return _ReplayRun(code, err.getvalue(), "\n".join(records), out / "replay.html")
+
+
+@pytest.fixture(scope="module")
+def replay(replay_run) -> Path:
+    assert replay_run.code == 0
+    return replay_run.replay
 
 
 def test_replay_html_is_self_contained(replay):
