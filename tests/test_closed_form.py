@@ -29,7 +29,7 @@ from drake_mm.symbolic.trig_series import TrigBasis, TrigSeries
 # Pinocchio (tests/test_robot_file.py).
 # The PR2 (18 coordinates: a heading and two 7-DOF arms, 15 joint angles) is beyond the series
 # encoding's 12 angles: a one-line refusal (test_pr2_closed_form_is_refused_in_one_line).
-ROBOTS = [name for name in bundled_robot_names() if name not in ("tiago", "pr2")]
+ROBOTS = [name for name in bundled_robot_names() if name not in ("tiago", "pr2", "pr2_two_hands")]
 
 
 @pytest.fixture(scope="module")

@@ -322,3 +322,32 @@ def test_a_run_that_turns_non_finite_is_replayed_up_to_there():
     assert meshcat.HasPath(f"{OVERLAY_PATH}/base_trail/segment_0")
     camera, target = camera_pose(np.array([[np.nan, 0, 0], [1.0, 1.0, 0.0], [0.0, 0.0, 0.5]]))
     assert np.all(np.isfinite(camera)) and np.all(np.isfinite(target))
+
+
+def _pr2_masks(image):
+    """The PR2's pixels below Meshcat's control bar: its white shells and its blue and red parts
+    (the green ones are left out: the reference tubes and goals are green too)."""
+    image = image[25:]
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    white = image.min(axis=2) > 0.75
+    blue = (b > r + 0.3) & (b > g + 0.3)
+    red = (r > g + 0.3) & (r > b + 0.3)
+    return white | blue | red
+
+
+@pytest.mark.skipif(CHROMIUM is None or UNSHARE is None, reason="needs chromium and unshare(1)")
+def test_pr2_two_hand_replay_shows_its_meshes_in_chromium(tmp_path):
+    """Every PR2 visual is an .stl: undrawn (Meshcat skips .stl), the frame would show the goals only."""
+    import sysconfig
+    if not any((Path(root) / "cmeel.prefix/share/example-robot-data/robots/pr2_description").is_dir()
+               for root in {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}):
+        pytest.skip("example-robot-data is not installed (pip install example-robot-data)")
+    out = tmp_path / "run"
+    assert main(["simulate", "pr2_two_hands", "--scenario_text", "{duration: 0.2}", "--out", str(out),
+                 "--no-meshcat", "-q"]) == 0
+    robot = _pr2_masks(_render(out / "replay.html", tmp_path / "pr2.png", 500))
+    height, width = robot.shape
+    rows, cols = np.nonzero(robot)
+    assert 0.08 < robot.mean() < 0.6, f"the robot covers {robot.mean():.1%} of the frame"
+    assert (rows.max() - rows.min()) / height > 0.4 and (cols.max() - cols.min()) / width > 0.2
+    assert cols.min() > 5 and rows.min() > 5 and cols.max() < width - 5 and rows.max() < height - 5

@@ -173,7 +173,7 @@ class Teleop:
         names = robot.task_names
         self.reference = TeleopReference(meshcat, names, robot.task_units, robot.task_pose(q0), filter_omega,
                                          update_rate, marker_height=float(robot.end_effector_pose(q0).translation()[2]),
-                                         position_rows=3 if len(names) > 2 and names[2] == "z_e" else 2)
+                                         position_rows=3 if len(names) > 2 and names[2].endswith("z_e") else 2)
         self.reference.set_name("teleop_reference")
         self.loop = build_closed_loop(scenario, reference=self.reference, station=station)
         # No reference path to draw ahead: the target is wherever the sliders are.

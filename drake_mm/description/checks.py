@@ -141,7 +141,8 @@ def check_fields(d: RobotDescription) -> None:
             raise err(d, "links", f"joint {name!r} has no link; expected one with its mass and box or inertia")
 
     one_of(d, d.task.kind, TASK_KINDS, "task.kind", "task")
-    _check_tool_frame(d)
+    _check_tool_frame(d, d.task.end_effector_offset, "task.end_effector_offset")
+    _check_task_frames(d)
     check_fixed_pose(d, d.world_from_frame0, "world_from_frame0", base_frames=(None, "", "world"),
                      example="[0, 90, 0]", where=" (frame {0} is posed in the world)")
     if d.arm_model is not None:
@@ -160,8 +161,30 @@ def check_actuators(d: RobotDescription) -> None:
                            if len(value) != num_actuators else "")
 
 
-def _check_tool_frame(d: RobotDescription) -> None:
-    offset, field = d.task.end_effector_offset, "task.end_effector_offset"
+def _check_task_frames(d: RobotDescription) -> None:
+    """Several end-effector frames: each a position or a pose (a planar posture's yaw is one chain's),
+    their labels distinct, and the single-frame fields left unset."""
+    frames = d.task.frames
+    if not frames:
+        return
+    if d.task.kind != "planar_posture" or [float(x) if not isinstance(x, str) else x
+                                           for x in d.task.end_effector_offset] != [0.0, 0.0, 0.0]:
+        raise err(d, "task", "gives kind or end_effector_offset beside frames; expected each frame's kind "
+                  "and end_effector_offset under task.frames")
+    for k, frame in enumerate(frames):
+        one_of(d, frame.kind, ("position", "pose"), f"task.frames[{k}].kind", "task frame kind")
+        _check_tool_frame(d, frame.end_effector_offset, f"task.frames[{k}].end_effector_offset")
+    labels = [f.name or f.frame or "(the end-effector frame)" for f in frames]
+    for k, label in enumerate(labels):
+        if label in labels[:k]:
+            raise err(d, f"task.frames[{k}]", f"is the second frame labelled {label!r}; expected distinct "
+                      "names (set `name:` to tell two uses of one frame apart)")
+        if "." in label:
+            raise err(d, f"task.frames[{k}].name", f"is {label!r}; expected a label without '.' (rows are "
+                      "named label.row)")
+
+
+def _check_tool_frame(d: RobotDescription, offset, field: str) -> None:
     if len(offset) not in (3, 6):
         raise err(d, field, f"has {len(offset)} values; expected [x, y, z] or [x, y, z, roll, pitch, yaw] "
                    f"(a tool frame; lengths in {d.length_unit}, angles in {d.angle_unit})")

@@ -108,6 +108,18 @@ class Base:
 
 
 @dataclasses.dataclass
+class TaskFrame:
+    """One end-effector frame of a task over several frames (Task.frames)."""
+    # Labels its rows (`left.x_e`, ...) in logs, plots and summaries; the frame's name when empty.
+    name: str = ""
+    # A frame (link) of the arm or robot file, or a DH row's name (the frame that row ends in);
+    # empty: the robot's end-effector frame (arm_model/robot_file end_effector_frame, else the last DH frame).
+    frame: str = ""
+    kind: str = "position"   # position | pose (planar_posture is a single-frame task: Task.kind)
+    end_effector_offset: typing.List[Angle] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclasses.dataclass
 class Task:
     """Task coordinates r = f(q) (eq. 4)."""
     # planar_posture (x_e, y_e, psi_e) | position (x_e, y_e, z_e) | pose (x_e, y_e, z_e, roll, pitch, yaw):
@@ -117,6 +129,9 @@ class Task:
     # [x, y, z] in length_unit (E's axes those of the frame), or [x, y, z, roll, pitch, yaw] with
     # E's rotation R = Rz(yaw) Ry(pitch) Rx(roll) in angle_unit (expressions like pi/2 allowed).
     end_effector_offset: typing.List[Angle] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Or several end-effector frames (two hands): r stacks each frame's rows in this order, and then
+    # `kind` and `end_effector_offset` above stay unset (each frame has its own).
+    frames: typing.List[TaskFrame] = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass
@@ -271,6 +286,22 @@ class RobotDescription:
             for k, (lo, hi) in enumerate(self.arm_model.position_limits):
                 lower[len(self.joints) + k], upper[len(self.joints) + k] = lo, hi
         return lower, upper
+
+    def task_frames(self) -> list[TaskFrame]:
+        """The task's frames, named: Task.frames, or the one frame that `task.kind` and
+        `task.end_effector_offset` describe (named "" so that its rows keep their plain names)."""
+        if not self.task.frames:
+            return [TaskFrame(name="", frame="", kind=self.task.kind,
+                              end_effector_offset=list(self.task.end_effector_offset))]
+        return [dataclasses.replace(f, name=f.name or f.frame or self.end_effector_frame_name())
+                for f in self.task.frames]
+
+    def end_effector_frame_name(self) -> str:
+        """The frame a task frame with no `frame` uses: the file's end_effector_frame, else the last DH row."""
+        for part in (self.robot_file, self.arm_model):
+            if part is not None and part.end_effector_frame:
+                return part.end_effector_frame
+        return self.joints[-1].name if self.joints else "end_effector"
 
     def link_for(self, joint_name: str) -> Link | None:
         return next((link for link in self.links if link.joint == joint_name), None)

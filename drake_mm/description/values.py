@@ -142,9 +142,11 @@ def to_si(d: RobotDescription) -> RobotDescription:
                                          visuals=visuals))
     base = dataclasses.replace(d.base, wheel_radius=scale_one(d.base.wheel_radius),
                                axle_track=scale_one(d.base.axle_track), wheelbase=scale_one(d.base.wheelbase))
-    offset = d.task.end_effector_offset
-    task = dataclasses.replace(d.task, end_effector_offset=scale(offset[:3]) + [
-        angle(d, a, "") for a in offset[3:]])
+    def tool_offset(offset):
+        return scale(offset[:3]) + [angle(d, a, "") for a in offset[3:]]
+
+    task = dataclasses.replace(d.task, end_effector_offset=tool_offset(d.task.end_effector_offset), frames=[
+        dataclasses.replace(f, end_effector_offset=tool_offset(f.end_effector_offset)) for f in d.task.frames])
     arm = d.arm_model
     if arm is not None:
         # locked_joints in m and rad too, so that checking the SI copy again (validate) reads the same positions.

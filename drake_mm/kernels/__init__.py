@@ -41,9 +41,8 @@ from drake_mm.kernels.linalg import (  # noqa: F401
 from drake_mm.kernels.orientation import (  # noqa: F401
     orientation_error, pose_reference_rates, rotation_log, rpy_rate_matrix, rpy_rate_matrix_dot, rpy_rotation)
 from drake_mm.kernels.task import (  # noqa: F401
-    PLANAR_POSTURE, POSE, POSITION, model_kinematics, pose_error_reference, posture_kinematics,
-    split_model_kinematics, task_bias_from_spatial, task_error, task_jacobian_from_spatial, task_position_part,
-    wrap_angle)
+    PLANAR_POSTURE, POSE, POSITION, error_reference, model_kinematics, posture_kinematics, split_model_kinematics,
+    task_bias_from_spatial, task_error, task_jacobian_from_spatial, task_position_part, task_rows, wrap_angle)
 
 _FLOAT = np.dtype(float)
 _MODULES = (base_kinds, control, dynamics, linalg, orientation, task)
@@ -116,10 +115,13 @@ def warm_up() -> None:
         eta_view.setflags(write=False)
         for tau in (eta, eta_view):
             constraint_force(kind, 0.5, 20.0, q, qdot, D, h, tau)
-        for task in (PLANAR_POSTURE, POSE):
+        # One frame (the plant's F-ordered Jacobian) or two hands (their Jacobians stacked, C-ordered).
+        for task, tasks, Js_k in ((PLANAR_POSTURE, np.array([PLANAR_POSTURE]), Js), (POSE, np.array([POSE]), Js),
+                                  (POSE, np.array([POSE, POSITION]), np.ones((12, n)))):
+            k = tasks.shape[0]
             for given_eta in (np.zeros(0), eta):
                 eta_, S, Sdot_eta, B, Bdot_eta, r = split_model_kinematics(*model_kinematics(
-                    kind, 0.5, task, q, qdot, given_eta, Js, np.ones(6), np.ones(n), np.ones(3), 0.1), n)
+                    kind, 0.5, tasks, q, qdot, given_eta, Js_k, np.ones(6 * k), np.ones(n), np.ones(3 * k), 0.1), n)
             p = B.shape[0]
             reduced_model(D, h, S, Sdot_eta)
             ref_view = np.zeros(3 * p)
@@ -127,20 +129,21 @@ def warm_up() -> None:
             for view, ref in ((eta, np.zeros(3 * p)), (eta_view, ref_view)):
                 inverse_dynamics(D, h, S, Sdot_eta, view, kind != CAR_LIKE, np.zeros(0))
                 reduced_derivatives(D, h, S, Sdot_eta, eta, view)
-                resolved_acceleration(ref, np.zeros(p), task, B, Bdot_eta, eta, np.zeros(m), np.ones((2, p)), 0.02,
+                resolved_acceleration(ref, np.zeros(p), tasks, B, Bdot_eta, eta, np.zeros(m), np.ones((2, p)), 0.02,
                                       0.05, np.zeros(0), VELOCITY_LIMIT_TIME_CONSTANT)
-                task_acceleration(ref, np.zeros(p), task, B, Bdot_eta, eta, np.ones((2, p)))
+                task_acceleration(ref, np.zeros(p), tasks, B, Bdot_eta, eta, np.ones((2, p)))
             null_space_motion(OBJECTIVE_POSTURE, 1.0, 0.0, eta, q, S, np.zeros(n - 3), np.zeros(m))
             bound_by_velocity_limits(np.ones(m), eta, np.ones(m), VELOCITY_LIMIT_TIME_CONSTANT)
             G = gram(B)
             damping_from_gram(G, cholesky(G)[1], B, 0.02, 0.05)
             damped_inverse(B, 0.01)
             # The Robot API's and a custom constraint's path: the leaf formulas on their own.
-            J = np.zeros((p, n))
+            p1 = 6 if task == POSE else 3
+            J = np.zeros((p1, n))
             task_jacobian_from_spatial(task, Js, h, J)
-            task_bias_from_spatial(task, np.ones(6), np.zeros(p))
-            posture_kinematics(J, S, np.zeros(p), Sdot_eta, np.zeros((p, m)), np.zeros(p))
-            task_position_part(task, np.ones(3), q, 0.1, h, np.zeros(p))
+            task_bias_from_spatial(task, np.ones(6), np.zeros(p1))
+            posture_kinematics(J, S, np.zeros(p1), Sdot_eta, np.zeros((p1, m)), np.zeros(p1))
+            task_position_part(task, np.ones(3), q, 0.1, h, np.zeros(p1))
             for tau in (eta, eta_view):   # ConstraintProjection's drift-corrected path passes a read-only τ
                 constraint_force_from(S, base_matrix(CONSTRAINT_MATRIX, kind, 0.5, q),
                                       base_vector(CONSTRAINT_RATE_TERM, kind, 0.5, q, qdot), 20.0, qdot, D, h, tau)
@@ -150,8 +153,11 @@ def warm_up() -> None:
         priority_resolve(np.ones((3, m)), np.ones(3), np.array([2, 1]), 0.02, 0.05, 1e-9)
     rpy = np.array([0.1, 0.2, 0.3])
     orientation_error(rpy, rpy)
-    for task, size in ((PLANAR_POSTURE, 3), (POSITION, 3), (POSE, 6)):
-        task_error(task, np.zeros(size), np.zeros(size))
+    for tasks in ([PLANAR_POSTURE], [POSITION], [POSE], [POSE, POSITION]):
+        tasks = np.array(tasks)
+        p = task_rows(tasks)
+        task_error(tasks, np.zeros(p), np.zeros(p))
+        error_reference(tasks, np.zeros(3 * p), np.zeros(p))
     rpy_rate_matrix(rpy)
     rpy_rate_matrix_dot(rpy, rpy)
     pose_reference_rates(rpy, rpy, rpy)

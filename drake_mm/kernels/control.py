@@ -10,7 +10,7 @@ import numpy as np
 
 from drake_mm.kernels.cache import cached_njit
 from drake_mm.kernels.linalg import cholesky, cholesky_solve, gram, matmul, matvec, smallest_singular_value, svd_rows
-from drake_mm.kernels.task import POSE, pose_error_reference, task_error
+from drake_mm.kernels.task import error_reference
 
 OBJECTIVE_NONE, OBJECTIVE_POSTURE, OBJECTIVE_GIVEN = 0, 1, 2
 # Velocity limits act as a damper: a is bounded so that η would reach its limit in this time (s).
@@ -85,35 +85,31 @@ def bound_by_velocity_limits(a, eta, velocity_limits, time_constant):
 
 
 @cached_njit
-def task_acceleration(ref, r, task, B, Bdot_eta, eta, gains):
+def task_acceleration(ref, r, tasks, B, Bdot_eta, eta, gains):
     """w = r̈_d + K1 ė + K0 e − Ḃη (eq. 10-11), what B a must equal: ref = (r_d, ṙ_d, r̈_d), e = r_d − r
     with ψ_e's entry wrapped to [−π, π) for a planar posture; for a pose e = (p_d − p, log(R_d R_eᵀ)) and
-    the RPY rates become (ω_d, α_d) (`pose_error_reference`). gains = (K0; K1)."""
+    the RPY rates become (ω_d, α_d) (`error_reference`; `tasks`: one kind code per frame). gains = (K0; K1)."""
     p = r.shape[0]
-    if task == POSE:
-        ref = pose_error_reference(ref, r)
-        e = ref[:p].copy()
-    else:
-        e = task_error(task, ref[:p], r)
+    ref = error_reference(tasks, ref, r)
     edot = ref[p:2 * p] - matvec(B, eta)
-    return ref[2 * p:] + gains[1] * edot + gains[0] * e - Bdot_eta
+    return ref[2 * p:] + gains[1] * edot + gains[0] * ref[:p] - Bdot_eta
 
 
 @cached_njit
-def resolved_acceleration(ref, r, task, B, Bdot_eta, eta, z, gains, threshold, max_damping, velocity_limits,
+def resolved_acceleration(ref, r, tasks, B, Bdot_eta, eta, z, gains, threshold, max_damping, velocity_limits,
                           time_constant):
     """a with B a = w, w = r̈_d + K1 ė + K0 e − Ḃη (eq. 10-11), plus z (`null_space_motion`) in the
     null space of B.
 
     ref = (r_d, ṙ_d, r̈_d) and e = r_d − r, ψ_e's entry wrapped to [−π, π) for a planar posture;
     for a pose e = (p_d − p, log(R_d R_eᵀ)) and the RPY rates become (ω_d, α_d)
-    (`pose_error_reference`). gains = (K0; K1); threshold and max_damping (λ_max) are the damped
+    (`error_reference`; `tasks`: one kind code per frame). gains = (K0; K1); threshold and max_damping (λ_max) are the damped
     least-squares inverse's (`damping_rule`).
     Away from singularities a = z + Bᵀ(BBᵀ)⁻¹(w − B z) = B⁺ w + N z; below the threshold
     a = B# w + N z with the damped inverse. Empty velocity_limits: no limits; else a is bounded
     so that η reaches its limit ±η_max in time_constant, not beyond it.
     """
-    w = task_acceleration(ref, r, task, B, Bdot_eta, eta, gains)
+    w = task_acceleration(ref, r, tasks, B, Bdot_eta, eta, gains)
     G = gram(B)
     L, det = cholesky(G)
     lam2 = damping_from_gram(G, det, B, threshold, max_damping)

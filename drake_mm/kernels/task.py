@@ -85,9 +85,19 @@ def task_position_part(task, p_WE, q, yaw_offset, yaw_signs, r):
 
 
 @cached_njit
-def model_kinematics(kind, wheelbase, task, q, qdot, eta, Js, bias, yaw_signs, p_WE, yaw_offset):
+def task_rows(tasks):
+    """p: the rows of a task over frames with these kind codes (6 a pose, 3 otherwise)."""
+    p = 0
+    for k in range(tasks.shape[0]):
+        p += 6 if tasks[k] == POSE else 3
+    return p
+
+
+@cached_njit
+def model_kinematics(kind, wheelbase, tasks, q, qdot, eta, Js, bias, yaw_signs, p_WE, yaw_offset):
     """(S; B) stacked (n + p)×m and (η, Ṡη, Ḃη, r) concatenated, at the state (q, q̇), from the
-    plant's spatial Jacobian, spatial bias acceleration and end-effector position (see
+    plant's spatial Jacobians, spatial bias accelerations and positions of the task's frames
+    (`tasks`: one kind code per frame; Js stacked 6k×n, bias 6k, p_WE 3k; see
     `split_model_kinematics`). An empty `eta` means η = η(q̇) (a plant state); a pose's r holds only
     its position (the caller adds the RPY entries). Two arrays, not six: each returned array costs
     ~0.5 µs of boxing, a view of one costs less."""
@@ -97,18 +107,23 @@ def model_kinematics(kind, wheelbase, task, q, qdot, eta, Js, bias, yaw_signs, p
     S = base_matrix(CONFIGURATION_KINEMATICS, kind, wheelbase, q)
     m = S.shape[1]
     Sdot_eta = base_vector(CONFIGURATION_KINEMATICS_RATE, kind, wheelbase, q, eta)
-    p = 6 if task == POSE else 3
+    p = task_rows(tasks)
     J = np.zeros((p, n))
-    task_jacobian_from_spatial(task, Js, yaw_signs, J)
     Jdot_qdot = np.zeros(p)
-    task_bias_from_spatial(task, bias, Jdot_qdot)
+    vectors = np.zeros(m + n + 2 * p)
+    row = 0
+    for k in range(tasks.shape[0]):
+        rows = 6 if tasks[k] == POSE else 3
+        task_jacobian_from_spatial(tasks[k], Js[6 * k:6 * k + 6], yaw_signs, J[row:row + rows])
+        task_bias_from_spatial(tasks[k], bias[6 * k:6 * k + 6], Jdot_qdot[row:row + rows])
+        task_position_part(tasks[k], p_WE[3 * k:3 * k + 3], q, yaw_offset, yaw_signs,
+                           vectors[m + n + p + row:m + n + p + row + rows])
+        row += rows
     matrices = np.zeros((n + p, m))
     matrices[:n] = S
-    vectors = np.zeros(m + n + 2 * p)
     vectors[:m] = eta
     vectors[m:m + n] = Sdot_eta
     posture_kinematics(J, S, Jdot_qdot, Sdot_eta, matrices[n:], vectors[m + n:m + n + p])
-    task_position_part(task, p_WE, q, yaw_offset, yaw_signs, vectors[m + n + p:])
     return matrices, vectors
 
 
@@ -128,30 +143,39 @@ def wrap_angle(x):
 
 
 @cached_njit
-def task_error(task, r_desired, r):
-    """r̃ = r_d − r (eq. 10), ψ_e's difference wrapped to [−π, π) for a planar posture; for a pose
-    (p_d − p, log(R_d R_eᵀ)) with R from the roll-pitch-yaw entries."""
-    if task == POSE:
-        e = np.zeros(6)
-        e[:3] = r_desired[:3] - r[:3]
-        e[3:] = orientation_error(r_desired[3:6], r[3:6])
-        return e
+def task_error(tasks, r_desired, r):
+    """r̃ = r_d − r (eq. 10) of a task over frames (`tasks`: one kind code per frame, rows stacked):
+    ψ_e's difference wrapped to [−π, π) for a planar posture; for a pose (p_d − p, log(R_d R_eᵀ))
+    with R from the roll-pitch-yaw entries."""
     e = r_desired - r
-    if task == PLANAR_POSTURE:
-        e[2] = wrap_angle(e[2])
+    row = 0
+    for k in range(tasks.shape[0]):
+        if tasks[k] == POSE:
+            e[row + 3:row + 6] = orientation_error(r_desired[row + 3:row + 6], r[row + 3:row + 6])
+            row += 6
+        else:
+            if tasks[k] == PLANAR_POSTURE:
+                e[row + 2] = wrap_angle(e[row + 2])
+            row += 3
     return e
 
 
 @cached_njit
-def pose_error_reference(ref, r):
-    """(e, (ṗ_d, ω_d), (p̈_d, α_d)) of a pose task from ref = (r_d, ṙ_d, r̈_d) in RPY coordinates:
-    e = (p_d − p, log(R_d R_eᵀ))."""
-    out = np.zeros(18)
-    out[:6] = task_error(POSE, ref[:6], r)
-    rates = pose_reference_rates(ref[3:6], ref[9:12], ref[15:18])
-    out[6:9] = ref[6:9]
-    out[9:12] = rates[:3]
-    out[12:15] = ref[12:15]
-    out[15:18] = rates[3:]
+def error_reference(tasks, ref, r):
+    """(e, ṙ_d, r̈_d) of a task over frames from ref = (r_d, ṙ_d, r̈_d) (`task_error`'s e), the rates in
+    the coordinates of J q̇: a pose's RPY rates become (ω_d, α_d) in world (`pose_reference_rates`),
+    the other rows are unchanged."""
+    p = r.shape[0]
+    out = ref.copy()
+    out[:p] = task_error(tasks, ref[:p], r)
+    row = 0
+    for k in range(tasks.shape[0]):
+        if tasks[k] == POSE:
+            rates = pose_reference_rates(ref[row + 3:row + 6], ref[p + row + 3:p + row + 6],
+                                         ref[2 * p + row + 3:2 * p + row + 6])
+            out[p + row + 3:p + row + 6] = rates[:3]
+            out[2 * p + row + 3:2 * p + row + 6] = rates[3:]
+            row += 6
+        else:
+            row += 3
     return out
-

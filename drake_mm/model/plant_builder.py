@@ -48,8 +48,10 @@ class RobotHandles:
     model_instance: object
     bodies: list            # bodies[i] carries DH frame {i+1}; None for no body
     joints: list            # Drake joints in plant order
-    end_effector_frame: object
+    end_effector_frame: object   # the task's first frame E
     base_body: object       # the body carrying the heading frame (frame {3})
+    # One frame per task frame (RobotDescription.task_frames), the first is end_effector_frame.
+    task_frames: list = dataclasses.field(default_factory=list)
 
 
 def world_from_frame0(description: RobotDescription) -> RigidTransform:
@@ -140,10 +142,11 @@ def planar_base_frames(description: RobotDescription):
     return X_WF, X_M3
 
 
-def tool_frame(description: RobotDescription) -> RigidTransform:
-    """X_LE: the end-effector frame E in the last DH frame (or the arm file's end-effector
-    frame) L, from task.end_effector_offset (SI): a translation, or one with roll-pitch-yaw."""
-    offset = np.asarray(description.task.end_effector_offset, dtype=float)
+def tool_frame(offset) -> RigidTransform:
+    """X_LE: the end-effector frame E in its frame L (the last DH frame, the arm file's end-effector
+    frame or a task frame's `frame`), from an end_effector_offset (SI): a translation, or one with
+    roll-pitch-yaw."""
+    offset = np.asarray(offset, dtype=float)
     if offset.size == 3:
         return RigidTransform(offset)
     return RigidTransform(snap_rotation(RollPitchYaw(offset[3:]).ToRotationMatrix()), offset[:3])
@@ -206,17 +209,42 @@ def add_robot(plant: MultibodyPlant, description: RobotDescription, plant_kind: 
         parent = base.body_frame()
         for i, row in enumerate(rows[3:], start=3):
             parent = add_arm_row(i, row, parent)
+    file_instances = []
     if d.arm_model is not None:
-        parent = _add_arm_model(plant, d, bodies, joints, instance)
-    ee = plant.AddFrame(FixedOffsetFrame("end_effector", parent, tool_frame(d), instance))
+        parent, file_instances = _add_arm_model(plant, d, bodies, joints, instance)
+    frames = []
+    for k, task_frame in enumerate(d.task_frames()):
+        # The first keeps the name "end_effector" (viewers and users look it up); the others are numbered.
+        name = "end_effector" if k == 0 else f"end_effector_{k}"
+        frame_L = parent if not task_frame.frame else _task_parent(plant, d, k, task_frame.frame, rows, bodies,
+                                                                   file_instances)
+        frames.append(plant.AddFrame(FixedOffsetFrame(name, frame_L, tool_frame(task_frame.end_effector_offset),
+                                                      instance)))
     return RobotHandles(plant=plant, plant_kind=plant_kind, model_instance=instance, bodies=bodies,
-                        joints=joints, end_effector_frame=ee, base_body=bodies[2])
+                        joints=joints, end_effector_frame=frames[0], base_body=bodies[2], task_frames=frames)
+
+
+def _task_parent(plant, d: RobotDescription, k: int, name: str, rows, bodies, file_instances):
+    """The frame task.frames[k].frame names: a frame of the arm or robot file, or the frame a DH row ends in."""
+    found = [plant.get_frame(i) for m in file_instances for i in plant.GetFrameIndices(m)
+             if plant.get_frame(i).name() == name]
+    if len(found) == 1:
+        return found[0]
+    row_names = [row.name for row in rows]
+    if not found and name in row_names and bodies[row_names.index(name)] is not None:
+        return bodies[row_names.index(name)].body_frame()
+    known = sorted({plant.get_frame(i).name() for m in file_instances for i in plant.GetFrameIndices(m)
+                    if plant.get_frame(i).name() == plant.get_frame(i).body().name()})
+    known += [n for n, body in zip(row_names, bodies) if body is not None]
+    raise DescriptionError(d.source, f"task.frames[{k}].frame", f"is {name!r}, " +
+                           ("ambiguous (several frames)" if found else "not a frame of the robot") +
+                           f"; expected one of {known}")
 
 
 def _add_arm_model(plant, d: RobotDescription, bodies, joints, instance):
     """Parses the arm file (its own model instance, '<robot>::<file's model>'), welds its root
     link to the mount body at X_mount, appends its joints in description order and returns
-    its end-effector frame."""
+    its end-effector frame and the file's model instances."""
     arm = d.arm_model
     names = [j.name for j in d.joints]
     mount = bodies[names.index(arm.mount_joint)]
@@ -231,7 +259,7 @@ def _add_arm_model(plant, d: RobotDescription, bodies, joints, instance):
     joints.extend(by_name[name] for name, _ in arm.joints)
     (ee,) = [plant.get_frame(i) for m in instances for i in plant.GetFrameIndices(m)
              if plant.get_frame(i).name() == arm.end_effector_frame]
-    return ee
+    return ee, instances
 
 
 # Below these a joint moves (next to) nothing and the mass matrix is singular or nearly so.

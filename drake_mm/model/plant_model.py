@@ -43,6 +43,18 @@ def scalar_type_of(plant):
     raise TypeError(f"expected a MultibodyPlant_[T] with T in float, AutoDiffXd, Expression; got {type(plant)}")
 
 
+TASK_CODES = {"planar_posture": kernels.PLANAR_POSTURE, "position": kernels.POSITION, "pose": kernels.POSE}
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskPart:
+    """One frame of the task: its rows' label ("" for a one-frame task), kind and Drake frame."""
+    label: str
+    kind: str
+    code: int
+    frame: object
+
+
 class PlantModel:
     """The paper's model of one robot on one MultibodyPlant_[T]: f, J, J̇q̇, D, Cq̇ + g, evaluated
     from a plant context whose positions (and velocities) are already set.
@@ -58,9 +70,14 @@ class PlantModel:
         self.scalar_type = scalar_type_of(plant)
         self.handles = handles
         self.description = description
-        self.task_kind = description.task.kind
         self.world = plant.world_frame()
-        self.ee = plant.GetFrameByName("end_effector", handles.model_instance)
+        # The task's frames (one, or several: two hands), r stacking their rows in order.
+        self.parts = [TaskPart(f.name, f.kind, TASK_CODES[f.kind],
+                               plant.GetFrameByName(frame.name(), handles.model_instance))
+                      for f, frame in zip(description.task_frames(), handles.task_frames)]
+        # "planar_posture" | "position" | "pose" for a one-frame task, else "frames".
+        self.task_kind = self.parts[0].kind if len(self.parts) == 1 else "frames"
+        self.ee = self.parts[0].frame
         self.constraint = make_base_constraint(description) if constraint is None else constraint
         self.n = description.num_positions
         if self.constraint.n != self.n:
@@ -70,15 +87,17 @@ class PlantModel:
         self._no_forces = MultibodyForces_[self.scalar_type](plant)
         if self.task_kind == "planar_posture":
             self.yaw_offset, self.yaw_signs = self._planar_yaw_model(handles)
+        else:
+            self.yaw_offset, self.yaw_signs = 0.0, np.zeros(self.n)   # unused: r has no yaw entry
         # g(q) ≡ 0 when the base rows are horizontal translations and a vertical turn and every
         # arm joint is a revolute about world up (planar_posture checks the axes): no body's
         # height changes, so the bias needs no gravity pass (the paper robot's fast path).
         self._gravity_free = (self.task_kind == "planar_posture"
                               and all(t == "revolute" for _, t in description.position_joints[3:]))
-        self.task_code = {"planar_posture": kernels.PLANAR_POSTURE, "position": kernels.POSITION,
-                           "pose": kernels.POSE}[self.task_kind]
-        if self.task_kind != "planar_posture":
-            self.yaw_offset, self.yaw_signs = 0.0, np.zeros(self.n)   # unused: r has no yaw entry
+        # One kind code per frame: the compiled kernels' task argument.
+        self.task_code = np.array([part.code for part in self.parts], dtype=np.int64)
+        self._poses = [k for k, part in enumerate(self.parts) if part.kind == "pose"]
+        self._rows = np.cumsum([0] + [len(TASK_ROWS[part.kind][0]) for part in self.parts])
         self._no_eta = np.zeros(0)
         # Float plant and a built-in base kind: `evaluate` runs as one compiled kernel after the plant calls.
         self._compiled = self.scalar_type is float and hasattr(self.constraint, "code")
@@ -108,72 +127,99 @@ class PlantModel:
 
     @property
     def task_size(self) -> int:
-        """p: 3 (planar_posture, position) or 6 (pose)."""
-        return len(TASK_ROWS[self.task_kind][0])
+        """p: 3 per planar_posture or position frame, 6 per pose frame."""
+        return int(self._rows[-1])
+
+    def _row_names(self, column: int) -> list[str]:
+        return [f"{part.label}.{name}" if len(self.parts) > 1 else name
+                for part in self.parts for name in TASK_ROWS[part.kind][column]]
 
     def task_names(self) -> list[str]:
-        return list(TASK_ROWS[self.task_kind][0])
+        """r's rows: x_e, y_e, ... for one frame; label.x_e, ... per frame for several."""
+        return self._row_names(0)
 
     def task_units(self) -> list[str]:
-        return list(TASK_ROWS[self.task_kind][1])
+        return [unit for part in self.parts for unit in TASK_ROWS[part.kind][1]]
 
     def task_error_names(self) -> list[str]:
         """Names of r̃'s rows (task_error); for a pose its last three are not RPY differences
         but the rotation error log(R_d R_eᵀ) as an axis·angle vector in world (units: task_units)."""
-        return list(TASK_ROWS[self.task_kind][2])
+        return self._row_names(2)
+
+    def task_rows(self, k: int) -> slice:
+        """The rows of r (and J, B, r̃) that task frame k fills."""
+        return slice(int(self._rows[k]), int(self._rows[k + 1]))
 
     def task_error(self, r_desired, r):
-        """r̃ = r_d − r (eq. 10): the yaw difference wrapped to [-π, π) (planar_posture);
+        """r̃ = r_d − r (eq. 10) per frame: the yaw difference wrapped to [-π, π) (planar_posture);
         for a pose, (p_d − p, log(R_d R_eᵀ)) with R from the roll-pitch-yaw entries, the
         orientation error an axis·angle in world (its norm is the rotation angle, ≤ π)."""
         return kernels.task_error(self.task_code, *kernels.floats(r_desired, r))
 
     def task_reference_rates(self, r_desired, rdot_desired, rddot_desired):
         """(ṙ_d, r̈_d) in the coordinates of J q̇ (= B η): unchanged for planar_posture and
-        position; for a pose the RPY rates become the world angular velocity ω_d = E ṙpy_d
-        and acceleration α_d = E r̈py_d + Ė ṙpy_d (the position rows are unchanged)."""
-        if self.task_kind != "pose":
+        position rows; for a pose frame its RPY rates become the world angular velocity ω_d = E ṙpy_d
+        and acceleration α_d = E r̈py_d + Ė ṙpy_d (its position rows are unchanged)."""
+        if not self._poses:
             return rdot_desired, rddot_desired
-        rates = kernels.pose_reference_rates(*kernels.floats(*(np.asarray(x, float)[3:] for x in (
-            r_desired, rdot_desired, rddot_desired))))
-        return (np.concatenate([rdot_desired[:3], rates[:3]]), np.concatenate([rddot_desired[:3], rates[3:]]))
+        rdot, rddot = np.array(rdot_desired, float), np.array(rddot_desired, float)
+        for k in self._poses:
+            rows = slice(self.task_rows(k).start + 3, self.task_rows(k).stop)
+            rates = kernels.pose_reference_rates(*kernels.floats(*(np.asarray(x, float)[rows] for x in (
+                r_desired, rdot_desired, rddot_desired))))
+            rdot[rows], rddot[rows] = rates[:3], rates[3:]
+        return rdot, rddot
 
     # --- kinematics (eq. 4-6) -------------------------------------------------
     def end_effector_pose(self, context) -> RigidTransform:
+        """X_WE of the task's first frame."""
         return self.ee.CalcPoseInWorld(context)
 
+    def end_effector_poses(self, context) -> list[RigidTransform]:
+        """X_WE of every task frame, in r's order."""
+        return [part.frame.CalcPoseInWorld(context) for part in self.parts]
+
     def task_pose(self, context, q):
-        X = self.ee.CalcPoseInWorld(context)
-        if self.task_kind == "pose":
-            rpy = RollPitchYaw_[self.scalar_type](X.rotation()).vector()
-            return np.concatenate([X.translation(), rpy])
-        r = kernels.zeros_for(3, q, X.translation())
-        kernels.run(kernels.task_position_part, self.task_code, X.translation(), q, self.yaw_offset,
-                    self.yaw_signs, r)
-        return r
+        parts = []
+        for part in self.parts:
+            X = part.frame.CalcPoseInWorld(context)
+            if part.kind == "pose":
+                parts.append(np.concatenate([X.translation(), RollPitchYaw_[self.scalar_type](X.rotation()).vector()]))
+                continue
+            r = kernels.zeros_for(3, q, X.translation())
+            kernels.run(kernels.task_position_part, part.code, X.translation(), q, self.yaw_offset,
+                        self.yaw_signs, r)
+            parts.append(r)
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
-    def _spatial_jacobian(self, context):
-        return self.plant.CalcJacobianSpatialVelocity(context, _kV, self.ee, self._origin, self.world, self.world)
+    def _spatial_jacobian(self, context, frame):
+        return self.plant.CalcJacobianSpatialVelocity(context, _kV, frame, self._origin, self.world, self.world)
 
-    def _spatial_bias(self, context):
-        return self.plant.CalcBiasSpatialAcceleration(context, _kV, self.ee, self._origin, self.world,
+    def _spatial_bias(self, context, frame):
+        return self.plant.CalcBiasSpatialAcceleration(context, _kV, frame, self._origin, self.world,
                                                       self.world).get_coeffs()
 
     def task_jacobian(self, context):
-        """p×n: (J_v; J_ω) of the end effector in world for a pose (so J q̇ = (v, ω), not ∂r/∂q
-        of the RPY entries), ∂r/∂q otherwise."""
-        Js = self._spatial_jacobian(context)
-        J = kernels.zeros_for((self.task_size, self.n), Js)
-        kernels.run(kernels.task_jacobian_from_spatial, self.task_code, Js, self.yaw_signs, J)
-        return J
+        """p×n: per frame, (J_v; J_ω) of the end effector in world for a pose (so J q̇ = (v, ω), not
+        ∂r/∂q of the RPY entries), ∂r/∂q otherwise."""
+        blocks = []
+        for part in self.parts:
+            Js = self._spatial_jacobian(context, part.frame)
+            J = kernels.zeros_for((len(TASK_ROWS[part.kind][0]), self.n), Js)
+            kernels.run(kernels.task_jacobian_from_spatial, part.code, Js, self.yaw_signs, J)
+            blocks.append(J)
+        return blocks[0] if len(blocks) == 1 else np.vstack(blocks)
 
     def task_jacobian_rate_term(self, context):
         """J̇ q̇ for the velocities set in `context` (the yaw row of J is constant); for a pose,
         the spatial bias acceleration (translational; rotational) of the end effector in world."""
-        bias = self._spatial_bias(context)
-        out = kernels.zeros_for(self.task_size, bias)
-        kernels.run(kernels.task_bias_from_spatial, self.task_code, bias, out)
-        return out
+        blocks = []
+        for part in self.parts:
+            bias = self._spatial_bias(context, part.frame)
+            out = kernels.zeros_for(len(TASK_ROWS[part.kind][0]), bias)
+            kernels.run(kernels.task_bias_from_spatial, part.code, bias, out)
+            blocks.append(out)
+        return blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
 
     # --- dynamics (eq. 7) -----------------------------------------------------
     def mass_matrix(self, context):
@@ -204,15 +250,24 @@ class PlantModel:
         D, h = self.plant.CalcMassMatrix(context), self.bias(context)
         c = self.constraint
         if self._compiled:
-            X = self.ee.CalcPoseInWorld(context)
-            plant, ee, origin, world = self.plant, self.ee, self._origin, self.world
+            plant, origin, world = self.plant, self._origin, self.world
+            if len(self.parts) == 1:
+                X = self.ee.CalcPoseInWorld(context)
+                Js = plant.CalcJacobianSpatialVelocity(context, _kV, self.ee, origin, world, world)
+                bias = plant.CalcBiasSpatialAcceleration(context, _kV, self.ee, origin, world, world).get_coeffs()
+                p_WE, poses = X.translation(), (X,)
+            else:   # the frames' Jacobians, biases and positions stacked, for one kernel call
+                poses = self.end_effector_poses(context)
+                Js = np.vstack([plant.CalcJacobianSpatialVelocity(context, _kV, part.frame, origin, world, world)
+                                for part in self.parts])
+                bias = np.concatenate([plant.CalcBiasSpatialAcceleration(context, _kV, part.frame, origin, world,
+                                                                         world).get_coeffs() for part in self.parts])
+                p_WE = np.concatenate([X.translation() for X in poses])
             eta, S, Sdot_eta, B, Bdot_eta, r = kernels.split_model_kinematics(*kernels.model_kinematics(
-                c.code, c.wheelbase, self.task_code, q, qdot, self._no_eta if eta is None else eta,
-                plant.CalcJacobianSpatialVelocity(context, _kV, ee, origin, world, world),
-                plant.CalcBiasSpatialAcceleration(context, _kV, ee, origin, world, world).get_coeffs(),
-                self.yaw_signs, X.translation(), self.yaw_offset), self.n)
-            if self.task_kind == "pose":
-                r[3:] = RollPitchYaw(X.rotation()).vector()
+                c.code, c.wheelbase, self.task_code, q, qdot, self._no_eta if eta is None else eta, Js, bias,
+                self.yaw_signs, p_WE, self.yaw_offset), self.n)
+            for k in self._poses:
+                r[self.task_rows(k).start + 3:self.task_rows(k).stop] = RollPitchYaw(poses[k].rotation()).vector()
         else:
             eta = c.actuator_velocities(q, qdot) if eta is None else eta
             S = c.configuration_kinematics(q)

@@ -118,8 +118,12 @@ class Robot:
 
     # --- kinematics -----------------------------------------------------------
     def end_effector_pose(self, q) -> RigidTransform:
-        """X_WE, the end-effector frame in the world."""
+        """X_WE, the end-effector frame in the world (the task's first frame when it has several)."""
         return self.plant_model.end_effector_pose(self._context_at(q))
+
+    def end_effector_poses(self, q) -> list[RigidTransform]:
+        """X_WE of every task frame, in r's order (one for a one-frame task)."""
+        return self.plant_model.end_effector_poses(self._context_at(q))
 
     def task_pose(self, q) -> np.ndarray:
         """r = f(q) (eq. 4); for a planar posture (x_e, y_e, ψ_e), ψ_e unwrapped; for a pose
@@ -128,7 +132,8 @@ class Robot:
         return self.plant_model.task_pose(self._context, q)
 
     def task_jacobian(self, q) -> np.ndarray:
-        """J = ∂f/∂q (eq. 5), p×n; for a pose (J_v; J_ω), so J q̇ = (v, ω) of the end effector in world."""
+        """J = ∂f/∂q (eq. 5), p×n; for a pose (J_v; J_ω), so J q̇ = (v, ω) of the end effector in world;
+        the task frames' rows stacked in r's order when it has several."""
         return self.plant_model.task_jacobian(self._context_at(q))
 
     def task_error(self, r_desired, r) -> np.ndarray:

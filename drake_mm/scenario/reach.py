@@ -41,20 +41,29 @@ def warn_if_goal_looks_unreachable(scenario: Scenario, robot, source: str | None
     q0 = np.zeros(robot.num_positions) if scenario.initial_positions is None else np.asarray(
         scenario.initial_positions, float)
     start = robot.task_pose(q0) if ref.start is None else np.asarray(ref.start, float)
-    arm = description.joints[3:]
-    reach = sum(abs(j.a) + abs(j.d) for j in arm) + float(np.linalg.norm(description.task.end_effector_offset[:3]))
-    if description.arm_model is not None:   # the file's joint offsets and the mount (an upper bound)
-        reach += description.arm_model.reach
     if ref.kind == "waypoints":
         targets = [(f"reference.points[{i}]", np.asarray(p, float), T, f"reference.durations[{i}]")
                    for i, (p, T) in enumerate(zip(ref.points, ref.durations))]
     else:
         targets = [("reference.goal", np.asarray(ref.goal, float), ref.duration, "reference.duration")]
-    base_height = None
-    if description.task.kind in ("position", "pose") and all(
-            t == "revolute" for _, t in description.position_joints[3:]):
-        X_W3 = robot.handles.base_body.EvalPoseInWorld(robot.plant.CreateDefaultContext())
-        base_height = float(X_W3.translation()[2])
+    arm_reach = sum(abs(j.a) + abs(j.d) for j in description.joints[3:])
+    if description.arm_model is not None:   # the file's joint offsets and the mount (an upper bound)
+        arm_reach += description.arm_model.reach
+    revolute_arm = all(t == "revolute" for _, t in description.position_joints[3:])
+    frames = description.task_frames()
+    for k, frame in enumerate(frames):   # each end-effector frame's position rows (x, y[, z]) on their own
+        rows = robot.plant_model.task_rows(k)
+        reach = arm_reach + float(np.linalg.norm(np.asarray(frame.end_effector_offset[:3], float)))
+        base_height = None
+        if frame.kind in ("position", "pose") and revolute_arm:
+            X_W3 = robot.handles.base_body.EvalPoseInWorld(robot.plant.CreateDefaultContext())
+            base_height = float(X_W3.translation()[2])
+        which = f" ({frame.name}'s rows)" if len(frames) > 1 else ""
+        _warn_per_frame(src, [(f + which, x[rows], T, d) for f, x, T, d in targets], start[rows], reach,
+                        base_height)
+
+
+def _warn_per_frame(src, targets, start, reach, base_height) -> None:
     previous = start
     for field, target, T, duration_field in targets:
         distance = float(np.linalg.norm(target[:2] - previous[:2]))
@@ -64,12 +73,11 @@ def warn_if_goal_looks_unreachable(scenario: Scenario, robot, source: str | None
             warnings.warn(f"{src}: {field}: is {distance:.3g} m from {where} in x-y, more than a "
                           f"base at {PLAUSIBLE_BASE_SPEED:g} m/s plus the arm's swing covers in {duration_field} "
                           f"= {T:g} s; expected at most {limit:.3g} m, or a longer duration", ScenarioWarning,
-                          stacklevel=3)
+                          stacklevel=4)
         if base_height is not None and abs(target[2] - base_height) > reach + 1e-9:
             warnings.warn(f"{src}: {field}: z = {target[2]:g} m is out of the arm's reach; expected z within "
                           f"{base_height:g} ± {reach:.3g} m (the base keeps the arm at a fixed height)",
-                          ScenarioWarning, stacklevel=3)
+                          ScenarioWarning, stacklevel=4)
         previous = target
-
 
 __all__ = ["warn_if_goal_looks_unreachable", "PLAUSIBLE_BASE_SPEED", "REACH_FIELDS"]

@@ -35,13 +35,13 @@ MAX_CONTACT_TIME_STEP = 0.01
 
 
 def task_size_of(description) -> int:
-    """p, the number of task coordinates: 6 for a 'pose' task (x, y, z, roll, pitch, yaw), else 3."""
-    return 6 if description.task.kind == "pose" else 3
+    """p, the number of task coordinates: per task frame 6 for a 'pose' (x, y, z, roll, pitch, yaw), else 3."""
+    return sum(6 if frame.kind == "pose" else 3 for frame in description.task_frames())
 
 
 def validate_scenario(scenario: Scenario, source: str | None = None) -> None:
     """Checks types, sizes against the robot (n positions, m = n − k actuators, p task
-    coordinates: 3, or 6 for a 'pose' task), finiteness and ranges.
+    coordinates: 3, or 6 for a 'pose' task, per task frame), finiteness and ranges.
 
     About 0.2 ms: the robot's description is the shared, cached one (model/description_cache.py).
     (The station also warns about unreachable goals: scenario.reach.)

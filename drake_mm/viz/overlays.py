@@ -172,15 +172,19 @@ class RunOverlays:
     """The paths, targets and trail of one run in `meshcat`, recorded or live.
 
     Args:
-        task_kind: the description's task kind (how r maps to a point and an orientation).
+        task_kind: the task frame's kind (how its rows of r map to a point and an orientation).
         reference: the scenario's r_d(t) (a PiecewisePolynomial), or None (e.g. teleop): the
             reference is then drawn from the logged r_d.
         scale: a length that sets marker and tube sizes (m), e.g. the robot's size.
+        path: where in the Meshcat tree (one per task frame when the task has several).
+        rows: the rows of r (and r_d) that are this frame's; None: all.
+        base_trail: draw the base's trail (one frame's overlays draw it).
     """
 
-    def __init__(self, meshcat, task_kind: str, reference=None, scale: float = 0.5):
+    def __init__(self, meshcat, task_kind: str, reference=None, scale: float = 0.5, path: str = OVERLAY_PATH,
+                 rows: slice | None = None, base_trail: bool = True):
         self.meshcat, self.task_kind, self.reference = meshcat, task_kind, reference
-        self.scale = scale
+        self.scale, self.path, self.rows, self.base_trail = scale, path, rows, base_trail
         self._tube = max(0.004, 0.012 * scale)
         self._live = None   # live state: last trail points, segment counts, wall-clock ages
 
@@ -195,11 +199,16 @@ class RunOverlays:
             r = np.asarray(logged_r_des)
         else:
             return np.zeros((0, 3))
-        return task_points(self.task_kind, r, ee_height)
+        return task_points(self.task_kind, self.own_rows(r), ee_height)
+
+    def own_rows(self, r):
+        """This frame's rows of r (N, p) or r (p,)."""
+        r = np.asarray(r)
+        return r if self.rows is None else r[..., self.rows]
 
     def draw_reference(self, ee_height, logged_r_des=None) -> None:
         """The reference path (thin green tubes), its waypoints and the goal (a translucent sphere)."""
-        path = f"{OVERLAY_PATH}/reference"
+        path = f"{self.path}/reference"
         self.meshcat.Delete(path)
         points = self.reference_points(ee_height, logged_r_des)
         if len(points) == 0:
@@ -213,13 +222,13 @@ class RunOverlays:
         if self.reference is not None:
             breaks = self.reference.get_segment_times()
             r = np.array([self.reference.value(t)[:, 0] for t in breaks])
-            for k, p in enumerate(task_points(self.task_kind, r, ee_height)[1:-1]):
+            for k, p in enumerate(task_points(self.task_kind, self.own_rows(r), ee_height)[1:-1]):
                 self.meshcat.SetObject(f"{path}/waypoint_{k}", Sphere(1.6 * self._tube), REFERENCE_COLOR)
                 self.meshcat.SetTransform(f"{path}/waypoint_{k}", RigidTransform(p))
         self.meshcat.SetObject(f"{path}/goal", Sphere(3.0 * self._tube), Rgba(0.1, 0.75, 0.25, 0.35))
         self.meshcat.SetTransform(f"{path}/goal", RigidTransform(points[-1]))
         # The current r_d: a sphere, with an arrow along the orientation asked for.
-        marker = f"{OVERLAY_PATH}/r_des"
+        marker = f"{self.path}/r_des"
         self.meshcat.SetObject(f"{marker}/point", Sphere(1.5 * self._tube), TARGET_COLOR)
         if self.task_kind != "position":
             arrow = 6.0 * self._tube
@@ -227,6 +236,8 @@ class RunOverlays:
             self.meshcat.SetTransform(f"{marker}/heading", RigidTransform([arrow / 2, 0.0, 0.0]))
 
     def r_des_pose(self, r_des, ee_height) -> RigidTransform:
+        """Where the r_d marker goes for the whole task's r_d (p,) (this frame's rows picked here)."""
+        r_des = self.own_rows(r_des)
         p = task_points(self.task_kind, np.asarray(r_des)[None, :], ee_height)[0]
         R = task_rotation(self.task_kind, r_des)
         return RigidTransform(p) if R is None else RigidTransform(R, p)
@@ -237,11 +248,12 @@ class RunOverlays:
         the base trail and the end-effector path segment by segment, shown as they are reached."""
         m = self.meshcat
         for s, rd, h in zip(times, r_des, ee_heights):
-            m.SetTransform(f"{OVERLAY_PATH}/r_des", self.r_des_pose(rd, h), s + nudge)
-        self._record_path(f"{OVERLAY_PATH}/ee_path", times, ee_points, EE_PATH_COLOR, self._tube * 0.6,
+            m.SetTransform(f"{self.path}/r_des", self.r_des_pose(rd, h), s + nudge)
+        self._record_path(f"{self.path}/ee_path", times, ee_points, EE_PATH_COLOR, self._tube * 0.6,
                           nudge, fade=False)
-        self._record_path(f"{OVERLAY_PATH}/base_trail", times, base_points, BASE_TRAIL_COLOR, self._tube,
-                          nudge, fade=True)
+        if self.base_trail:
+            self._record_path(f"{self.path}/base_trail", times, base_points, BASE_TRAIL_COLOR, self._tube,
+                              nudge, fade=True)
 
     def _record_path(self, path, times, points, color, width, nudge, fade: bool) -> None:
         m = self.meshcat
@@ -270,25 +282,27 @@ class RunOverlays:
         """Extends the live trail and end-effector path (a segment every ~1 cm) and moves the
         r_d marker; trail segments older than TRAIL_FADE_S of wall time are dimmed once."""
         if self._live is None:
-            self.meshcat.Delete(f"{OVERLAY_PATH}/base_trail")
-            self.meshcat.Delete(f"{OVERLAY_PATH}/ee_path")
+            self.meshcat.Delete(f"{self.path}/base_trail")
+            self.meshcat.Delete(f"{self.path}/ee_path")
             self._live = {"base": (np.asarray(base_point), 0), "ee": (np.asarray(ee_point), 0), "ages": []}
         live = self._live
         spacing = max(0.01, 0.02 * self.scale)
         for key, point, path, color, width, flat in (
                 ("base", base_point, "base_trail", BASE_TRAIL_COLOR, self._tube, True),
                 ("ee", ee_point, "ee_path", EE_PATH_COLOR, 0.6 * self._tube, False)):
+            if key == "base" and not self.base_trail:
+                continue
             last, count = live[key]
             if np.linalg.norm(np.asarray(point) - last) >= spacing:
-                self._add_segment(f"{OVERLAY_PATH}/{path}/segment_{count}", last, point, color, width, flat)
+                self._add_segment(f"{self.path}/{path}/segment_{count}", last, point, color, width, flat)
                 live[key] = (np.asarray(point), count + 1)
                 if key == "base":
                     live["ages"].append((now, count))
         while live["ages"] and now - live["ages"][0][0] > TRAIL_FADE_S:
             _, k = live["ages"].pop(0)
-            self.meshcat.SetProperty(f"{OVERLAY_PATH}/base_trail/segment_{k}", "opacity", TRAIL_MIN_OPACITY)
+            self.meshcat.SetProperty(f"{self.path}/base_trail/segment_{k}", "opacity", TRAIL_MIN_OPACITY)
         if r_des_pose is not None:
-            self.meshcat.SetTransform(f"{OVERLAY_PATH}/r_des", r_des_pose)
+            self.meshcat.SetTransform(f"{self.path}/r_des", r_des_pose)
 
 
 def _corners_of(points, tolerance: float = 1e-3) -> np.ndarray:

@@ -113,9 +113,18 @@ def _heading_arrows(ax, q, color, count=12):
               scale_units="xy", scale=1.0 / (0.08 * span), width=0.004, alpha=0.8)
 
 
+def _frame_columns(run) -> list[tuple[str, int, int]]:
+    """(label, column of x, column of y) of each task frame in r: `x_e`, `y_e` for one frame,
+    `label.x_e`, `label.y_e` per frame for several (the first two columns when r has no names)."""
+    names = run.names("task_names", run.log["r"].shape[1])
+    frames = [(name[:-len(".x_e")], k, names.index(name[:-len("x_e")] + "y_e")) for k, name in enumerate(names)
+              if name.endswith(".x_e") and name[:-len("x_e")] + "y_e" in names]
+    return frames or [("", 0, 1)]
+
+
 def plane_axes(ax, runs: list[RunData]) -> None:
     """The floor from above: base path (x, y = q's first two rows) with heading arrows (q's third),
-    end-effector path (r's x_e, y_e) and the reference (r_d), start and goal."""
+    each task frame's end-effector path (r's x_e, y_e) and reference (r_d), start and goal."""
     single = len(runs) == 1
     for k, run in enumerate(runs):
         q, r, rd = run.log["q"], run.log["r"], run.log["r_des"]
@@ -126,11 +135,16 @@ def plane_axes(ax, runs: list[RunData]) -> None:
         prefix = "" if single else f"{run.label}: "
         ax.plot(q[:, 0], q[:, 1], color=base_c, lw=2.0, alpha=0.8, label=f"{prefix}base (x, y)")
         _heading_arrows(ax, q, base_c)
-        ax.plot(r[:, 0], r[:, 1], color=ee_c, lw=1.5, ls="-" if single else "-.", label=f"{prefix}end effector")
-        ax.plot(rd[:, 0], rd[:, 1], color="C2" if single else c, ls="--", lw=1.0, label=f"{prefix}reference r_d")
         ax.plot(q[0, 0], q[0, 1], "o", color=base_c, ms=5)
-        ax.plot(rd[-1, 0], rd[-1, 1], "*", color="C2" if single else c, ms=11, label=f"{prefix}goal" if k == 0
-                else None)
+        for j, (frame, x, y) in enumerate(_frame_columns(run)):
+            which = f" ({frame})" if frame else ""
+            # Several frames: one colour each in a single run, one line style each in an overlay.
+            color, ref_color = (f"C{1 + 2 * j}", "C2") if single else (c, c)
+            ls = ("-" if single else "-.") if j == 0 else ":"
+            ax.plot(r[:, x], r[:, y], color=color, lw=1.5, ls=ls, label=f"{prefix}end effector{which}")
+            ax.plot(rd[:, x], rd[:, y], color=ref_color, ls="--", lw=1.0, label=f"{prefix}reference r_d{which}")
+            ax.plot(rd[-1, x], rd[-1, y], "*", color=ref_color, ms=11,
+                    label=f"{prefix}goal" if k == 0 and j == 0 else None)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -222,17 +222,26 @@ class RobotView:
             if has_wheels(description) else None
         self._wheel_angles = np.zeros(2)
         self._last_live = (-np.inf, None)   # (wall time, sim time) of the last live draw
-        self.overlays = RunOverlays(meshcat, description.task.kind, reference, scale=self._robot_size())
+        # One set of overlays per task frame (each its own path and target); the first draws the base trail.
+        frames = description.task_frames()
+        scale, rows = self._robot_size(), np.cumsum([0] + [6 if f.kind == "pose" else 3 for f in frames])
+        self.frame_overlays = [RunOverlays(meshcat, f.kind, reference, scale=scale,
+                                           path=OVERLAY_PATH if len(frames) == 1 else f"{OVERLAY_PATH}/{f.name}",
+                                           rows=None if len(frames) == 1 else slice(rows[k], rows[k + 1]),
+                                           base_trail=k == 0) for k, f in enumerate(frames)]
+        self.overlays = self.frame_overlays[0]
 
     def _robot_size(self) -> float:
         """The diagonal of the robot's bounding box at q = 0 (m): sets marker and tube sizes."""
         return robot_extent(self._framed, self._plant_context) or 0.5
 
     def _points(self):
-        """(base trail point on the floor, end-effector point) at the plant context's positions."""
+        """(base trail point on the floor, each task frame's end-effector point (k, 3)) at the plant
+        context's positions."""
         base = self._handles.base_body.EvalPoseInWorld(self._plant_context).translation().copy()
         base[2] = FLOOR_LIFT
-        ee = self._handles.end_effector_frame.CalcPoseInWorld(self._plant_context).translation()
+        ee = np.array([frame.CalcPoseInWorld(self._plant_context).translation()
+                       for frame in self._handles.task_frames])
         return base, ee
 
     def frame_camera(self, frames, extra_points=()) -> None:
@@ -274,11 +283,13 @@ class RobotView:
         base, ee = self._points()
         reference = self.overlays.reference
         if last_t is None:
-            self.overlays.draw_reference(ee[2])
+            for overlays, p in zip(self.frame_overlays, ee):
+                overlays.draw_reference(p[2])
             # The run's workspace is not known yet: the robot where it starts and where r_d goes.
-            self.frame_camera(q, [self.overlays.reference_points(ee[2])])
-        pose = None if reference is None else self.overlays.r_des_pose(reference.value(t)[:, 0], ee[2])
-        self.overlays.draw_live(t, base, ee, pose, now)
+            self.frame_camera(q, [o.reference_points(p[2]) for o, p in zip(self.frame_overlays, ee)])
+        for overlays, p in zip(self.frame_overlays, ee):
+            pose = None if reference is None else overlays.r_des_pose(reference.value(t)[:, 0], p[2])
+            overlays.draw_live(t, base, p, pose, now)
 
     def record(self, log: dict) -> None:
         """Records the logged motion (per-step `t`, `q`, `v`, `eta`) as Meshcat's animation and
@@ -311,21 +322,25 @@ class RobotView:
         self._visualizer.StartRecording(set_transforms_while_recording=False)
         # A hair past each grid time, so Meshcat's frame index (time × rate, rounded down) is k.
         nudge = 1e-9 / self.frame_rate
-        base_points, ee_points = np.zeros((len(times), 3)), np.zeros((len(times), 3))
+        tasks = len(self.frame_overlays)
+        base_points, ee_points = np.zeros((len(times), 3)), np.zeros((len(times), tasks, 3))
         for k, (s, qk) in enumerate(zip(times, frames)):
             self.draw(s + nudge, qk, None if angles is None else angles[k], recording=True)
             base_points[k], ee_points[k] = self._points()
-        heights = ee_points[:, 2]
-        self.overlays.draw_reference(heights[0], r_des)
-        if r_des is not None:
-            self.overlays.record(times, base_points, ee_points, r_des, heights, nudge)
+        for j, overlays in enumerate(self.frame_overlays):
+            heights = ee_points[:, j, 2]
+            overlays.draw_reference(heights[0], r_des)
+            if r_des is not None:
+                overlays.record(times, base_points, ee_points[:, j], r_des, heights, nudge)
         self._visualizer.StopRecording()
         self._visualizer.PublishRecording()
-        self.frame_camera(frames, [ee_points, self.overlays.reference_points(heights[0], r_des)])
+        self.frame_camera(frames, [ee_points.reshape(-1, 3)] + [
+            o.reference_points(ee_points[0, j, 2], r_des) for j, o in enumerate(self.frame_overlays)])
         # And the final pose as the scene itself (what a viewer shows outside the animation).
         self.draw(times[-1], frames[-1], None if angles is None else angles[-1])
         if r_des is not None:
-            self.meshcat.SetTransform(f"{OVERLAY_PATH}/r_des", self.overlays.r_des_pose(r_des[-1], heights[-1]))
+            for j, overlays in enumerate(self.frame_overlays):
+                self.meshcat.SetTransform(f"{overlays.path}/r_des", overlays.r_des_pose(r_des[-1], ee_points[-1, j, 2]))
 
     def _frame_times(self, t) -> np.ndarray:
         period = 1.0 / self.frame_rate
