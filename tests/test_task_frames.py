@@ -175,3 +175,11 @@ def test_pr2_two_hand_reach_converges_and_is_drawn_per_hand(two_hands, tmp_path)
             assert meshcat.HasPath(f"{OVERLAY_PATH}/{hand}/{part}"), (hand, part)
     assert meshcat.HasPath(f"{OVERLAY_PATH}/right/base_trail/segment_0")
     assert not meshcat.HasPath(f"{OVERLAY_PATH}/left/base_trail")   # one trail: the base is one
+    # The plots read each hand's columns by name: the plane view's paths, the overview's error sizes.
+    from drake_mm.viz.plot_data import load_run
+    from drake_mm.viz.plot_figures import _error_norms, _frame_columns
+    run = load_run(tmp_path / "run")
+    assert _frame_columns(run) == [("right", 0, 1), ("left", 6, 7)]
+    norms = _error_norms(run)
+    assert [label for label, _, _ in norms] == ["right", "left"] and norms[1][2] is None   # the left hand: no angle
+    np.testing.assert_allclose(norms[1][1], np.linalg.norm(result.log["task_error"][:, 6:], axis=1))

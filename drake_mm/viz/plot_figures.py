@@ -251,14 +251,22 @@ def constraint_figure(runs: list[RunData]) -> Figure | None:
 
 
 def _error_norms(run):
-    """(‖r̃ position rows‖, ‖r̃ angle rows‖) by the rows' units."""
+    """[(frame label, ‖r̃ position rows‖, ‖r̃ angle rows‖)] by the rows' units, one entry per task frame
+    (its rows named `label.…`; one entry with label "" for a one-frame task)."""
     e = run.log["task_error"]
     units = run.units("task_units", e.shape[1])
-    pos = [k for k, u in enumerate(units) if u == "m"]
-    ang = [k for k, u in enumerate(units) if u == "rad"]
-    if not pos and not ang:
-        pos = list(range(e.shape[1]))
-    return np.linalg.norm(e[:, pos], axis=1) if pos else None, np.linalg.norm(e[:, ang], axis=1) if ang else None
+    names = run.names("task_error_names", e.shape[1])
+    labels = list(dict.fromkeys(name.split(".")[0] if "." in name else "" for name in names))
+    norms = []
+    for label in labels:
+        mine = [k for k, name in enumerate(names) if (name.split(".")[0] if "." in name else "") == label]
+        pos = [k for k in mine if units[k] == "m"]
+        ang = [k for k in mine if units[k] == "rad"]
+        if not pos and not ang:
+            pos = mine
+        norms.append((label, np.linalg.norm(e[:, pos], axis=1) if pos else None,
+                      np.linalg.norm(e[:, ang], axis=1) if ang else None))
+    return norms
 
 
 def overview_figure(runs: list[RunData]) -> Figure:
@@ -270,12 +278,15 @@ def overview_figure(runs: list[RunData]) -> Figure:
     err, eta, tau = (fig.add_subplot(grid[i, 1]) for i in range(3))
     for k, run in enumerate(runs):
         t, c = run.log["t"], _color(k)
-        pos, ang = _error_norms(run)
         prefix = "" if len(runs) == 1 else f"{run.label}: "
-        if pos is not None:
-            err.semilogy(t, _positive(pos), color=c, label=f"{prefix}‖r̃‖ position [m]")
-        if ang is not None:
-            err.semilogy(t, _positive(ang), color=c, ls="--", label=f"{prefix}‖r̃‖ angle [rad]")
+        for j, (frame, pos, ang) in enumerate(_error_norms(run)):
+            # Several task frames: a colour each in a single run; in an overlay the run's colour, thinner after the first.
+            color, lw = (f"C{j}" if frame and len(runs) == 1 else c), (1.5 if j == 0 or len(runs) == 1 else 0.8)
+            which = f" ({frame})" if frame else ""
+            if pos is not None:
+                err.semilogy(t, _positive(pos), color=color, lw=lw, label=f"{prefix}‖r̃‖ position [m]{which}")
+            if ang is not None:
+                err.semilogy(t, _positive(ang), color=color, lw=lw, ls="--", label=f"{prefix}‖r̃‖ angle [rad]{which}")
         names = run.names("eta_names", run.log["eta"].shape[1])
         for j, name in enumerate(names):
             style = _style(runs, k, j)
