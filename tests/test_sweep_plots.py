@@ -85,12 +85,12 @@ def test_heatmap_averages_random_draws_geometrically_and_counts_failures():
              "b": np.array([10.0, 10.0, 20.0, 20.0, 10.0, 10.0, 20.0, 20.0]),
              "status": np.array(["ok", "ok", "ok", "failed", "ok", "ok", "failed", "invalid"]),
              "peak_task_error_norm": np.array([1e-6, 1e-2, 3e-3, math.nan, 2e-4, 8e-4, math.nan, math.nan])}
-    mean, runs, failed = heatmap_values(table, "a", [1.0, 2.0], "b", [10.0, 20.0])
+    mean, runs, failed, over = heatmap_values(table, "a", [1.0, 2.0], "b", [10.0, 20.0])
     np.testing.assert_allclose(mean[0, 0], 1e-4, rtol=1e-12)       # sqrt(1e-6 · 1e-2)
     np.testing.assert_allclose(mean[0, 1], 3e-3)
     np.testing.assert_allclose(mean[1, 0], 4e-4, rtol=1e-12)
     assert math.isnan(mean[1, 1])
-    assert runs.tolist() == [[2, 2], [2, 2]] and failed.tolist() == [[0, 1], [0, 2]]
+    assert runs.tolist() == [[2, 2], [2, 2]] and failed.tolist() == [[0, 1], [0, 2]] and not over.any()
     fig = heatmap_figure(table, "a", [1.0, 2.0], "b", [10.0, 20.0])
     texts = [t.get_text() for t in fig.axes[0].texts]
     assert "all failed" in texts and any("1/2 failed" in t for t in texts)
@@ -106,3 +106,22 @@ def test_sweep_writes_its_plots(tmp_path):
     table = sweep.load_table(tmp_path)
     assert sorted(set(table["status"])) == ["invalid", "ok"]
     assert plot_sweep(tmp_path, spec, {}) == []
+
+
+def test_runs_beyond_a_limit_are_drawn_with_their_errors_and_get_a_violation_plot(tmp_path):
+    """limit_exceeded runs ran to their end: their errors count (crossed out), not hidden as failures."""
+    table = {**_table([4.0, 4.0, 16.0, 16.0], [1.0, 2.0, 1.0, 2.0], ["ok", "limit_exceeded", "ok", "failed"],
+                      [1e-6, 2e-6, 3e-6, math.nan], [1e-2, 2e-2, 3e-2, math.nan]),
+             "max_position_limit_violation": np.array([0.0, 0.05, 0.0, math.nan])}
+    ax = error_figure(table, "controller.K0", "controller.K1").axes[0]
+    data_points = np.vstack([xy for xy, in_data, label in _points(ax) if in_data and not label.startswith("limit")])
+    assert len(data_points) == 2 * 3   # final and peak of the two ok runs and the limit_exceeded one
+    crossed = [xy for xy, in_data, label in _points(ax) if label.startswith("limit_exceeded (1)")]
+    assert len(crossed) == 1 and crossed[0].tolist() == [[4.0, 2e-6]]
+    mean, runs, failed, over = heatmap_values(table, "controller.K0", [4.0, 16.0], "controller.K1", [1.0, 2.0])
+    np.testing.assert_allclose(mean[0, 1], 2e-2)
+    assert over.tolist() == [[0, 1], [0, 0]] and failed.tolist() == [[0, 0], [0, 1]]
+    spec = sweep.load_sweep("test", "scenario: paper_5dof\ngrid:\n  controller.K0: [[4.0, 4.0, 4.0], [16.0, 16.0, 16.0]]\n"
+                                    "  controller.K1: [[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]]\n")
+    names = sorted(p.name for p in plot_sweep(tmp_path, spec, table))
+    assert "limit_violation_vs_controller_K0.png" in names and "limit_violation_vs_controller_K1.png" in names

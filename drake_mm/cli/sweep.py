@@ -72,6 +72,8 @@ def _cmd_sweep(args) -> int:
               "(interrupted runs are run again)", file=sys.stderr)
         return 1
     status = table.get("status", np.array([]))
-    print(f"sweep: {len(status)} rows in {out / 'results.csv'} ({int(np.sum(status == 'ok'))} ok, "
-          f"{int(np.sum(status != 'ok'))} failed, invalid or error); columns also in results.npz")
+    ok, limited = int(np.sum(status == "ok")), int(np.sum(status == "limit_exceeded"))
+    print(f"sweep: {len(status)} rows in {out / 'results.csv'} ({ok} ok, " +
+          (f"{limited} limit_exceeded, " if limited else "") +
+          f"{len(status) - ok - limited} failed, invalid or error); columns also in results.npz")
     return 0

@@ -287,6 +287,15 @@ class RobotDescription:
                 lower[len(self.joints) + k], upper[len(self.joints) + k] = lo, hi
         return lower, upper
 
+    def with_position_limits(self, limits) -> "RobotDescription":
+        """A copy whose q has these (lower, upper) limits (SI, one pair per coordinate): the DH rows'
+        `limits` and the arm file's joints' limits replaced; this description is left as it is."""
+        rows = len(self.joints)
+        joints = [dataclasses.replace(j, limits=[float(lo), float(hi)]) for j, (lo, hi) in zip(self.joints, limits)]
+        arm = self.arm_model if self.arm_model is None else dataclasses.replace(
+            self.arm_model, position_limits=[(float(lo), float(hi)) for lo, hi in limits[rows:]])
+        return dataclasses.replace(self, joints=joints, arm_model=arm)
+
     def task_frames(self) -> list[TaskFrame]:
         """The task's frames, named: Task.frames, or the one frame that `task.kind` and
         `task.end_effector_offset` describe (named "" so that its rows keep their plain names)."""

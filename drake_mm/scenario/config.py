@@ -63,6 +63,9 @@ class Scenario:
     robot: str = "paper_5dof"   # bundled robot name or path (relative to this file)
     initial_positions: typing.Optional[typing.List[float]] = None    # q0, default zeros
     initial_velocities: typing.Optional[typing.List[float]] = None   # η0 (actuator velocities), default zeros
+    # [lower, upper] per coordinate of q (m, rad; -.inf/.inf for an open side) in place of the robot's
+    # own limits for this run (a tighter joint, a sweep over tightness); default: the robot's.
+    position_limits: typing.Optional[typing.List[typing.List[float]]] = None
     duration: float = 10.0      # s of simulated time
     reference: ReferenceConfig = dataclasses.field(default_factory=ReferenceConfig)
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)

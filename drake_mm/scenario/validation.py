@@ -91,6 +91,8 @@ def _validate_run(scenario: Scenario, src: str, n: int, m: int) -> None:
         value = getattr(scenario, field)
         if value is not None:
             require_finite(value, src, field, size=size, hint=f" ({what})")
+    if scenario.position_limits is not None:
+        _validate_position_limits(scenario.position_limits, src, n)
     require_finite(scenario.duration, src, "duration", positive=True, hint=" (the end time of the run, s)")
     require_finite(scenario.log_period, src, "log_period", nonnegative=True)
     if 0 < scenario.log_period < MIN_LOG_PERIOD:
@@ -99,6 +101,19 @@ def _validate_run(scenario: Scenario, src: str, n: int, m: int) -> None:
     require_finite(scenario.min_step_size, src, "min_step_size", nonnegative=True, hint=" (0 disables it)")
     require_finite(scenario.constraint_stabilization, src, "constraint_stabilization", nonnegative=True,
                    hint=" (γ in 1/s; 0 disables the drift correction)")
+
+
+def _validate_position_limits(limits, src: str, n: int) -> None:
+    """position_limits: n pairs [lower, upper], no NaN, lower ≤ upper (±inf for an open side)."""
+    if len(limits) != n:
+        raise ScenarioError(src, "position_limits", f"has {len(limits)} pairs; expected {n}, one [lower, upper] "
+                            "per coordinate of q (-.inf/.inf for an open side)")
+    for i, pair in enumerate(limits):
+        field = f"position_limits[{i}]"
+        if len(pair) != 2 or any(isinstance(x, bool) or not isinstance(x, (int, float)) or x != x for x in pair):
+            raise ScenarioError(src, field, f"is {pair!r}; expected [lower, upper], two numbers (no NaN)")
+        if pair[0] > pair[1]:
+            raise ScenarioError(src, field, f"lower {pair[0]:g} is above upper {pair[1]:g}; expected lower ≤ upper")
 
 
 def _validate_reference(ref, src: str, p: int) -> None:

@@ -51,6 +51,8 @@ class StationDiagram(Diagram):
         # the reach warning, which needs this Robot's kinematics. The description is the shared one.
         validate_scenario(scenario)
         description = cached_description(scenario.robot)
+        if scenario.position_limits is not None:   # this run's limits: the controllers', the plant's, the summary's
+            description = description.with_position_limits(scenario.position_limits)
         self.controller_robot = Robot(description)
         warn_if_goal_looks_unreachable(scenario, self.controller_robot)
         true_description = perturbed_description(description, scenario.model_mismatch) \

@@ -11,11 +11,13 @@ import copy
 import dataclasses
 import hashlib
 import json
+import math
 import typing
 import warnings
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from drake_mm.io.errors import InputError
 from drake_mm.sweep.spec import SweepError, SweepSpec, parse_path
@@ -63,7 +65,9 @@ class BaseScenarios:
 def override_scenario(base, values: dict, source: str):
     """The validated Scenario of `values` (path -> value) over `base` (raises InputError)."""
     from drake_mm.scenario.loading import merge_scenario_text
-    return merge_scenario_text(base, json.dumps(build_override(base, values)), source)
+    # YAML flow text, not JSON: JSON has no infinity (an open limit, position_limits: [-.inf, .inf]).
+    text = yaml.safe_dump(build_override(base, values), default_flow_style=True, width=math.inf)
+    return merge_scenario_text(base, text, source)
 
 
 def validate_spec(spec: SweepSpec, bases: BaseScenarios | None = None) -> None:
@@ -184,7 +188,8 @@ def _default_list(base, parts):
                 "model_mismatch.mass_scale": [1.0] * len(d.links),
                 "model_mismatch.inertia_scale": [1.0] * len(d.links),
                 "model_mismatch.length_scale": [1.0] * n,
-                "model_mismatch.center_of_mass_offset": [[0.0, 0.0, 0.0] for _ in d.links]}
+                "model_mismatch.center_of_mass_offset": [[0.0, 0.0, 0.0] for _ in d.links],
+                "position_limits": [[float(lo), float(hi)] for lo, hi in zip(*d.position_limits())]}
     return copy.deepcopy(defaults.get(head))
 
 

@@ -17,7 +17,7 @@ from drake_mm.io import atomic_io
 from drake_mm.sweep.spec import SweepError, SweepSpec
 
 SUMMARY_COLUMNS = ("final_task_error_norm", "peak_task_error_norm", "max_constraint_residual",
-                   "saturation_time_s", "failure_time_s", "sim_time_s", "wall_time_s", "steps",
+                   "saturation_time_s", "max_position_limit_violation", "failure_time_s", "sim_time_s", "wall_time_s", "steps",
                    "derivative_evaluations", "model_mismatch", "model_mismatch_fields",
                    # formulation contact (empty otherwise): the wheels' measured slip
                    "max_lateral_slip_speed", "max_longitudinal_slip_speed", "slip_distance")
