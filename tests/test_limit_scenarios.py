@@ -80,3 +80,14 @@ def test_tiago_reaching_low_breaks_its_torso_limit_under_the_analytic_controller
     assert qp.log["q"][:, 3].min() >= -POSITION_LIMIT_TOLERANCE
     # Tracked all the same: at the reference's end the gripper is on the goal to a millimetre.
     assert qp.summary["final_task_error_norm"] < 1e-3
+
+
+def test_the_bundled_limit_sweep_gives_a_valid_scenario_for_every_grid_point():
+    from drake_mm import sweep
+    spec = sweep.load_sweep(Path(__file__).resolve().parents[1] / "diagrams" / "sweep_joint_limit.yaml")
+    assert spec.parameters == ["position_limits[3]", "controller.kind"]
+    base = load_scenario(spec.scenario, spec.scenario_text)
+    for limits in spec.grid["position_limits[3]"]:
+        for kind in spec.grid["controller.kind"]:
+            scenario = override_scenario(base, {"position_limits[3]": limits, "controller.kind": kind}, "sweep run")
+            assert scenario.position_limits[3] == limits and scenario.controller.kind == kind

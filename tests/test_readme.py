@@ -31,6 +31,15 @@ NOT_RUN = {
     "sweep diagrams/sweep_bench.yaml --bench": "a benchmark (minutes)",
     "sweep diagrams/sweep_contact.yaml --workers 2": "15 contact runs (minutes; tests/test_contact.py runs its cases)",
     "bench": "a benchmark (minutes)",
+    # The limit scenarios: tests/test_limit_scenarios.py runs each under both controllers in-process.
+    "simulate paper_5dof_joint_limit --out out/limit_rac": "tests/test_limit_scenarios.py runs it",
+    "simulate paper_5dof_joint_limit --scenario_text {controller: {kind: qp}} --out out/limit_qp":
+        "tests/test_limit_scenarios.py runs it",
+    "plot out/limit_rac out/limit_qp": "overlays the two runs above (tests/test_plots.py overlays runs)",
+    "simulate tiago_low_reach --out out/low_rac": "tests/test_limit_scenarios.py runs it",
+    "simulate tiago_low_reach --scenario_text {controller: {kind: qp}} --out out/low_qp":
+        "tests/test_limit_scenarios.py runs it",
+    "sweep sweep_joint_limit": "8 runs (minutes; tests/test_limit_scenarios.py and test_sweep_plots.py run its parts)",
 }
 
 
