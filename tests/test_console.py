@@ -134,12 +134,35 @@ def test_default_sums_up_and_verbose_shows_every_parser_warning(noisy_robot, tmp
     assert len(verbose.stderr.splitlines()) > len(default.stderr.splitlines())
 
 
+# What the PR2's URDF adds: an attribute Drake does not read (a link's `type`), a transmission with a
+# gear ratio, one on a joint that is fixed.
+GEARED_ARM = NOISY_ARM.replace('<link name="tool"/>', '<link name="tool" type="laser"/>').replace(
+    "<mechanicalReduction>1</mechanicalReduction>", "<mechanicalReduction>-90.5</mechanicalReduction>").replace(
+    "</robot>", """  <transmission name="t2" type="pr2_mechanism_model/SimpleTransmission">
+    <actuator name="m2"/><joint name="tool_joint"/><mechanicalReduction>1</mechanicalReduction></transmission>
+</robot>""")
+
+
+def test_drakes_warnings_on_link_attributes_and_transmissions_are_in_the_one_note(tmp_path, caplog):
+    path = tmp_path / "geared_arm.urdf"
+    path.write_text(GEARED_ARM)
+    plant = MultibodyPlant(time_step=0.0)
+    with warnings.catch_warnings(record=True) as caught, caplog.at_level(logging.WARNING, logger="drake"):
+        warnings.simplefilter("always")
+        add_arm_file(plant, Parser(plant), path)
+    (note,) = [w.message for w in caught if issubclass(w.category, ParserWarningsNote)]
+    assert "1 type" in note.summary and "transmission" in note.summary, note.summary
+    assert not [r for r in caplog.records if r.name == "drake" and r.levelno >= logging.WARNING], \
+        [r.getMessage() for r in caplog.records]
+
+
 @pytest.mark.skipif(importlib.util.find_spec("example_robot_data") is None and not any(
     (Path(p) / "cmeel.prefix" / "share" / "example-robot-data").is_dir() for p in __import__("sys").path if p),
     reason="needs example-robot-data (the stock_arms extra)")
-def test_tiago_simulates_in_at_most_five_short_lines(tmp_path):
-    out = tmp_path / "tiago"
-    result = run_cli("simulate", "tiago", "--out", str(out), "--scenario_text", "{duration: 0.05}", timeout=300)
+@pytest.mark.parametrize("robot", ["tiago", "pr2"])
+def test_a_real_robot_simulates_in_at_most_five_short_lines(tmp_path, robot):
+    out = tmp_path / robot
+    result = run_cli("simulate", robot, "--out", str(out), "--scenario_text", "{duration: 0.05}", timeout=300)
     assert result.returncode == 0, result.stderr
     # The progress line comes every 2 s of wall time (none on an idle machine for this run): it says
     # the run is alive, it is not noise, and a busy machine must not fail the test.
@@ -148,7 +171,7 @@ def test_tiago_simulates_in_at_most_five_short_lines(tmp_path):
     assert "WARNING:drake" not in result.stderr
     notes = [line for line in lines if "results in" not in line]   # that one names paths
     assert all(len(line) <= 110 for line in notes), notes
-    assert any("tiago.urdf:" in line and "parser warnings" in line and "transmission" in line for line in notes)
+    assert any(f"{robot}.urdf:" in line and "parser warnings" in line for line in notes)
     text = (out / "notes.txt").read_text()
     assert text.count("found as a child of 'joint' is currently unsupported") >= 10   # every one, in full
     assert "joint damping left out" in text

@@ -63,13 +63,16 @@ class ArmParts:
 
 _PARSED: set = set()   # files whose Drake parser warnings were shown (once per process)
 
-# Drake's parser warnings about what drake_mm leaves out on purpose: tags Drake does not read
-# (a joint's <calibration>, <safety_controller>, ...), transmissions other than Drake's own (drake_mm's
-# actuators are the description's), joint friction (eq. 7 has none, see the damping note). Each is
-# (pattern of the message, its kind in the summary).
+# Drake's parser warnings about what drake_mm leaves out on purpose: tags and attributes Drake does not
+# read (a joint's <calibration>, <safety_controller>, a link's `type`, ...), transmissions (drake_mm's
+# actuators are the description's, so their type, gear ratio or joint do not matter), joint friction
+# (eq. 7 has none, see the damping note). Each is (pattern of the message, its kind in the summary).
 IGNORED_PARSER_WARNINGS = (
     (re.compile(r"The tag '([^']+)' found as a child of '[^']+' is currently unsupported"), None),   # the tag
+    (re.compile(r"The attribute '([^']+)' found in a '[^']+' tag is currently unsupported"), None),
     (re.compile(r"<transmission> has a type that isn't 'SimpleTransmission'"), "transmission"),
+    (re.compile(r"'transmission' element contains a mechanicalReduction element"), "transmission"),
+    (re.compile(r"Skipping transmission since it's attached to a fixed joint"), "transmission"),
     (re.compile(r"non-zero value for the 'friction' attribute"), "friction"),
 )
 
