@@ -1,6 +1,8 @@
 import ast
 import subprocess
 import sys
+import sysconfig
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -47,6 +49,19 @@ def written(path, text):
     """`path`, after writing `text` to it (UTF-8): a test's input file in one line."""
     path.write_text(text, encoding="utf-8")
     return path
+
+
+def has_example_robot_data(robot_dir: str) -> bool:
+    """Is example-robot-data's `robots/<robot_dir>` installed (the stock_arms extra: TIAGo, PR2)?"""
+    return any((Path(root) / "cmeel.prefix/share/example-robot-data/robots" / robot_dir).is_dir()
+               for root in {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]})
+
+
+def load_example_robot(name: str, robot_dir: str):
+    """The bundled robot `name` read from example-robot-data's `robot_dir`, or the test skipped."""
+    if not has_example_robot_data(robot_dir):
+        pytest.skip("example-robot-data is not installed (pip install example-robot-data)")
+    return drake_mm.load_robot(name)
 
 
 def random_q(rng, n, steer=None):

@@ -39,14 +39,19 @@ NOISY_ARM = """<?xml version="1.0"?>
 """
 
 
-def test_drakes_parser_warnings_on_ignored_tags_are_one_note_per_file(tmp_path, caplog):
-    path = tmp_path / "noisy_arm.urdf"
-    path.write_text(NOISY_ARM)
+def _parse(path, text, caplog):
+    """The ParserWarningsNotes of parsing `text` (written to `path`) into a new plant; Drake's log in caplog."""
+    path.write_text(text)
     plant = MultibodyPlant(time_step=0.0)
     with warnings.catch_warnings(record=True) as caught, caplog.at_level(logging.WARNING, logger="drake"):
         warnings.simplefilter("always")
         add_arm_file(plant, Parser(plant), path)
-    notes = [w.message for w in caught if issubclass(w.category, ParserWarningsNote)]
+    return [w.message for w in caught if issubclass(w.category, ParserWarningsNote)]
+
+
+def test_drakes_parser_warnings_on_ignored_tags_are_one_note_per_file(tmp_path, caplog):
+    path = tmp_path / "noisy_arm.urdf"
+    notes = _parse(path, NOISY_ARM, caplog)
     assert len(notes) == 1
     note = notes[0]
     assert note.summary == "noisy_arm.urdf: 5 parser warnings (2 safety_controller, 1 calibration, 1 friction, " \
@@ -144,13 +149,7 @@ GEARED_ARM = NOISY_ARM.replace('<link name="tool"/>', '<link name="tool" type="l
 
 
 def test_drakes_warnings_on_link_attributes_and_transmissions_are_in_the_one_note(tmp_path, caplog):
-    path = tmp_path / "geared_arm.urdf"
-    path.write_text(GEARED_ARM)
-    plant = MultibodyPlant(time_step=0.0)
-    with warnings.catch_warnings(record=True) as caught, caplog.at_level(logging.WARNING, logger="drake"):
-        warnings.simplefilter("always")
-        add_arm_file(plant, Parser(plant), path)
-    (note,) = [w.message for w in caught if issubclass(w.category, ParserWarningsNote)]
+    (note,) = _parse(tmp_path / "geared_arm.urdf", GEARED_ARM, caplog)
     assert "1 type" in note.summary and "transmission" in note.summary, note.summary
     assert not [r for r in caplog.records if r.name == "drake" and r.levelno >= logging.WARNING], \
         [r.getMessage() for r in caplog.records]

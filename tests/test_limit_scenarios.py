@@ -3,11 +3,11 @@ the analytic controller breaks and the task-space QP holds: the paper robot's θ
 against its torso; and the sweep over the limit's tightness."""
 
 import math
-import sysconfig
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import has_example_robot_data
 
 from drake_mm.io.errors import InputError
 from drake_mm.scenario.loading import load_scenario
@@ -64,12 +64,7 @@ def test_a_sweep_over_limit_tightness_keeps_the_open_sides_infinite():
     assert scenario.position_limits[0] == [-INF, INF] and scenario.position_limits[4] == [-INF, INF]
 
 
-def _has_tiago() -> bool:
-    return any((Path(root) / "cmeel.prefix/share/example-robot-data/robots/tiago_description").is_dir()
-               for root in {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]})
-
-
-@pytest.mark.skipif(not _has_tiago(), reason="example-robot-data is not installed (pip install example-robot-data)")
+@pytest.mark.skipif(not has_example_robot_data("tiago_description"), reason="example-robot-data is not installed (pip install example-robot-data)")
 def test_tiago_reaching_low_breaks_its_torso_limit_under_the_analytic_controller_not_the_qp():
     text = "{duration: 5.0, controller: {kind: %s}}"
     rac = run_scenario(load_scenario("tiago_low_reach", text % "rac"), replay=False)

@@ -6,12 +6,11 @@ the same joints held (D, g, J, Ḃη, m, the gripper's pose), finite differences
 chain plant; the bundled reach converges in both continuous formulations.
 """
 
-import sysconfig
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import assert_converged, pose_derivative, random_states
+from conftest import assert_converged, load_example_robot, pose_derivative, random_states
 from test_robot_file import _compare_with_pinocchio
 
 import drake_mm
@@ -26,10 +25,7 @@ ARMS = [f"{side}_{joint}" for side in "rl" for joint in (
 
 @pytest.fixture(scope="module")
 def pr2():
-    for root in {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}:
-        if (Path(root) / "cmeel.prefix/share/example-robot-data/robots/pr2_description").is_dir():
-            return drake_mm.load_robot("pr2")
-    pytest.skip("example-robot-data is not installed (pip install example-robot-data)")
+    return load_example_robot("pr2", "pr2_description")
 
 
 def test_pr2_description(pr2):

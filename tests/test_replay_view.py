@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import has_example_robot_data
 from pydrake.geometry import CalcObb, Mesh, Role
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
 
@@ -338,9 +339,7 @@ def _pr2_masks(image):
 @pytest.mark.skipif(CHROMIUM is None or UNSHARE is None, reason="needs chromium and unshare(1)")
 def test_pr2_two_hand_replay_shows_its_meshes_in_chromium(tmp_path):
     """Every PR2 visual is an .stl: undrawn (Meshcat skips .stl), the frame would show the goals only."""
-    import sysconfig
-    if not any((Path(root) / "cmeel.prefix/share/example-robot-data/robots/pr2_description").is_dir()
-               for root in {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}):
+    if not has_example_robot_data("pr2_description"):
         pytest.skip("example-robot-data is not installed (pip install example-robot-data)")
     out = tmp_path / "run"
     assert main(["simulate", "pr2_two_hands", "--scenario_text", "{duration: 0.2}", "--out", str(out),

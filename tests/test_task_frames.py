@@ -6,12 +6,11 @@ compiled per-state kernel against the per-frame Python path; the PR2's two-hand 
 its log, summary, plots and replay name and draw each hand.
 """
 
-import sysconfig
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import along, random_q
+from conftest import along, load_example_robot, random_q
 
 import drake_mm
 from drake_mm.description.types import DescriptionError
@@ -138,10 +137,7 @@ def test_bad_task_frames_are_one_line_errors(tmp_path, task, field, says):
 
 @pytest.fixture(scope="module")
 def two_hands():
-    for root in {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}:
-        if (Path(root) / "cmeel.prefix/share/example-robot-data/robots/pr2_description").is_dir():
-            return drake_mm.load_robot("pr2_two_hands")
-    pytest.skip("example-robot-data is not installed (pip install example-robot-data)")
+    return load_example_robot("pr2_two_hands", "pr2_description")
 
 
 def test_pr2_two_hands_rows_are_the_one_hand_robots(two_hands, rng):
