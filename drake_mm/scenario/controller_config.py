@@ -75,6 +75,16 @@ class PriorityTask:
 
 
 @dataclasses.dataclass
+class SensorNoiseConfig:
+    """Gaussian noise on what a sampled controller sees: standard deviations of q (m, rad) and η (m/s,
+    rad/s), one per coordinate or one number for all, drawn from numpy's Generator seeded with `seed`
+    (the same seed, the same noise; the plant's true state is not touched)."""
+    q: Gains = 0.0
+    eta: Gains = 0.0
+    seed: int = 0
+
+
+@dataclasses.dataclass
 class ControllerConfig:
     """Gains of ë + K1 ė + K0 e = 0 (eq. 10) as diagonals, and redundancy resolution.
 
@@ -95,12 +105,23 @@ class ControllerConfig:
     # Hz: run the controller sampled, its actuation held between samples (zero-order hold); None:
     # continuous for rac, DEFAULT_QP_RATE for qp.
     rate: typing.Optional[float] = None
+    # What the sampled controller sees (systems/sensor_model.py; both need a rate): noisy (q, η), and
+    # measurements K whole periods old (a number of periods, not seconds: the delay is a whole number of them).
+    noise: typing.Optional[SensorNoiseConfig] = None
+    delay_periods: float = 0
 
     def sample_rate(self) -> float | None:
         """The control rate in Hz, None for a continuous controller."""
         return DEFAULT_QP_RATE if self.rate is None and self.kind == "qp" else self.rate
 
+    def imperfect_sensing(self) -> bool:
+        """Whether the controller sees anything but the true state now (noise above 0 or a delay)."""
+        noise = self.noise
+        noisy = noise is not None and (np.any(np.asarray(noise.q, float) != 0)
+                                       or np.any(np.asarray(noise.eta, float) != 0))
+        return bool(noisy or self.delay_periods != 0)
+
 
 __all__ = ["CONTROLLER_KINDS", "ControllerConfig", "DEFAULT_QP_RATE", "DampedLeastSquaresConfig", "Gains",
-           "MAX_CONTROL_RATE", "NULL_SPACE_OBJECTIVES", "NullSpaceConfig", "PriorityTask", "TASK_SOURCES",
-           "per_coordinate"]
+           "MAX_CONTROL_RATE", "NULL_SPACE_OBJECTIVES", "NullSpaceConfig", "PriorityTask", "SensorNoiseConfig",
+           "TASK_SOURCES", "per_coordinate"]

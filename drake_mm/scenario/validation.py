@@ -61,7 +61,7 @@ def validate_scenario(scenario: Scenario, source: str | None = None) -> None:
     with raising_as(ScenarioError):
         _validate_run(scenario, src, n, m)
         _validate_reference(scenario.reference, src, p)
-        _validate_controller(scenario.controller, src, n, p)
+        _validate_controller(scenario.controller, src, n, m, p)
         _validate_simulator(scenario, src)
         _validate_mismatch(scenario, src, description)
         _validate_contact(scenario, src, description)
@@ -132,8 +132,9 @@ def _validate_reference(ref, src: str, p: int) -> None:
                                 f"{MIN_SEGMENT_DURATION:g} s ending at a finite time")
 
 
-def _validate_controller(c, src: str, n: int, p: int) -> None:
-    """controller: stable gains, one per task coordinate; damping, null space and priority levels."""
+def _validate_controller(c, src: str, n: int, m: int, p: int) -> None:
+    """controller: stable gains, one per task coordinate; damping, null space and priority levels; the
+    kind, rate, sensor noise and delay."""
     hurwitz = (" (ë + K1 ė + K0 e = 0 is stable iff s² + K1_i s + K0_i is Hurwitz for every i, which for "
                "diagonal gains is exactly K0_i > 0 and K1_i > 0)")
     for name, gains in (("K0", c.K0), ("K1", c.K1)):
@@ -156,6 +157,7 @@ def _validate_controller(c, src: str, n: int, p: int) -> None:
         if c.rate > MAX_CONTROL_RATE:
             raise ScenarioError(src, "controller.rate", f"is {c.rate:g} Hz; expected at most {MAX_CONTROL_RATE:g} Hz "
                                 "(a period of at least 10 µs)")
+    _validate_sensing(c, src, n, m)
     if c.kind == "qp":
         if c.priority:
             raise ScenarioError(src, "controller.priority", "is given with kind qp; expected one of them (the QP's "
@@ -163,6 +165,31 @@ def _validate_controller(c, src: str, n: int, p: int) -> None:
         if ns.objective == "manipulability":
             raise ScenarioError(src, "controller.null_space.objective", "is manipulability with kind qp; expected "
                                 "posture or none")
+
+
+def _validate_sensing(c, src: str, n: int, m: int) -> None:
+    """controller.noise and controller.delay_periods: non-negative deviations (one per coordinate or one
+    for all), a seed numpy takes, a whole number of periods, and a rate to count them in."""
+    if c.noise is not None:
+        for field, size, what in (("q", n, "position, m or rad"), ("eta", m, "actuator velocity, m/s or rad/s")):
+            value = getattr(c.noise, field)
+            name = f"controller.noise.{field}"
+            if isinstance(value, (list, tuple)):
+                require_finite(value, src, name, size=size, hint=f" (one standard deviation per {what}, "
+                               "or one number for all)")
+            require_finite(value, src, name, nonnegative=True, hint=" (a standard deviation; 0 for none)")
+        require_finite(c.noise.seed, src, "controller.noise.seed", nonnegative=True,
+                       hint=" (numpy's Generator takes seeds ≥ 0)")
+    require_finite(c.delay_periods, src, "controller.delay_periods", nonnegative=True,
+                   hint=" (controller periods; 0 for none)")
+    if c.delay_periods != int(c.delay_periods):
+        raise ScenarioError(src, "controller.delay_periods", f"is {c.delay_periods:g}; expected a whole number of "
+                            "controller periods (the delay is K / controller.rate)")
+    if c.sample_rate() is None:
+        for field, given in (("noise", c.noise is not None), ("delay_periods", c.delay_periods != 0)):
+            if given:
+                raise ScenarioError(src, f"controller.{field}", "is given without controller.rate; expected a rate "
+                                    "(Hz) for the sampled controller that sees it, e.g. controller: {rate: 500}")
 
 
 def check_gains(gains, source: str, field: str, size: int, what: str, hint: str = "") -> None:

@@ -14,7 +14,8 @@ import numpy as np
 from drake_mm.sim.actuator_limits import position_limit_report, saturation_time, velocity_limit_report
 from drake_mm.sim.log import peak_error_norm, slip_summary
 from drake_mm.sim.results import SUMMARY
-from drake_mm.station.closed_loop import ClosedLoop
+from drake_mm.systems.qp_controller import TICK_NAMES
+from drake_mm.station.closed_loop import ClosedLoop, find_qp
 
 
 def finite_or_none(x):
@@ -103,9 +104,36 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         "log_samples": int(len(log["t"]) if log_samples is None else log_samples),
         # Formulation contact: the wheels' slip measured on the contact plant (else None: ideal rolling).
         **slip_summary(log),
+        # The simulator's context is the integrator's: where the QP counted its ticks.
+        **qp_ticks(station, integrator.get_context()),
     }
     return RunFacts(station, status, reason, exception, sim_time, wall, numbers, tuple(last), breach,
                     position_breach)
+
+
+def qp_ticks(station: ClosedLoop, root_context) -> dict:
+    """The QP's ticks: how many, how many needed the slack program because the bounds could not all hold
+    (`qp_infeasible_ticks`), and `controller_failure`, one line if a solver failed (None otherwise;
+    all None for a controller without a sampled QP)."""
+    qp = find_qp(station.controller)
+    counts = None if qp is None else qp.tick_counts(qp.GetMyContextFromRoot(root_context))
+    if counts is None:
+        return {"qp_ticks": None, "qp_infeasible_ticks": None, "controller_failure": None}
+    ticks = sum(counts[name] for name in TICK_NAMES)
+    failure = None if not counts["failed"] else (
+        f"the QP's solvers failed at {counts['failed']} of {ticks} ticks (first at t = "
+        f"{counts['first_failure_time_s']:.6g} s: {counts['first_failure_result']}); those ticks applied the "
+        "unconstrained τ clipped to the torque limits")
+    return {"qp_ticks": ticks, "qp_infeasible_ticks": counts["infeasible"], "controller_failure": failure}
+
+
+def sensing(controller) -> dict:
+    """What the controller saw: the rate is said beside it; the noise (σ of q and η, the seed) and the delay."""
+    noise = controller.noise
+    rate = controller.sample_rate()
+    return {"sensor_noise": None if noise is None else {"q": noise.q, "eta": noise.eta, "seed": noise.seed},
+            "sensor_delay_periods": int(controller.delay_periods),
+            "sensor_delay_s": float(controller.delay_periods / rate) if rate else 0.0}
 
 
 def summarize(facts: RunFacts, written: Written | None = None) -> dict:
@@ -136,7 +164,8 @@ def summarize(facts: RunFacts, written: Written | None = None) -> dict:
                "failure_time_s": None if finished else finite_or_none(facts.sim_time),
                "robot": robot.name, "formulation": scenario.formulation,
                # The controller of the scenario (a user's own controller: what the scenario would have run).
-               "controller": scenario.controller.kind, "control_rate_hz": scenario.controller.sample_rate()}
+               "controller": scenario.controller.kind, "control_rate_hz": scenario.controller.sample_rate(),
+               **sensing(scenario.controller)}
     if facts.numbers is None:   # a bug while gathering the log: what is known
         summary.update({"final_task_error": None, "final_task_error_norm": None})
     else:

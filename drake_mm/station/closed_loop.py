@@ -26,12 +26,14 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_mm.model.plant_model import PlantModel
 from drake_mm.model.robot import Robot
 from drake_mm.scenario.config import Scenario
+from drake_mm.scenario.controller_config import SensorNoiseConfig, per_coordinate
 from drake_mm.station.formulations import Formulation
 from drake_mm.station.station import StationDiagram, make_station
 from drake_mm.systems import references
 from drake_mm.systems.controllers import ReducedInverseDynamicsController, ResolvedAccelerationController
 from drake_mm.systems.priority_controller import priority_controller_factory
 from drake_mm.systems.qp_controller import QpLimits, TaskSpaceQpController
+from drake_mm.systems.sensor_model import SampledSensor
 
 CONTROLLER_PORTS = ("reduced_state", "model_at_state", "task_reference")   # inputs; output: actuation
 
@@ -131,8 +133,9 @@ def make_controller(station: StationDiagram, outer_loop: System | None = None) -
     scenario, plant, plant_model = station.scenario, station.controller_plant, station.controller_plant_model
     limits = station.controller_robot.description.actuators
     rate = scenario.controller.sample_rate()
+    sensor = _sensor(station, rate)
     if outer_loop is None and scenario.controller.kind == "qp":
-        return _sampled(_qp_controller(station, rate), rate, ("actuation", "qp_status"))
+        return _sampled(_qp_controller(station, rate), rate, ("actuation", "qp_status"), sensor)
     if outer_loop is None and scenario.controller.priority:
         outer_loop = priority_controller_factory(scenario.controller.priority)(
             plant, plant_model, scenario, station.q0, limits.velocity_limits)
@@ -155,7 +158,7 @@ def make_controller(station: StationDiagram, outer_loop: System | None = None) -
     builder.ExportOutput(inverse_dynamics.GetOutputPort("actuation"), "actuation")
     diagram = builder.Build()
     diagram.set_name("controller")
-    return diagram if rate is None else _sampled(diagram, rate, ("actuation",))
+    return diagram if rate is None else _sampled(diagram, rate, ("actuation",), sensor)
 
 
 def _qp_controller(station: StationDiagram, rate: float) -> System:
@@ -173,13 +176,37 @@ def _qp_controller(station: StationDiagram, rate: float) -> System:
     return qp
 
 
-def _sampled(controller: System, rate: float, outputs: tuple[str, ...]) -> Diagram:
+def _sensor(station: StationDiagram, rate: float | None) -> SampledSensor | None:
+    """The scenario's noise and delay on what the controller sees (None when it sees the true state now)."""
+    config = station.scenario.controller
+    if rate is None or not config.imperfect_sensing():
+        return None
+    n, m = len(station.q0), len(station.eta0)
+    noise = config.noise or SensorNoiseConfig()
+    sensor = SampledSensor(1.0 / rate, np.concatenate([per_coordinate(noise.q, n), per_coordinate(noise.eta, m)]),
+                           noise.seed, int(config.delay_periods), np.concatenate([station.q0, station.eta0]))
+    sensor.set_name("sensor")
+    return sensor
+
+
+def _sampled(controller: System, rate: float, outputs: tuple[str, ...], sensor: SampledSensor | None = None) -> Diagram:
     """`controller` run at `rate` Hz: each output held between samples by a ZeroOrderHold, so the
-    controller is evaluated at the sample times only."""
+    controller is evaluated at the sample times only.
+
+    Args:
+        sensor: between the state and the controller (noise, delay); the controller then computes its
+            model from what the sensor says (its `model_at_state` input, the true state's, is not exported).
+    """
     builder = DiagramBuilder()
     builder.AddSystem(controller)
     for name in CONTROLLER_PORTS:
-        if controller.HasInputPort(name):
+        if not controller.HasInputPort(name):
+            continue
+        if sensor is not None and name == "reduced_state":
+            builder.AddSystem(sensor)
+            builder.ExportInput(sensor.GetInputPort("reduced_state"), name)
+            builder.Connect(sensor.GetOutputPort("measured_state"), controller.GetInputPort(name))
+        elif sensor is None or name != "model_at_state":
             builder.ExportInput(controller.GetInputPort(name), name)
     for name in outputs:
         port = controller.GetOutputPort(name)
@@ -190,6 +217,18 @@ def _sampled(controller: System, rate: float, outputs: tuple[str, ...]) -> Diagr
     diagram = builder.Build()
     diagram.set_name("controller")
     return diagram
+
+
+def find_qp(system: System) -> TaskSpaceQpController | None:
+    """The task-space QP inside `system` (the controller, or a diagram around it), None if it has none."""
+    if isinstance(system, TaskSpaceQpController):
+        return system
+    if isinstance(system, Diagram):
+        for child in system.GetSystems():
+            found = find_qp(child)
+            if found is not None:
+                return found
+    return None
 
 
 def build_closed_loop(scenario: Scenario, controller: System | None = None, reference: System | None = None,

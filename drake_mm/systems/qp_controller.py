@@ -36,7 +36,7 @@ import dataclasses
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolutionResult, SolverOptions
 from pydrake.systems.framework import ValueProducer
 
 from drake_mm import kernels
@@ -55,6 +55,7 @@ SOLVER_TOLERANCE = 1e-10      # OSQP's eps_abs and eps_rel (with polishing: the 
 
 # The `qp_status` output: what the tick did.
 TICK_UNCONSTRAINED, TICK_SOLVED, TICK_INFEASIBLE, TICK_FAILED = 0.0, 1.0, 2.0, 3.0
+TICK_NAMES = ("unconstrained", "solved", "infeasible", "failed")   # by code
 _NO_LIMITS = np.zeros(0)
 
 
@@ -118,6 +119,34 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
                                      prerequisites_of_calc={self._tick.ticket()})
         self.DeclareVectorOutputPort("qp_status", 1, lambda c, o: o.SetAtIndex(0, self._tick.Eval(c).status),
                                      prerequisites_of_calc={self._tick.ticket()})
+        # Sampled: what each tick did, counted in the context (a member would count every context's
+        # evaluations, a cache recomputation twice): ticks per TICK_* code, then the first failure's time
+        # and its SolutionResult. Read by tick_counts(); the summary reports them.
+        self._counts = None
+        if period is not None:
+            self._counts = self.DeclareDiscreteState(np.array([0.0] * len(TICK_NAMES) + [np.nan, np.nan]))
+            self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._count_tick)
+
+    def tick_counts(self, context) -> dict | None:
+        """What the ticks did so far in this (the system's) context: {TICK name: ticks, ...,
+        "first_failure_time_s", "first_failure_result"} (the failed solve's SolutionResult name);
+        None when the controller is not sampled (nothing counted)."""
+        if self._counts is None:
+            return None
+        x = context.get_discrete_state(self._counts).value()
+        counts = {name: int(x[i]) for i, name in enumerate(TICK_NAMES)}
+        failed = not np.isnan(x[len(TICK_NAMES)])
+        counts["first_failure_time_s"] = float(x[len(TICK_NAMES)]) if failed else None
+        counts["first_failure_result"] = SolutionResult(int(x[len(TICK_NAMES) + 1])).name if failed else None
+        return counts
+
+    def _count_tick(self, context, discrete_state):
+        tick = self._tick.Eval(context)
+        x = context.get_discrete_state(self._counts).value().copy()
+        x[int(tick.status)] += 1
+        if tick.status == TICK_FAILED and np.isnan(x[len(TICK_NAMES)]):
+            x[len(TICK_NAMES):] = context.get_time(), tick.solver_result.value
+        discrete_state.get_mutable_vector(self._counts).SetFromVector(x)
 
     # --- one tick ------------------------------------------------------------------------------------------
     def _calc_tick(self, context, tick):
@@ -143,17 +172,19 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
                 x = result.GetSolution(program.x)
                 tick.set_value(_Tick(x[self._m:2 * self._m], status))
                 return
+        failure = result.get_solution_result()
         # The slack program always has a solution (the bounds alone are a box and bands of a): a failure
         # is the solver's. Hold the bounds as well as the unconstrained τ can: clip it, and say so.
         low = -np.inf if self._limits.torque_lower is None else self._limits.torque_lower
         high = np.inf if self._limits.torque_upper is None else self._limits.torque_upper
-        tick.set_value(_Tick(np.clip(tau, low, high), TICK_FAILED))
+        tick.set_value(_Tick(np.clip(tau, low, high), TICK_FAILED, failure))
 
 
 @dataclasses.dataclass
 class _Tick:
     tau: np.ndarray
     status: float
+    solver_result: SolutionResult = SolutionResult.kSolutionFound   # of the failed solve (TICK_FAILED)
 
 
 def _checked_limits(limits: QpLimits, n: int, m: int) -> QpLimits:
