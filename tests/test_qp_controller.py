@@ -255,3 +255,45 @@ def test_at_every_tick_of_the_paper_example_the_solved_qp_is_the_cascade():
     tau, tau_cascade = solved.log["tau"], cascade.log["tau"]
     scale = np.abs(tau_cascade).max(axis=0)
     np.testing.assert_allclose(tau, tau_cascade, rtol=1e-6, atol=1e-6 * scale.max())
+
+
+def _paper_joint_driven_at_its_limit(tmp_path, torque_limits: str) -> Path:
+    """The paper robot with θ4 limited to [-1, 0.35] and the given torque limits."""
+    path = tmp_path / "paper_theta4_torque_limited.yaml"
+    path.write_text(bundled_robot_path("paper_5dof").read_text().replace(
+        "a: 150, theta: 0,     d: 0}", "a: 150, theta: 0,     d: 0, limits: [-1.0, 0.35]}")
+        + f"\nactuators:\n  torque_limits: {torque_limits}\n")
+    return path
+
+
+def test_ticks_whose_bounds_cannot_all_hold_are_counted_in_the_summary(tmp_path):
+    """θ4 starts 0.05 rad below its limit at 0.9 rad/s with its torque bounded to 0.05 N·m and the heading's
+    to 2 N·m: too little to stop θ4 before the limit and keep the task, so the slack program runs: the
+    summary counts those ticks, the bounds hold (torques at every step, the position limit) and the run
+    ends ok. With the torques free no tick is infeasible."""
+    counts = {}
+    for name, limits in (("tight", "[100, 2, 0.05, 100]"), ("free", "[100, 100, 100, 100]")):
+        robot = _paper_joint_driven_at_its_limit(tmp_path, limits)
+        result = run_scenario(load_scenario("paper_5dof", f"{{robot: {robot}, duration: 0.3, initial_velocities: "
+                                                          "[0, 0, 0.9, 0], controller: {kind: qp}}"), replay=False)
+        s = result.summary
+        assert s["status"] == "ok" and s["controller_failure"] is None and s["qp_ticks"] == 150
+        assert np.all(np.abs(result.log["tau"]) <= np.array(eval(limits)) + 1e-6)
+        assert s["max_position_limit_violation"] <= 1e-5
+        counts[name] = s["qp_infeasible_ticks"]
+    assert counts["tight"] > 5 and counts["free"] == 0
+
+
+def test_a_solver_failure_is_one_line_in_the_summary_not_a_traceback(tmp_path):
+    """Every torque bounded to 1e-3 while θ4 runs at 3 rad/s into its limit 0.05 rad away: the bounds alone
+    cannot all hold (no τ stops the joint), so even the slack program has no solution. The run goes on with
+    the clipped unconstrained τ and the summary says so in one line (`controller_failure`), not a traceback,
+    and the position breach it causes names the failure."""
+    robot = _paper_joint_driven_at_its_limit(tmp_path, "[0.001, 0.001, 0.001, 0.001]")
+    s = run_scenario(load_scenario("paper_5dof", f"{{robot: {robot}, duration: 0.1, initial_velocities: "
+                                                 "[0, 0, 3.0, 0], controller: {kind: qp}}"), replay=False).summary
+    assert s["exception"] is None and s["status"] == "limit_exceeded"
+    assert "the QP's solvers failed" in s["reason"]
+    line = s["controller_failure"]
+    assert "\n" not in line and line.startswith("the QP's solvers failed at 50 of 50 ticks (first at t = 0 s: "
+                                                "kInfeasibleConstraints"), line

@@ -81,9 +81,12 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         + ")")
     lower, upper = robot.description.position_limits()
     position, position_breach = position_limit_report(log["q"], lower, upper, robot.position_names)
+    ticks = qp_ticks(station, integrator.get_context())   # the simulator's context: where the QP counted
     if position_breach:
-        position_breach += (" (between the QP's samples; raise controller.rate)" if station.scenario.controller.kind
-                            == "qp" else " (controller kind rac does not know them; controller {kind: qp} holds them)")
+        position_breach += (" (controller kind rac does not know them; controller {kind: qp} holds them)"
+                            if station.scenario.controller.kind != "qp" else
+                            " (the QP's solvers failed, see controller_failure)" if ticks["controller_failure"]
+                            else " (between the QP's samples; raise controller.rate)")
     numbers = {
         "last_task_error_norm": finite_or_none(np.linalg.norm(last)),
         # Between the steps too (sim/log.peak_error_norm): a peak inside a long step is not missed.
@@ -104,8 +107,7 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         "log_samples": int(len(log["t"]) if log_samples is None else log_samples),
         # Formulation contact: the wheels' slip measured on the contact plant (else None: ideal rolling).
         **slip_summary(log),
-        # The simulator's context is the integrator's: where the QP counted its ticks.
-        **qp_ticks(station, integrator.get_context()),
+        **ticks,
     }
     return RunFacts(station, status, reason, exception, sim_time, wall, numbers, tuple(last), breach,
                     position_breach)
@@ -120,10 +122,13 @@ def qp_ticks(station: ClosedLoop, root_context) -> dict:
     if counts is None:
         return {"qp_ticks": None, "qp_infeasible_ticks": None, "controller_failure": None}
     ticks = sum(counts[name] for name in TICK_NAMES)
+    result = counts["first_failure_result"]
+    why = (" (the bounds alone cannot all hold, e.g. torque limits too small to stop a joint before its position "
+           "limit)") if result == "kInfeasibleConstraints" else ""
     failure = None if not counts["failed"] else (
         f"the QP's solvers failed at {counts['failed']} of {ticks} ticks (first at t = "
-        f"{counts['first_failure_time_s']:.6g} s: {counts['first_failure_result']}); those ticks applied the "
-        "unconstrained τ clipped to the torque limits")
+        f"{counts['first_failure_time_s']:.6g} s: {result}{why}); those ticks applied the unconstrained τ "
+        "clipped to the torque limits")
     return {"qp_ticks": ticks, "qp_infeasible_ticks": counts["infeasible"], "controller_failure": failure}
 
 
