@@ -13,6 +13,7 @@ from pydrake.multibody.plant import MultibodyPlant
 
 import drake_mm
 from drake_mm.description.paths import bundled_robot_path
+from drake_mm.description.types import DescriptionError
 from drake_mm.scenario import ScenarioError, load_scenario
 from drake_mm.sim.run import run_scenario
 from drake_mm.model.plant_builder import add_robot
@@ -297,3 +298,64 @@ def test_a_solver_failure_is_one_line_in_the_summary_not_a_traceback(tmp_path):
     line = s["controller_failure"]
     assert "\n" not in line and line.startswith("the QP's solvers failed at 50 of 50 ticks (first at t = 0 s: "
                                                 "kInfeasibleConstraints"), line
+
+
+# -- the differential drive's wheel envelope --------------------------------------------------------------------
+
+def _paper_with_wheel_limits(tmp_path, speed: float, torque: float) -> Path:
+    path = tmp_path / "paper_wheel_limits.yaml"
+    path.write_text(bundled_robot_path("paper_5dof").read_text().replace(
+        "  axle_track: 381 ", f"  wheel_speed_limit: {speed}\n  wheel_torque_limit: {torque}\n  axle_track: 381 "))
+    return path
+
+
+def test_the_wheel_maps_are_the_robots_wheel_speeds_and_torques(paper, rng):
+    from drake_mm.systems.qp_controller import wheel_maps
+    robot, _, plant_model = paper
+    W, T = wheel_maps(plant_model.constraint, robot.description, 4)
+    for _ in range(3):
+        eta, tau = rng.uniform(-1, 1, 4), rng.uniform(-10, 10, 4)
+        np.testing.assert_allclose(W @ eta, robot.wheel_speeds(eta), rtol=1e-14)
+        np.testing.assert_allclose(T @ tau, robot.wheel_torques(tau), rtol=1e-14)
+
+
+def test_the_rac_breaks_the_wheel_envelope_and_the_qp_holds_it(tmp_path):
+    """The paper example takes the right wheel to 3.27 rad/s and 0.944 N·m; with the envelope at 3 rad/s and
+    0.85 N·m the RAC (which does not know it) breaks both and says so, the QP holds both (speed to the sampling's
+    1e-6, torque to the solver's) and still tracks the line."""
+    robot = _paper_with_wheel_limits(tmp_path, 3.0, 0.85)
+    summary = {}
+    for kind in ("rac", "qp"):
+        result = run_scenario(load_scenario("paper_5dof", f"{{robot: {robot}, controller: {{kind: {kind}, "
+                                                          "rate: 500}}"), replay=False)
+        summary[kind] = s = result.summary
+        assert s["final_task_error_norm"] < 1e-6
+        speed = np.abs(result.log["wheel_speeds"]).max() - 3.0
+        assert s["max_wheel_speed_limit_violation"] == pytest.approx(max(speed, 0.0), abs=1e-12)
+    rac, qp = summary["rac"], summary["qp"]
+    assert rac["status"] == "limit_exceeded" and "right wheel's speed" in rac["reason"]
+    assert rac["max_wheel_speed_limit_violation"] > 0.2 and rac["max_wheel_torque_limit_violation"] > 0.05
+    assert qp["status"] == "ok"
+    assert qp["max_wheel_speed_limit_violation"] < 1e-6 and qp["max_wheel_torque_limit_violation"] < 1e-8
+
+
+@pytest.mark.parametrize("field, value, words", [
+    ("wheel_speed_limit", "-1.0", "base.wheel_speed_limit: is -1.0; expected a positive number"),
+    ("wheel_torque_limit", ".nan", "base.wheel_torque_limit: is nan; expected a finite number"),
+    ("wheel_torque_limit", "0", "base.wheel_torque_limit: is 0.0; expected a positive number"),
+])
+def test_bad_wheel_limits_name_the_field(tmp_path, field, value, words):
+    path = tmp_path / "paper_bad_wheels.yaml"
+    path.write_text(bundled_robot_path("paper_5dof").read_text().replace("  axle_track: 381 ",
+                                                                          f"  {field}: {value}\n  axle_track: 381 "))
+    with pytest.raises(DescriptionError, match=re.escape(words)):
+        drake_mm.load_description(path)
+
+
+def test_wheel_limits_without_wheel_geometry_name_the_field(tmp_path):
+    path = tmp_path / "paper_no_track.yaml"
+    text = bundled_robot_path("paper_5dof").read_text()
+    path.write_text(re.sub(r"  axle_track: 381.*\n", "  wheel_speed_limit: 3.0\n", text))
+    with pytest.raises(DescriptionError, match=re.escape(
+            "base.wheel_speed_limit: needs base.wheel_radius and base.axle_track")):
+        drake_mm.load_description(path)

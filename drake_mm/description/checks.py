@@ -87,6 +87,16 @@ def check_fields(d: RobotDescription) -> None:
         value = getattr(b, field)
         if value is not None:
             lengths(d, value, f"base.{field}", positive=True)
+    for field, unit in (("wheel_speed_limit", "rad/s"), ("wheel_torque_limit", "N·m")):
+        value = getattr(b, field)
+        if value is None:
+            continue
+        require_finite(value, src, f"base.{field}", positive=True, hint=f" ({unit}, each drive wheel)")
+        if b.kind == "differential_drive" and not (b.wheel_radius and b.axle_track):
+            raise err(d, f"base.{field}", "needs base.wheel_radius and base.axle_track (to turn η and τ into "
+                       "the wheels' speeds and torques); expected both, or no wheel limit")
+        if b.kind not in ("differential_drive", "differential_drive_wheels"):
+            raise err(d, f"base.{field}", f"is only for a differential drive, not {b.kind}; remove it")
     if b.kind == "car_like":
         if b.steering_joint is None or b.wheelbase is None:
             raise err(d, "base", "a car_like base needs 'steering_joint' (the DH row right after the "

@@ -105,6 +105,10 @@ class Base:
     # wheelbase L (rear axle midpoint, the x, y of the base, to the front axle).
     steering_joint: typing.Optional[str] = None
     wheelbase: typing.Optional[float] = None      # length_unit
+    # A differential drive's wheel envelope, the same for both drive wheels (the QP bounds it, every run
+    # reports it): |ω_L|, |ω_R| in rad/s and each wheel's torque in N·m (SI whatever length_unit says).
+    wheel_speed_limit: typing.Optional[float] = None
+    wheel_torque_limit: typing.Optional[float] = None
 
 
 @dataclasses.dataclass

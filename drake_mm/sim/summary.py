@@ -11,11 +11,17 @@ import math
 
 import numpy as np
 
-from drake_mm.sim.actuator_limits import position_limit_report, saturation_time, velocity_limit_report
+from drake_mm.sim.actuator_limits import (VELOCITY_LIMIT_TOLERANCE, position_limit_report, saturation_time,
+                                          velocity_limit_report)
 from drake_mm.sim.log import peak_error_norm, slip_summary
 from drake_mm.sim.results import SUMMARY
 from drake_mm.systems.qp_controller import TICK_NAMES
 from drake_mm.station.closed_loop import ClosedLoop, find_qp
+
+
+# Of base.wheel_torque_limit: the QP holds wheel torques to its solver's tolerance, and they are held
+# constant between samples.
+WHEEL_TORQUE_TOLERANCE = 1e-6
 
 
 def finite_or_none(x):
@@ -47,6 +53,7 @@ class RunFacts:
     last_task_error: tuple = ()          # r̃ at the last step
     velocity_breach: str = ""            # why η broke its velocity limits; "" if it did not
     position_breach: str = ""            # why q went beyond its position limits; "" if it did not
+    wheel_breach: str = ""               # why the drive wheels went beyond their envelope; "" if they did not
 
 
 def _reference_rate(station: ClosedLoop):
@@ -81,6 +88,10 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         + ")")
     lower, upper = robot.description.position_limits()
     position, position_breach = position_limit_report(log["q"], lower, upper, robot.position_names)
+    wheels, wheel_breach = wheel_limit_report(robot.description, log)
+    if wheel_breach:
+        wheel_breach += ("" if station.scenario.controller.kind == "qp" else
+                         " (controller kind rac does not know it; controller {kind: qp} holds it)")
     ticks = qp_ticks(station, integrator.get_context())   # the simulator's context: where the QP counted
     if position_breach:
         position_breach += (" (controller kind rac does not know them; controller {kind: qp} holds them)"
@@ -101,6 +112,7 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         "torque_saturation_time_s": saturation_time(log["t"], log["tau"], actuators.torque_limits),
         **velocity,
         **position,
+        **wheels,
         # A discrete plant (formulation contact) takes fixed steps without the integrator.
         "steps": int(integrator.get_num_steps_taken()) if steps is None else int(steps),
         "derivative_evaluations": int(integrator.get_num_derivative_evaluations()),
@@ -110,7 +122,35 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         **ticks,
     }
     return RunFacts(station, status, reason, exception, sim_time, wall, numbers, tuple(last), breach,
-                    position_breach)
+                    position_breach, wheel_breach)
+
+
+def wheel_limit_report(description, log: dict) -> tuple[dict, str]:
+    """How far the drive wheels went beyond the base's wheel_speed_limit (rad/s) and wheel_torque_limit
+    (N·m) (0 when held or not given), and why, beyond VELOCITY_LIMIT_TOLERANCE of the speed limit (η's
+    rule) or WHEEL_TORQUE_TOLERANCE of the torque limit (held exactly between samples)."""
+    base = description.base
+    if "wheel_speeds" in log:
+        columns = {"speed": log["wheel_speeds"], "torque": log["wheel_torques"]}
+    elif base.kind == "differential_drive_wheels":   # η and τ begin with the wheels' own
+        columns = {"speed": log["eta"][:, :2], "torque": log["tau"][:, :2]}
+    else:
+        columns = {}
+    out, breaches = {}, []
+    for what, limit, unit, tolerance in (("speed", base.wheel_speed_limit, "rad/s", VELOCITY_LIMIT_TOLERANCE),
+                                         ("torque", base.wheel_torque_limit, "N·m", WHEEL_TORQUE_TOLERANCE)):
+        values = columns.get(what)
+        if limit is None or values is None or len(values) == 0:
+            out[f"max_wheel_{what}_limit_violation"] = 0.0
+            continue
+        over = np.abs(values) - limit
+        worst = float(max(np.max(over), 0.0))
+        out[f"max_wheel_{what}_limit_violation"] = finite_or_none(worst)
+        if not worst <= tolerance * limit:   # NaN too
+            side = ("left", "right")[int(np.unravel_index(np.nanargmax(over), over.shape)[1])]
+            breaches.append(f"the {side} wheel's {what} went {worst:.3g} {unit} beyond base.wheel_{what}_limit "
+                            f"{limit:g} {unit}")
+    return out, "; ".join(breaches)
 
 
 def qp_ticks(station: ClosedLoop, root_context) -> dict:
@@ -157,8 +197,9 @@ def summarize(facts: RunFacts, written: Written | None = None) -> dict:
     """
     station, status, reason = facts.station, facts.status, facts.reason
     scenario, robot = station.scenario, station.robot
-    if status == "ok" and (facts.velocity_breach or facts.position_breach):
-        status, reason = "limit_exceeded", "; ".join(b for b in (facts.position_breach, facts.velocity_breach) if b)
+    breaches = (facts.position_breach, facts.velocity_breach, facts.wheel_breach)
+    if status == "ok" and any(breaches):
+        status, reason = "limit_exceeded", "; ".join(b for b in breaches if b)
     finished = facts.numbers is not None and status in ("ok", "limit_exceeded")
     if written is not None and written.errors:
         note = f"results could not be written ({'; '.join(written.errors)})"

@@ -32,7 +32,7 @@ from drake_mm.station.station import StationDiagram, make_station
 from drake_mm.systems import references
 from drake_mm.systems.controllers import ReducedInverseDynamicsController, ResolvedAccelerationController
 from drake_mm.systems.priority_controller import priority_controller_factory
-from drake_mm.systems.qp_controller import QpLimits, TaskSpaceQpController
+from drake_mm.systems.qp_controller import QpLimits, TaskSpaceQpController, wheel_maps
 from drake_mm.systems.sensor_model import SampledSensor
 
 CONTROLLER_PORTS = ("reduced_state", "model_at_state", "task_reference")   # inputs; output: actuation
@@ -166,10 +166,14 @@ def _qp_controller(station: StationDiagram, rate: float) -> System:
     d = station.controller_robot.description
     torque, velocity = d.actuators.torque_limits, d.actuators.velocity_limits
     lower, upper = d.position_limits()
+    base = d.base
+    maps = wheel_maps(station.controller_plant_model.constraint, d, len(station.eta0))
+    wheels = {} if maps is None else {"wheel_speed": base.wheel_speed_limit, "wheel_torque": base.wheel_torque_limit,
+                                      "wheel_speed_map": maps[0], "wheel_torque_map": maps[1]}
     limits = QpLimits(torque_lower=None if torque is None else -np.asarray(torque, float),
                       torque_upper=None if torque is None else np.asarray(torque, float),
                       velocity=None if velocity is None else np.asarray(velocity, float),
-                      position_lower=lower, position_upper=upper)
+                      position_lower=lower, position_upper=upper, **wheels)
     qp = TaskSpaceQpController(station.controller_plant, station.controller_plant_model, station.scenario.controller,
                                station.q0, limits, period=1.0 / rate)
     qp.set_name("task_space_qp")

@@ -8,6 +8,8 @@ Variables x = (a, τ): a = η̇ (m) and the actuation τ (m). Per tick, with the
                τ_lo ≤ τ ≤ τ_hi                          torque bounds
                −η_max ≤ η + h a ≤ η_max                 velocity bounds over the next period h
                ω²(lo − q) − 2ω q̇ ≤ Ṡη + S a ≤ ω²(hi − q) − 2ω q̇   position bounds, ω = 1/POSITION_TIME_CONSTANT
+               −ω_max ≤ W (η + h a) ≤ ω_max              a differential drive's wheel speeds over the next period
+               −τ_w,max ≤ T τ ≤ τ_w,max                  and its wheel torques, (ω_L, ω_R) = W η, (τ_L, τ_R) = T τ
 
 z is the RAC's null-space motion (gain ∇w − damping η), so without an active bound the minimizer is
 a = z + B⁺(w − B z) = B⁺w + N z: the RAC's own redundancy resolution (eq. 10-11 with its projector),
@@ -67,6 +69,12 @@ class QpLimits:
     velocity: np.ndarray | None = None          # |η_i| ≤ velocity[i]
     position_lower: np.ndarray | None = None    # q_i ≥ ...; −inf where a coordinate has none
     position_upper: np.ndarray | None = None
+    # A differential drive's wheel envelope: |W η| ≤ wheel_speed (rad/s) over the next period and
+    # |T τ| ≤ wheel_torque (N·m), with (ω_L, ω_R) = W η and (τ_L, τ_R) = T τ (2 × m maps, wheel_maps()).
+    wheel_speed: float | None = None
+    wheel_torque: float | None = None
+    wheel_speed_map: np.ndarray | None = None
+    wheel_torque_map: np.ndarray | None = None
 
 
 class TaskSpaceQpController(LeafSystemWithoutContinuousState):
@@ -199,12 +207,43 @@ def _checked_limits(limits: QpLimits, n: int, m: int) -> QpLimits:
         if value.size != size or np.any(np.isnan(value)):
             raise ValueError(f"QpLimits.{field}: expected {size} numbers (no NaN), got {value.size}")
         out[field] = value
+    for field, map_field in (("wheel_speed", "wheel_speed_map"), ("wheel_torque", "wheel_torque_map")):
+        value, mapping = getattr(limits, field), getattr(limits, map_field)
+        out[field], out[map_field] = None, None
+        if value is None:
+            continue
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"QpLimits.{field}: is {value}; expected a positive number")
+        mapping = None if mapping is None else np.asarray(mapping, float)
+        if mapping is None or mapping.shape != (2, m) or not np.all(np.isfinite(mapping)):
+            raise ValueError(f"QpLimits.{map_field}: expected a finite 2 × {m} map (left, right wheel), got "
+                             f"{None if mapping is None else mapping.shape}")
+        out[field], out[map_field] = float(value), mapping
     if out["velocity"] is not None and np.any(out["velocity"] < 0):
         raise ValueError("QpLimits.velocity: expected non-negative bounds")
     for low, high in (("torque_lower", "torque_upper"), ("position_lower", "position_upper")):
         if out[low] is not None and out[high] is not None and np.any(out[low] > out[high]):
             raise ValueError(f"QpLimits.{low}: above {high}; expected lower ≤ upper")
     return QpLimits(**out)
+
+
+def wheel_maps(constraint, description, m: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """(W, T), 2 × m: (ω_L, ω_R) = W η and (τ_L, τ_R) = T τ of a differential drive; None for another base.
+
+    `differential_drive`: the wheel formulas of model/constraints.DifferentialDrive (linear in η's and τ's
+    first two entries, so their columns are the formulas at unit vectors); `differential_drive_wheels`:
+    η and τ begin with the wheels' own rates and torques."""
+    kind = description.base.kind
+    if kind == "differential_drive_wheels":
+        W = np.eye(2, m)
+        return W, W.copy()
+    if kind != "differential_drive" or not (description.base.wheel_radius and description.base.axle_track):
+        return None
+    r, b = description.base.wheel_radius, description.base.axle_track
+    unit = np.eye(m)
+    W = np.array([constraint.wheel_speeds(unit[:, j], r, b) for j in range(m)]).T
+    T = np.array([constraint.wheel_torques(unit[:, j], r, b) for j in range(m)]).T
+    return W, T
 
 
 def _bounded_positions(limits: QpLimits, n: int) -> np.ndarray:
@@ -227,6 +266,11 @@ class _BoundRows:
             G.append(h * np.eye(m))
             lower.append(-limits.velocity - v.eta)
             upper.append(limits.velocity - v.eta)
+        if limits.wheel_speed is not None:   # the wheels' speeds over the next period, as η's
+            W = limits.wheel_speed_map
+            G.append(h * W)
+            lower.append(-limits.wheel_speed - W @ v.eta)
+            upper.append(limits.wheel_speed - W @ v.eta)
         if positions is not None:
             bounded, lo, hi = positions
             omega = 1.0 / POSITION_TIME_CONSTANT
@@ -238,13 +282,16 @@ class _BoundRows:
         self.lower = np.concatenate(lower) if lower else np.zeros(0)
         self.upper = np.concatenate(upper) if upper else np.zeros(0)
         self.torque = (limits.torque_lower, limits.torque_upper)
+        self.wheel_torque = (limits.wheel_torque_map, limits.wheel_torque)
 
     def hold(self, a, tau) -> bool:
         Ga = self.G @ a
         ok = np.all(Ga >= self.lower - BOUND_TOLERANCE) and np.all(Ga <= self.upper + BOUND_TOLERANCE)
         low, high = self.torque
+        T, wheel = self.wheel_torque
         return bool(ok and (low is None or np.all(tau >= low - BOUND_TOLERANCE))
-                    and (high is None or np.all(tau <= high + BOUND_TOLERANCE)))
+                    and (high is None or np.all(tau <= high + BOUND_TOLERANCE))
+                    and (wheel is None or np.all(np.abs(T @ tau) <= wheel + BOUND_TOLERANCE)))
 
 
 class _Program:
@@ -259,13 +306,17 @@ class _Program:
         self._cost = self.prog.AddQuadraticCost(np.eye(size), np.zeros(size), self.x, is_convex=True)
         self._dynamics = self.prog.AddLinearEqualityConstraint(np.zeros((m, size)), np.zeros(m), self.x)
         self._task = self.prog.AddLinearEqualityConstraint(np.zeros((p, size)), np.zeros(p), self.x)
-        rows = (m if limits.velocity is not None else 0) + int(np.count_nonzero(_bounded_positions(limits, n)))
+        rows = ((m if limits.velocity is not None else 0) + (2 if limits.wheel_speed is not None else 0)
+                + int(np.count_nonzero(_bounded_positions(limits, n))))
         self._bands = self.prog.AddLinearConstraint(np.zeros((rows, size)), np.full(rows, -np.inf),
                                                     np.full(rows, np.inf), self.x) if rows else None
         low = np.full(m, -np.inf) if limits.torque_lower is None else limits.torque_lower
         high = np.full(m, np.inf) if limits.torque_upper is None else limits.torque_upper
         if np.isfinite(low).any() or np.isfinite(high).any():
             self.prog.AddBoundingBoxConstraint(low, high, self.x[m:2 * m])
+        if limits.wheel_torque is not None:   # linear in τ with constant coefficients: written once
+            bound = np.full(2, limits.wheel_torque)
+            self.prog.AddLinearConstraint(limits.wheel_torque_map, -bound, bound, self.x[m:2 * m])
 
     def update(self, M, m_bias, SS, B, w, z, lam2, rows: _BoundRows) -> None:
         m, p, k = self._m, self._p, self.slack_size
