@@ -27,6 +27,7 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from drake_mm.io import atomic_io
 from drake_mm.benchmarks.peer_pinocchio import PinocchioClosedLoop
+from drake_mm.benchmarks.qp_tick import format_qp_tick, run_qp_tick
 from drake_mm.model.loader import load_description
 from drake_mm.model.plant_builder import add_robot
 from drake_mm.scenario.loading import load_scenario
@@ -260,6 +261,7 @@ def run_benchmark(quick: bool = False) -> dict:
     results["scaling"] = _scaling([2, 4, 8] if quick else [2, 4, 8, 16], max(calls // 2, 50))
     two, last = results["scaling"][0], results["scaling"][-1]
     results["scaling_ratio_last_over_2_links"] = last["diagram_us"] / two["diagram_us"]
+    results["qp_tick"] = run_qp_tick(quick)   # benchmarks/qp_tick.py
     return results
 
 
@@ -310,6 +312,7 @@ def format_table(r: dict) -> str:
     for row in r["scaling"]:
         lines.append(f"    {row['links']:5d} {row['dof']:4d} {row['plant_us']:10.1f} {row['diagram_us']:12.1f} {row['ratio']:7.1f}")
     lines.append(f"    {r['scaling'][-1]['links']}-link / 2-link per evaluation: {r['scaling_ratio_last_over_2_links']:.2f}")
+    lines += [""] + format_qp_tick(r["qp_tick"])
     m = r["memory"]
     lines += ["", f"  memory: peak Python allocations {m['peak_python_alloc_mb']:.1f} MB during the paper run, "
                   f"max RSS {m['max_rss_mb']:.0f} MB"]

@@ -135,7 +135,7 @@ def make_controller(station: StationDiagram, outer_loop: System | None = None) -
     rate = scenario.controller.sample_rate()
     sensor = _sensor(station, rate)
     if outer_loop is None and scenario.controller.kind == "qp":
-        return _sampled(_qp_controller(station, rate), rate, ("actuation", "qp_status"), sensor)
+        return _sampled(make_qp_controller(station, rate), rate, ("actuation", "qp_status"), sensor)
     if outer_loop is None and scenario.controller.priority:
         outer_loop = priority_controller_factory(scenario.controller.priority)(
             plant, plant_model, scenario, station.q0, limits.velocity_limits)
@@ -161,8 +161,14 @@ def make_controller(station: StationDiagram, outer_loop: System | None = None) -
     return diagram if rate is None else _sampled(diagram, rate, ("actuation",), sensor)
 
 
-def _qp_controller(station: StationDiagram, rate: float) -> System:
-    """The task-space QP on the station's (nominal) model, bounded by its description's limits."""
+def make_qp_controller(station: StationDiagram, rate: float, solve_every_tick: bool = False) -> TaskSpaceQpController:
+    """The task-space QP on the station's (nominal) model, bounded by its description's limits, unsampled
+    (make_controller samples it).
+
+    Args:
+        rate: Hz, the period of its velocity bounds.
+        solve_every_tick: solve the program even when the unconstrained optimum holds every bound.
+    """
     d = station.controller_robot.description
     torque, velocity = d.actuators.torque_limits, d.actuators.velocity_limits
     lower, upper = d.position_limits()
@@ -175,7 +181,7 @@ def _qp_controller(station: StationDiagram, rate: float) -> System:
                       velocity=None if velocity is None else np.asarray(velocity, float),
                       position_lower=lower, position_upper=upper, **wheels)
     qp = TaskSpaceQpController(station.controller_plant, station.controller_plant_model, station.scenario.controller,
-                               station.q0, limits, period=1.0 / rate)
+                               station.q0, limits, period=1.0 / rate, solve_every_tick=solve_every_tick)
     qp.set_name("task_space_qp")
     return qp
 
