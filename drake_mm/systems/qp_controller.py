@@ -1,15 +1,16 @@
 """Task-space inverse dynamics as a QP in the reduced coordinates: the RAC task under the robot's limits.
 
-Variables x = (a, τ): a = η̇ (m) and the actuation τ (m). Per tick, with the model at the state:
+Variables a = η̇ (m); the actuation follows from eq. 8, M a + m = SᵀS τ, as τ(a) = (SᵀS)⁻¹(M a + m) (the
+equality eliminated rather than kept as a constraint over (a, τ): half the variables, the same optimum).
+Per tick, with the model at the state:
 
     minimize   ½ |a − z|²                               posture and damping, the lowest task
-    subject to M a − SᵀS τ = −m                          eq. 8, as an equality
-               B a = w                                  the RAC task (eq. 10-11): w = r̈_d + K1 ė + K0 e − Ḃη
-               τ_lo ≤ τ ≤ τ_hi                          torque bounds
+    subject to B a = w                                  the RAC task (eq. 10-11): w = r̈_d + K1 ė + K0 e − Ḃη
+               τ_lo ≤ τ(a) ≤ τ_hi                       torque bounds
                −η_max ≤ η + h a ≤ η_max                 velocity bounds over the next period h
                ω²(lo − q) − 2ω q̇ ≤ Ṡη + S a ≤ ω²(hi − q) − 2ω q̇   position bounds, ω = 1/POSITION_TIME_CONSTANT
                −ω_max ≤ W (η + h a) ≤ ω_max              a differential drive's wheel speeds over the next period
-               −τ_w,max ≤ T τ ≤ τ_w,max                  and its wheel torques, (ω_L, ω_R) = W η, (τ_L, τ_R) = T τ
+               −τ_w,max ≤ T τ(a) ≤ τ_w,max               and its wheel torques, (ω_L, ω_R) = W η, (τ_L, τ_R) = T τ
 
 z is the RAC's null-space motion (gain ∇w − damping η), so without an active bound the minimizer is
 a = z + B⁺(w − B z) = B⁺w + N z: the RAC's own redundancy resolution (eq. 10-11 with its projector),
@@ -28,8 +29,9 @@ constant-acceleration prediction over a horizon T gives ë + (2/T) ė + (2/T²) 
 and overshot the paper robot's θ4 limit by 1.4 mrad, measured). Linear in a and inactive far from the
 limits, so that the unconstrained ticks are exactly the RAC's.
 
-The programs are built once (pydrake MathematicalProgram; OSQP, Clarabel for the slack program) and its coefficients are updated per
-tick. A tick whose unconstrained optimum already satisfies every bound (checked to BOUND_TOLERANCE)
+The programs are built once (pydrake MathematicalProgram; OSQP, Clarabel for the slack program) and
+their coefficients are updated per tick; a tick that solves builds no matrix (the arrays are written in
+place) and skips Drake's convexity check of the cost. A tick whose unconstrained optimum already satisfies every bound (checked to BOUND_TOLERANCE)
 is the QP's optimum by the KKT conditions (all multipliers zero) and skips the solver, unless
 `solve_every_tick` asks for it (the tests compare the two).
 """
@@ -161,28 +163,32 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
         v = self._model.eval(context)
         ref = np.array(input_vector(self._reference, context))
         law = self._law
-        w, z, lam2 = law.task_acceleration(v, ref), law.null_space_motion(v), law.damping(v.B)
+        z = law.null_space_motion(v)
         # The unconstrained optimum: the RAC's a (B⁺w + N z, or its damped inverse near a singularity, also
         # where B loses rank with the damping disabled) and its inverse dynamics (eq. 9).
         a = law.acceleration(v, ref, z, _NO_LIMITS, 0.0)
         tau = kernels.inverse_dynamics(v.D, v.h, v.S, v.Sdot_eta, a, self._orthonormal, _NO_LIMITS)
-        M, m_bias = v.reduced()
-        SS = v.S.T @ v.S
         rows = _BoundRows(self._limits, self._positions, v, self._h)
         if not self._solve_every_tick and rows.hold(a, tau):
             tick.set_value(_Tick(tau, TICK_UNCONSTRAINED))
             return
+        # Only a tick that solves needs the task in the program's form and τ as a function of a.
+        w, lam2 = law.task_acceleration(v, ref), law.damping(v.B)
+        M, m_bias = v.reduced()
+        P = None if self._orthonormal else np.linalg.inv(v.S.T @ v.S)   # τ = P (M a + m), eq. 8
         for kind, status in (("task", TICK_SOLVED), ("slack", TICK_INFEASIBLE)):
             program, (solver, options) = self._programs[kind], self._solvers[kind]
-            program.update(M, m_bias, SS, v.B, w, z, lam2, rows)
-            result = solver.Solve(program.prog, np.concatenate([a, tau, np.zeros(program.slack_size)]), options)
+            program.update(M, m_bias, P, v.B, w, z, lam2, rows)
+            result = solver.Solve(program.prog, np.concatenate([a, np.zeros(program.slack_size)]), options)
             if result.is_success():
-                x = result.GetSolution(program.x)
-                tick.set_value(_Tick(x[self._m:2 * self._m], status))
+                solved = result.GetSolution(program.x)[:self._m]
+                tick.set_value(_Tick(kernels.inverse_dynamics(v.D, v.h, v.S, v.Sdot_eta, solved, self._orthonormal,
+                                                              _NO_LIMITS), status))
                 return
         failure = result.get_solution_result()
-        # The slack program always has a solution (the bounds alone are a box and bands of a): a failure
-        # is the solver's. Hold the bounds as well as the unconstrained τ can: clip it, and say so.
+        # The slack program relaxes the task only: when the bounds alone cannot all hold (torques too small to
+        # stop a joint before its limit) it has no solution either. Hold the bounds as well as the
+        # unconstrained τ can: clip it, and say so.
         low = -np.inf if self._limits.torque_lower is None else self._limits.torque_lower
         high = np.inf if self._limits.torque_upper is None else self._limits.torque_upper
         tick.set_value(_Tick(np.clip(tau, low, high), TICK_FAILED, failure))
@@ -285,64 +291,86 @@ class _BoundRows:
         self.wheel_torque = (limits.wheel_torque_map, limits.wheel_torque)
 
     def hold(self, a, tau) -> bool:
-        Ga = self.G @ a
-        ok = np.all(Ga >= self.lower - BOUND_TOLERANCE) and np.all(Ga <= self.upper + BOUND_TOLERANCE)
+        # Every tick asks this, most say yes: each check returns early, through ndarray methods (numpy's
+        # np.all wrappers cost µs each, measured).
+        if self.G.shape[0]:
+            Ga = self.G @ a
+            if (Ga < self.lower - BOUND_TOLERANCE).any() or (Ga > self.upper + BOUND_TOLERANCE).any():
+                return False
         low, high = self.torque
+        if low is not None and (tau < low - BOUND_TOLERANCE).any():
+            return False
+        if high is not None and (tau > high + BOUND_TOLERANCE).any():
+            return False
         T, wheel = self.wheel_torque
-        return bool(ok and (low is None or np.all(tau >= low - BOUND_TOLERANCE))
-                    and (high is None or np.all(tau <= high + BOUND_TOLERANCE))
-                    and (wheel is None or np.all(np.abs(T @ tau) <= wheel + BOUND_TOLERANCE)))
+        return wheel is None or not (np.abs(T @ tau) > wheel + BOUND_TOLERANCE).any()
 
 
 class _Program:
-    """One MathematicalProgram over x = (a, τ[, s]), built once; `update` writes a tick's coefficients."""
+    """One MathematicalProgram over x = (a[, s]), built once; `update` writes a tick's coefficients.
+
+    τ is not a variable: the dynamics (eq. 8) fix it, τ = P (M a + m) with P = (SᵀS)⁻¹ (I for orthonormal
+    columns), so the torque bounds are rows in a. Half the variables and no equality for the dynamics: the
+    same optimum as the program over (a, τ), solved in about half the time (measured, OSQP)."""
 
     def __init__(self, n: int, m: int, p: int, limits: QpLimits, slack: bool):
         self.prog = MathematicalProgram()
-        self.slack_size = p if slack else 0
-        self.x = self.prog.NewContinuousVariables(2 * m + self.slack_size, "x")
+        self.slack_size = k = p if slack else 0
+        size = m + k
+        self.x = self.prog.NewContinuousVariables(size, "x")
         self._m, self._p = m, p
-        size = 2 * m + self.slack_size
-        self._cost = self.prog.AddQuadraticCost(np.eye(size), np.zeros(size), self.x, is_convex=True)
-        self._dynamics = self.prog.AddLinearEqualityConstraint(np.zeros((m, size)), np.zeros(m), self.x)
-        self._task = self.prog.AddLinearEqualityConstraint(np.zeros((p, size)), np.zeros(p), self.x)
+        # The coefficients' arrays, written in place per tick (Drake copies them on update).
+        self._Q, self._b = np.eye(size), np.zeros(size)
+        if k:
+            self._Q[m:, m:] = TASK_SLACK_WEIGHT * np.eye(p)
+        self._A_task = np.zeros((p, size))
+        if k:
+            self._A_task[:, m:] = -np.eye(p)
+        self._cost = self.prog.AddQuadraticCost(self._Q, self._b, self.x, is_convex=True)
+        self._task = self.prog.AddLinearEqualityConstraint(self._A_task, np.zeros(p), self.x)
         rows = ((m if limits.velocity is not None else 0) + (2 if limits.wheel_speed is not None else 0)
                 + int(np.count_nonzero(_bounded_positions(limits, n))))
-        self._bands = self.prog.AddLinearConstraint(np.zeros((rows, size)), np.full(rows, -np.inf),
-                                                    np.full(rows, np.inf), self.x) if rows else None
+        self._G = np.zeros((rows, size))
+        self._bands = self.prog.AddLinearConstraint(self._G, np.full(rows, -np.inf), np.full(rows, np.inf),
+                                                    self.x) if rows else None
         low = np.full(m, -np.inf) if limits.torque_lower is None else limits.torque_lower
         high = np.full(m, np.inf) if limits.torque_upper is None else limits.torque_upper
-        if np.isfinite(low).any() or np.isfinite(high).any():
-            self.prog.AddBoundingBoxConstraint(low, high, self.x[m:2 * m])
-        if limits.wheel_torque is not None:   # linear in τ with constant coefficients: written once
-            bound = np.full(2, limits.wheel_torque)
-            self.prog.AddLinearConstraint(limits.wheel_torque_map, -bound, bound, self.x[m:2 * m])
+        self._torque_bounds = (low, high) if (np.isfinite(low).any() or np.isfinite(high).any()) else None
+        self._wheel = None if limits.wheel_torque is None else (limits.wheel_torque_map, limits.wheel_torque)
+        torque_rows = (m if self._torque_bounds else 0) + (2 if self._wheel else 0)
+        self._T = np.zeros((torque_rows, size))
+        self._torques = self.prog.AddLinearConstraint(self._T, np.full(torque_rows, -np.inf),
+                                                      np.full(torque_rows, np.inf), self.x) if torque_rows else None
 
-    def update(self, M, m_bias, SS, B, w, z, lam2, rows: _BoundRows) -> None:
-        m, p, k = self._m, self._p, self.slack_size
-        size = 2 * m + k
-        Q = np.zeros((size, size))
-        b = np.zeros(size)
+    def update(self, M, m_bias, P, B, w, z, lam2, rows: _BoundRows) -> None:
+        m, p = self._m, self._p
+        Q, b = self._Q, self._b
         Q[:m, :m] = np.eye(m)
         b[:m] = -z
-        Q[m:2 * m, m:2 * m] = 1e-12 * np.eye(m)   # τ is fixed by the dynamics; a tiny weight keeps Q definite
-        A_task = np.zeros((p, size))
         if lam2 > 0.0:   # near a singularity: the task as a weighted term (the damped least-squares form)
             Q[:m, :m] += B.T @ B / lam2
             b[:m] -= B.T @ w / lam2
-            self._task.evaluator().UpdateCoefficients(A_task, np.zeros(p))
+            self._A_task[:, :m] = 0.0
+            self._task.evaluator().UpdateCoefficients(self._A_task, np.zeros(p))
         else:
-            A_task[:, :m] = B
-            if k:
-                A_task[:, 2 * m:] = -np.eye(p)
-                Q[2 * m:, 2 * m:] = TASK_SLACK_WEIGHT * np.eye(p)
-            self._task.evaluator().UpdateCoefficients(A_task, w)
-        self._cost.evaluator().UpdateCoefficients(Q, b)
-        A_dyn = np.zeros((m, size))
-        A_dyn[:, :m] = M
-        A_dyn[:, m:2 * m] = -SS
-        self._dynamics.evaluator().UpdateCoefficients(A_dyn, -m_bias)
+            self._A_task[:, :m] = B
+            self._task.evaluator().UpdateCoefficients(self._A_task, w)
+        self._cost.evaluator().UpdateCoefficients(Q, b, is_convex=True)   # convex by construction: no check
         if self._bands is not None:
-            G = np.zeros((rows.G.shape[0], size))
-            G[:, :m] = rows.G
-            self._bands.evaluator().UpdateCoefficients(G, rows.lower, rows.upper)
+            self._G[:, :m] = rows.G
+            self._bands.evaluator().UpdateCoefficients(self._G, rows.lower, rows.upper)
+        if self._torques is not None:
+            A, offset = (M, m_bias) if P is None else (P @ M, P @ m_bias)   # τ = A a + offset
+            blocks, lower, upper = [], [], []
+            if self._torque_bounds:
+                low, high = self._torque_bounds
+                blocks.append(A)
+                lower.append(low - offset)
+                upper.append(high - offset)
+            if self._wheel:
+                T, limit = self._wheel
+                blocks.append(T @ A)
+                lower.append(-limit - T @ offset)
+                upper.append(limit - T @ offset)
+            self._T[:, :m] = np.vstack(blocks)
+            self._torques.evaluator().UpdateCoefficients(self._T, np.concatenate(lower), np.concatenate(upper))
