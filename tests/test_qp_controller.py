@@ -359,3 +359,43 @@ def test_wheel_limits_without_wheel_geometry_name_the_field(tmp_path):
     with pytest.raises(DescriptionError, match=re.escape(
             "base.wheel_speed_limit: needs base.wheel_radius and base.axle_track")):
         drake_mm.load_description(path)
+
+
+def test_the_active_set_solution_is_the_qp_optimum_from_a_solver(rng):
+    """The fast path of a tick with active bounds (an active-set method certified by the KKT conditions)
+    against Clarabel on the same program: min ½|a − z|² s.t. B a = w, lower ≤ C a ≤ upper, at random
+    programs whose unconstrained optimum breaks some rows. Where it gives an answer, that answer is feasible
+    and costs no more than the solver's optimum (so it is the optimum); it answers every feasible one drawn
+    here (else OSQP would solve the tick) and claims none of the infeasible ones."""
+    from types import SimpleNamespace
+    from pydrake.solvers import ClarabelSolver, MathematicalProgram
+    from drake_mm.systems.qp_controller import _active_set_solution
+    answered = feasible = 0
+    for _ in range(40):
+        m, p, rows = 6, 3, 8
+        z, B, w = rng.normal(size=m), rng.normal(size=(p, m)), rng.normal(size=p)
+        C = rng.normal(size=(rows, m))
+        a0 = z + np.linalg.pinv(B) @ (w - B @ z)              # the unconstrained optimum
+        Ca = C @ a0
+        lower, upper = Ca - rng.uniform(-0.5, 1.0, rows), Ca + rng.uniform(-0.5, 1.0, rows)
+        lower, upper = np.minimum(lower, upper), np.maximum(lower, upper)
+        lower[rng.uniform(size=rows) < 0.3] = -np.inf
+        prog = MathematicalProgram()
+        a = prog.NewContinuousVariables(m)
+        prog.AddQuadraticCost(np.eye(m), -z, a, is_convex=True)
+        prog.AddLinearEqualityConstraint(B, w, a)
+        prog.AddLinearConstraint(C, lower, upper, a)
+        result = ClarabelSolver().Solve(prog)
+        solved = _active_set_solution(z, B, w, SimpleNamespace(C=C, lower=lower, upper=upper), a0)
+        if not result.is_success():
+            assert solved is None   # no feasible point: the method must not claim one
+            continue
+        feasible += 1
+        if solved is not None:   # feasible, and no worse than the solver's optimum: the optimum (strictly convex)
+            answered += 1
+            np.testing.assert_allclose(B @ solved, w, atol=1e-9)
+            assert np.all(C @ solved <= upper + 1e-9) and np.all(C @ solved >= lower - 1e-9)
+            cost = lambda x: 0.5 * np.sum((x - z) ** 2)   # noqa: E731
+            assert cost(solved) <= cost(result.GetSolution(a)) + 1e-9
+            np.testing.assert_allclose(solved, result.GetSolution(a), atol=1e-5)   # Clarabel's interior-point accuracy
+    assert feasible >= 10 and answered == feasible   # up to 3 active rows of 8, as drawn here
