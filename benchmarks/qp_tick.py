@@ -6,12 +6,16 @@ model and the tick, as a new sample does) and the reference at t = 1 s. Three co
 rounds of µs per call:
   - `qp`: a tick as the run has it (the unconstrained optimum checked against the bounds, the solver only
     when one would be violated);
-  - `qp_solved`: a tick that solves the program (OSQP), as when a bound is active;
+  - `qp_bound_active`: a tick with one torque bound active (the heading's, met through redundancy), as
+    run: the active-set solve, OSQP only if it does not settle;
+  - `qp_solved`: a tick that solves the program through OSQP every time (`solve_every_tick`);
   - `analytic`: ResolvedAcceleration + ReducedInverseDynamics, the paper's cascade (eq. 9-11).
 Each is fed by one ModelAtStateEvaluator, as the station feeds it in a run, so the three include the same
-model evaluation. Targets (issue 22): a QP tick ≤ 100 µs for the paper robot, ≤ 300 µs for TIAGo.
+model evaluation. Targets (issue 22): a QP tick ≤ 100 µs for the paper robot, ≤ 300 µs for TIAGo, as run and with a bound
+active.
 """
 
+import dataclasses
 import statistics
 import time
 
@@ -23,6 +27,7 @@ from drake_mm.station.closed_loop import make_controller, make_qp_controller, ma
 from drake_mm.station.station import make_station
 from drake_mm.systems import references
 from drake_mm.systems.model_at_state import ModelAtStateEvaluator
+from drake_mm.systems.qp_controller import TICK_SOLVED, TaskSpaceQpController
 
 TARGETS_US = {"paper_5dof": 100.0, "tiago": 300.0}
 REFERENCE_TIME = 1.0   # s: on the paper example's line, where the reference moves
@@ -41,6 +46,26 @@ def _with_model(station, controller) -> Diagram:
     builder.ExportInput(controller.GetInputPort("task_reference"), "task_reference")
     builder.ExportOutput(controller.GetOutputPort("actuation"), "actuation")
     return builder.Build()
+
+
+def _with_active_torque_bound(station, rate: float, x0, reference) -> TaskSpaceQpController:
+    """The scenario's QP with the heading's torque bounded at half what the unconstrained tick asks at x0
+    (the other torques at twice theirs): one active bound that redundancy can meet (the base's turning
+    torque, as in tests/test_qp_controller.py), the tick a QP is for."""
+    qp = make_qp_controller(station, rate)
+    context = qp.CreateDefaultContext()
+    qp.GetInputPort("reduced_state").FixValue(context, x0)
+    qp.GetInputPort("task_reference").FixValue(context, reference)
+    bound = 2.0 * np.abs(qp.GetOutputPort("actuation").Eval(context)) + 1e-3
+    bound[1] *= 0.25
+    limits = dataclasses.replace(qp.limits, torque_lower=-bound, torque_upper=bound)
+    bounded = TaskSpaceQpController(station.controller_plant, station.controller_plant_model,
+                                    station.scenario.controller, station.q0, limits, period=1.0 / rate)
+    check = bounded.CreateDefaultContext()
+    bounded.GetInputPort("reduced_state").FixValue(check, x0)
+    bounded.GetInputPort("task_reference").FixValue(check, reference)
+    assert bounded.GetOutputPort("qp_status").Eval(check)[0] == TICK_SOLVED, "the bound should be active"
+    return bounded
 
 
 def _caller(system, x0: np.ndarray, reference: np.ndarray):
@@ -84,12 +109,15 @@ def qp_tick_costs(robot: str, calls: int = 200, rounds: int = 5) -> dict:
     reference = np.concatenate(source.evaluate(REFERENCE_TIME))
     rac_station = make_station(load_scenario(robot, "{controller: {kind: rac}}"))
     controllers = {"qp": (station, make_qp_controller(station, rate)),
+                   "qp_bound_active": (station, _with_active_torque_bound(station, rate, x0, reference)),
                    "qp_solved": (station, make_qp_controller(station, rate, solve_every_tick=True)),
                    "analytic": (rac_station, make_controller(rac_station))}
     times = _median_us({name: _caller(_with_model(*pair), x0, reference) for name, pair in controllers.items()},
                        calls, rounds)
+    target = TARGETS_US.get(robot, np.inf)
     return {**times, "target_us": TARGETS_US.get(robot), "rate_hz": rate,
-            "meets_target": bool(times["qp_solved"] <= TARGETS_US.get(robot, np.inf))}
+            # The target holds when every kind of tick meets it, as run and with a bound active.
+            "meets_target": bool(max(times["qp"], times["qp_bound_active"]) <= target)}
 
 
 def run_qp_tick(quick: bool = False) -> dict:
@@ -106,11 +134,11 @@ def run_qp_tick(quick: bool = False) -> dict:
 def format_qp_tick(r: dict) -> list[str]:
     """The table's lines."""
     lines = ["  task-space QP, one tick (median us; the analytic ID + RAC at the same inputs):",
-             "    robot        as run    solving   analytic   target   met"]
+             "    robot        as run  bound active  OSQP every tick   analytic   target   met"]
     for robot, row in r.items():
         if "skipped" in row:
             lines.append(f"    {robot:11s}  skipped ({row['skipped']})")
             continue
-        lines.append(f"    {robot:11s} {row['qp']:7.1f} {row['qp_solved']:10.1f} {row['analytic']:10.1f} "
-                     f"{row['target_us']:8.0f}   {'yes' if row['meets_target'] else 'no'}")
+        lines.append(f"    {robot:11s} {row['qp']:7.1f} {row['qp_bound_active']:13.1f} {row['qp_solved']:16.1f} "
+                     f"{row['analytic']:10.1f} {row['target_us']:8.0f}   {'yes' if row['meets_target'] else 'no'}")
     return lines

@@ -137,6 +137,11 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
             self._counts = self.DeclareDiscreteState(np.array([0.0] * len(TICK_NAMES) + [np.nan, np.nan]))
             self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._count_tick)
 
+    @property
+    def limits(self) -> QpLimits:
+        """The bounds it holds (checked copies)."""
+        return self._limits
+
     def tick_counts(self, context) -> dict | None:
         """What the ticks did so far in this (the system's) context: {TICK name: ticks, ...,
         "first_failure_time_s", "first_failure_result"} (the failed solve's SolutionResult name);
