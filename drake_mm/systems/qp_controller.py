@@ -368,10 +368,11 @@ def _active_set_solution(z, B, w, bounds: _Inequalities, a0) -> np.ndarray | Non
         index = list(active)
         E = np.vstack([B, C[index]])
         e = np.concatenate([w, [upper[i] if active[i] > 0 else lower[i] for i in index]])
-        try:
-            lam = np.linalg.solve(E @ E.T, E @ z - e)
-        except np.linalg.LinAlgError:   # dependent rows (a bound along the task): OSQP's case
+        # The small SPD solve in the kernels' Cholesky (numpy.linalg's wrappers cost ~10x the arithmetic).
+        L, det = kernels.cholesky(E @ E.T)
+        if det == 0.0:                   # dependent rows (a bound along the task): OSQP's case
             return None
+        lam = kernels.cholesky_solve(L, E @ z - e)
         a = z - E.T @ lam
         if np.abs(E @ a - e).max(initial=0.0) > 1e-9 * (1.0 + np.abs(e).max(initial=0.0)):
             return None                  # nearly dependent rows: the solve lost the equalities
