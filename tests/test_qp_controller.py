@@ -13,6 +13,7 @@ from pydrake.multibody.plant import MultibodyPlant
 
 import drake_mm
 from drake_mm.description.paths import bundled_robot_path
+from drake_mm.description.types import DescriptionError
 from drake_mm.scenario import ScenarioError, load_scenario
 from drake_mm.sim.run import run_scenario
 from drake_mm.model.plant_builder import add_robot
@@ -255,3 +256,146 @@ def test_at_every_tick_of_the_paper_example_the_solved_qp_is_the_cascade():
     tau, tau_cascade = solved.log["tau"], cascade.log["tau"]
     scale = np.abs(tau_cascade).max(axis=0)
     np.testing.assert_allclose(tau, tau_cascade, rtol=1e-6, atol=1e-6 * scale.max())
+
+
+def _paper_joint_driven_at_its_limit(tmp_path, torque_limits: str) -> Path:
+    """The paper robot with θ4 limited to [-1, 0.35] and the given torque limits."""
+    path = tmp_path / "paper_theta4_torque_limited.yaml"
+    path.write_text(bundled_robot_path("paper_5dof").read_text().replace(
+        "a: 150, theta: 0,     d: 0}", "a: 150, theta: 0,     d: 0, limits: [-1.0, 0.35]}")
+        + f"\nactuators:\n  torque_limits: {torque_limits}\n")
+    return path
+
+
+def test_ticks_whose_bounds_cannot_all_hold_are_counted_in_the_summary(tmp_path):
+    """θ4 starts 0.05 rad below its limit at 0.9 rad/s with its torque bounded to 0.05 N·m and the heading's
+    to 2 N·m: too little to stop θ4 before the limit and keep the task, so the slack program runs: the
+    summary counts those ticks, the bounds hold (torques at every step, the position limit) and the run
+    ends ok. With the torques free no tick is infeasible."""
+    counts = {}
+    for name, limits in (("tight", "[100, 2, 0.05, 100]"), ("free", "[100, 100, 100, 100]")):
+        robot = _paper_joint_driven_at_its_limit(tmp_path, limits)
+        result = run_scenario(load_scenario("paper_5dof", f"{{robot: {robot}, duration: 0.3, initial_velocities: "
+                                                          "[0, 0, 0.9, 0], controller: {kind: qp}}"), replay=False)
+        s = result.summary
+        assert s["status"] == "ok" and s["controller_failure"] is None and s["qp_ticks"] == 150
+        assert np.all(np.abs(result.log["tau"]) <= np.array(eval(limits)) + 1e-6)
+        assert s["max_position_limit_violation"] <= 1e-5
+        counts[name] = s["qp_infeasible_ticks"]
+    assert counts["tight"] > 5 and counts["free"] == 0
+
+
+def test_a_solver_failure_is_one_line_in_the_summary_not_a_traceback(tmp_path):
+    """Every torque bounded to 1e-3 while θ4 runs at 3 rad/s into its limit 0.05 rad away: the bounds alone
+    cannot all hold (no τ stops the joint), so even the slack program has no solution. The run goes on with
+    the clipped unconstrained τ and the summary says so in one line (`controller_failure`), not a traceback,
+    and the position breach it causes names the failure."""
+    robot = _paper_joint_driven_at_its_limit(tmp_path, "[0.001, 0.001, 0.001, 0.001]")
+    s = run_scenario(load_scenario("paper_5dof", f"{{robot: {robot}, duration: 0.1, initial_velocities: "
+                                                 "[0, 0, 3.0, 0], controller: {kind: qp}}"), replay=False).summary
+    assert s["exception"] is None and s["status"] == "limit_exceeded"
+    assert "the QP's solvers failed" in s["reason"]
+    line = s["controller_failure"]
+    assert "\n" not in line and line.startswith("the QP's solvers failed at 50 of 50 ticks (first at t = 0 s: "
+                                                "kInfeasibleConstraints"), line
+
+
+# -- the differential drive's wheel envelope --------------------------------------------------------------------
+
+def _paper_with_wheel_limits(tmp_path, speed: float, torque: float) -> Path:
+    path = tmp_path / "paper_wheel_limits.yaml"
+    path.write_text(bundled_robot_path("paper_5dof").read_text().replace(
+        "  axle_track: 381 ", f"  wheel_speed_limit: {speed}\n  wheel_torque_limit: {torque}\n  axle_track: 381 "))
+    return path
+
+
+def test_the_wheel_maps_are_the_robots_wheel_speeds_and_torques(paper, rng):
+    from drake_mm.systems.qp_controller import wheel_maps
+    robot, _, plant_model = paper
+    W, T = wheel_maps(plant_model.constraint, robot.description, 4)
+    for _ in range(3):
+        eta, tau = rng.uniform(-1, 1, 4), rng.uniform(-10, 10, 4)
+        np.testing.assert_allclose(W @ eta, robot.wheel_speeds(eta), rtol=1e-14)
+        np.testing.assert_allclose(T @ tau, robot.wheel_torques(tau), rtol=1e-14)
+
+
+def test_the_rac_breaks_the_wheel_envelope_and_the_qp_holds_it(tmp_path):
+    """The paper example takes the right wheel to 3.27 rad/s and 0.944 N·m; with the envelope at 3 rad/s and
+    0.85 N·m the RAC (which does not know it) breaks both and says so, the QP holds both (speed to the sampling's
+    1e-6, torque to the solver's) and still tracks the line."""
+    robot = _paper_with_wheel_limits(tmp_path, 3.0, 0.85)
+    summary = {}
+    for kind in ("rac", "qp"):
+        result = run_scenario(load_scenario("paper_5dof", f"{{robot: {robot}, controller: {{kind: {kind}, "
+                                                          "rate: 500}}"), replay=False)
+        summary[kind] = s = result.summary
+        assert s["final_task_error_norm"] < 1e-6
+        speed = np.abs(result.log["wheel_speeds"]).max() - 3.0
+        assert s["max_wheel_speed_limit_violation"] == pytest.approx(max(speed, 0.0), abs=1e-12)
+    rac, qp = summary["rac"], summary["qp"]
+    assert rac["status"] == "limit_exceeded" and "right wheel's speed" in rac["reason"]
+    assert rac["max_wheel_speed_limit_violation"] > 0.2 and rac["max_wheel_torque_limit_violation"] > 0.05
+    assert qp["status"] == "ok"
+    assert qp["max_wheel_speed_limit_violation"] < 1e-6 and qp["max_wheel_torque_limit_violation"] < 1e-8
+
+
+@pytest.mark.parametrize("field, value, words", [
+    ("wheel_speed_limit", "-1.0", "base.wheel_speed_limit: is -1.0; expected a positive number"),
+    ("wheel_torque_limit", ".nan", "base.wheel_torque_limit: is nan; expected a finite number"),
+    ("wheel_torque_limit", "0", "base.wheel_torque_limit: is 0.0; expected a positive number"),
+])
+def test_bad_wheel_limits_name_the_field(tmp_path, field, value, words):
+    path = tmp_path / "paper_bad_wheels.yaml"
+    path.write_text(bundled_robot_path("paper_5dof").read_text().replace("  axle_track: 381 ",
+                                                                          f"  {field}: {value}\n  axle_track: 381 "))
+    with pytest.raises(DescriptionError, match=re.escape(words)):
+        drake_mm.load_description(path)
+
+
+def test_wheel_limits_without_wheel_geometry_name_the_field(tmp_path):
+    path = tmp_path / "paper_no_track.yaml"
+    text = bundled_robot_path("paper_5dof").read_text()
+    path.write_text(re.sub(r"  axle_track: 381.*\n", "  wheel_speed_limit: 3.0\n", text))
+    with pytest.raises(DescriptionError, match=re.escape(
+            "base.wheel_speed_limit: needs base.wheel_radius and base.axle_track")):
+        drake_mm.load_description(path)
+
+
+def test_the_active_set_solution_is_the_qp_optimum_from_a_solver(rng):
+    """The fast path of a tick with active bounds (an active-set method certified by the KKT conditions)
+    against Clarabel on the same program: min ½|a − z|² s.t. B a = w, lower ≤ C a ≤ upper, at random
+    programs whose unconstrained optimum breaks some rows. Where it gives an answer, that answer is feasible
+    and costs no more than the solver's optimum (so it is the optimum); it answers every feasible one drawn
+    here (else OSQP would solve the tick) and claims none of the infeasible ones."""
+    from types import SimpleNamespace
+    from pydrake.solvers import ClarabelSolver, MathematicalProgram
+    from drake_mm.systems.qp_controller import _active_set_solution
+    answered = feasible = 0
+    for _ in range(40):
+        m, p, rows = 6, 3, 8
+        z, B, w = rng.normal(size=m), rng.normal(size=(p, m)), rng.normal(size=p)
+        C = rng.normal(size=(rows, m))
+        a0 = z + np.linalg.pinv(B) @ (w - B @ z)              # the unconstrained optimum
+        Ca = C @ a0
+        lower, upper = Ca - rng.uniform(-0.5, 1.0, rows), Ca + rng.uniform(-0.5, 1.0, rows)
+        lower, upper = np.minimum(lower, upper), np.maximum(lower, upper)
+        lower[rng.uniform(size=rows) < 0.3] = -np.inf
+        prog = MathematicalProgram()
+        a = prog.NewContinuousVariables(m)
+        prog.AddQuadraticCost(np.eye(m), -z, a, is_convex=True)
+        prog.AddLinearEqualityConstraint(B, w, a)
+        prog.AddLinearConstraint(C, lower, upper, a)
+        result = ClarabelSolver().Solve(prog)
+        solved = _active_set_solution(z, B, w, SimpleNamespace(C=C, lower=lower, upper=upper), a0)
+        if not result.is_success():
+            assert solved is None   # no feasible point: the method must not claim one
+            continue
+        feasible += 1
+        if solved is not None:   # feasible, and no worse than the solver's optimum: the optimum (strictly convex)
+            answered += 1
+            np.testing.assert_allclose(B @ solved, w, atol=1e-9)
+            assert np.all(C @ solved <= upper + 1e-9) and np.all(C @ solved >= lower - 1e-9)
+            cost = lambda x: 0.5 * np.sum((x - z) ** 2)   # noqa: E731
+            assert cost(solved) <= cost(result.GetSolution(a)) + 1e-9
+            np.testing.assert_allclose(solved, result.GetSolution(a), atol=1e-5)   # Clarabel's interior-point accuracy
+    assert feasible >= 10 and answered == feasible   # up to 3 active rows of 8, as drawn here
