@@ -122,7 +122,11 @@ class Task:
 @dataclasses.dataclass
 class Actuators:
     """Optional limits per actuator, in the order of η (e.g. v, φ̇, arm joints):
-    torque_limits in N (forward force) or N·m, velocity_limits in m/s or rad/s."""
+    torque_limits in N (forward force) or N·m, velocity_limits in m/s or rad/s.
+
+    An arm or robot file's joints bring their own (`<limit velocity effort>`): the loader fills
+    their entries from the file where these lists are not given, or where an entry is .inf; a
+    finite entry here overrides the file's. None after loading: no actuator has a limit."""
     torque_limits: typing.Optional[typing.List[float]] = None
     velocity_limits: typing.Optional[typing.List[float]] = None
 
@@ -172,6 +176,10 @@ class ArmModel:
     # e.g. a URDF continuous joint).
     position_limits: typing.List[typing.Tuple[float, float]] = dataclasses.field(default_factory=list,
                                                                                 metadata={"yaml": False})
+    # Each of `joints`' velocity (m/s or rad/s) and effort (N or N·m) limit from the file (URDF
+    # <limit velocity effort>, SDFormat <axis><limit><velocity><effort>); inf where it gives none.
+    velocity_limits: typing.List[float] = dataclasses.field(default_factory=list, metadata={"yaml": False})
+    effort_limits: typing.List[float] = dataclasses.field(default_factory=list, metadata={"yaml": False})
     # What the loader changed to mount a stock file (a world joint dropped, mimic joints locked).
     notes: typing.List[str] = dataclasses.field(default_factory=list, metadata={"yaml": False})
     # `packages` as (name, absolute directory) pairs.

@@ -4,9 +4,9 @@ What only Drake's parser knows about an arm file is checked here, once per load,
 scratch plant (no diagram): every mesh it reaches lies under the description's roots
 (drake_mm/io/file_access.py), its joints are 1-dof revolute or prismatic with names of
 their own, the end-effector frame is one of its frames. The description then gets the
-joints in plant order (they follow the DH rows in q), an upper bound of the reach and
-the notes of what mounting changed; plant_builder parses the same file into the
-robot's plant.
+joints in plant order (they follow the DH rows in q) with their position, velocity and
+effort limits, an upper bound of the reach and the notes of what mounting changed;
+plant_builder parses the same file into the robot's plant.
 """
 
 from __future__ import annotations
@@ -101,9 +101,60 @@ def file_frame_names(path: Path) -> set[str]:
     return {e.get("name") for e in root.iter() if e.tag in ("link", "frame") and e.get("name")}
 
 
+def _rate_limit(d: RobotDescription, field: str, where: str, joint: str, what: str, text: str | None,
+                sdf: bool) -> float:
+    """One <limit> velocity or effort of a joint as a number, inf where the file gives none.
+
+    0 is "not given": the URDF spec makes both attributes required, so ROS files write
+    effort="0" velocity="0" for joints whose numbers nobody measured (and a real 0 would be a
+    joint that cannot move or push, never meant for a joint kept in q). SDFormat's default -1, and
+    any negative value there, means "not enforced" by its spec; in a URDF a negative one is a typo.
+    """
+    if text is None or not text.strip():
+        return np.inf
+    try:
+        value = float(text)
+    except ValueError:
+        value = None
+    if value is None or value != value:
+        raise err(d, field, f"{where}: joint {joint!r} has {what} {text.strip()!r}; expected a number in SI "
+                  "units (m/s or rad/s, N or N·m), 0 or none for no limit")
+    if value < 0 and not sdf:
+        raise err(d, field, f"{where}: joint {joint!r} has {what} {value:g}; expected a non-negative number "
+                  "(0 or none for no limit)")
+    return np.inf if value <= 0 else value
+
+
+def read_rate_limits(d: RobotDescription, field: str, where: str, path: Path) -> dict:
+    """{joint name: (velocity limit, effort limit)} of a URDF's <limit velocity effort> or an SDFormat
+    file's <axis><limit><velocity><effort>, inf where the file gives none (see _rate_limit).
+
+    Read from the text: Drake's parser keeps a URDF effort only on the actuator of a
+    <transmission> it supports (TIAGo's wrist joints have a DifferentialTransmission, so none)."""
+    root = ET.parse(path).getroot()
+    sdf = root.tag == "sdf"
+    out = {}
+    for joint in root.iter("joint"):
+        name = joint.get("name")
+        if not name or not joint.get("type"):   # a <transmission>'s <joint name>: no type
+            continue
+        if sdf:
+            limit = joint.find("axis/limit")
+            velocity = None if limit is None else limit.findtext("velocity")
+            effort = None if limit is None else limit.findtext("effort")
+        else:
+            limit = joint.find("limit")
+            velocity = None if limit is None else limit.get("velocity")
+            effort = None if limit is None else limit.get("effort")
+        out[name] = (_rate_limit(d, field, where, name, "velocity limit", velocity, sdf),
+                     _rate_limit(d, field, where, name, "effort limit", effort, sdf))
+    return out
+
+
 def complete_arm_model(d: RobotDescription) -> None:
     """Parses d.arm_model's file (checked by description/arm_section.check_arm_fields) into a scratch
-    plant and fills arm_model.joints (plant order), .reach and .notes.
+    plant and fills arm_model.joints (plant order), their .position_limits, .velocity_limits and
+    .effort_limits, .reach and .notes.
 
     Raises:
         DescriptionError naming the arm_model (or robot_file) field and the fix.
@@ -113,6 +164,8 @@ def complete_arm_model(d: RobotDescription) -> None:
     # The file as the description wrote it (robot_file.file, not the path it resolved to).
     written = d.robot_file.file if arm.field == "robot_file" and d.robot_file is not None else arm.file
     field, where, path = f"{arm.field}.file", repr(written), Path(arm.path)
+    # Before Drake's parser, which refuses a non-number in its own words and takes NaN or a negative one.
+    rates = read_rate_limits(d, field, where, path)
     # With a SceneGraph, so that the visuals' mesh URLs are resolved here and not in the first run.
     plant, scene_graph = AddMultibodyPlantSceneGraph(DiagramBuilder(), time_step=0.0)
     parts = parse_model_file(d, field, where, plant, configure_parser(Parser(plant)), path, arm.resolved_packages,
@@ -155,5 +208,7 @@ def complete_arm_model(d: RobotDescription) -> None:
     # The file's <limit lower upper> (URDF) or <axis><limit> (SDFormat), as Drake's parser read them.
     arm.position_limits = [(float(j.position_lower_limits()[0]), float(j.position_upper_limits()[0]))
                            for j in ordered]
+    arm.velocity_limits = [float(rates.get(name, (np.inf, np.inf))[0]) for name, _ in arm.joints]
+    arm.effort_limits = [float(rates.get(name, (np.inf, np.inf))[1]) for name, _ in arm.joints]
     mount = float(np.linalg.norm(arm.mount_pose.GetDeterministicValue().translation())) / LENGTH_UNITS[d.length_unit]
     arm.reach = mount + sum(float(np.linalg.norm(X.translation())) for X in offsets)

@@ -11,12 +11,14 @@ the checks of the file's own fields sit below it.
 
 from __future__ import annotations
 
+import math
+import warnings
 from pathlib import Path
 
 from drake_mm.model.arm_check import complete_arm_model
 from drake_mm.description.checks import check_actuators, check_fields
 from drake_mm.description.paths import resolve_robot_path
-from drake_mm.description.types import DescriptionError, RobotDescription
+from drake_mm.description.types import Actuators, ArmFileNote, DescriptionError, RobotDescription
 from drake_mm.description.values import to_si
 from drake_mm.io.errors import raising_as
 from drake_mm.model.plant_builder import check_moving_inertias
@@ -52,6 +54,67 @@ def load_description(name_or_path: str | Path | None = None, *, text: str | None
         if raw.arm_model is not None:
             complete_arm_model(raw)
         check_actuators(raw)
+        if raw.arm_model is not None:
+            raw.actuators = file_actuator_limits(raw)
         si = to_si(raw)
         check_moving_inertias(si)   # builds a plant: after the cheap checks
     return si
+
+
+_OVERRIDDEN: set = set()   # (description, field) pairs whose override note was given: once per process
+
+
+def arm_actuator_index(d: RobotDescription) -> dict:
+    """{arm file joint name: its rate's index in η}.
+
+    Every base kind's η ends with the rates of the coordinates after its own, in q's order
+    (model/constraints.py), and the arm file's joints are q's last; with the drive wheels' angles
+    in q (differential_drive_wheels) η is the two wheel rates, then the other coordinates after
+    the base's three (model/wheel_rolling.py)."""
+    names = [name for name, _ in d.arm_model.joints]
+    if d.base.kind == "differential_drive_wheels":
+        wheels = list(d.robot_file.wheel_joints)
+        order = wheels + [n for n in d.position_names[3:] if n not in wheels]
+        return {name: order.index(name) for name in names}
+    return {name: d.num_actuators - len(names) + k for k, name in enumerate(names)}
+
+
+def file_actuator_limits(d: RobotDescription) -> Actuators:
+    """d.actuators with the arm file's velocity and effort limits filled in (a loaded arm_model).
+
+    A finite entry of the description's lists stays (it overrides the file's, said once as an
+    ArmFileNote); an absent list or an .inf entry takes the file's limit; the base's entries (v, φ̇
+    or ẋ, ẏ, φ̇) have none in any file. A list with no finite entry is None: no limit."""
+    arm, m = d.arm_model, d.num_actuators
+    index = arm_actuator_index(d)
+    eta_names = [None] * m
+    for name, i in index.items():
+        eta_names[i] = name
+    out, overridden, fields = {}, [], []
+    for field, from_file, what in (("velocity_limits", arm.velocity_limits, "velocity"),
+                                   ("torque_limits", arm.effort_limits, "effort")):
+        given = getattr(d.actuators, field)
+        values = [math.inf] * m if given is None else [float(x) for x in given]
+        by_joint = dict(zip((name for name, _ in arm.joints), from_file))
+        changed = []
+        for name, i in index.items():
+            file_value = by_joint.get(name, math.inf)
+            if math.isinf(values[i]):
+                values[i] = file_value
+            elif math.isfinite(file_value) and values[i] != file_value:
+                changed.append(f"{name} {file_value:g} -> {values[i]:g}")
+        out[field] = values if any(math.isfinite(v) for v in values) else None
+        if changed:
+            fields.append(f"actuators.{field}")
+            overridden += [f"{what} limit of {change}" for change in changed]
+    key = (d.source, arm.path)
+    if overridden and key not in _OVERRIDDEN:   # loads repeat (the description cache, each Robot)
+        _OVERRIDDEN.add(key)
+        source = Path(d.source).name if d.source else "<robot description>"
+        line = (f"{source}: {' and '.join(fields)} override {Path(arm.path).name}'s own limits for "
+                f"{len(overridden)} entr{'y' if len(overridden) == 1 else 'ies'}")
+        note = ArmFileNote(f"{line}: {'; '.join(overridden)}")
+        note.summary = line   # the line a terminal shows; notes.txt and -v list each entry
+        note.details = overridden
+        warnings.warn(note, stacklevel=3)
+    return Actuators(torque_limits=out["torque_limits"], velocity_limits=out["velocity_limits"])

@@ -1,0 +1,132 @@
+"""Velocity and effort limits from the robot's own file (URDF <limit velocity effort>, SDFormat
+<axis><limit><velocity><effort>) in description.actuators, the description's own entries overriding
+them, said once."""
+
+import math
+import re
+import warnings
+
+import numpy as np
+import pytest
+
+from drake_mm.description.types import ArmFileNote, DescriptionError
+from drake_mm.io.resources import models_dir
+from drake_mm.model.loader import load_description
+
+URDF_ROBOT = models_dir() / "paper_5dof_urdf_arm.yaml"
+URDF_TEXT = (models_dir() / "paper_arm_2link.urdf").read_text()
+THETA4 = '<joint name="theta4" type="continuous">'
+THETA5 = '<joint name="theta5" type="continuous">'
+AXIS5 = """    <origin xyz="0.150 0 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+  </joint>"""
+
+
+def _robot(tmp_path, arm_text, suffix=".urdf", actuators="", **replace):
+    """paper_5dof_urdf_arm.yaml in tmp_path with its arm file `arm_text` (η = v, θ3̇, θ4̇, θ5̇)."""
+    (tmp_path / f"arm{suffix}").write_text(arm_text)
+    text = URDF_ROBOT.read_text().replace("file: package://drake_mm/paper_arm_2link.urdf", f"file: arm{suffix}")
+    for old, new in replace.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path / "robot.yaml"
+    path.write_text(text + (f"\nactuators: {actuators}\n" if actuators else ""))
+    return path
+
+
+def _arm(theta4_limit: str = "", theta5_limit: str = "") -> str:
+    """The paper's two-link URDF arm with <limit> elements on its (continuous) joints."""
+    text = URDF_TEXT
+    if theta4_limit:
+        text = text.replace(THETA4, THETA4 + f"\n    {theta4_limit}")
+    if theta5_limit:
+        text = text.replace(AXIS5, AXIS5.replace('<axis xyz="0 0 1"/>', f'<axis xyz="0 0 1"/>\n    {theta5_limit}'))
+    return text
+
+
+def test_tiagos_file_limits_fill_its_arm_actuators():
+    """TIAGo's URDF numbers, by joint: the torso's 0.07 m/s and 2000 N, arm_1's 2.7 rad/s and 39 N·m,
+    arm_5's 3 N·m (a DifferentialTransmission joint, whose effort Drake's parser drops); the base's
+    v and heading rate have none in any file."""
+    try:
+        d = load_description("tiago")
+    except DescriptionError as e:
+        pytest.skip(f"TIAGo not installed: {e}")
+    names = [None, None] + [name for name, _ in d.arm_model.joints]   # η = v, φ̇, then the arm's joints
+    velocity = dict(zip(names[2:], d.actuators.velocity_limits[2:]))
+    torque = dict(zip(names[2:], d.actuators.torque_limits[2:]))
+    assert velocity["torso_lift_joint"] == 0.07 and torque["torso_lift_joint"] == 2000.0
+    assert velocity["arm_1_joint"] == 2.7 and torque["arm_1_joint"] == 39.0
+    assert velocity["arm_5_joint"] == 1.95 and torque["arm_5_joint"] == 3.0
+    assert torque["arm_7_joint"] == 6.6
+    assert np.all(np.isinf(d.actuators.velocity_limits[:2])) and np.all(np.isinf(d.actuators.torque_limits[:2]))
+
+
+def test_a_continuous_joint_keeps_its_velocity_and_effort_limits_and_no_position_limit(tmp_path):
+    d = load_description(_robot(tmp_path, _arm('<limit velocity="3" effort="7"/>')))
+    assert d.actuators.velocity_limits == [math.inf, math.inf, 3.0, math.inf]
+    assert d.actuators.torque_limits == [math.inf, math.inf, 7.0, math.inf]
+    lower, upper = d.position_limits()
+    assert np.all(np.isinf(lower)) and np.all(np.isinf(upper))
+
+
+def test_a_urdf_zero_velocity_or_effort_is_no_limit(tmp_path):
+    """ROS files write effort="0" velocity="0" where nobody measured them: no limit, not a locked joint."""
+    d = load_description(_robot(tmp_path, _arm('<limit velocity="0" effort="0"/>', '<limit velocity="2" effort="0"/>')))
+    assert d.actuators.velocity_limits == [math.inf, math.inf, math.inf, 2.0]
+    assert d.actuators.torque_limits is None   # no actuator limited at all: today's "no limit"
+
+
+def test_an_sdformat_negative_limit_is_no_limit(tmp_path):
+    """SDFormat's spec: a negative <velocity> or <effort> (its default -1) is not enforced."""
+    from tests.test_model_files import SDF_ARM
+    text = SDF_ARM.replace("<axis><xyz>0 0 1</xyz></axis></joint>",
+                           "<axis><xyz>0 0 1</xyz><limit><velocity>-1</velocity><effort>5</effort></limit></axis>"
+                           "</joint>", 1)
+    d = load_description(_robot(tmp_path, text, suffix=".sdf", **{"end_effector_frame: end_effector":
+                                                                  "end_effector_frame: tip"}))
+    assert d.actuators.velocity_limits is None
+    assert d.actuators.torque_limits == [math.inf, math.inf, 5.0, math.inf]
+
+
+def test_the_descriptions_finite_entries_override_the_files_said_once(tmp_path):
+    """velocity_limits [1, 2, 4, .inf]: v, θ3̇ and θ4̇ as given (θ4̇ over the file's 3), θ5̇ the file's 2;
+    one ArmFileNote line naming the override, and none when the same file loads again."""
+    path = _robot(tmp_path, _arm('<limit velocity="3" effort="7"/>', '<limit velocity="2" effort="5"/>'),
+                  actuators="{velocity_limits: [1, 2, 4, .inf]}")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        d = load_description(path)
+        again = load_description(path)
+    assert d.actuators.velocity_limits == [1.0, 2.0, 4.0, 2.0] == again.actuators.velocity_limits
+    assert d.actuators.torque_limits == [math.inf, math.inf, 7.0, 5.0]
+    notes = [w.message for w in caught if isinstance(w.message, ArmFileNote) and "override" in str(w.message)]
+    assert len(notes) == 1
+    assert notes[0].summary == "robot.yaml: actuators.velocity_limits override arm.urdf's own limits for 1 entry"
+    assert notes[0].details == ["velocity limit of theta4 3 -> 4"]
+
+
+def test_the_description_can_limit_what_the_file_leaves_open(tmp_path):
+    d = load_description(_robot(tmp_path, _arm(), actuators="{torque_limits: [100, 50, 10, 10]}"))
+    assert d.actuators.torque_limits == [100.0, 50.0, 10.0, 10.0] and d.actuators.velocity_limits is None
+
+
+@pytest.mark.parametrize("limit, words", [
+    ('<limit velocity="fast" effort="7"/>', "joint 'theta4' has velocity limit 'fast'; expected a number"),
+    ('<limit velocity="3" effort="nan"/>', "joint 'theta4' has effort limit 'nan'; expected a number"),
+    ('<limit velocity="-3" effort="7"/>', "joint 'theta4' has velocity limit -3; expected a non-negative number"),
+])
+def test_a_bad_file_limit_is_one_line_naming_the_joint(tmp_path, limit, words):
+    with pytest.raises(DescriptionError, match=re.escape(words)) as caught:
+        load_description(_robot(tmp_path, _arm(limit)))
+    assert "arm_model.file" in str(caught.value) and "\n" not in str(caught.value)
+
+
+@pytest.mark.parametrize("value, words", [
+    ("[1, 2, 0, 1]", "actuators.velocity_limits[2]: is 0; expected a positive number"),
+    ("[1, 2, .nan, 1]", "actuators.velocity_limits[2]: is nan; expected a positive number"),
+    ("[1, 2, 3]", "actuators.velocity_limits: has 3 values; expected 4 values"),
+])
+def test_bad_description_limits_name_the_entry(tmp_path, value, words):
+    with pytest.raises(DescriptionError, match=re.escape(words)):
+        load_description(_robot(tmp_path, _arm(), actuators=f"{{velocity_limits: {value}}}"))
