@@ -89,21 +89,23 @@ def test_an_sdformat_negative_limit_is_no_limit(tmp_path):
     assert d.actuators.torque_limits == [math.inf, math.inf, 5.0, math.inf]
 
 
-def test_the_descriptions_finite_entries_override_the_files_said_once(tmp_path):
-    """velocity_limits [1, 2, 4, .inf]: v, θ3̇ and θ4̇ as given (θ4̇ over the file's 3), θ5̇ the file's 2;
-    one ArmFileNote line naming the override, and none when the same file loads again."""
+def test_the_descriptions_entries_override_the_files_said_once(tmp_path):
+    """velocity_limits [1, 2, 4, null], torque_limits [null, null, .inf, null]: v, θ3̇ and θ4̇ as given (θ4̇
+    over the file's 3), θ5̇ the file's 2; θ4's torque unlimited over the file's 7; one ArmFileNote line
+    naming the overrides, and none when the same file loads again."""
     path = _robot(tmp_path, _arm('<limit velocity="3" effort="7"/>', '<limit velocity="2" effort="5"/>'),
-                  actuators="{velocity_limits: [1, 2, 4, .inf]}")
+                  actuators="{velocity_limits: [1, 2, 4, null], torque_limits: [null, null, .inf, null]}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         d = load_description(path)
         again = load_description(path)
     assert d.actuators.velocity_limits == [1.0, 2.0, 4.0, 2.0] == again.actuators.velocity_limits
-    assert d.actuators.torque_limits == [math.inf, math.inf, 7.0, 5.0]
+    assert d.actuators.torque_limits == [math.inf, math.inf, math.inf, 5.0]
     notes = [w.message for w in caught if isinstance(w.message, ArmFileNote) and "override" in str(w.message)]
     assert len(notes) == 1
-    assert notes[0].summary == "robot.yaml: actuators.velocity_limits override arm.urdf's own limits for 1 entry"
-    assert notes[0].details == ["velocity limit of theta4 3 -> 4"]
+    assert notes[0].summary == ("robot.yaml: actuators.velocity_limits and actuators.torque_limits override "
+                                "arm.urdf's own limits for 2 entries")
+    assert notes[0].details == ["velocity limit of theta4 3 -> 4", "effort limit of theta4 7 -> inf"]
 
 
 def test_the_description_can_limit_what_the_file_leaves_open(tmp_path):
@@ -123,10 +125,21 @@ def test_a_bad_file_limit_is_one_line_naming_the_joint(tmp_path, limit, words):
 
 
 @pytest.mark.parametrize("value, words", [
-    ("[1, 2, 0, 1]", "actuators.velocity_limits[2]: is 0; expected a positive number"),
+    ("[1, 2, 0, 1]", "actuators.velocity_limits[2]: is 0; expected a positive number (.inf: no limit; null: "
+                     "the arm or robot file's)"),
     ("[1, 2, .nan, 1]", "actuators.velocity_limits[2]: is nan; expected a positive number"),
+    ("[1, 2, fast, 1]", "actuators.velocity_limits[2]: is 'fast'"),
     ("[1, 2, 3]", "actuators.velocity_limits: has 3 values; expected 4 values"),
 ])
 def test_bad_description_limits_name_the_entry(tmp_path, value, words):
     with pytest.raises(DescriptionError, match=re.escape(words)):
         load_description(_robot(tmp_path, _arm(), actuators=f"{{velocity_limits: {value}}}"))
+
+
+def test_a_dh_robots_null_or_inf_entries_are_no_limit(tmp_path):
+    from drake_mm.description.paths import bundled_robot_path
+    path = tmp_path / "paper.yaml"
+    path.write_text(bundled_robot_path("paper_5dof").read_text()
+                    + "\nactuators: {velocity_limits: [null, .inf, 0.5, null], torque_limits: [null, .inf, null, null]}\n")
+    d = load_description(path)
+    assert d.actuators.velocity_limits == [math.inf, math.inf, 0.5, math.inf] and d.actuators.torque_limits is None

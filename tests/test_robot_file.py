@@ -441,12 +441,19 @@ def test_wheel_coordinates_give_the_same_coasting_motion(small, tmp_path):
 
 def test_tiago_wheel_coordinates_closed_loop(tmp_path):
     _tiago()
-    robot = _with_wheel_coordinates(ROOT / "models" / "tiago.yaml", tmp_path / "tiago_wheels.yaml")
+    # The torso's URDF rate limit (0.07 m/s) binds when the wheels are in q (the null space then hands the
+    # torso more of the reach) and would make the two runs differ by the limit, not by the coordinates: lifted
+    # in both (η[2] is the torso's rate in both).
+    unlimited_torso = "\nactuators: {velocity_limits: [null, null, .inf, null, null, null, null, null, null, null]}\n"
+    held_robot = tmp_path / "tiago_held.yaml"
+    held_robot.write_text((ROOT / "models" / "tiago.yaml").read_text() + unlimited_torso)
+    robot = _with_wheel_coordinates(held_robot, tmp_path / "tiago_wheels.yaml")
     text = (ROOT / "diagrams" / "tiago.yaml").read_text().replace("robot: tiago", f"robot: {robot}")
     text = text.replace("initial_positions: [0.0, 0.0, 0.0, 0.15,", "initial_positions: [0.0, 0.0, 0.0, 0.0, 0.0, 0.15,")
     scenario_path = tmp_path / "scenario.yaml"
     scenario_path.write_text(text)
-    held = run_scenario(load_scenario(ROOT / "diagrams" / "tiago.yaml", "{formulation: reduced, duration: 5.5}"))
+    held = run_scenario(load_scenario(ROOT / "diagrams" / "tiago.yaml",
+                                      f"{{robot: {held_robot}, formulation: reduced, duration: 5.5}}"))
     for formulation in ("reduced", "projection"):
         result = run_scenario(load_scenario(scenario_path, f"{{formulation: {formulation}, duration: 5.5}}"))
         s = result.summary

@@ -150,7 +150,7 @@ def check_fields(d: RobotDescription) -> None:
 
 def check_actuators(d: RobotDescription) -> None:
     """One limit per actuator (n − k of them): n counts the arm file's joints, so this runs once they are known.
-    Each a positive number; .inf: none given here (an arm or robot file's own, else no limit)."""
+    Each a positive number (.inf: no limit), or null: the arm or robot file's own, else no limit."""
     kind = d.base.kind
     num_actuators = d.num_actuators
     for field in ("torque_limits", "velocity_limits"):
@@ -162,9 +162,9 @@ def check_actuators(d: RobotDescription) -> None:
                       f"actuator, n - k = {num_actuators} for a {kind} base)")
         for i, x in enumerate(value):
             number = isinstance(x, (int, float)) and not isinstance(x, bool)
-            if not number or not x > 0:   # NaN fails x > 0 too
-                raise err(d, f"actuators.{field}[{i}]", f"is {f'{x:g}' if number else repr(x)}; expected a positive number (.inf: no limit "
-                          "given here)")
+            if x is not None and (not number or not x > 0):   # NaN fails x > 0 too
+                raise err(d, f"actuators.{field}[{i}]", f"is {f'{x:g}' if number else repr(x)}; expected a positive "
+                          "number (.inf: no limit; null: the arm or robot file's)")
 
 
 def _check_tool_frame(d: RobotDescription) -> None:

@@ -125,10 +125,11 @@ class Actuators:
     torque_limits in N (forward force) or N·m, velocity_limits in m/s or rad/s.
 
     An arm or robot file's joints bring their own (`<limit velocity effort>`): the loader fills
-    their entries from the file where these lists are not given, or where an entry is .inf; a
-    finite entry here overrides the file's. None after loading: no actuator has a limit."""
-    torque_limits: typing.Optional[typing.List[float]] = None
-    velocity_limits: typing.Optional[typing.List[float]] = None
+    their entries from the file where a list is not given or an entry is null; a number here
+    overrides the file's (.inf: no limit). After loading every entry is a number (inf: none), and
+    a list without a finite one is None: no actuator has that limit."""
+    torque_limits: typing.Optional[typing.List[typing.Optional[float]]] = None
+    velocity_limits: typing.Optional[typing.List[typing.Optional[float]]] = None
 
 
 @dataclasses.dataclass

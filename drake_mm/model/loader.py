@@ -54,14 +54,13 @@ def load_description(name_or_path: str | Path | None = None, *, text: str | None
         if raw.arm_model is not None:
             complete_arm_model(raw)
         check_actuators(raw)
-        if raw.arm_model is not None:
-            raw.actuators = file_actuator_limits(raw)
+        raw.actuators = actuator_limits_with_files(raw)
         si = to_si(raw)
         check_moving_inertias(si)   # builds a plant: after the cheap checks
     return si
 
 
-_OVERRIDDEN: set = set()   # (description, field) pairs whose override note was given: once per process
+_OVERRIDDEN: set = set()   # (description, arm file) pairs whose override note was given: once per process
 
 
 def arm_actuator_index(d: RobotDescription) -> dict:
@@ -79,35 +78,35 @@ def arm_actuator_index(d: RobotDescription) -> dict:
     return {name: d.num_actuators - len(names) + k for k, name in enumerate(names)}
 
 
-def file_actuator_limits(d: RobotDescription) -> Actuators:
-    """d.actuators with the arm file's velocity and effort limits filled in (a loaded arm_model).
+def actuator_limits_with_files(d: RobotDescription) -> Actuators:
+    """d.actuators with an arm file's velocity and effort limits filled in (arm_model loaded, if any).
 
-    A finite entry of the description's lists stays (it overrides the file's, said once as an
-    ArmFileNote); an absent list or an .inf entry takes the file's limit; the base's entries (v, φ̇
-    or ẋ, ẏ, φ̇) have none in any file. A list with no finite entry is None: no limit."""
+    A number in the description's lists stays (it overrides the file's, said once as an
+    ArmFileNote; .inf: no limit); an absent list or a null entry takes the file's limit, else inf;
+    the base's entries (v, φ̇ or ẋ, ẏ, φ̇) have none in any file. A list with no finite entry is
+    None: no limit."""
     arm, m = d.arm_model, d.num_actuators
-    index = arm_actuator_index(d)
-    eta_names = [None] * m
-    for name, i in index.items():
-        eta_names[i] = name
+    index = arm_actuator_index(d) if arm is not None else {}
+    names = [name for name, _ in arm.joints] if arm is not None else []
+    from_file = {"velocity_limits": dict(zip(names, arm.velocity_limits)) if arm is not None else {},
+                 "torque_limits": dict(zip(names, arm.effort_limits)) if arm is not None else {}}
     out, overridden, fields = {}, [], []
-    for field, from_file, what in (("velocity_limits", arm.velocity_limits, "velocity"),
-                                   ("torque_limits", arm.effort_limits, "effort")):
+    for field, what in (("velocity_limits", "velocity"), ("torque_limits", "effort")):
         given = getattr(d.actuators, field)
-        values = [math.inf] * m if given is None else [float(x) for x in given]
-        by_joint = dict(zip((name for name, _ in arm.joints), from_file))
+        values = [None] * m if given is None else list(given)
         changed = []
         for name, i in index.items():
-            file_value = by_joint.get(name, math.inf)
-            if math.isinf(values[i]):
+            file_value = from_file[field].get(name, math.inf)
+            if values[i] is None:
                 values[i] = file_value
             elif math.isfinite(file_value) and values[i] != file_value:
-                changed.append(f"{name} {file_value:g} -> {values[i]:g}")
+                changed.append(f"{what} limit of {name} {file_value:g} -> {values[i]:g}")
+        values = [math.inf if x is None else float(x) for x in values]
         out[field] = values if any(math.isfinite(v) for v in values) else None
         if changed:
             fields.append(f"actuators.{field}")
-            overridden += [f"{what} limit of {change}" for change in changed]
-    key = (d.source, arm.path)
+            overridden += changed
+    key = (d.source, arm.path if arm is not None else None)
     if overridden and key not in _OVERRIDDEN:   # loads repeat (the description cache, each Robot)
         _OVERRIDDEN.add(key)
         source = Path(d.source).name if d.source else "<robot description>"

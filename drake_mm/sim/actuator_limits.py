@@ -1,11 +1,14 @@
-"""What a run's log says about its actuator limits (reported in summary.json).
+"""What a run's log says about its limits (reported in summary.json), whatever its controller.
 
-Torques are clipped exactly; velocity limits are held by a damper in the
-controller (controllers.ResolvedAccelerationController), which steers η onto its
-limit exponentially but cannot win against tight torque limits. So the log is
-the judge: η within VELOCITY_LIMITED_FRACTION of a limit counts as limited (in
-saturation_time_s), and η beyond it by more than VELOCITY_LIMIT_TOLERANCE (the
-damper's overshoot over one step) is a violation that the run reports.
+drake_mm's controllers clip torques exactly (the QP bounds them to its solver's tolerance);
+velocity limits are held by a damper in the controller (controllers.ResolvedAccelerationController),
+which steers η onto its limit exponentially but cannot win against tight torque limits. A
+controller of the user's own (on the station's ports) may do neither. So the log is the judge:
+η within VELOCITY_LIMITED_FRACTION of a limit counts as limited (in saturation_time_s), η beyond
+it by more than VELOCITY_LIMIT_TOLERANCE (the damper's overshoot over one step), τ beyond its limit
+by more than TORQUE_LIMIT_TOLERANCE or q beyond its position limit by more than
+POSITION_LIMIT_TOLERANCE is a violation that the run reports. The max_*_limit_violation fields
+are the largest excess in the limit's own units, 0 when held.
 """
 
 import math
@@ -17,6 +20,40 @@ VELOCITY_LIMIT_TOLERANCE = 0.01
 # m or rad beyond a joint's position limit that a run reports as a violation: above what a sampled QP
 # lets a joint cross between its samples (1.9e-6 rad for the paper robot's θ4 at 500 Hz, measured).
 POSITION_LIMIT_TOLERANCE = 1e-5
+# Fraction of a torque limit that τ may exceed it by: a QP solver's tolerance (the QP at 500 Hz crosses the
+# paper robot's heading torque bound by 3e-9 of it, measured); drake_mm's clipping, not at all.
+TORQUE_LIMIT_TOLERANCE = 1e-6
+
+
+def max_limit_violation(x, limits) -> float:
+    """max over samples and entries of max(|x_i| − limit_i, 0), in the limit's units; 0 without limits."""
+    if limits is None or len(x) == 0:
+        return 0.0
+    with np.errstate(invalid="ignore"):   # inf − inf where an unlimited entry ran away: not beyond a limit
+        over = np.abs(np.asarray(x, float)) - np.asarray(limits, float)
+    over = np.where(np.isnan(over), 0.0, over)
+    return float(max(np.max(over), 0.0))
+
+
+def torque_limit_report(tau, torque_limits, names) -> tuple[dict, str]:
+    """How far τ went beyond its torque limits (N or N·m, 0 when held), and why, if beyond the tolerance.
+
+    Returns:
+        ({"max_torque_limit_violation": ...}, "" or a sentence naming the actuator).
+    """
+    worst = max_limit_violation(tau, torque_limits)
+    if worst == 0.0:
+        return {"max_torque_limit_violation": 0.0}, ""
+    limits = np.asarray(torque_limits, float)
+    with np.errstate(invalid="ignore"):
+        relative = (np.abs(tau) - limits) / limits
+    relative = np.where(np.isnan(relative), 0.0, relative)
+    i = int(np.unravel_index(np.argmax(relative), relative.shape)[1])
+    if relative[:, i].max() <= TORQUE_LIMIT_TOLERANCE:
+        return {"max_torque_limit_violation": worst}, ""
+    return {"max_torque_limit_violation": worst}, (
+        f"tau[{i}] ({names[i]}) reached {float(np.abs(tau[:, i]).max()):.4g}, beyond its torque limit {limits[i]:g} "
+        "(the actuation the station was given: a controller that neither clips nor bounds it?)")
 
 
 def saturation_time(t, tau, limits, eta=None, velocity_limits=None) -> float:
@@ -45,7 +82,7 @@ def velocity_limit_report(t, eta, velocity_limits) -> tuple[dict, int | None]:
     """
     if velocity_limits is None or len(t) == 0:
         return {"peak_velocity_limit_ratio": None, "velocity_limit_exceeded_time_s": 0.0,
-                "velocity_limit_exceeded_fraction": 0.0}, None
+                "velocity_limit_exceeded_fraction": 0.0, "max_velocity_limit_violation": 0.0}, None
     with np.errstate(all="ignore"):
         ratio = np.abs(eta) / np.asarray(velocity_limits)
     ratio = np.where(np.isfinite(ratio), ratio, np.inf)
@@ -53,7 +90,8 @@ def velocity_limit_report(t, eta, velocity_limits) -> tuple[dict, int | None]:
     dt = np.diff(t) if len(t) > 1 else np.zeros(0)
     return {"peak_velocity_limit_ratio": (float(np.max(ratio)) if math.isfinite(np.max(ratio)) else None),
             "velocity_limit_exceeded_time_s": float(np.sum(dt[over[:-1]])),
-            "velocity_limit_exceeded_fraction": float(np.mean(over))}, \
+            "velocity_limit_exceeded_fraction": float(np.mean(over)),
+            "max_velocity_limit_violation": max_limit_violation(eta, velocity_limits)}, \
         int(np.unravel_index(np.argmax(ratio), ratio.shape)[1])
 
 

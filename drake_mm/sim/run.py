@@ -107,8 +107,12 @@ def write_outputs(out: Path, station: ClosedLoop, facts: RunFacts, log: dict, me
              "task_names": robot.task_names, "task_error_names": robot.task_error_names,
              **run_units(robot)}                                                  # and their units
     actuators = robot.description.actuators   # the limits the plots draw, where the description has them
+    lower, upper = robot.description.position_limits()
+    position = (lower, upper) if np.isfinite(lower).any() or np.isfinite(upper).any() else (None, None)
     limits = {k: np.asarray(v, float) for k, v in (("eta_limits", actuators.velocity_limits),
-                                                   ("tau_limits", actuators.torque_limits)) if v is not None}
+                                                   ("tau_limits", actuators.torque_limits),
+                                                   ("q_lower", position[0]), ("q_upper", position[1]))
+              if v is not None}
     saved = {**log, **{k: np.array(v) for k, v in names.items()}, **limits}
     title = f"Posture error, {robot.name} ({station.scenario.formulation}, {s['status']})"
     writers = {"log.npz": lambda: results.write_log(out, saved),

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from drake_mm.sim.actuator_limits import position_limit_report, saturation_time, velocity_limit_report
+from drake_mm.sim.actuator_limits import position_limit_report, saturation_time, torque_limit_report, velocity_limit_report
 from drake_mm.sim.log import peak_error_norm, slip_summary
 from drake_mm.sim.results import SUMMARY
 from drake_mm.station.closed_loop import ClosedLoop
@@ -46,6 +46,7 @@ class RunFacts:
     last_task_error: tuple = ()          # r̃ at the last step
     velocity_breach: str = ""            # why η broke its velocity limits; "" if it did not
     position_breach: str = ""            # why q went beyond its position limits; "" if it did not
+    torque_breach: str = ""              # why τ went beyond its torque limits; "" if it did not
 
 
 def _reference_rate(station: ClosedLoop):
@@ -83,6 +84,7 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
     if position_breach:
         position_breach += (" (between the QP's samples; raise controller.rate)" if station.scenario.controller.kind
                             == "qp" else " (controller kind rac does not know them; controller {kind: qp} holds them)")
+    torque, torque_breach = torque_limit_report(log["tau"], actuators.torque_limits, robot.velocity_names)
     numbers = {
         "last_task_error_norm": finite_or_none(np.linalg.norm(last)),
         # Between the steps too (sim/log.peak_error_norm): a peak inside a long step is not missed.
@@ -97,6 +99,7 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         "torque_saturation_time_s": saturation_time(log["t"], log["tau"], actuators.torque_limits),
         **velocity,
         **position,
+        **torque,
         # A discrete plant (formulation contact) takes fixed steps without the integrator.
         "steps": int(integrator.get_num_steps_taken()) if steps is None else int(steps),
         "derivative_evaluations": int(integrator.get_num_derivative_evaluations()),
@@ -105,15 +108,16 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         **slip_summary(log),
     }
     return RunFacts(station, status, reason, exception, sim_time, wall, numbers, tuple(last), breach,
-                    position_breach)
+                    position_breach, torque_breach)
 
 
 def summarize(facts: RunFacts, written: Written | None = None) -> dict:
     """The run's summary: its status and every field, decided here only.
 
     The status is the run's outcome, except that a run that ended "ok" is "limit_exceeded" when η
-    broke its velocity limits by more than actuator_limits.VELOCITY_LIMIT_TOLERANCE or q its position
-    limits by more than actuator_limits.POSITION_LIMIT_TOLERANCE, and "failed"
+    broke its velocity limits by more than actuator_limits.VELOCITY_LIMIT_TOLERANCE, q its position
+    limits by more than actuator_limits.POSITION_LIMIT_TOLERANCE or τ its torque limits by more than
+    actuator_limits.TORQUE_LIMIT_TOLERANCE, and "failed"
     when a file could not be written (`written.errors`, also in the reason). A run that did not
     finish ("failed", "error", "interrupted") has no final error (None; its last one is
     `last_task_error_norm`); a file that could not be written does not unfinish it.
@@ -124,8 +128,9 @@ def summarize(facts: RunFacts, written: Written | None = None) -> dict:
     """
     station, status, reason = facts.station, facts.status, facts.reason
     scenario, robot = station.scenario, station.robot
-    if status == "ok" and (facts.velocity_breach or facts.position_breach):
-        status, reason = "limit_exceeded", "; ".join(b for b in (facts.position_breach, facts.velocity_breach) if b)
+    breaches = [b for b in (facts.position_breach, facts.velocity_breach, facts.torque_breach) if b]
+    if status == "ok" and breaches:
+        status, reason = "limit_exceeded", "; ".join(breaches)
     finished = facts.numbers is not None and status in ("ok", "limit_exceeded")
     if written is not None and written.errors:
         note = f"results could not be written ({'; '.join(written.errors)})"

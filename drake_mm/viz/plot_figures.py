@@ -58,10 +58,32 @@ def _legend(ax, **kwargs):
         ax.legend(**kwargs)
 
 
-def _limits(ax, limits, k, color):
-    if limits is not None and k < len(limits) and np.isfinite(limits[k]):
-        for sign in (1, -1):
-            ax.axhline(sign * limits[k], color=color, ls=":", lw=1.0)
+def _limit_values(run, limits_key, k) -> tuple[list[float], str]:
+    """The finite limits of run's k-th column and their line style: a (lower, upper) pair of log keys
+    (q_lower, q_upper: dashed) or one key of symmetric ± limits (eta_limits, tau_limits: dotted)."""
+    if not limits_key:
+        return [], ""
+    if isinstance(limits_key, tuple):
+        arrays, style = [run.log.get(key) for key in limits_key], "--"
+    else:
+        limits = run.log.get(limits_key)
+        arrays, style = ([None] if limits is None else [-np.asarray(limits, float), limits]), ":"
+    values = [float(a[k]) for a in arrays if a is not None and a.ndim == 1 and k < len(a) and np.isfinite(a[k])]
+    return values, style
+
+
+def _fit_to_data(ax, data: list, limits: list[float]) -> None:
+    """y range: the data's, widened to take in the limits within one data span of it. A limit far beyond
+    the data (TIAGo's torso: 2000 N against a τ of 200) would squash the curves to a line; it is held there."""
+    finite = np.concatenate([np.asarray(x, float)[np.isfinite(x)] for x in data]) if data else np.zeros(0)
+    if finite.size == 0 or not limits:
+        return
+    lo, hi = float(finite.min()), float(finite.max())
+    span = max(hi - lo, 1e-3 * max(abs(lo), abs(hi)), 1e-9)
+    lo = min([lo] + [v for v in limits if lo - span <= v])
+    hi = max([hi] + [v for v in limits if v <= hi + span])
+    pad = 0.05 * (hi - lo)
+    ax.set_ylim(lo - pad, hi + pad)
 
 
 def _positive(x):
@@ -148,14 +170,15 @@ def plane_figure(runs: list[RunData]) -> Figure:
 
 
 def _series_figure(runs, specs, title):
-    """Columns of series, one axes per unit: specs = [(key, names_key, units_key, limits_key, what)]."""
+    """Columns of series, one axes per unit: specs = [(key, names_key, units_key, limits_key, what)], limits_key
+    None, a log key of ± limits or a (lower, upper) pair of log keys (see _limit_values)."""
     columns = [(key, names_key, limits_key, what, unit_groups(runs, key, names_key, units_key))
                for key, names_key, units_key, limits_key, what in specs]
     rows = max(len(c[4]) for c in columns)
     fig, axes = _grid(max(rows, 1), len(columns), title)
     for c, (key, names_key, limits_key, what, groups) in enumerate(columns):
         for i, (unit, names) in enumerate(groups):
-            ax = axes[i, c]
+            ax, data, drawn = axes[i, c], [], []
             for j, name in enumerate(names):
                 for k, run in enumerate(runs):
                     x = run.column(key, names_key, name)
@@ -163,9 +186,12 @@ def _series_figure(runs, specs, title):
                         continue
                     style = _style(runs, k, j)
                     ax.plot(run.log["t"], x, label=_name(runs, run, name), **style)
-                    limits = run.log.get(limits_key) if limits_key else None
-                    if limits is not None:
-                        _limits(ax, limits, run.names(names_key, run.log[key].shape[1]).index(name), style["color"])
+                    data.append(x)
+                    values, ls = _limit_values(run, limits_key, run.names(names_key, run.log[key].shape[1]).index(name))
+                    for value in values:
+                        ax.axhline(value, color=style["color"], ls=ls, lw=1.0)
+                    drawn += values
+            _fit_to_data(ax, data, drawn)
             ax.set_ylabel(_label(what, unit))
             _legend(ax, fontsize=7, loc="best", ncol=2 if len(names) * len(runs) > 4 else 1)
         for i in range(len(groups), rows):
@@ -174,21 +200,22 @@ def _series_figure(runs, specs, title):
 
 
 def actuators_figure(runs: list[RunData]) -> Figure:
-    """η and τ per actuator, dotted at ± their limits where the description gives them."""
+    """η and τ per actuator, dotted at ± their limits where the description (or its robot file) gives them."""
     return _series_figure(runs, [("eta", "eta_names", "eta_units", "eta_limits", "η"),
                                  ("tau", "eta_names", "tau_units", "tau_limits", "τ")],
-                          _title(runs, "Actuators: velocities η, actuation τ (dotted: ± limits)"))
+                          _title(runs, "Actuators: velocities η, actuation τ (dotted: ± limits, where near)"))
 
 
 def joints_figure(runs: list[RunData]) -> Figure:
-    """q and q̇ per coordinate."""
+    """q and q̇ per coordinate, q dashed at its position limits where they are finite."""
     # q̇'s names and units are q's with "_dot" and "/s".
     runs = [RunData(r.label, {"v_names": np.array([f"{n}_dot" for n in r.names("q_names", r.log["q"].shape[1])]),
                               "v_units": np.array([f"{u}/s" if u else "" for u in
                                                    r.units("q_units", r.log["q"].shape[1])]), **r.log}, r.summary)
             for r in runs]
-    return _series_figure(runs, [("q", "q_names", "q_units", None, "q"), ("v", "v_names", "v_units", None, "q̇")],
-                          _title(runs, "Configuration q and its rate q̇"))
+    return _series_figure(runs, [("q", "q_names", "q_units", ("q_lower", "q_upper"), "q"),
+                                 ("v", "v_names", "v_units", None, "q̇")],
+                          _title(runs, "Configuration q (dashed: its limits, where near) and its rate q̇"))
 
 
 def wheels_figure(runs: list[RunData]) -> Figure | None:
