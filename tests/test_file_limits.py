@@ -143,3 +143,15 @@ def test_a_dh_robots_null_or_inf_entries_are_no_limit(tmp_path):
                     + "\nactuators: {velocity_limits: [null, .inf, 0.5, null], torque_limits: [null, .inf, null, null]}\n")
     d = load_description(path)
     assert d.actuators.velocity_limits == [math.inf, math.inf, 0.5, math.inf] and d.actuators.torque_limits is None
+
+
+def test_tiagos_drive_wheel_limits_fill_the_bases_wheel_envelope():
+    """The drive wheels' <limit effort="6.0" velocity="10.152284264"/>: the Base's wheel_speed_limit
+    (rad/s) and wheel_torque_limit (N·m), the QP's wheel envelope, where Base has those fields."""
+    try:
+        d = load_description("tiago")
+    except DescriptionError as e:
+        pytest.skip(f"TIAGo not installed: {e}")
+    if not hasattr(d.base, "wheel_speed_limit"):
+        pytest.skip("this Base has no wheel envelope (wheel_speed_limit, wheel_torque_limit) to fill")
+    assert d.base.wheel_speed_limit == 10.152284264 and d.base.wheel_torque_limit == 6.0

@@ -33,7 +33,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_mm.model.arm_check import parse_model_file
+from drake_mm.model.arm_check import parse_model_file, read_rate_limits
 from drake_mm.description.arm_section import check_packages, locked_position
 from drake_mm.description.paths import resolve_model_file
 from drake_mm.description.types import ANGLE_UNITS, LENGTH_UNITS, ArmModel, ArmPackage, Base, DescriptionError, DhJoint, LockedJoint, RobotDescription
@@ -156,6 +156,22 @@ def _wheels(d: RobotDescription, path: Path, free_plant, plant, base) -> tuple[n
         notes.append(f"wheel radius {radius:.6g} m: the wheel links' cylinders")
     p_BP = 0.5 * (c_left + c_right) - np.array([0.0, 0.0, radius])
     return p_BP, radius, track, notes, [float(np.sign(a[1])) for a in axes]
+
+
+def _wheel_limits(d: RobotDescription, path: Path) -> dict:
+    """Base's wheel_speed_limit (rad/s) and wheel_torque_limit (N·m) from the drive wheels' <limit velocity
+    effort>, the smaller of the two wheels' (the envelope holds for both), where the file gives them and
+    this drake_mm's Base has the fields (the QP's wheel envelope)."""
+    fields = {f.name for f in dataclasses.fields(Base)}
+    if not d.robot_file.wheel_joints or not {"wheel_speed_limit", "wheel_torque_limit"} & fields:
+        return {}
+    rates = read_rate_limits(d, "robot_file.file", repr(d.robot_file.file), path)
+    out = {}
+    for field, k in (("wheel_speed_limit", 0), ("wheel_torque_limit", 1)):
+        value = min(rates.get(name, (math.inf, math.inf))[k] for name in d.robot_file.wheel_joints)
+        if field in fields and math.isfinite(value):
+            out[field] = float(value)
+    return out
 
 
 def _check_names(d: RobotDescription, free_plant, parts) -> dict:
@@ -296,7 +312,7 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
     kind = "differential_drive_wheels" if rf.wheel_coordinates else rf.base_kind
     base_section = Base(joints=list(BASE_ROWS), kind=kind,
                         wheel_radius=None if radius is None else radius * s,
-                        axle_track=None if track is None else track * s)
+                        axle_track=None if track is None else track * s, **_wheel_limits(d, path))
     robot_file = dataclasses.replace(rf, notes=notes, wheel_signs=signs)
     return dataclasses.replace(d, joints=rows, links=[], base=base_section, world_from_frame0=world,
                                arm_model=arm, robot_file=robot_file)
