@@ -5,6 +5,7 @@ them, said once."""
 import math
 import re
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +21,15 @@ THETA5 = '<joint name="theta5" type="continuous">'
 AXIS5 = """    <origin xyz="0.150 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
   </joint>"""
+
+
+def _tiago():
+    """TIAGo's description, if example-robot-data (its URDF) is installed."""
+    import sysconfig
+    for root in {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}:
+        if (Path(root) / "cmeel.prefix/share/example-robot-data/robots/tiago_description").is_dir():
+            return load_description("tiago")
+    pytest.skip("example-robot-data is not installed (pip install example-robot-data)")
 
 
 def _robot(tmp_path, arm_text, suffix=".urdf", actuators="", **replace):
@@ -48,10 +58,7 @@ def test_tiagos_file_limits_fill_its_arm_actuators():
     """TIAGo's URDF numbers, by joint: the torso's 0.07 m/s and 2000 N, arm_1's 2.7 rad/s and 39 N·m,
     arm_5's 3 N·m (a DifferentialTransmission joint, whose effort Drake's parser drops); the base's
     v and heading rate have none in any file."""
-    try:
-        d = load_description("tiago")
-    except DescriptionError as e:
-        pytest.skip(f"TIAGo not installed: {e}")
+    d = _tiago()
     names = [None, None] + [name for name, _ in d.arm_model.joints]   # η = v, φ̇, then the arm's joints
     velocity = dict(zip(names[2:], d.actuators.velocity_limits[2:]))
     torque = dict(zip(names[2:], d.actuators.torque_limits[2:]))
@@ -148,10 +155,83 @@ def test_a_dh_robots_null_or_inf_entries_are_no_limit(tmp_path):
 def test_tiagos_drive_wheel_limits_fill_the_bases_wheel_envelope():
     """The drive wheels' <limit effort="6.0" velocity="10.152284264"/>: the Base's wheel_speed_limit
     (rad/s) and wheel_torque_limit (N·m), the QP's wheel envelope, where Base has those fields."""
-    try:
-        d = load_description("tiago")
-    except DescriptionError as e:
-        pytest.skip(f"TIAGo not installed: {e}")
+    d = _tiago()
     if not hasattr(d.base, "wheel_speed_limit"):
         pytest.skip("this Base has no wheel envelope (wheel_speed_limit, wheel_torque_limit) to fill")
     assert d.base.wheel_speed_limit == 10.152284264 and d.base.wheel_torque_limit == 6.0
+
+
+# A robot file's numbers: refused in one line as a DH description's are, never a traceback or Drake's silent 1 kg.
+LINK1_MASS = '<mass value="0.1"/>'
+LINK1_ORIGIN = '<origin xyz="0.075 0 0" rpy="0 0 0"/>'
+
+
+@pytest.mark.parametrize("old, new, words", [
+    (LINK1_ORIGIN, '<origin xyz="nan 0 0" rpy="0 0 0"/>', "link 'link1' has <origin xyz='nan 0 0'>; expected 3 "
+     "numbers: a finite length in m"),
+    ('<axis xyz="0 0 1"/>', '<axis xyz="inf 0 1"/>', "joint 'theta4' has <axis xyz='inf 0 1'>; expected 3 numbers: "
+     "a finite, non-zero axis"),
+    ('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>', "joint 'theta4' has <axis xyz='0 0 0'>; expected 3 numbers: a "
+     "finite, non-zero axis"),
+    (LINK1_MASS, '<mass value="-5"/>', "link 'link1' has <mass value='-5'>; expected one number: a non-negative mass "
+     "in kg"),
+    (LINK1_MASS, '<mass value="0.1kg"/>', "link 'link1' has <mass value='0.1kg'>; expected one number"),
+    (LINK1_MASS, '<mass value="1e9"/>', "link 'link1' has <mass value='1e9'>; expected one number: a non-negative "
+     "mass in kg (0: a massless link), at most 1e+06"),
+    ('ixx="4.166666666666668e-05"', 'ixx="nan"', "link 'link1' has <inertia ixx='nan'>; expected one number"),
+    ('<box size="0.150 0.05 0.05"/>', '<box size="0.150 0.05"/>', "link 'link1' has <box size='0.150 0.05'>; "
+     "expected 3 numbers: a non-negative size in m"),
+    (LINK1_ORIGIN, '<origin xyz="0.075 0 0" rpy="0 pi 0"/>', "link 'link1' has <origin rpy='0 pi 0'>; expected 3 "
+     "numbers: a finite angle in rad"),
+])
+def test_a_urdf_with_a_non_finite_or_unphysical_number_is_one_line_naming_it(tmp_path, old, new, words):
+    assert old in URDF_TEXT
+    text = URDF_TEXT.replace(old, new, 1)
+    with pytest.raises(DescriptionError, match=re.escape(words)) as caught:
+        load_description(_robot(tmp_path, text))
+    assert "arm_model.file: 'arm.urdf': " in str(caught.value) and "\n" not in str(caught.value)
+
+
+@pytest.mark.parametrize("limit, words", [
+    ('<limit lower="1" upper="-1" velocity="1" effort="1"/>', "joint 'theta4' has <limit> lower 1 above upper -1"),
+    ('<limit lower="nan" upper="1" velocity="1" effort="1"/>', "joint 'theta4' has <limit lower='nan'>; expected one "
+     "number: a number (inf for an open side)"),
+])
+def test_bad_position_limits_in_a_urdf_are_one_line(tmp_path, limit, words):
+    text = _arm(limit).replace('name="theta4" type="continuous"', 'name="theta4" type="revolute"')
+    with pytest.raises(DescriptionError, match=re.escape(words)):
+        load_description(_robot(tmp_path, text))
+
+
+@pytest.mark.parametrize("old, new, words", [
+    ("<pose>0.150 0 0 0 0 0</pose>", "<pose>0.150 nan 0 0 0 0</pose>", "link 'l2' has <pose>0.150 nan 0 0 0 0</pose>;"
+     " expected 6 numbers: a finite pose"),
+    ("<mass>0.1</mass>", "<mass>-5</mass>", "link 'l1' has <mass>-5</mass>; expected one number: a non-negative mass"),
+    ("<axis><xyz>0 0 1</xyz></axis>", "<axis><xyz>inf 0 1</xyz></axis>", "joint 'theta4' has <xyz>inf 0 1</xyz>"),
+])
+def test_an_sdformat_file_with_a_bad_number_is_one_line_naming_it(tmp_path, old, new, words):
+    from tests.test_model_files import SDF_ARM
+    assert old in SDF_ARM
+    with pytest.raises(DescriptionError, match=re.escape(words)):
+        load_description(_robot(tmp_path, SDF_ARM.replace(old, new, 1), suffix=".sdf",
+                                **{"end_effector_frame: end_effector": "end_effector_frame: tip"}))
+
+
+def test_a_whole_robot_files_bad_mass_is_refused_naming_robot_file(tmp_path):
+    """The same check for a robot_file robot (parsed first by robot_file.py): TIAGo's URDF with one mass -5."""
+    d = _tiago()
+    urdf = Path(d.arm_model.path)
+    text = urdf.read_text()
+    start = text.index('<link name="arm_1_link">')
+    mass = text.index("<mass value=", start)
+    end = text.index("/>", mass)
+    (tmp_path / "tiago.urdf").write_text(text[:mass] + '<mass value="-5"' + text[end:])
+    yaml = (models_dir() / "tiago.yaml").read_text().replace(
+        "file: package://example-robot-data/robots/tiago_description/robots/tiago.urdf", "file: tiago.urdf")
+    mesh_root = urdf.parents[3]   # example-robot-data's robots/ directory: the meshes' package
+    yaml = yaml.replace("  base_link:", f"  packages: [{{name: example-robot-data, path: {mesh_root.parent}}}]\n"
+                        "  base_link:")
+    (tmp_path / "tiago.yaml").write_text(yaml)
+    with pytest.raises(DescriptionError, match=re.escape("robot_file.file: 'tiago.urdf': link 'arm_1_link' has "
+                                                         "<mass value='-5'>; expected one number: a non-negative")):
+        load_description(tmp_path / "tiago.yaml")

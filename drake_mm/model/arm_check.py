@@ -11,6 +11,7 @@ plant_builder parses the same file into the robot's plant.
 
 from __future__ import annotations
 
+import math
 import re
 import warnings
 import xml.etree.ElementTree as ET
@@ -27,7 +28,7 @@ from drake_mm.description.file_text import ArmFileError
 from drake_mm.model.arm_file import add_arm_file, configure_parser
 from drake_mm.description.arm_section import arm_roots
 from drake_mm.io.resources import models_dir
-from drake_mm.description.types import JOINT_TYPES, LENGTH_UNITS, ArmFileNote, DescriptionError, RobotDescription
+from drake_mm.description.types import JOINT_TYPES, LENGTH_UNITS, MAX_INERTIA_KG_M2, MAX_LENGTH_M, MAX_MASS_KG, ArmFileNote, DescriptionError, RobotDescription
 from drake_mm.description.values import err
 from drake_mm.io.errors import one_line_error, raising_as
 
@@ -47,15 +48,135 @@ def parse_error(field: str, where: str, path: Path, e: Exception) -> str:
 def parse_model_file(d: RobotDescription, field: str, where: str, plant, parser, path: Path, packages,
                      locked: dict):
     """add_arm_file, its errors as DescriptionErrors naming `field` and the file as written (`where`):
-    ArmFileError is what drake_mm cannot mount, RuntimeError what Drake's parser refuses."""
+    its numbers checked first (check_file_numbers), ArmFileError is what drake_mm cannot mount,
+    RuntimeError or ValueError what Drake's parser refuses."""
+    check_file_numbers(d, field, where, Path(path))
     try:
         return add_arm_file(plant, parser, path, packages, locked,
                             readable=file_access.roots(d.source, models_dir(), packages))
     except ArmFileError as e:
         text = str(e)
         raise err(d, field, f"{where}{' ' if text.startswith(('has ', 'could ')) else ': '}{text}") from None
-    except RuntimeError as e:
+    except (RuntimeError, ValueError) as e:   # Drake raises ValueError for some numbers (a NaN pose)
         raise err(d, field, parse_error(field, where, Path(path), e)) from None
+
+
+# The numbers of a model file that Drake reads, by kind: (URDF element, attribute) and (SDFormat parent
+# element, element) -> (how many numbers, kind). Velocity and effort limits: read_rate_limits.
+_URDF_NUMBERS = {("origin", "xyz"): (3, "position"), ("origin", "rpy"): (3, "angle"),
+                 ("frame", "xyz"): (3, "position"), ("frame", "rpy"): (3, "angle"),
+                 ("axis", "xyz"): (3, "axis"), ("mass", "value"): (1, "mass"),
+                 **{("inertia", a): (1, "inertia") for a in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+                 ("box", "size"): (3, "size"), ("cylinder", "radius"): (1, "size"),
+                 ("cylinder", "length"): (1, "size"), ("sphere", "radius"): (1, "size"),
+                 ("capsule", "radius"): (1, "size"), ("capsule", "length"): (1, "size"),
+                 ("mesh", "scale"): (3, "number"), ("limit", "lower"): (1, "limit"),
+                 ("limit", "upper"): (1, "limit"), ("dynamics", "damping"): (1, "number"),
+                 ("dynamics", "friction"): (1, "number"), ("mimic", "multiplier"): (1, "number"),
+                 ("mimic", "offset"): (1, "number")}
+_SDF_NUMBERS = {(None, "pose"): (6, "pose"), ("inertial", "mass"): (1, "mass"),
+                **{("inertia", a): (1, "inertia") for a in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+                ("axis", "xyz"): (3, "axis"), ("axis2", "xyz"): (3, "axis"), ("box", "size"): (3, "size"),
+                ("cylinder", "radius"): (1, "size"), ("cylinder", "length"): (1, "size"),
+                ("sphere", "radius"): (1, "size"), ("capsule", "radius"): (1, "size"),
+                ("capsule", "length"): (1, "size"), ("mesh", "scale"): (3, "number"),
+                ("limit", "lower"): (1, "limit"), ("limit", "upper"): (1, "limit"),
+                ("dynamics", "damping"): (1, "number"), ("dynamics", "friction"): (1, "number")}
+# What each kind must be, as a DH description's own numbers must (description/checks.py).
+_EXPECTED = {"position": f"a finite length in m, at most {MAX_LENGTH_M:g} in magnitude",
+             "angle": "a finite angle in rad", "axis": "a finite, non-zero axis",
+             "mass": f"a non-negative mass in kg (0: a massless link), at most {MAX_MASS_KG:g}",
+             "inertia": f"a finite moment or product of inertia in kg m^2, at most {MAX_INERTIA_KG_M2:g} in magnitude",
+             "size": f"a non-negative size in m, at most {MAX_LENGTH_M:g}", "limit": "a number (inf for an open side)",
+             "number": "a finite number", "pose": "a finite pose (x y z roll pitch yaw, in m and rad)"}
+
+
+def _number_ok(kind: str, x: float, index: int) -> bool:
+    if kind == "limit":
+        return x == x
+    if not math.isfinite(x):
+        return False
+    if kind == "position" or (kind == "pose" and index < 3):
+        return abs(x) <= MAX_LENGTH_M
+    if kind == "mass":
+        return 0.0 <= x <= MAX_MASS_KG
+    if kind == "inertia":
+        return abs(x) <= MAX_INERTIA_KG_M2
+    if kind == "size":
+        return 0.0 <= x <= MAX_LENGTH_M
+    return True
+
+
+def _owner(parents: dict, element) -> str:
+    """'link 'l1'' (or joint, frame, model) for the nearest named element around `element`."""
+    node = element
+    while node is not None:
+        if node.tag in ("link", "joint", "frame", "model") and node.get("name"):
+            return f"{node.tag} {node.get('name')!r}"
+        node = parents.get(node)
+    return "the file"
+
+
+def _joint_of(parents: dict, element):
+    """The <joint> element around `element` (an empty one if none)."""
+    node = element
+    while node is not None and node.tag != "joint":
+        node = parents.get(node)
+    return node if node is not None else ET.Element("joint")
+
+
+def check_file_numbers(d: RobotDescription, field: str, where: str, path: Path) -> None:
+    """Every number Drake reads from a URDF or SDFormat file (poses, axes, masses, inertias, shape sizes,
+    position limits) is a number, finite and physical, as a DH description's must be: Drake's parser
+    raises ValueError on a NaN pose, puts 1 kg for a negative mass and reads '0.1kg' as 0.1, without a
+    word (a DescriptionError names the element, the value and what is expected).
+
+    Raises:
+        DescriptionError naming `field`, the file as written and the element.
+    """
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        return   # add_arm_file says why, in its words
+    sdf = root.tag == "sdf"
+    parents = {child: parent for parent in root.iter() for child in parent}
+    for element in root.iter():
+        if sdf:
+            parent = parents.get(element)
+            spec = _SDF_NUMBERS.get((None, element.tag)) or _SDF_NUMBERS.get(
+                (None if parent is None else parent.tag, element.tag))
+            found = [] if spec is None else [("", element.text or "", spec)]
+        else:
+            found = [(attribute, text, _URDF_NUMBERS[(element.tag, attribute)])
+                     for attribute, text in element.attrib.items() if (element.tag, attribute) in _URDF_NUMBERS]
+        for attribute, text, (size, kind) in found:
+            words = text.split()
+            if kind == "pose":
+                if not words:
+                    continue   # an empty <pose/>: the identity
+                size = 7 if element.get("rotation_format") == "quat_xyzw" else 6
+            try:
+                numbers = [float(w) for w in words]
+            except ValueError:
+                numbers = None
+            # A fixed joint's axis is not read (TIAGo's torso_fixed_joint has xyz="0 0 0").
+            moving_axis = kind == "axis" and (_joint_of(parents, element).get("type") or "fixed") != "fixed"
+            if numbers is None or len(numbers) != size or (moving_axis and not any(numbers)) \
+                    or not all(_number_ok(kind, x, i) for i, x in enumerate(numbers)):
+                shown = (f"<{element.tag} {attribute}={text.strip()!r}>" if attribute else
+                         f"<{element.tag}>{text.strip()}</{element.tag}>")
+                raise err(d, field, f"{where}: {_owner(parents, element)} has {shown}; expected "
+                          f"{size if size > 1 else 'one'} number{'s' if size > 1 else ''}: {_EXPECTED[kind]}")
+    _check_limit_order(d, field, where, root, sdf, parents)
+
+
+def _check_limit_order(d, field, where, root, sdf, parents) -> None:
+    """lower ≤ upper of each joint's position limits, as a DH row's `limits` must be."""
+    for limit in root.iter("limit"):
+        lower, upper = (limit.findtext(k) if sdf else limit.get(k) for k in ("lower", "upper"))
+        if lower is not None and upper is not None and float(lower) > float(upper):
+            raise err(d, field, f"{where}: {_owner(parents, limit)} has <limit> lower {float(lower):g} above "
+                      f"upper {float(upper):g}; expected lower ≤ upper")
 
 
 def _check_meshes(d: RobotDescription, plant, scene_graph, instances, field: str) -> None:
