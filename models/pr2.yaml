@@ -23,3 +23,11 @@ robot_file:
 task:
   kind: pose                             # (x, y, z, roll, pitch, yaw) of the right gripper's tool frame
   end_effector_offset: [0, 0, 0]
+# The file's velocity and effort limits hold (drake_mm reads them) but for the shoulder lifts': PR2's arms
+# are counterbalanced by springs, which neither the file nor drake_mm's model has, so its 30 N·m is the
+# motor's share only; here each shoulder lift carries its arm's weight (42 N·m in diagrams/pr2.yaml's reach,
+# measured), so their torque is left unlimited (.inf). null: the file's limit.
+actuators:
+  torque_limits: [null, null, null, null,                            # x, y, heading, torso
+                  null, .inf, null, null, null, null, null,          # right arm, shoulder lift unlimited
+                  null, .inf, null, null, null, null, null]          # left arm, likewise
