@@ -20,6 +20,7 @@ def test_the_violation_is_the_largest_excess_in_the_limits_units():
     assert max_limit_violation(x, None) == 0.0
     assert max_limit_violation(x, [np.inf, 1.0]) == 2.0       # an unlimited entry is never beyond
     assert max_limit_violation(np.array([[np.inf, 0.0]]), [np.inf, 1.0]) == 0.0
+    assert max_limit_violation(np.array([[0.0, np.inf]]), [np.inf, 1.0]) is None   # not inf: JSON has none
 
 
 def test_a_torque_beyond_its_limit_by_more_than_the_tolerance_is_a_breach_naming_it():

@@ -25,14 +25,15 @@ POSITION_LIMIT_TOLERANCE = 1e-5
 TORQUE_LIMIT_TOLERANCE = 1e-6
 
 
-def max_limit_violation(x, limits) -> float:
-    """max over samples and entries of max(|x_i| − limit_i, 0), in the limit's units; 0 without limits."""
+def max_limit_violation(x, limits) -> float | None:
+    """max over samples and entries of max(|x_i| − limit_i, 0), in the limit's units; 0 without limits,
+    None where a limited entry became infinite (JSON has no inf; the run failed)."""
     if limits is None or len(x) == 0:
         return 0.0
     with np.errstate(invalid="ignore"):   # inf − inf where an unlimited entry ran away: not beyond a limit
         over = np.abs(np.asarray(x, float)) - np.asarray(limits, float)
-    over = np.where(np.isnan(over), 0.0, over)
-    return float(max(np.max(over), 0.0))
+    worst = float(max(np.max(np.where(np.isnan(over), 0.0, over)), 0.0))
+    return worst if math.isfinite(worst) else None
 
 
 def torque_limit_report(tau, torque_limits, names) -> tuple[dict, str]:
@@ -42,8 +43,8 @@ def torque_limit_report(tau, torque_limits, names) -> tuple[dict, str]:
         ({"max_torque_limit_violation": ...}, "" or a sentence naming the actuator).
     """
     worst = max_limit_violation(tau, torque_limits)
-    if worst == 0.0:
-        return {"max_torque_limit_violation": 0.0}, ""
+    if worst == 0.0 or worst is None:   # held, or τ not finite: the run failed and says so
+        return {"max_torque_limit_violation": worst}, ""
     limits = np.asarray(torque_limits, float)
     with np.errstate(invalid="ignore"):
         relative = (np.abs(tau) - limits) / limits
