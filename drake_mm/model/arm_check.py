@@ -33,6 +33,7 @@ from drake_mm.description.values import err
 from drake_mm.io.errors import one_line_error, raising_as
 
 _NOTED: set = set()   # (description, arm file) pairs whose ArmFileNote was given
+_NUMBERS_CHECKED: set = set()   # (file, mtime, size) whose numbers passed check_file_numbers
 
 
 def parse_error(field: str, where: str, path: Path, e: Exception) -> str:
@@ -135,6 +136,10 @@ def check_file_numbers(d: RobotDescription, field: str, where: str, path: Path) 
         DescriptionError naming `field`, the file as written and the element.
     """
     try:
+        stat = path.stat()
+        key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+        if key in _NUMBERS_CHECKED:   # a file is parsed several times per load (robot_file, the arm, the plant)
+            return
         root = ET.parse(path).getroot()
     except (ET.ParseError, OSError):
         return   # add_arm_file says why, in its words
@@ -168,6 +173,7 @@ def check_file_numbers(d: RobotDescription, field: str, where: str, path: Path) 
                 raise err(d, field, f"{where}: {_owner(parents, element)} has {shown}; expected "
                           f"{size if size > 1 else 'one'} number{'s' if size > 1 else ''}: {_EXPECTED[kind]}")
     _check_limit_order(d, field, where, root, sdf, parents)
+    _NUMBERS_CHECKED.add(key)
 
 
 def _check_limit_order(d, field, where, root, sdf, parents) -> None:
