@@ -162,7 +162,9 @@ def test_pr2_two_hand_reach_converges_and_is_drawn_per_hand(two_hands, tmp_path)
     from drake_mm.sim.run import run_scenario
     from drake_mm.viz.meshcat import start_meshcat
     meshcat = start_meshcat(port=0, quiet=True)
-    scenario = load_scenario(ROOT / "diagrams" / "pr2_two_hands.yaml", "{duration: 6.0}")
+    # The scenario's 8 s: the torso rides its URDF rate limit (0.013 m/s) for 2.4 s of the reach, so at 6 s the
+    # error is still 2.9e-6 (1.6e-9 at 8 s, measured).
+    scenario = load_scenario(ROOT / "diagrams" / "pr2_two_hands.yaml")
     result = run_scenario(scenario, out_dir=tmp_path / "run", meshcat=meshcat)
     s = result.summary
     assert s["status"] == "ok" and s["final_task_error_norm"] < 1e-6, s
