@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import load_example_robot
 from drake_mm.description.types import ArmFileNote, DescriptionError
 from drake_mm.io.resources import models_dir
 from drake_mm.model.loader import load_description
@@ -25,11 +26,7 @@ AXIS5 = """    <origin xyz="0.150 0 0" rpy="0 0 0"/>
 
 def _tiago():
     """TIAGo's description, if example-robot-data (its URDF) is installed."""
-    import sysconfig
-    for root in {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}:
-        if (Path(root) / "cmeel.prefix/share/example-robot-data/robots/tiago_description").is_dir():
-            return load_description("tiago")
-    pytest.skip("example-robot-data is not installed (pip install example-robot-data)")
+    return load_example_robot("tiago", "tiago_description").description
 
 
 def _robot(tmp_path, arm_text, suffix=".urdf", actuators="", **replace):
