@@ -20,3 +20,9 @@ task:
   frames:
     - {name: right, kind: pose}                                  # the end_effector_frame above
     - {name: left, frame: l_gripper_tool_frame, kind: position}
+# As in pr2.yaml: the shoulder lifts' torque unlimited over the URDF's 30 N·m (the real arm's spring
+# counterbalance, in neither the file nor the model, carries the arm's weight); null: the file's limit.
+actuators:
+  torque_limits: [null, null, null, null,                            # x, y, heading, torso
+                  null, .inf, null, null, null, null, null,          # right arm, shoulder lift unlimited
+                  null, .inf, null, null, null, null, null]          # left arm, likewise

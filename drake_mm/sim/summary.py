@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from drake_mm.sim.actuator_limits import (VELOCITY_LIMIT_TOLERANCE, position_limit_report, saturation_time,
-                                          velocity_limit_report)
+                                          torque_limit_report, velocity_limit_report)
 from drake_mm.sim.log import peak_error_norm, slip_summary
 from drake_mm.sim.results import SUMMARY
 from drake_mm.systems.qp_controller import TICK_NAMES
@@ -54,6 +54,7 @@ class RunFacts:
     velocity_breach: str = ""            # why η broke its velocity limits; "" if it did not
     position_breach: str = ""            # why q went beyond its position limits; "" if it did not
     wheel_breach: str = ""               # why the drive wheels went beyond their envelope; "" if they did not
+    torque_breach: str = ""              # why τ went beyond its torque limits; "" if it did not
 
 
 def _reference_rate(station: ClosedLoop):
@@ -98,6 +99,7 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
                             if station.scenario.controller.kind != "qp" else
                             " (the QP's solvers failed, see controller_failure)" if ticks["controller_failure"]
                             else " (between the QP's samples; raise controller.rate)")
+    torque, torque_breach = torque_limit_report(log["tau"], actuators.torque_limits, robot.velocity_names)
     numbers = {
         "last_task_error_norm": finite_or_none(np.linalg.norm(last)),
         # Between the steps too (sim/log.peak_error_norm): a peak inside a long step is not missed.
@@ -113,6 +115,7 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         **velocity,
         **position,
         **wheels,
+        **torque,
         # A discrete plant (formulation contact) takes fixed steps without the integrator.
         "steps": int(integrator.get_num_steps_taken()) if steps is None else int(steps),
         "derivative_evaluations": int(integrator.get_num_derivative_evaluations()),
@@ -122,7 +125,7 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         **ticks,
     }
     return RunFacts(station, status, reason, exception, sim_time, wall, numbers, tuple(last), breach,
-                    position_breach, wheel_breach)
+                    position_breach, wheel_breach, torque_breach)
 
 
 def wheel_limit_report(description, log: dict) -> tuple[dict, str]:
@@ -185,8 +188,9 @@ def summarize(facts: RunFacts, written: Written | None = None) -> dict:
     """The run's summary: its status and every field, decided here only.
 
     The status is the run's outcome, except that a run that ended "ok" is "limit_exceeded" when η
-    broke its velocity limits by more than actuator_limits.VELOCITY_LIMIT_TOLERANCE or q its position
-    limits by more than actuator_limits.POSITION_LIMIT_TOLERANCE, and "failed"
+    broke its velocity limits by more than actuator_limits.VELOCITY_LIMIT_TOLERANCE, q its position
+    limits by more than actuator_limits.POSITION_LIMIT_TOLERANCE or τ its torque limits by more than
+    actuator_limits.TORQUE_LIMIT_TOLERANCE, and "failed"
     when a file could not be written (`written.errors`, also in the reason). A run that did not
     finish ("failed", "error", "interrupted") has no final error (None; its last one is
     `last_task_error_norm`); a file that could not be written does not unfinish it.
@@ -197,9 +201,10 @@ def summarize(facts: RunFacts, written: Written | None = None) -> dict:
     """
     station, status, reason = facts.station, facts.status, facts.reason
     scenario, robot = station.scenario, station.robot
-    breaches = (facts.position_breach, facts.velocity_breach, facts.wheel_breach)
-    if status == "ok" and any(breaches):
-        status, reason = "limit_exceeded", "; ".join(b for b in breaches if b)
+    breaches = [b for b in (facts.position_breach, facts.velocity_breach, facts.wheel_breach, facts.torque_breach)
+                if b]
+    if status == "ok" and breaches:
+        status, reason = "limit_exceeded", "; ".join(breaches)
     finished = facts.numbers is not None and status in ("ok", "limit_exceeded")
     if written is not None and written.errors:
         note = f"results could not be written ({'; '.join(written.errors)})"
