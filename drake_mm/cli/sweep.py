@@ -9,6 +9,7 @@ import numpy as np
 from drake_mm.cli.console import QUIET
 from drake_mm.cli.simulate import add_subcommand
 from drake_mm.io.resources import diagrams_dir, resolve_bundled_or_path
+from drake_mm.sweep.executors import SchedulerLost
 from drake_mm.sweep.runner import SweepInterrupted, run_sweep
 from drake_mm.sweep.spec import DEFAULT_MAX_RUNS, SweepError, load_sweep
 
@@ -70,6 +71,9 @@ def _cmd_sweep(args) -> int:
     except SweepInterrupted as e:
         print(f"sweep: {e}; the rows so far are in {out / 'results.csv'}; rerun the same command to resume "
               "(interrupted runs are run again)", file=sys.stderr)
+        return 1
+    except SchedulerLost as e:
+        print(f"sweep: {e}", file=sys.stderr)
         return 1
     status = table.get("status", np.array([]))
     print(f"sweep: {len(status)} rows in {out / 'results.csv'} ({int(np.sum(status == 'ok'))} ok, "

@@ -1,15 +1,19 @@
 """Where a sweep's runs execute: in this process, on a local process pool, or on Dask.
 
-Each executor keeps at most two runs per worker in flight, so a sweep of any size is
-streamed, and hands each row back as its run ends. A run never raises: a scenario
+Runs are streamed (a worker, local or Dask, holds one run per thread at a time), so a sweep
+of any size runs in bounded memory, and each row is handed back as its run ends. A run never raises: a scenario
 that does not validate is an "invalid" row, one that the physics or the integrator
 gave up on is "failed" (the run's own summary says so), and one that raised is an
 "error" row naming the exception, with the traceback carried back (under TRACEBACK)
-for the sweep to write beside the table: a bug is not mistaken for a hard run.
+for the sweep to write beside the table: a bug is not mistaken for a hard run. A run whose
+worker died under it (kill -9, the OOM killer) is an "error" row saying so, and the sweep
+goes on; a lost Dask scheduler stops the sweep with SchedulerLost, the rows so far kept.
 """
 
+import contextlib
 import itertools
 import json
+import logging
 import multiprocessing
 import re
 import signal
@@ -17,8 +21,9 @@ import sys
 import time
 import traceback
 import warnings
+from concurrent.futures import CancelledError
 
-from drake_mm.io.errors import InputError
+from drake_mm.io.errors import InputError, one_line_error
 from drake_mm.sweep.overrides import BaseScenarios
 from drake_mm.sweep.runs import RunSpec, scenario_for
 from drake_mm.sweep.spec import SweepError
@@ -38,8 +43,7 @@ def run_one(run: RunSpec, bases: BaseScenarios | None = None) -> dict:
     """
     from drake_mm.sim.run import run_scenario
     start = time.perf_counter()
-    row = {"run_id": run.run_id, "index": run.index, "sample": run.sample, "seed": run.seed}
-    row.update({p: _cell(v) for p, v in run.values.items()})
+    row = _row_of(run)
     try:
         scenario = scenario_for(run, bases)
     except InputError as e:   # the run's values do not make a valid scenario
@@ -57,6 +61,33 @@ def run_one(run: RunSpec, bases: BaseScenarios | None = None) -> dict:
             _raised(row, run, e)
     row["run_wall_s"] = time.perf_counter() - start
     return row
+
+
+def _row_of(run: RunSpec) -> dict:
+    """A row's ids and varied values, before its run says how it went."""
+    row = {"run_id": run.run_id, "index": run.index, "sample": run.sample, "seed": run.seed}
+    row.update({p: _cell(v) for p, v in run.values.items()})
+    return row
+
+
+def lost_row(run: RunSpec, why: str, wall_s: float | None = None) -> dict:
+    """The "error" row of a run whose worker died under it (`why`: what is known of the death)."""
+    return {**_row_of(run), "status": "error", "run_wall_s": wall_s,
+            "reason": f"{why} while running row {run.index}; the sweep went on without it"}
+
+
+def death_of(exitcode: int | None) -> str:
+    """'worker died (signal 9, SIGKILL: e.g. the OOM killer)' from a process's exit code."""
+    if exitcode is None:
+        return "worker died"
+    if exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = "unknown signal"
+        hint = ": e.g. the OOM killer or kill -9" if -exitcode == signal.SIGKILL else ""
+        return f"worker died (signal {-exitcode}, {name}{hint})"
+    return f"worker died (exit code {exitcode})"
 
 
 def _raised(row: dict, run: RunSpec, error: Exception) -> None:
@@ -143,75 +174,206 @@ def connect_dask(address: str):
                          "scheduler (dask scheduler) at that address") from None
 
 
-def _end_pool(pool) -> None:
-    """Ends a ProcessPoolExecutor now: pending runs cancelled, running workers terminated."""
-    processes = list(getattr(pool, "_processes", {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in processes:
-        if proc.is_alive():
-            proc.terminate()
-    for proc in processes:
-        proc.join(timeout=5)
-        if proc.is_alive():
-            proc.kill()
+class SchedulerLost(Exception):
+    """The Dask scheduler went away mid-sweep: the runs it held are not rows, so a rerun runs them."""
 
 
-def _stream(runs, window: int, submit, wait_some, on_row, inflight: set) -> None:
-    """Keeps `window` runs in flight (in `inflight`, for the caller to cancel), calling on_row
-    as each ends and submitting the next; wait_some(futures) -> (done, not done)."""
-    inflight.update(submit(r) for r in itertools.islice(runs, window))
-    while inflight:
-        done, _ = wait_some(set(inflight))
-        for future in done:
-            inflight.discard(future)
-            on_row(future.result())
-            nxt = next(runs, None)
-            if nxt is not None:
-                inflight.add(submit(nxt))
+class _Worker:
+    """One local worker process and its own pipe: the run it holds is always known."""
+
+    def __init__(self, context):
+        self.conn, child = context.Pipe()
+        self.process = context.Process(target=_pool_worker_main, args=(child,), name="drake_mm-sweep-worker",
+                                       daemon=True)
+        self.process.start()
+        child.close()
+        self.run, self.sent_at = None, 0.0
+
+    def send(self, run: RunSpec) -> None:
+        self.run, self.sent_at = run, time.perf_counter()
+        self.conn.send(run)
+
+    def result(self) -> dict:
+        """The row of its run: the worker's own, or an "error" row if the worker died under it."""
+        run, self.run = self.run, None
+        try:
+            if self.conn.poll():   # a worker that sent its row and then died still gave its row
+                return self.conn.recv()
+        except (EOFError, OSError):
+            pass
+        self.process.join(timeout=5)
+        return lost_row(run, death_of(self.process.exitcode), time.perf_counter() - self.sent_at)
+
+    def end(self) -> None:
+        self.conn.close()
+        if self.process.is_alive():
+            self.process.terminate()
+
+
+def _pool_worker_main(conn) -> None:
+    """A local worker: rows for the runs its pipe sends, until the pipe closes."""
+    _pool_worker_init()
+    while True:
+        try:
+            run = conn.recv()
+        except (EOFError, OSError):
+            return
+        conn.send(_run_in_worker(run))
+
+
+def _run_on_pool(runs, workers: int, on_row) -> None:
+    """Runs on `workers` local processes, one run each at a time.
+
+    Each worker has its own pipe (not a shared queue, as ProcessPoolExecutor has, whose one dead
+    worker breaks the whole pool and every run in it): a worker that dies (kill -9, the OOM
+    killer) loses only the run it held, which becomes an "error" row saying so, and is replaced;
+    the other workers' runs go on. The lost run is not retried: a run that exhausts memory would
+    kill its next worker too.
+    """
+    from multiprocessing.connection import wait
+    context = multiprocessing.get_context("forkserver" if "forkserver" in
+                                          multiprocessing.get_all_start_methods() else "spawn")
+    pool = [_Worker(context) for _ in range(workers)]
+    try:
+        for worker in pool:
+            run = next(runs, None)
+            if run is not None:
+                worker.send(run)
+        while any(w.run is not None for w in pool):
+            busy = [w for w in pool if w.run is not None]
+            ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=POLL_S))
+            for i, worker in enumerate(pool):
+                if worker.run is None or not ready & {worker.conn, worker.process.sentinel}:
+                    continue
+                row = worker.result()
+                if not worker.process.is_alive():   # it died: a fresh one takes its place
+                    worker.end()
+                    pool[i] = worker = _Worker(context)
+                nxt = next(runs, None)
+                if nxt is not None:
+                    worker.send(nxt)
+                on_row(row)
+    finally:   # normally idle; on Ctrl-C (KeyboardInterrupt from on_row or the wait) running runs end now
+        for worker in pool:
+            worker.end()
+        for worker in pool:
+            worker.process.join(timeout=5)
+            if worker.process.is_alive():
+                worker.process.kill()
+                worker.process.join(timeout=5)
+
+
+def _dask_row(future, run: RunSpec, client) -> dict:
+    """The row of a finished Dask future: the run's own, or an "error" row saying why there is none.
+
+    A worker that dies under a run is Dask's to handle: the scheduler runs the task again on
+    another worker, up to its `distributed.scheduler.allowed-failures` (3 by default), and then
+    gives up with KilledWorker, which is the row's reason here.
+    """
+    from distributed.scheduler import KilledWorker
+    try:
+        return future.result()
+    except KilledWorker as e:
+        tries = "" if getattr(e, "allowed_failures", None) is None else \
+            f" {e.allowed_failures + 1} times (the scheduler's distributed.scheduler.allowed-failures is " \
+            f"{e.allowed_failures})"
+        return lost_row(run, f"Dask worker died{tries}")
+    except CancelledError:
+        if client.status != "running":
+            raise SchedulerLost() from None
+        return lost_row(run, "Dask cancelled the run (by someone else's client?)")
+    except Exception as e:   # the task did not give a row (e.g. a worker that cannot unpickle it)
+        return {**_row_of(run), "status": "error", "reason": f"Dask: {type(e).__name__}: {one_line_error(e)}"}
+
+
+class _WhileConnected(logging.Filter):
+    """Passes distributed.client's records only while the client is connected."""
+
+    def __init__(self, client):
+        super().__init__()
+        self.client = client
+
+    def filter(self, record) -> bool:
+        return self.client.status == "running"
+
+
+@contextlib.contextmanager
+def quiet_once_lost(client):
+    """distributed.client's log silenced once its scheduler is gone (and while it closes): its
+    reconnect attempts log tracebacks that say no more than SchedulerLost's one line."""
+    logger, only_connected = logging.getLogger("distributed.client"), _WhileConnected(client)
+    logger.addFilter(only_connected)
+    try:
+        yield
+    finally:
+        logger.removeFilter(only_connected)
+
+
+def _run_on_dask(runs, client, on_row) -> None:
+    """Runs on a Dask distributed client, one per worker thread in flight.
+
+    Raises:
+        SchedulerLost: the client lost its scheduler (killed, its machine gone); the runs in
+            flight are lost (the futures cancelled), the rows so far are the caller's to keep.
+    """
+    import distributed
+    inflight = {}   # future -> run
+
+    def submit(run):
+        inflight[client.submit(_run_in_worker, run, pure=False, key=f"drake_mm-run-{run.run_id}")] = run
+    try:
+        client.run(_worker_init)   # imports once per worker, before any run is timed
+        # One run per worker thread: a run queued on a worker behind a long one would wait while
+        # another worker idles, and would be charged with that worker's death (KilledWorker).
+        workers = client.scheduler_info().get("workers", {})
+        window = max(1, sum(w.get("nthreads", 1) for w in workers.values()))
+        for run in itertools.islice(runs, window):
+            submit(run)
+        while inflight:
+            try:
+                done, _ = distributed.wait(list(inflight), timeout=POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                continue
+            for future in done:
+                row = _dask_row(future, inflight.pop(future), client)
+                nxt = next(runs, None)
+                if nxt is not None:
+                    submit(nxt)
+                on_row(row)
+    except KeyboardInterrupt:
+        if client.status == "running":
+            client.cancel([f for f in inflight if not f.done()])
+        raise
+    except (CancelledError, OSError, distributed.comm.CommClosedError) as e:
+        # distributed.wait raises FuturesCancelledError (a CancelledError) for the whole batch when
+        # the connection is lost; a submit or run on a closed client raises a CommClosedError.
+        if client.status == "running" and not isinstance(e, CancelledError):
+            raise
+        raise SchedulerLost() from None
 
 
 def execute(runs, workers: int, on_row, client=None, bases: BaseScenarios | None = None) -> None:
-    """Runs `runs` (an iterator), at most 2 per worker in flight, calling on_row as each ends.
+    """Runs `runs` (an iterator), calling on_row as each ends.
 
     Args:
-        workers: >1 runs on a local process pool (forkserver/spawn); 1 runs in this process.
-        client: a Dask distributed Client to run on instead.
+        workers: >1 runs on a local process pool (forkserver/spawn), one run per worker at a
+            time; 1 runs in this process.
+        client: a Dask distributed Client to run on instead (one run per worker thread in flight).
         bases: the sweep's loaded bases, for the runs in this process (workers start their own).
 
+    A local worker that dies (kill -9, the OOM killer) gives its run an "error" row and is
+    replaced; a Dask worker's death is the scheduler's to retry (then an "error" row).
     Ctrl-C / SIGTERM (KeyboardInterrupt here) stops at once: queued runs are cancelled and
     running ones ended (the local workers terminated), then it propagates.
+
+    Raises:
+        SchedulerLost: the Dask client lost its scheduler.
     """
     runs = iter(runs)
     if client is not None:
-        import distributed
-        inflight = set()
-
-        def wait_some(futures):
-            try:
-                return distributed.wait(list(futures), timeout=POLL_S, return_when="FIRST_COMPLETED")
-            except TimeoutError:
-                return set(), futures
-        try:
-            client.run(_worker_init)   # imports once per worker, before any run is timed
-            window = 2 * max(1, len(client.scheduler_info().get("workers", {})))
-            _stream(runs, window, lambda run: client.submit(_run_in_worker, run, pure=False,
-                                                            key=f"drake_mm-run-{run.run_id}"),
-                    wait_some, on_row, inflight)
-        except BaseException:
-            client.cancel([f for f in inflight if not f.done()])
-            raise
+        _run_on_dask(runs, client, on_row)
     elif workers > 1:
-        from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-        context = multiprocessing.get_context("forkserver" if "forkserver" in
-                                              multiprocessing.get_all_start_methods() else "spawn")
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_pool_worker_init)
-        try:
-            _stream(runs, 2 * workers, lambda run: pool.submit(_run_in_worker, run),
-                    lambda futures: wait(futures, timeout=POLL_S, return_when=FIRST_COMPLETED), on_row, set())
-        except BaseException:
-            _end_pool(pool)
-            raise
-        pool.shutdown(wait=True)
+        _run_on_pool(runs, workers, on_row)
     else:
         bases = BaseScenarios() if bases is None else bases
         for r in runs:

@@ -22,6 +22,7 @@ end the table is also written as results.npz and results.parquet, and plotted
 The command itself (its arguments, --bench) is drake_mm/cli/sweep.py.
 """
 
+import contextlib
 import dataclasses
 import itertools
 import json
@@ -32,7 +33,8 @@ from pathlib import Path
 import numpy as np
 
 from drake_mm.io import atomic_io, interrupts
-from drake_mm.sweep.executors import TRACEBACK, Progress, check_dask_address, connect_dask, execute, run_one
+from drake_mm.sweep.executors import (TRACEBACK, Progress, SchedulerLost, check_dask_address, connect_dask, execute,
+                                      quiet_once_lost, run_one)
 from drake_mm.sweep.overrides import BaseScenarios, base_scenario, build_override, validate_spec
 from drake_mm.sweep.runs import RunSpec, base_fingerprint, expand, iter_runs, scenario_for, spec_fingerprint
 from drake_mm.sweep.spec import DEFAULT_MAX_RUNS, Distribution, SweepError, SweepSpec, check_size, count_runs, load_sweep
@@ -49,7 +51,9 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int = 1, dask_address: str | No
 
     The spec is counted (at most `max_runs`) and validated first; the output directory is
     locked; runs are streamed. Interrupted (KeyboardInterrupt, or the CLI's SIGTERM), it
-    keeps the rows so far, writes the columnar table and raises SweepInterrupted.
+    keeps the rows so far, writes the columnar table and raises SweepInterrupted. A lost Dask
+    scheduler likewise, with the plots too, raising SchedulerLost (its message says how many
+    rows are kept). A local worker that dies is its run's "error" row; the sweep goes on.
 
     Args:
         workers: >1 runs on a local process pool (forkserver/spawn); 1 runs in this process.
@@ -61,6 +65,7 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int = 1, dask_address: str | No
     Raises:
         SweepError: a spec that is too large or invalid, a changed spec in the same out_dir.
         SweepInterrupted: stopped by Ctrl-C or SIGTERM.
+        SchedulerLost: the Dask scheduler went away (killed, unreachable) during the sweep.
     """
     total = check_size(spec, max_runs)
     if dask_address:
@@ -68,12 +73,14 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int = 1, dask_address: str | No
     bases = BaseScenarios()   # this sweep's: loaded once here, passed to everything that needs the base
     validate_spec(spec, bases)
     own_client = connect_dask(dask_address) if dask_address and client is None else None
-    try:
-        return _run_sweep_in(spec, out_dir, workers, own_client or client, plots, quiet, stream, limit,
-                             finish_times, total, bases)
-    finally:
-        if own_client is not None:
-            own_client.close()
+    client = own_client or client
+    with quiet_once_lost(client) if client is not None else contextlib.nullcontext():
+        try:
+            return _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, finish_times, total,
+                                 bases)
+        finally:
+            if own_client is not None:
+                own_client.close()
 
 
 def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, finish_times, total, bases) -> dict:
@@ -100,10 +107,13 @@ def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, f
                 finish_times.append(time.perf_counter())
             if interrupts.requested():   # a signal that arrived while a run was being summarized
                 raise KeyboardInterrupt
+        lost = False
         try:
             execute(todo, workers, on_row, client, bases)
         except KeyboardInterrupt:
             stopped.append(None)
+        except SchedulerLost:
+            lost = True
         finally:
             with interrupts.shielded():
                 table.close()
@@ -116,6 +126,12 @@ def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, f
             result = load_table(out_dir, ids)
         if stopped:
             raise SweepInterrupted(f"{interrupts.reason()} after {progress.done + skipped} of {total} runs")
+        if lost:
+            kept = len(result.get("run_id", ()))
+            raise SchedulerLost(f"lost the Dask scheduler after {progress.done + skipped} of {total} runs; "
+                                f"{kept} rows are kept in {out_dir / 'results.csv'} (results.npz"
+                                f"{' and the plots' if plots else ''} from them); rerun the same command to "
+                                "resume (the runs that were in flight run again)")
         return result
 
 
