@@ -133,8 +133,10 @@ def _pool_worker_init():
 class Progress:
     """One line on stderr, rewritten as runs end: done, resumed, failed, runs/s."""
 
-    def __init__(self, total: int, skipped: int, stream=sys.stderr, quiet=False):
-        self.total, self.skipped, self.stream, self.quiet = total, skipped, stream, quiet
+    def __init__(self, total: int, skipped: int, stream=None, quiet=False):
+        # sys.stderr as it is now (a default argument would keep the one of import time)
+        self.total, self.skipped, self.quiet = total, skipped, quiet
+        self.stream = sys.stderr if stream is None else stream
         self.done = self.failed = 0
         self.start = time.perf_counter()
 

@@ -45,7 +45,7 @@ class SweepInterrupted(Exception):
 
 
 def run_sweep(spec: SweepSpec, out_dir, workers: int = 1, dask_address: str | None = None, client=None,
-              plots: bool = True, quiet: bool = False, stream=sys.stderr, limit: int | None = None,
+              plots: bool = True, quiet: bool = False, stream=None, limit: int | None = None,
               finish_times: list | None = None, max_runs: int = DEFAULT_MAX_RUNS) -> dict:
     """Runs every run not yet in <out_dir>/results.csv; returns the table (columns).
 
@@ -58,6 +58,7 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int = 1, dask_address: str | No
     Args:
         workers: >1 runs on a local process pool (forkserver/spawn); 1 runs in this process.
         dask_address / client: run on an existing Dask distributed scheduler instead.
+        stream: where progress and notes go (None: sys.stderr at the time of the call).
         limit: run at most this many of the missing runs (for tests of resuming).
         finish_times: if given, receives time.perf_counter() as each run completes (for the
             benchmark of runs per second, benchmarks/sweep_bench.py).
@@ -89,6 +90,10 @@ def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, f
         base = base_fingerprint(spec, bases)
         _check_same_sweep(spec, out_dir, spec_fingerprint(spec, base))
         table = Table(out_dir / "results.csv", columns_for(spec))
+        stream = sys.stderr if stream is None else stream
+        if not quiet:
+            for note in table.notes:   # rows a resume does not trust: run again
+                print(f"sweep: {note}", file=stream, flush=True)
         skipped = len(table.done)
         progress = Progress(total, skipped, stream, quiet)
         todo = (r for r in iter_runs(spec, base) if r.run_id not in table.done)

@@ -8,7 +8,11 @@ for missing values) when pyarrow is installed.
 """
 
 import csv
+import dataclasses
+import io
 import math
+import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +30,9 @@ STATUS_COLUMNS = ("status", "reason", "run_wall_s")
 TEXT_COLUMNS = ("run_id", "status", "reason", "model_mismatch_fields")
 INT_COLUMNS = ("index", "sample", "seed", "steps", "derivative_evaluations")
 BOOL_COLUMNS = ("model_mismatch",)
+# The columns of numbers (each finite, or empty where a run has none).
+NUMBER_COLUMNS = ("run_wall_s",) + tuple(c for c in SUMMARY_COLUMNS if c not in TEXT_COLUMNS + INT_COLUMNS +
+                                         BOOL_COLUMNS)
 MISSING_INT = -1   # a count that a run does not have (an invalid row's steps) in results.npz
 
 
@@ -33,51 +40,159 @@ def columns_for(spec: SweepSpec) -> list[str]:
     return list(ID_COLUMNS) + spec.parameters + list(STATUS_COLUMNS) + list(SUMMARY_COLUMNS)
 
 
-def read_rows(csv_path: Path) -> list[dict]:
-    """The rows already written (a torn last line from an interruption is dropped)."""
+# The longest field results.csv may hold (the csv module's own limit is 128 KiB); a reason is
+# cut to REASON_CHARS when written (the traceback file holds it whole), so only a hand edit is longer.
+MAX_FIELD_CHARS = 100_000
+REASON_CHARS = 2_000
+STATUSES = ("ok", "failed", "limit_exceeded", "invalid", "error", "interrupted")
+_RUN_ID = re.compile(r"[0-9a-f]{16}")
+_COUNT = re.compile(r"[0-9]+")
+REQUIRED = ("run_id", "index", "sample", "seed", "status")
+
+
+@dataclasses.dataclass
+class TableRead:
+    """What results.csv holds that a resume can trust, and a line for each row it cannot."""
+    header: list[str] | None
+    rows: list[dict]
+    notes: list[str]   # one line per row not trusted (dropped: its run runs again)
+
+
+def read_table(csv_path: Path) -> TableRead:
+    """The complete, well-formed rows of results.csv, each run once; a note for every other row.
+
+    A row is trusted when it was written whole (the file ends on a line break: a row torn by a
+    kill has none), every field is UTF-8 and at most MAX_FIELD_CHARS long, the ids are a run id
+    and counts, the status is one of STATUSES and each typed column holds its type (a count, a
+    finite number, True/False, or empty where a run may have none). A hand-edited row that is not
+    is dropped rather than guessed at: its run runs again, which costs one run and gives the row
+    the run really gives. A row repeating an earlier row's run id is dropped too (the first kept).
+    """
     if not csv_path.is_file():
-        return []
-    with open(csv_path, newline="") as f:
-        reader = csv.reader(f)
+        return TableRead(None, [], [])
+    data = csv_path.read_bytes()
+    # A byte that is not UTF-8 is kept as a lone surrogate, so that the row holding it is named.
+    text = data.decode("utf-8", errors="surrogateescape")
+    name, rows, notes, seen = csv_path.name, [], [], {}
+    limit = csv.field_size_limit()
+    csv.field_size_limit(max(limit, len(text) + 1))   # any field is read; too long ones are then named
+    try:
+        reader = csv.reader(io.StringIO(text, newline=""))
         header = next(reader, None)
-        if header is None:
-            return []
-        return [dict(zip(header, r)) for r in reader if len(r) == len(header) and r[0]]
+        records = [(reader.line_num, r) for r in reader]
+    except csv.Error as e:   # e.g. a NUL byte
+        raise SweepError(str(csv_path), f"line {reader.line_num}", f"is not CSV ({e}); expected the table a "
+                         "sweep wrote: fix that line, or use another --out") from None
+    finally:
+        csv.field_size_limit(limit)
+    if header is None:
+        return TableRead(None, [], [])
+    torn = not data.endswith(b"\n")
+    for number, (line, record) in enumerate(records, start=1):
+        if not any(record):
+            continue   # a blank line
+        where = f"{name} row {number} (line {line})"
+        if torn and number == len(records):
+            notes.append(f"{where}: was cut short (an interrupted write); dropped, its run runs again")
+            continue
+        problem = _problem(header, record)
+        if problem is None and record[0] in seen:
+            problem = f"repeats row {seen[record[0]]}'s run_id {record[0]}; dropped (row {seen[record[0]]} is kept)"
+            notes.append(f"{where}: {problem}")
+            continue
+        if problem is not None:
+            notes.append(f"{where}{problem}; dropped, its run runs again")
+            continue
+        seen[record[0]] = number
+        rows.append(dict(zip(header, record)))
+    return TableRead(header, rows, notes)
+
+
+def _problem(header: list[str], record: list[str]) -> str | None:
+    """', column C: is V; expected E' for the first field of `record` that is not well formed."""
+    if len(record) != len(header):
+        return f": has {len(record)} fields; expected {len(header)} (one per column)"
+    for column, value in zip(header, record):
+        bad = next((c for c in value if "\udc80" <= c <= "\udcff"), None)
+        if bad is not None:
+            return f", column {column}: has the byte 0x{ord(bad) - 0xdc00:02x}, which is not UTF-8; expected UTF-8 text"
+        if len(value) > MAX_FIELD_CHARS:
+            return f", column {column}: is {len(value)} characters long; expected at most {MAX_FIELD_CHARS}"
+        expected = _expected(column, value)
+        if expected is not None:
+            shown = value if len(value) <= 40 else value[:40] + "..."
+            return f", column {column}: is {shown!r}; expected {expected}"
+    return None
+
+
+def _expected(column: str, value: str) -> str | None:
+    """What `column` should hold, if `value` is not that; None if it is."""
+    if column in REQUIRED and not value:
+        return "a value (it is required)"
+    if column == "run_id":
+        return None if _RUN_ID.fullmatch(value) else "a run id (16 hexadecimal digits)"
+    if column == "status":
+        return None if value in STATUSES else f"one of {list(STATUSES)}"
+    if not value:
+        return None
+    if column in INT_COLUMNS:
+        return None if _COUNT.fullmatch(value) else "an integer >= 0" + ("" if column in REQUIRED else " or empty")
+    if column in BOOL_COLUMNS:
+        return None if value in ("True", "False") else "True, False or empty"
+    if column in NUMBER_COLUMNS:
+        try:
+            number = float(value)
+        except ValueError:
+            number = math.nan
+        return None if math.isfinite(number) else "a finite number or empty"
+    return None
+
+
+def read_rows(csv_path: Path) -> list[dict]:
+    """The trusted rows already written (read_table's: whole, well formed, each run once)."""
+    return read_table(csv_path).rows
 
 
 class Table:
     """results.csv, appended (and flushed) one row at a time.
 
-    Rows of interrupted runs are dropped when the table is opened, so that a rerun
-    retries them; so is a torn last line.
+    When the table is opened, the rows a resume cannot trust (read_table's notes: torn, hand
+    edited into something malformed, repeated) and the rows of interrupted runs are dropped,
+    so that a rerun runs them again; the rest is written back atomically, so appends start on
+    a fresh line. Each row is then appended with one write, so a kill leaves it whole or torn
+    (no line break: dropped when read), never two rows run together.
     """
 
     def __init__(self, path: Path, columns: list[str]):
         self.path, self.columns = path, columns
-        existing = [r for r in read_rows(path) if r.get("status") != "interrupted"]
-        if path.is_file():
-            with open(path, newline="") as f:
-                header = next(csv.reader(f), None)
-            if header and header != columns:
-                raise SweepError(str(path), "", f"has columns {header}; expected {columns} (another sweep's "
-                                 "table? use another --out)")
-        # Rewritten (atomically) without a torn last line, so appends start on a fresh line.
+        read = read_table(path)
+        if read.header and read.header != columns:
+            raise SweepError(str(path), "", f"has columns {read.header}; expected {columns} (another sweep's "
+                             "table? use another --out)")
+        self.notes = read.notes
+        existing = [r for r in read.rows if r["status"] != "interrupted"]
         path.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_io.atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
+        with atomic_io.atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
             w = csv.DictWriter(f, columns)
             w.writeheader()
             w.writerows(existing)
         self.done = {r["run_id"] for r in existing}
-        self._file = open(path, "a", newline="")
-        self._writer = csv.DictWriter(self._file, columns, extrasaction="ignore")
+        self._fd = os.open(path, os.O_WRONLY | os.O_APPEND)
 
     def append(self, row: dict):
-        self._writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in self.columns})
-        self._file.flush()
+        cells = {k: ("" if row.get(k) is None else row.get(k)) for k in self.columns}
+        reason = str(cells["reason"])
+        if len(reason) > REASON_CHARS:   # its head says what, its tail where the traceback is
+            cells["reason"] = f"{reason[:REASON_CHARS - 420]} ... {reason[-400:]}"
+        line = io.StringIO(newline="")
+        csv.DictWriter(line, self.columns).writerow(cells)
+        data = line.getvalue().encode("utf-8")
+        while data:   # one write for a row of any usual size; a short write (full disk) goes on
+            data = data[os.write(self._fd, data):]
         self.done.add(row["run_id"])
 
     def close(self):
-        self._file.close()
+        os.close(self._fd)
 
 
 def _typed(value: str):
