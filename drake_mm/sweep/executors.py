@@ -73,7 +73,8 @@ def _row_of(run: RunSpec) -> dict:
 def lost_row(run: RunSpec, why: str, wall_s: float | None = None) -> dict:
     """The "error" row of a run whose worker died under it (`why`: what is known of the death)."""
     return {**_row_of(run), "status": "error", "run_wall_s": wall_s,
-            "reason": f"{why} while running row {run.index}; the sweep went on without it"}
+            "reason": f"{why} while running row {run.index}; the sweep went on without it (delete this row "
+                      "from results.csv and rerun to run it again)"}
 
 
 def death_of(exitcode: int | None) -> str:
@@ -191,9 +192,18 @@ class _Worker:
         child.close()
         self.run, self.sent_at = None, 0.0
 
-    def send(self, run: RunSpec) -> None:
+    def send(self, run: RunSpec) -> bool:
+        """Hands `run` to the worker; False if it has died (its pipe closed: BrokenPipeError).
+
+        The run is its own either way: a worker that cannot take it is replaced by the pool, and
+        one that dies unreplaced is noticed by its sentinel, which makes the run its error row.
+        """
         self.run, self.sent_at = run, time.perf_counter()
-        self.conn.send(run)
+        try:
+            self.conn.send(run)
+        except OSError:
+            return False
+        return True
 
     def result(self) -> dict:
         """The row of its run: the worker's own, or an "error" row if the worker died under it."""
@@ -236,11 +246,18 @@ def _run_on_pool(runs, workers: int, on_row) -> None:
     context = multiprocessing.get_context("forkserver" if "forkserver" in
                                           multiprocessing.get_all_start_methods() else "spawn")
     pool = [_Worker(context) for _ in range(workers)]
+
+    def hand(i: int, run: RunSpec | None) -> None:
+        """`run` (if any) to pool[i]; a fresh worker takes the place of one that has died."""
+        if run is None:
+            return
+        if not pool[i].process.is_alive() or not pool[i].send(run):
+            pool[i].end()
+            pool[i] = _Worker(context)
+            pool[i].send(run)
     try:
-        for worker in pool:
-            run = next(runs, None)
-            if run is not None:
-                worker.send(run)
+        for i in range(workers):
+            hand(i, next(runs, None))
         while any(w.run is not None for w in pool):
             busy = [w for w in pool if w.run is not None]
             ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=POLL_S))
@@ -248,12 +265,7 @@ def _run_on_pool(runs, workers: int, on_row) -> None:
                 if worker.run is None or not ready & {worker.conn, worker.process.sentinel}:
                     continue
                 row = worker.result()
-                if not worker.process.is_alive():   # it died: a fresh one takes its place
-                    worker.end()
-                    pool[i] = worker = _Worker(context)
-                nxt = next(runs, None)
-                if nxt is not None:
-                    worker.send(nxt)
+                hand(i, next(runs, None))
                 on_row(row)
     finally:   # normally idle; on Ctrl-C (KeyboardInterrupt from on_row or the wait) running runs end now
         for worker in pool:
@@ -276,14 +288,14 @@ def _dask_row(future, run: RunSpec, client) -> dict:
     try:
         return future.result()
     except KilledWorker as e:
-        tries = "" if getattr(e, "allowed_failures", None) is None else \
-            f" {e.allowed_failures + 1} times (the scheduler's distributed.scheduler.allowed-failures is " \
-            f"{e.allowed_failures})"
-        return lost_row(run, f"Dask worker died{tries}")
+        allowed = e.allowed_failures
+        return lost_row(run, f"Dask worker died (the scheduler gave up after {allowed + 1} "
+                             f"worker{'s' if allowed else ''} died running it: its "
+                             f"distributed.scheduler.allowed-failures is {allowed})")
     except CancelledError:
         if client.status != "running":
             raise SchedulerLost() from None
-        return lost_row(run, "Dask cancelled the run (by someone else's client?)")
+        return lost_row(run, "the run was cancelled on the Dask cluster")
     except Exception as e:   # the task did not give a row (e.g. a worker that cannot unpickle it)
         return {**_row_of(run), "status": "error", "reason": f"Dask: {type(e).__name__}: {one_line_error(e)}"}
 

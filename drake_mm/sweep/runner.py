@@ -126,9 +126,9 @@ def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, f
         with interrupts.shielded():
             ids = {r.run_id for r in iter_runs(spec, base)}   # this sweep's rows only
             write_columnar(out_dir, ids)
-            if plots and not stopped:
-                plot_table(out_dir, spec)
             result = load_table(out_dir, ids)
+            if plots and not stopped and result:   # (a scheduler lost before any row: nothing to plot)
+                plot_table(out_dir, spec)
         if stopped:
             raise SweepInterrupted(f"{interrupts.reason()} after {progress.done + skipped} of {total} runs")
         if lost:
