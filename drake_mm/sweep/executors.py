@@ -348,6 +348,10 @@ def _run_on_dask(runs, client, on_row) -> None:
                 done, _ = distributed.wait(list(inflight), timeout=POLL_S, return_when="FIRST_COMPLETED")
             except TimeoutError:
                 continue
+            except CancelledError:   # FuturesCancelledError: the client's reconnect cancels every future
+                if client.status != "running":
+                    raise SchedulerLost() from None
+                done = [f for f in inflight if f.cancelled()]   # cancelled by another client: rows
             for future in done:
                 row = _dask_row(future, inflight.pop(future), client)
                 nxt = next(runs, None)
@@ -358,10 +362,9 @@ def _run_on_dask(runs, client, on_row) -> None:
         if client.status == "running":
             client.cancel([f for f in inflight if not f.done()])
         raise
-    except (CancelledError, OSError, distributed.comm.CommClosedError) as e:
-        # distributed.wait raises FuturesCancelledError (a CancelledError) for the whole batch when
-        # the connection is lost; a submit or run on a closed client raises a CommClosedError.
-        if client.status == "running" and not isinstance(e, CancelledError):
+    except OSError:
+        # A submit, run or scheduler_info on a client whose scheduler is gone (CommClosedError).
+        if client.status == "running":
             raise
         raise SchedulerLost() from None
 
