@@ -60,6 +60,11 @@ def _resume(out):
     (2, "model_mismatch", "maybe", "row 2 (line 3), column model_mismatch: is 'maybe'; expected True, False or empty"),
     (1, "reason", "x" * 200_000, "row 1 (line 2), column reason: is 200000 characters long; expected at most"),
     (3, "final_task_error_norm", "-1e999", "column final_task_error_norm: is '-1e999'; expected a finite number"),
+    (1, "peak_task_error_norm", "nan", "column peak_task_error_norm: is 'nan'; expected a finite number"),
+    (2, "status", "done", "row 2 (line 3), column status: is 'done'; expected one of ['ok', "),
+    (3, "sample", "-1", "row 3 (line 4), column sample: is '-1'; expected an integer >= 0"),
+    (2, "index", "7", "row 2 (line 3), column index: is '7'; expected '1', its run's"),        # well formed, not its run's
+    (1, "controller.K0[0]", "4.5", "row 1 (line 2), column controller.K0[0]: is '4.5'; expected '4.0', its run's"),
 ])
 def test_a_malformed_row_is_named_by_row_and_column_and_run_again(out, row, column, value, needle):
     before = sweep.load_table(out)

@@ -41,8 +41,9 @@ def _wait_for(condition, what, timeout=180):
         time.sleep(0.05)
 
 
-def test_a_killed_local_worker_is_an_error_row_and_the_sweep_goes_on(tmp_path):
-    """kill -9 of the worker holding row 0: that row says why, the other worker's run in flight
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])   # the OOM killer's; a `kill` of the worker
+def test_a_killed_local_worker_is_an_error_row_and_the_sweep_goes_on(tmp_path, sig):
+    """The worker holding row 0 killed: that row says why, the other worker's run in flight
     finishes, a fresh worker takes the dead one's place, and results.npz and the plots are written."""
     path, out = tmp_path / "sweep.yaml", tmp_path / "out"
     path.write_text(LONG_FIRST)
@@ -54,7 +55,7 @@ def test_a_killed_local_worker_is_an_error_row_and_the_sweep_goes_on(tmp_path):
         workers = [p for p in psutil.Process(proc.pid).children(recursive=True) if p.ppid() != proc.pid]
         assert len(workers) == 2, workers
         first = min(workers, key=lambda p: p.pid)
-        os.kill(first.pid, signal.SIGKILL)
+        os.kill(first.pid, sig)
         assert proc.wait(timeout=180) == 0, "".join(err)
     finally:
         if proc.poll() is None:
@@ -64,8 +65,8 @@ def test_a_killed_local_worker_is_an_error_row_and_the_sweep_goes_on(tmp_path):
     table = sweep.load_table(out)
     assert table["index"].tolist() == [0, 1, 2, 3]
     assert table["status"].tolist() == ["error", "ok", "ok", "ok"], table["reason"]
-    assert table["reason"][0].startswith("worker died (signal 9, SIGKILL") and "while running row 0" in \
-        table["reason"][0]
+    assert table["reason"][0].startswith(f"worker died (signal {int(sig)}, {sig.name}") and \
+        "while running row 0" in table["reason"][0]
     assert np.load(out / "results.npz")["status"].tolist() == table["status"].tolist()
     assert (out / "error_vs_duration.png").stat().st_size > 1000
 

@@ -43,7 +43,7 @@ def run_one(run: RunSpec, bases: BaseScenarios | None = None) -> dict:
     """
     from drake_mm.sim.run import run_scenario
     start = time.perf_counter()
-    row = _row_of(run)
+    row = row_of(run)
     try:
         scenario = scenario_for(run, bases)
     except InputError as e:   # the run's values do not make a valid scenario
@@ -63,7 +63,7 @@ def run_one(run: RunSpec, bases: BaseScenarios | None = None) -> dict:
     return row
 
 
-def _row_of(run: RunSpec) -> dict:
+def row_of(run: RunSpec) -> dict:
     """A row's ids and varied values, before its run says how it went."""
     row = {"run_id": run.run_id, "index": run.index, "sample": run.sample, "seed": run.seed}
     row.update({p: _cell(v) for p, v in run.values.items()})
@@ -72,7 +72,7 @@ def _row_of(run: RunSpec) -> dict:
 
 def lost_row(run: RunSpec, why: str, wall_s: float | None = None) -> dict:
     """The "error" row of a run whose worker died under it (`why`: what is known of the death)."""
-    return {**_row_of(run), "status": "error", "run_wall_s": wall_s,
+    return {**row_of(run), "status": "error", "run_wall_s": wall_s,
             "reason": f"{why} while running row {run.index}; the sweep went on without it (delete this row "
                       "from results.csv and rerun to run it again)"}
 
@@ -297,7 +297,7 @@ def _dask_row(future, run: RunSpec, client) -> dict:
             raise SchedulerLost() from None
         return lost_row(run, "the run was cancelled on the Dask cluster")
     except Exception as e:   # the task did not give a row (e.g. a worker that cannot unpickle it)
-        return {**_row_of(run), "status": "error", "reason": f"Dask: {type(e).__name__}: {one_line_error(e)}"}
+        return {**row_of(run), "status": "error", "reason": f"Dask: {type(e).__name__}: {one_line_error(e)}"}
 
 
 class _WhileConnected(logging.Filter):

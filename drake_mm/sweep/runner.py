@@ -34,7 +34,7 @@ import numpy as np
 
 from drake_mm.io import atomic_io, interrupts
 from drake_mm.sweep.executors import (TRACEBACK, Progress, SchedulerLost, check_dask_address, connect_dask, execute,
-                                      quiet_once_lost, run_one)
+                                      quiet_once_lost, row_of, run_one)
 from drake_mm.sweep.overrides import BaseScenarios, base_scenario, build_override, validate_spec
 from drake_mm.sweep.runs import RunSpec, base_fingerprint, expand, iter_runs, scenario_for, spec_fingerprint
 from drake_mm.sweep.spec import DEFAULT_MAX_RUNS, Distribution, SweepError, SweepSpec, check_size, count_runs, load_sweep
@@ -89,7 +89,7 @@ def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, f
         out_dir = out.path
         base = base_fingerprint(spec, bases)
         _check_same_sweep(spec, out_dir, spec_fingerprint(spec, base))
-        table = Table(out_dir / "results.csv", columns_for(spec))
+        table = Table(out_dir / "results.csv", columns_for(spec), lambda rows: _not_their_runs(rows, spec, base))
         stream = sys.stderr if stream is None else stream
         if not quiet:
             for note in table.notes:   # rows a resume does not trust: run again
@@ -138,6 +138,28 @@ def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, f
                                 f"{' and the plots' if plots else ''} from them); rerun the same command to "
                                 "resume (the runs that were in flight run again)")
         return result
+
+
+def _not_their_runs(rows: list[dict], spec: SweepSpec, base: str) -> dict:
+    """{run_id: problem} for the rows whose ids or varied values are not those of their run_id's
+    run (a hand edit): the runs are generated again, one at a time, and compared as written."""
+    by_id = {r["run_id"]: r for r in rows}
+    wrong = {}
+    found = 0
+    for run in iter_runs(spec, base):
+        row = by_id.get(run.run_id)
+        if row is None:
+            continue
+        found += 1
+        for column, value in row_of(run).items():
+            text = "" if value is None else str(value)   # as csv writes it (a float's repr, a list's JSON)
+            if row[column] != text:
+                shown = row[column] if len(row[column]) <= 40 else row[column][:40] + "..."
+                wrong[run.run_id] = f", column {column}: is {shown!r}; expected {text!r}, its run's"
+                break
+        if found == len(by_id):
+            break
+    return wrong
 
 
 def _write_traceback(out_dir: Path, row: dict) -> None:

@@ -56,6 +56,7 @@ class TableRead:
     header: list[str] | None
     rows: list[dict]
     notes: list[str]   # one line per row not trusted (dropped: its run runs again)
+    where: dict = dataclasses.field(default_factory=dict)   # run_id -> "results.csv row N (line L)"
 
 
 def read_table(csv_path: Path) -> TableRead:
@@ -73,7 +74,7 @@ def read_table(csv_path: Path) -> TableRead:
     data = csv_path.read_bytes()
     # A byte that is not UTF-8 is kept as a lone surrogate, so that the row holding it is named.
     text = data.decode("utf-8", errors="surrogateescape")
-    name, rows, notes, seen = csv_path.name, [], [], {}
+    name, rows, notes, seen, placed = csv_path.name, [], [], {}, {}
     limit = csv.field_size_limit()
     csv.field_size_limit(max(limit, len(text) + 1))   # any field is read; too long ones are then named
     try:
@@ -105,7 +106,8 @@ def read_table(csv_path: Path) -> TableRead:
             continue
         seen[record[0]] = number
         rows.append(dict(zip(header, record)))
-    return TableRead(header, rows, notes)
+        placed[record[0]] = where
+    return TableRead(header, rows, notes, placed)
 
 
 def _problem(header: list[str], record: list[str]) -> str | None:
@@ -163,14 +165,21 @@ class Table:
     (no line break: dropped when read), never two rows run together.
     """
 
-    def __init__(self, path: Path, columns: list[str]):
+    def __init__(self, path: Path, columns: list[str], check=None):
+        """
+        Args:
+            check: check(rows) -> {run_id: ", column C: is V; expected W"} for the rows (well formed)
+                whose ids or values are not those of their run_id's run (runner.py's); dropped too.
+        """
         self.path, self.columns = path, columns
         read = read_table(path)
         if read.header and read.header != columns:
             raise SweepError(str(path), "", f"has columns {read.header}; expected {columns} (another sweep's "
                              "table? use another --out)")
-        self.notes = read.notes
-        existing = [r for r in read.rows if r["status"] != "interrupted"]
+        wrong = check(read.rows) if check is not None and read.rows else {}
+        self.notes = read.notes + [f"{read.where[i]}{problem}; dropped, its run runs again"
+                                   for i, problem in wrong.items()]
+        existing = [r for r in read.rows if r["status"] != "interrupted" and r["run_id"] not in wrong]
         path.parent.mkdir(parents=True, exist_ok=True)
         with atomic_io.atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
             w = csv.DictWriter(f, columns)
