@@ -223,13 +223,15 @@ def test_a_signal_stops_the_sweep_promptly_ends_workers_and_resume_retries(tmp_p
     rows = sweep.read_rows(out / "results.csv")
     assert 1 <= len(rows) < 4 and all(r["status"] == "ok" for r in rows)
     done = {r["run_id"] for r in rows}
-    if workers == 1:
-        # An interrupted row in an older table is retried too.
+    last = list(iter_runs(load_sweep(path)))[3]
+    if workers == 1 and last.run_id not in done:
+        # An interrupted row (as older versions wrote them, whole) is retried too, without a word.
+        columns = (out / "results.csv").read_text().splitlines()[0].count(",") + 1
         with open(out / "results.csv", "a") as f:
-            f.write(",".join(["ffffffffffffffff", "3", "0", "0", "32.0", "interrupted"] + [""] * 13) + "\n")
+            f.write(",".join([last.run_id, "3", "0", "0", "32.0", "interrupted"] + [""] * (columns - 6)) + "\n")
     result = subprocess.run([sys.executable, "-m", "drake_mm.cli", "sweep", str(path), "--out", str(out),
                              "--no-plots", "--workers", "2"], capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr
+    assert result.returncode == 0 and "dropped" not in result.stderr, result.stderr
     table = sweep.load_table(out)
     assert len(table["run_id"]) == 4 and set(table["status"]) == {"ok"} and done <= set(table["run_id"])
 
