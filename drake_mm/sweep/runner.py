@@ -13,8 +13,9 @@ in this process, on a local pool or on Dask (sweep/executors.py).
 Rows are appended to <out>/results.csv as runs finish (sweep/table.py), keyed by
 run_id, a hash of the run's content. A rerun skips the rows already there and
 retries interrupted ones and those it cannot trust (torn, hand edited into something
-malformed or into another run's ids or values, repeated: each named in one line); a sweep whose spec or base files changed since is refused
-in that --out (sweep.json holds the fingerprint). A run that raised (a bug, not
+malformed or into another run's ids or values, repeated: each named in one line); a
+sweep whose spec or base files changed since is refused in that --out (sweep.json
+holds the fingerprint). A run that raised (a bug, not
 physics) is an "error" row naming the exception, its traceback in
 <out>/tracebacks/<run_id>.txt; so is a run whose worker died under it (the sweep goes
 on). A lost Dask scheduler ends the sweep with the rows so far kept (SchedulerLost). At the
