@@ -12,16 +12,20 @@ in this process, on a local pool or on Dask (sweep/executors.py).
 
 Rows are appended to <out>/results.csv as runs finish (sweep/table.py), keyed by
 run_id, a hash of the run's content. A rerun skips the rows already there and
-retries interrupted ones; a sweep whose spec or base files changed since is refused
-in that --out (sweep.json holds the fingerprint). A run that raised (a bug, not
+retries interrupted ones and those it cannot trust (torn, hand edited into something
+malformed or into another run's ids or values, repeated: each named in one line); a
+sweep whose spec or base files changed since is refused in that --out (sweep.json
+holds the fingerprint). A run that raised (a bug, not
 physics) is an "error" row naming the exception, its traceback in
-<out>/tracebacks/<run_id>.txt. At the
+<out>/tracebacks/<run_id>.txt; so is a run whose worker died under it (the sweep goes
+on). A lost Dask scheduler ends the sweep with the rows so far kept (SchedulerLost). At the
 end the table is also written as results.npz and results.parquet, and plotted
 (sweep/plots.py).
 
 The command itself (its arguments, --bench) is drake_mm/cli/sweep.py.
 """
 
+import contextlib
 import dataclasses
 import itertools
 import json
@@ -32,7 +36,8 @@ from pathlib import Path
 import numpy as np
 
 from drake_mm.io import atomic_io, interrupts
-from drake_mm.sweep.executors import TRACEBACK, Progress, check_dask_address, connect_dask, execute, run_one
+from drake_mm.sweep.executors import (TRACEBACK, Progress, SchedulerLost, check_dask_address, connect_dask, execute,
+                                      quiet_once_lost, row_of, run_one)
 from drake_mm.sweep.overrides import BaseScenarios, base_scenario, build_override, validate_spec
 from drake_mm.sweep.runs import RunSpec, base_fingerprint, expand, iter_runs, scenario_for, spec_fingerprint
 from drake_mm.sweep.spec import DEFAULT_MAX_RUNS, Distribution, SweepError, SweepSpec, check_size, count_runs, load_sweep
@@ -43,17 +48,20 @@ class SweepInterrupted(Exception):
 
 
 def run_sweep(spec: SweepSpec, out_dir, workers: int = 1, dask_address: str | None = None, client=None,
-              plots: bool = True, quiet: bool = False, stream=sys.stderr, limit: int | None = None,
+              plots: bool = True, quiet: bool = False, stream=None, limit: int | None = None,
               finish_times: list | None = None, max_runs: int = DEFAULT_MAX_RUNS) -> dict:
     """Runs every run not yet in <out_dir>/results.csv; returns the table (columns).
 
     The spec is counted (at most `max_runs`) and validated first; the output directory is
     locked; runs are streamed. Interrupted (KeyboardInterrupt, or the CLI's SIGTERM), it
-    keeps the rows so far, writes the columnar table and raises SweepInterrupted.
+    keeps the rows so far, writes the columnar table and raises SweepInterrupted. A lost Dask
+    scheduler likewise, with the plots too, raising SchedulerLost (its message says how many
+    rows are kept). A local worker that dies is its run's "error" row; the sweep goes on.
 
     Args:
         workers: >1 runs on a local process pool (forkserver/spawn); 1 runs in this process.
         dask_address / client: run on an existing Dask distributed scheduler instead.
+        stream: where progress and notes go (None: sys.stderr at the time of the call).
         limit: run at most this many of the missing runs (for tests of resuming).
         finish_times: if given, receives time.perf_counter() as each run completes (for the
             benchmark of runs per second, benchmarks/sweep_bench.py).
@@ -61,6 +69,7 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int = 1, dask_address: str | No
     Raises:
         SweepError: a spec that is too large or invalid, a changed spec in the same out_dir.
         SweepInterrupted: stopped by Ctrl-C or SIGTERM.
+        SchedulerLost: the Dask scheduler went away (killed, unreachable) during the sweep.
     """
     total = check_size(spec, max_runs)
     if dask_address:
@@ -68,12 +77,14 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int = 1, dask_address: str | No
     bases = BaseScenarios()   # this sweep's: loaded once here, passed to everything that needs the base
     validate_spec(spec, bases)
     own_client = connect_dask(dask_address) if dask_address and client is None else None
-    try:
-        return _run_sweep_in(spec, out_dir, workers, own_client or client, plots, quiet, stream, limit,
-                             finish_times, total, bases)
-    finally:
-        if own_client is not None:
-            own_client.close()
+    client = own_client or client
+    with quiet_once_lost(client) if client is not None else contextlib.nullcontext():
+        try:
+            return _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, finish_times, total,
+                                 bases)
+        finally:
+            if own_client is not None:
+                own_client.close()
 
 
 def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, finish_times, total, bases) -> dict:
@@ -81,7 +92,11 @@ def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, f
         out_dir = out.path
         base = base_fingerprint(spec, bases)
         _check_same_sweep(spec, out_dir, spec_fingerprint(spec, base))
-        table = Table(out_dir / "results.csv", columns_for(spec))
+        table = Table(out_dir / "results.csv", columns_for(spec), lambda rows: _not_their_runs(rows, spec, base))
+        stream = sys.stderr if stream is None else stream
+        if not quiet:
+            for note in table.notes:   # rows a resume does not trust: run again
+                print(f"sweep: {note}", file=stream, flush=True)
         skipped = len(table.done)
         progress = Progress(total, skipped, stream, quiet)
         todo = (r for r in iter_runs(spec, base) if r.run_id not in table.done)
@@ -100,10 +115,13 @@ def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, f
                 finish_times.append(time.perf_counter())
             if interrupts.requested():   # a signal that arrived while a run was being summarized
                 raise KeyboardInterrupt
+        lost = False
         try:
             execute(todo, workers, on_row, client, bases)
         except KeyboardInterrupt:
             stopped.append(None)
+        except SchedulerLost:
+            lost = True
         finally:
             with interrupts.shielded():
                 table.close()
@@ -111,12 +129,40 @@ def _run_sweep_in(spec, out_dir, workers, client, plots, quiet, stream, limit, f
         with interrupts.shielded():
             ids = {r.run_id for r in iter_runs(spec, base)}   # this sweep's rows only
             write_columnar(out_dir, ids)
-            if plots and not stopped:
-                plot_table(out_dir, spec)
             result = load_table(out_dir, ids)
+            if plots and not stopped and result:   # (a scheduler lost before any row: nothing to plot)
+                plot_table(out_dir, spec)
         if stopped:
             raise SweepInterrupted(f"{interrupts.reason()} after {progress.done + skipped} of {total} runs")
+        if lost:
+            kept = len(result.get("run_id", ()))
+            raise SchedulerLost(f"lost the Dask scheduler after {progress.done + skipped} of {total} runs; "
+                                f"{kept} rows are kept in {out_dir / 'results.csv'} (results.npz"
+                                f"{' and the plots' if plots else ''} from them); rerun the same command to "
+                                "resume (the runs that were in flight run again)")
         return result
+
+
+def _not_their_runs(rows: list[dict], spec: SweepSpec, base: str) -> dict:
+    """{run_id: problem} for the rows whose ids or varied values are not those of their run_id's
+    run (a hand edit): the runs are generated again, one at a time, and compared as written."""
+    by_id = {r["run_id"]: r for r in rows}
+    wrong = {}
+    found = 0
+    for run in iter_runs(spec, base):
+        row = by_id.get(run.run_id)
+        if row is None:
+            continue
+        found += 1
+        for column, value in row_of(run).items():
+            text = "" if value is None else str(value)   # as csv writes it (a float's repr, a list's JSON)
+            if row[column] != text:
+                shown = row[column] if len(row[column]) <= 40 else row[column][:40] + "..."
+                wrong[run.run_id] = f", column {column}: is {shown!r}; expected {text!r}, its run's"
+                break
+        if found == len(by_id):
+            break
+    return wrong
 
 
 def _write_traceback(out_dir: Path, row: dict) -> None:
