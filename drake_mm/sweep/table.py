@@ -21,14 +21,17 @@ from drake_mm.io import atomic_io
 from drake_mm.sweep.spec import SweepError, SweepSpec
 
 SUMMARY_COLUMNS = ("final_task_error_norm", "peak_task_error_norm", "max_constraint_residual",
-                   "saturation_time_s", "max_position_limit_violation", "failure_time_s", "sim_time_s", "wall_time_s", "steps",
+                   "saturation_time_s", "failure_time_s", "sim_time_s", "wall_time_s", "steps",
                    "derivative_evaluations", "model_mismatch", "model_mismatch_fields",
+                   # beyond the limits (0 when held), and the QP's ticks that could not hold them all (empty: no QP)
+                   "max_position_limit_violation", "max_velocity_limit_violation", "max_torque_limit_violation",
+                   "qp_infeasible_ticks",
                    # formulation contact (empty otherwise): the wheels' measured slip
                    "max_lateral_slip_speed", "max_longitudinal_slip_speed", "slip_distance")
 ID_COLUMNS = ("run_id", "index", "sample", "seed")
 STATUS_COLUMNS = ("status", "reason", "run_wall_s")
 TEXT_COLUMNS = ("run_id", "status", "reason", "model_mismatch_fields")
-INT_COLUMNS = ("index", "sample", "seed", "steps", "derivative_evaluations")
+INT_COLUMNS = ("index", "sample", "seed", "steps", "derivative_evaluations", "qp_infeasible_ticks")
 BOOL_COLUMNS = ("model_mismatch",)
 # The columns of numbers (each finite, or empty where a run has none).
 NUMBER_COLUMNS = ("run_wall_s",) + tuple(c for c in SUMMARY_COLUMNS if c not in TEXT_COLUMNS + INT_COLUMNS +
