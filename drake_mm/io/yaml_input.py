@@ -143,6 +143,43 @@ def _expanded_values(root) -> int:
     return size(root)
 
 
+_INT_TAG = "tag:yaml.org,2002:int"
+
+
+def _refuse_unreadable_numbers(root, loader, source) -> None:
+    """An InputError naming the field of the first integer beyond a float's range (~1.8e308).
+
+    Every number an input gives ends up a float (or an index, a count, a seed far below that), but
+    Python reads any integer: `duration: 1000...0` with 400 digits reached Drake's loader as an int
+    that float() cannot convert (OverflowError), and over 4300 digits int() itself refuses (Python's
+    limit on integer text), both as tracebacks. Walked on the composed nodes, before anything is
+    constructed, so the path is the one the user wrote (aliases visited once).
+    """
+    todo, seen = [(root, "")], set()
+    while todo:
+        node, path = todo.pop()
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        if isinstance(node, yaml.MappingNode):
+            for key, value in reversed(node.value):
+                name = str(key.value) if isinstance(key, yaml.ScalarNode) else "?"
+                name = name if re.fullmatch(r"[A-Za-z0-9_]+", name) else repr(name)
+                todo.append((key, path))
+                todo.append((value, f"{path}.{name}" if path else name))
+        elif isinstance(node, yaml.SequenceNode):
+            todo.extend((item, f"{path}[{i}]") for i, item in reversed(list(enumerate(node.value))))
+        elif isinstance(node, yaml.ScalarNode) and node.tag == _INT_TAG:
+            digits = sum(c.isdigit() for c in node.value)
+            try:
+                float(yaml.SafeLoader.construct_yaml_int(loader, node))
+                continue
+            except (OverflowError, ValueError):   # beyond a float; beyond Python's 4300 digits of int text
+                pass
+            raise InputError(source, path or "(top level)", f"is an integer of {digits} digits, beyond a float's "
+                             "range (about 1.8e308); expected a finite number")
+
+
 def read_untyped(text: str, source) -> typing.Any:
     """Parses YAML text, turning syntax errors, excessive size and alias bombs into an InputError."""
     if len(text) > MAX_INPUT_BYTES:
@@ -158,6 +195,7 @@ def read_untyped(text: str, source) -> typing.Any:
         if count > MAX_YAML_VALUES:
             raise InputError(source, "", f"expands to {count:.3g} values (anchors and aliases repeating each "
                              f"other?); expected at most {MAX_YAML_VALUES} values")
+        _refuse_unreadable_numbers(node, loader, source)
         return loader.construct_document(node)
     except yaml.YAMLError as e:
         raise InputError(source, "", f"is not valid YAML ({e}); expected a YAML mapping of fields") from None

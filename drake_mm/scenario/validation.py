@@ -225,11 +225,16 @@ def _validate_simulator(scenario: Scenario, src: str) -> None:
                    hint=" (0 runs as fast as possible)")
     span = scenario.duration - cfg.start_time
     if span / cfg.max_step_size > MAX_STEPS:
-        field, value = (("duration", f"{scenario.duration:g} s") if span / 0.1 > MAX_STEPS
-                        else ("simulator_config.max_step_size", f"{cfg.max_step_size:g} s"))
+        # Blame what makes the span long: a start_time far before 0 is not the duration's fault.
+        if span / 0.1 <= MAX_STEPS:
+            field, value = "simulator_config.max_step_size", f"{cfg.max_step_size:g} s"
+        elif scenario.duration >= -cfg.start_time:
+            field, value = "duration", f"{scenario.duration:g} s"
+        else:
+            field, value = "simulator_config.start_time", f"{cfg.start_time:g} s"
         raise ScenarioError(src, field, f"is {value}, so the run needs at least {span / cfg.max_step_size:.3g} "
-                            f"steps (duration / max_step_size); expected at most {MAX_STEPS:.0e} steps (a shorter "
-                            "duration or a larger max_step_size)")
+                            f"steps ((duration - start_time) / max_step_size); expected at most {MAX_STEPS:.0e} "
+                            "steps (a shorter duration, a start_time nearer 0 or a larger max_step_size)")
     if scenario.log_period > 0 and span / scenario.log_period > MAX_STEPS:
         raise ScenarioError(src, "log_period", f"is {scenario.log_period:g} s, {span / scenario.log_period:.3g} "
                             f"samples over the run; expected at most {MAX_STEPS:.0e} samples (a larger log_period)")
