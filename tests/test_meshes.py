@@ -161,9 +161,11 @@ def test_a_read_only_cache_root_falls_back_to_a_temporary_directory():
 
 
 def test_unreadable_stl_data_is_an_error():
-    with pytest.raises(MeshConversionError, match="holds no triangles"):
-        from drake_mm.description.meshes import stl_to_obj
+    from drake_mm.description.meshes import stl_to_obj
+    with pytest.raises(MeshConversionError, match="is not an STL file"):
         stl_to_obj(b"this is no mesh at all" * 10)
+    with pytest.raises(MeshConversionError, match="holds no triangles"):
+        stl_to_obj(b"solid empty\nendsolid empty\n")
 
 
 # ------------------------------------------------------------------ through a description's URDF visuals
@@ -204,4 +206,4 @@ def test_an_stl_visual_with_no_triangles_is_a_one_line_error(tmp_path, cache):
     with pytest.raises(DescriptionError) as info:
         load_description(_robot(tmp_path, "mesh.stl", b"no mesh here\n" * 20))
     message = str(info.value)
-    assert "\n" not in message and "arm_model.file" in message and "'mesh.stl' holds no triangles" in message
+    assert "\n" not in message and "arm_model.file" in message and "'mesh.stl' is not an STL file" in message

@@ -10,6 +10,8 @@ valid inertias), so that every engine reading the file reads the same robot
 
 from __future__ import annotations
 
+import collections
+import copy
 import os
 import sys
 import xml.etree.ElementTree as ET
@@ -18,24 +20,76 @@ from typing import Callable
 
 import numpy as np
 
+from drake_mm.io.errors import InputError
+from drake_mm.io.file_access import read_capped
+
 
 class ArmFileError(ValueError):
     """An arm file drake_mm cannot mount; the message says what and what is expected."""
 
 
+# A load reads its robot file in several places (the description's checks, the file's own checks,
+# the mimics, the prepared text, package names): each parsed it again (a 20 MB file: 5 parses and 2
+# reads). Kept here once per file version, (real path, inode, mtime, size) -> value; a few files.
+_KEPT = 4
+_BYTES: collections.OrderedDict = collections.OrderedDict()
+_ROOTS: collections.OrderedDict = collections.OrderedDict()
 
-def _xml_root(path: Path, what: str) -> ET.Element:
+
+def _version(path: Path) -> tuple:
+    info = os.stat(path)
+    return os.path.realpath(path), info.st_ino, info.st_mtime_ns, info.st_size
+
+
+def _kept(cache: collections.OrderedDict, key, make):
+    if key in cache:
+        cache.move_to_end(key)
+        return cache[key]
+    value = cache[key] = make()
+    while len(cache) > _KEPT:
+        cache.popitem(last=False)
+    return value
+
+
+def file_bytes(path: Path) -> bytes:
+    """The bytes of a URDF or SDFormat file, read once per version of the file and within its size cap
+    (drake_mm/io/file_access.py FILE_CAPS).
+
+    Raises:
+        ArmFileError: missing, not a regular file, larger than the cap, unreadable.
+    """
     try:
-        return ET.parse(path).getroot()
-    except (ET.ParseError, OSError) as e:
-        raise ArmFileError(f"could not be parsed as XML ({e}); expected a valid {what} file") from None
+        return _kept(_BYTES, _version(path), lambda: read_capped(path, "robot_file"))
+    except InputError as e:
+        raise ArmFileError(e.problem) from None
+    except OSError as e:
+        raise ArmFileError(f"cannot be read ({e.strerror or e}); expected a readable URDF or SDFormat file") from None
+
+
+def source_text(path: Path) -> str:
+    """The file's text (undecodable bytes replaced), from `file_bytes`."""
+    return file_bytes(path).decode("utf-8", errors="replace")
+
+
+def xml_root(path: Path, what: str = "URDF or SDFormat") -> ET.Element:
+    """The parsed file, parsed once per version of the file: shared, so never modify it (copy it first).
+
+    Raises:
+        ArmFileError: see `file_bytes`, or not well-formed XML.
+    """
+    def parse():
+        try:
+            return ET.fromstring(file_bytes(path))
+        except ET.ParseError as e:
+            raise ArmFileError(f"could not be parsed as XML ({e}); expected a valid {what} file") from None
+    return _kept(_ROOTS, _version(path), parse)
 
 
 def read_mimics(path: Path) -> dict:
     """{follower: (leader, multiplier, offset)} of a URDF's `<mimic>` joints (URDF defaults 1, 0)."""
     if Path(path).suffix.lower() != ".urdf":
         return {}
-    root = _xml_root(path, "URDF")
+    root = xml_root(path, "URDF")
     mimics = {}
     for joint in root.iter("joint"):
         mimic = joint.find("mimic")
@@ -49,7 +103,7 @@ def read_mimics(path: Path) -> dict:
 
 def read_joint_types(path: Path) -> dict:
     """{name: type} of the `<joint>` elements of a URDF or SDFormat file (type as written)."""
-    root = _xml_root(path, "URDF or SDFormat")
+    root = xml_root(path, "URDF or SDFormat")
     return {j.get("name"): j.get("type", "") for j in root.iter("joint") if j.get("name") and j.get("type")}
 
 def locked_positions(mimics: dict, given: dict | None = None) -> dict:
@@ -72,8 +126,8 @@ def locked_positions(mimics: dict, given: dict | None = None) -> dict:
 
 def _package_xml_name(path: Path) -> str | None:
     try:
-        return (ET.parse(path).getroot().findtext("name") or "").strip() or None
-    except (ET.ParseError, OSError):
+        return (xml_root(path, "package.xml").findtext("name") or "").strip() or None
+    except (ArmFileError, OSError):
         return None
 
 def find_package(name: str, start: Path) -> tuple[Path, str] | None:
@@ -146,7 +200,7 @@ def prepared_urdf_text(path: Path, visual_mesh: Callable[[str, str], str] | None
             (its name made absolute first): drake_mm/model/arm_file.py points .stl visuals at their
             converted .obj (drake_mm/description/meshes.py), which Meshcat draws.
     """
-    root = _xml_root(path, "URDF")
+    root = copy.deepcopy(xml_root(path, "URDF"))   # edited below: the shared tree stays as read
     dropped, repaired = 0, []
     for link in root.iter("link"):
         for collision in link.findall("collision"):

@@ -25,7 +25,8 @@ import re
 from pathlib import Path
 
 from drake_mm.io import atomic_io
-from drake_mm.io.file_access import mesh_cache_dirs, mesh_cache_fallback, mesh_cache_root
+from drake_mm.io.errors import InputError
+from drake_mm.io.file_access import mesh_cache_dirs, mesh_cache_fallback, mesh_cache_root, read_capped
 
 CONVERTED_SUFFIXES = (".stl",)   # what drawable_mesh converts to .obj (Meshcat draws .obj, .gltf, .dae)
 # Part of each cache key: a change of how the OBJ is written gets new cache files, never a stale one.
@@ -59,9 +60,11 @@ def drawable_mesh(path: str | Path) -> Path:
         key = (os.path.realpath(path), stat.st_mtime_ns, stat.st_size, mesh_cache_root())
         if key in _CONVERTED and _CONVERTED[key].is_file():
             return _CONVERTED[key]
-        data = path.read_bytes()
+        data = read_capped(path, "mesh")
     except OSError as e:
         raise MeshConversionError(f"cannot be read ({e.strerror})") from None
+    except InputError as e:
+        raise MeshConversionError(e.problem) from None
     _CONVERTED[key] = _cached_or_converted(path, data)
     return _CONVERTED[key]
 
@@ -74,13 +77,29 @@ def _cached_or_converted(path: Path, data: bytes) -> Path:
         cached = directory / name
         if cached.is_file() and not cached.is_symlink():
             return cached
-    text = stl_to_obj(data)
+    text = stl_to_obj(data)   # a third of the STL's size: within the mesh cap when the STL is
     root = mesh_cache_root()
     try:
         root.mkdir(parents=True, exist_ok=True)
         return atomic_io.write_text(root / name, text)
     except OSError:
         return atomic_io.write_text(mesh_cache_fallback() / name, text)
+
+
+def _check_stl_size(data: bytes) -> None:
+    """A binary STL is an 80-byte header, a uint32 triangle count and 50 bytes per triangle: a count
+    that does not fit the file's size is refused before a reader allocates arrays from it (a header
+    claiming 4e9 triangles in a 200-byte file). An ASCII STL starts with 'solid' (so may a binary one,
+    whose count then fits) and holds no more triangles than its text."""
+    count = int.from_bytes(data[80:84], "little") if len(data) >= 84 else None
+    if count is not None and len(data) == 84 + 50 * count:
+        return
+    if data.lstrip()[:5].lower() == b"solid":
+        return
+    said = (f"as binary STL it says {count} triangles, {84 + 50 * count} bytes, but it has {len(data)} bytes"
+            if count is not None else f"it has {len(data)} bytes, fewer than a binary STL's 84-byte header")
+    raise MeshConversionError(f"is not an STL file ({said}, and it is not ASCII STL text, which starts with "
+                              "'solid'); expected a binary or ASCII STL file")
 
 
 def stl_to_obj(data: bytes) -> str:
@@ -91,6 +110,7 @@ def stl_to_obj(data: bytes) -> str:
     """
     import trimesh   # here: a process that only reads the cache never imports it (~1 s)
 
+    _check_stl_size(data)
     try:
         mesh = trimesh.load(io.BytesIO(data), file_type="stl", force="mesh")
     except Exception as e:   # noqa: BLE001  (whatever a reader of arbitrary bytes raises: the file is bad)

@@ -20,15 +20,23 @@ mesh that was itself under the roots when it was converted. Every referenced
 file must exist; otherwise an InputError names the field and the file (the description
 layer raises it as a DescriptionError). The functions take the description's source and
 roots, not the description: this module sits below the description layer.
+
+Every kind of file drake_mm reads has a size cap, all of them in `FILE_CAPS` below: a file
+beyond its cap is refused before it is read (a 108 MB URDF took minutes of parsing, a 300 MB
+STL 2.2 GB of memory and a 421 MB replay.html), in one line naming the file, its size, the
+cap and, where a larger file can be right, the environment variable that raises it.
 """
 
 from __future__ import annotations
 
 import atexit
 import json
+import math
 import os
 import shutil
+import stat
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from drake_mm.io.errors import InputError
@@ -36,8 +44,97 @@ from drake_mm.io.errors import InputError
 # Texture statements of a Wavefront .mtl: the file name is the last word.
 _MTL_FILE_STATEMENTS = ("map_ka", "map_kd", "map_ks", "map_ns", "map_d", "map_bump", "bump", "disp", "decal",
                         "refl", "norm", "map_pr", "map_pm", "map_ps", "map_ke")
-# Beyond this a mesh-side file is not scanned for references (and is refused): no model needs it.
-MAX_SCANNED_BYTES = 64 * 1024 * 1024
+_MB = 2 ** 20
+
+
+@dataclass(frozen=True)
+class FileCap:
+    """The size cap of one kind of input file."""
+    what: str             # the kind of file, as a message names it
+    max_bytes: int        # the default cap
+    env: str | None       # the variable (in MB) that raises it, where a larger file can be right
+
+
+# What real files weigh, for scale: a description or scenario ~5 kB, TIAGo's URDF 120 kB, its largest
+# mesh 4 MB, the paper example's log.npz 40 kB (its arrays 60 kB), a 1000-run sweep table ~500 kB.
+FILE_CAPS = {
+    "yaml": FileCap("YAML input (description, scenario or sweep)", 256 * 1024, None),
+    "robot_file": FileCap("URDF or SDFormat file", 16 * _MB, "DRAKE_MM_MAX_ROBOT_FILE_MB"),
+    "mesh": FileCap("mesh file (.obj, .stl, .dae, .gltf, a material library or texture)", 64 * _MB,
+                    "DRAKE_MM_MAX_MESH_MB"),
+    "sweep_table": FileCap("sweep table (results.csv)", 64 * _MB, "DRAKE_MM_MAX_SWEEP_TABLE_MB"),
+    "log": FileCap("run log (log.npz, its arrays as stored and decompressed)", 1024 * _MB, "DRAKE_MM_MAX_LOG_MB"),
+    "summary": FileCap("run summary (summary.json)", 1 * _MB, None),
+}
+
+
+def _size_text(size: float) -> str:
+    return f"{size / 1024:.0f} kB" if size < _MB else f"{size / _MB:.1f} MB"
+
+
+def cap_bytes(kind: str) -> int:
+    """The cap of `kind` (a key of FILE_CAPS): its default, or its environment variable's MB.
+
+    Raises:
+        InputError naming the variable when it is not a positive number.
+    """
+    cap = FILE_CAPS[kind]
+    text = os.environ.get(cap.env, "") if cap.env else ""
+    if not text.strip():
+        return cap.max_bytes
+    try:
+        megabytes = float(text)
+    except ValueError:
+        megabytes = math.nan
+    if not (math.isfinite(megabytes) and megabytes > 0):
+        raise InputError(f"${cap.env}", "", f"is {text!r}; expected a positive number of MB (the cap of a {cap.what})")
+    return int(megabytes * _MB)
+
+
+def size_problem(kind: str, size: int) -> str | None:
+    """Why a file of `size` bytes of `kind` is refused (the problem of an InputError), None if it is not."""
+    limit = cap_bytes(kind)
+    if size <= limit:
+        return None
+    cap = FILE_CAPS[kind]
+    fix = f" (set {cap.env} to a larger number of MB to raise the cap)" if cap.env else ""
+    return f"is {_size_text(size)}; expected a {cap.what} of at most {_size_text(limit)}{fix}"
+
+
+def file_problem(info: os.stat_result, what: str) -> str | None:
+    """Why a path with this stat cannot be read as a file: a directory, a FIFO, socket or device."""
+    if stat.S_ISDIR(info.st_mode):
+        return f"is a directory; expected a {what}"
+    if not stat.S_ISREG(info.st_mode):
+        return f"is not a regular file (a FIFO, socket or device, whose read may block); expected a {what}"
+    return None
+
+
+def read_capped(path, kind: str, field: str = "") -> bytes:
+    """The bytes of a regular file of `kind`, read once and never more than its cap.
+
+    Raises:
+        InputError naming the file (and `field`): missing, not a regular file, beyond its cap, unreadable.
+    """
+    what = FILE_CAPS[kind].what
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise InputError(path, field, f"file does not exist; expected a {what}") from None
+    except OSError as e:
+        raise InputError(path, field, f"cannot be read ({e.strerror or e}); expected a readable {what}") from None
+    problem = file_problem(info, what) or size_problem(kind, info.st_size)
+    if problem:
+        raise InputError(path, field, problem)
+    limit = cap_bytes(kind)
+    try:
+        with open(path, "rb") as f:
+            data = f.read(limit + 1)
+    except OSError as e:
+        raise InputError(path, field, f"cannot be read ({e.strerror or e}); expected a readable {what}") from None
+    if len(data) > limit:   # it grew since the stat
+        raise InputError(path, field, size_problem(kind, len(data)))
+    return data
 
 
 _MESH_CACHE_FALLBACK: dict[Path, Path] = {}   # a cache root that could not be written -> this process's temp dir
@@ -97,8 +194,14 @@ def check_under_roots(path, source, allowed: list[Path], field: str, named_as: s
         raise InputError(source, field, f"{named_as!r} resolves to {str(real)!r}, outside the directories a "
                          f"description may read {[str(r) for r in allowed]}; expected a file under the "
                          "description's directory or a package it names (arm_model.packages)")
-    if not real.is_file():
-        raise InputError(source, field, f"{named_as!r}: file {str(real)!r} does not exist; expected an existing file")
+    try:
+        info = os.stat(real)
+    except OSError:
+        raise InputError(source, field, f"{named_as!r}: file {str(real)!r} does not exist; expected an existing "
+                         "file") from None
+    problem = file_problem(info, "file")
+    if problem:
+        raise InputError(source, field, f"{named_as!r}: {str(real)!r} {problem}")
     return real
 
 
@@ -107,9 +210,7 @@ def referenced_files(mesh: Path) -> list[str]:
     suffix = mesh.suffix.lower()
     if suffix not in (".obj", ".mtl", ".gltf"):
         return []
-    if mesh.stat().st_size > MAX_SCANNED_BYTES:
-        raise ValueError(f"is larger than {MAX_SCANNED_BYTES // 2**20} MB")
-    text = mesh.read_bytes().decode("utf-8", errors="replace")
+    text = read_capped(mesh, "mesh").decode("utf-8", errors="replace")
     if suffix == ".gltf":
         try:
             data = json.loads(text)
@@ -141,14 +242,21 @@ def check_mesh(path: Path, source, allowed: list[Path], field: str, named_as: st
         if real in seen:
             continue
         seen.add(real)
+        # Every file Meshcat may embed (a .stl or .dae too, a texture), before anything reads it.
+        problem = size_problem("mesh", real.stat().st_size)
+        if problem:
+            raise InputError(source, field, f"{name!r} ({str(real)!r}) {problem}")
         try:
             names = referenced_files(real)
-        except (OSError, ValueError) as e:
-            raise InputError(source, field, f"{name!r} cannot be scanned ({e}); expected a readable mesh file") from None
+        except InputError as e:
+            raise InputError(source, field, f"{name!r} cannot be scanned ({e.problem})") from None
+        except OSError as e:
+            raise InputError(source, field, f"{name!r} cannot be scanned ({e.strerror or e}); expected a readable "
+                             "mesh file") from None
         for ref in names:
             ref_path = Path(ref) if Path(ref).is_absolute() else real.parent / ref
             todo.append((ref_path, f"{ref} (named in {real.name})"))
 
 
-__all__ = ["description_dir", "roots", "check_under_roots", "check_mesh", "referenced_files", "mesh_cache_root",
+__all__ = ["FILE_CAPS", "FileCap", "cap_bytes", "size_problem", "file_problem", "read_capped", "description_dir", "roots", "check_under_roots", "check_mesh", "referenced_files", "mesh_cache_root",
            "mesh_cache_fallback", "mesh_cache_dirs"]

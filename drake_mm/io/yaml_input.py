@@ -22,6 +22,7 @@ from pathlib import Path
 import yaml
 
 from drake_mm.io.errors import InputError
+from drake_mm.io.file_access import FILE_CAPS
 
 
 class YamlMapping(dict):
@@ -90,7 +91,7 @@ _TagTolerantLoader.add_multi_constructor("!", _construct_tagged)
 # Input files are a few kB; these bounds stop a wrong or hostile file in milliseconds
 # instead of minutes of parsing (an 800 kB file took 27 s) or gigabytes of memory (a
 # YAML "billion laughs": anchors and aliases that expand exponentially).
-MAX_INPUT_BYTES = 256 * 1024
+MAX_INPUT_BYTES = FILE_CAPS["yaml"].max_bytes
 MAX_YAML_VALUES = 100_000
 
 

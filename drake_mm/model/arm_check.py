@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import re
 import warnings
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +22,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_mm.io import file_access
-from drake_mm.description.file_text import ArmFileError
+from drake_mm.description.file_text import ArmFileError, xml_root
 from drake_mm.model.arm_file import add_arm_file, configure_parser
 from drake_mm.description.arm_section import arm_roots
 from drake_mm.io.resources import models_dir
@@ -95,8 +94,8 @@ def file_frame_names(path: Path) -> set[str]:
     """The names of the links and (SDFormat) frames written in a model file: what a user can name,
     not the frames Drake's parser adds for joint origins (`<joint>_parent`, `<joint>_child`)."""
     try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError):
+        root = xml_root(path)
+    except ArmFileError:
         return set()
     return {e.get("name") for e in root.iter() if e.tag in ("link", "frame") and e.get("name")}
 

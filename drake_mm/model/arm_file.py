@@ -44,7 +44,8 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform
 
 from drake_mm.description.types import PACKAGE_NAME
-from drake_mm.description.file_text import ArmFileError, find_package, locked_positions, prepared_urdf_text, read_mimics
+from drake_mm.description.file_text import (ArmFileError, find_package, locked_positions, prepared_urdf_text, read_mimics,
+                                            source_text)
 from drake_mm.description.meshes import MeshConversionError, drawable_mesh, needs_conversion
 from drake_mm.io import file_access
 from drake_mm.io.errors import InputError
@@ -173,8 +174,8 @@ def register_packages(package_map, path: Path, packages=()) -> list[str]:
             package_map.Add(name, str(directory))
     notes = []
     try:
-        text = Path(path).read_text(errors="replace")
-    except OSError:
+        text = source_text(Path(path))
+    except ArmFileError:
         return notes
     for name in sorted(set(re.findall(r"package://([^/\"'<>\s]+)/", text))):
         if package_map.Contains(name):

@@ -24,7 +24,6 @@ What was found and held is said in `robot_file.notes`.
 
 import dataclasses
 import math
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +36,7 @@ from drake_mm.model.arm_check import parse_model_file
 from drake_mm.description.arm_section import check_packages, locked_position
 from drake_mm.description.paths import resolve_model_file
 from drake_mm.description.types import ANGLE_UNITS, LENGTH_UNITS, ArmModel, ArmPackage, Base, DescriptionError, DhJoint, LockedJoint, RobotDescription
-from drake_mm.description.file_text import ArmFileError, read_joint_types
+from drake_mm.description.file_text import ArmFileError, read_joint_types, xml_root
 from drake_mm.model.plant_builder import welded_group
 
 ROBOT_FILE_BASE_KINDS = ("differential_drive", "omnidirectional")
@@ -67,7 +66,7 @@ def _link_cylinders(path: Path, link_name: str) -> list[tuple[float, np.ndarray]
     """(radius, the cylinder's axis in the link frame) of each <collision> or <visual> cylinder of
     the link, read from a URDF (<origin rpy>, <cylinder radius>) or an SDFormat file (<pose> in
     the link frame, <cylinder><radius>); a pose relative to another frame is not read."""
-    root = ET.parse(path).getroot()
+    root = xml_root(path)
     link = next((l for l in root.iter("link") if l.get("name") == link_name), None)
     if link is None:
         return []
