@@ -116,7 +116,7 @@ def test_plot_command_without_a_log_is_exit_2_with_one_line(tmp_path, capsys):
     assert err.count("\n") == 1 and "no log.npz" in err and str(tmp_path) in err
     (tmp_path / "log.npz").write_bytes(b"not a zip")
     assert main(["plot", str(tmp_path)]) == 2
-    assert "not a readable log" in capsys.readouterr().err
+    assert "is not a .npz archive" in capsys.readouterr().err
 
 
 def test_save_png_is_atomic_and_never_follows_a_symlink(tmp_path):

@@ -63,7 +63,8 @@ FILE_CAPS = {
     "mesh": FileCap("mesh file (.obj, .stl, .dae, .gltf, a material library or texture)", 64 * _MB,
                     "DRAKE_MM_MAX_MESH_MB"),
     "sweep_table": FileCap("sweep table (results.csv)", 64 * _MB, "DRAKE_MM_MAX_SWEEP_TABLE_MB"),
-    "log": FileCap("run log (log.npz, its arrays as stored and decompressed)", 1024 * _MB, "DRAKE_MM_MAX_LOG_MB"),
+    # of the file and of its arrays decompressed (drake_mm/io/npz_read.py)
+    "log": FileCap("run log (log.npz)", 1024 * _MB, "DRAKE_MM_MAX_LOG_MB"),
     "summary": FileCap("run summary (summary.json)", 1 * _MB, None),
 }
 
@@ -91,14 +92,18 @@ def cap_bytes(kind: str) -> int:
     return int(megabytes * _MB)
 
 
-def size_problem(kind: str, size: int) -> str | None:
-    """Why a file of `size` bytes of `kind` is refused (the problem of an InputError), None if it is not."""
+def size_problem(kind: str, size: int, measured: str = "is") -> str | None:
+    """Why a file of `size` bytes of `kind` is refused (the problem of an InputError), None if it is not.
+
+    Args:
+        measured: what `size` is of the file, e.g. 'decompresses to' (an archive's contents).
+    """
     limit = cap_bytes(kind)
     if size <= limit:
         return None
     cap = FILE_CAPS[kind]
     fix = f" (set {cap.env} to a larger number of MB to raise the cap)" if cap.env else ""
-    return f"is {_size_text(size)}; expected a {cap.what} of at most {_size_text(limit)}{fix}"
+    return f"{measured} {_size_text(size)}; expected a {cap.what} of at most {_size_text(limit)}{fix}"
 
 
 def file_problem(info: os.stat_result, what: str) -> str | None:
