@@ -25,6 +25,7 @@ from pathlib import Path
 
 from drake_mm.description.types import ArmFileNote
 from drake_mm.io import atomic_io
+from drake_mm.io.errors import printable
 from drake_mm.model.arm_file import ParserWarningsNote
 from drake_mm.viz.viewer import StandInVisualNote
 
@@ -61,6 +62,11 @@ def shorten(text: str, width: int) -> str:
     return text
 
 
+def printable_lines(text: str) -> str:
+    """`printable` for each line of a text that is several lines on purpose (-v's notes in full)."""
+    return "\n".join(printable(line) for line in text.split("\n"))
+
+
 class _DrakeLog(logging.Handler):
     """Drake's log records, to the console (see Console.drake_record)."""
 
@@ -93,10 +99,10 @@ class Console:
     def say(self, text: str) -> None:
         """A line of the command's own (results, where they are): not with -q."""
         if self.verbosity > QUIET:
-            print(text, file=self.stream, flush=True)
+            print(printable(text), file=self.stream, flush=True)
 
     def error(self, text: str) -> None:
-        print(text, file=self.stream, flush=True)
+        print(printable(text), file=self.stream, flush=True)
 
     def _note(self, full: str, details: list[str], short: str | None) -> None:
         # In notes.txt and with -v: the text, or (a note that lists them) its summary and a line per detail.
@@ -105,7 +111,7 @@ class Console:
         if self.verbosity == QUIET:
             return
         if self.verbosity == VERBOSE:
-            print(f"drake-mm: {entry}", file=self.stream)
+            print(printable_lines(f"drake-mm: {entry}"), file=self.stream)
             return
         prefix = "drake-mm: "
         if short is not None and len(prefix + short) <= SUMMARY_WIDTH:
@@ -117,7 +123,7 @@ class Console:
         self._said.add(line)
         if details or line != " ".join(full.split()):
             self.shortened += 1
-        print(prefix + line, file=self.stream)
+        print(printable(prefix + line), file=self.stream)
 
     def showwarning(self, message, category, filename, lineno, file=None, line=None) -> None:
         """warnings.showwarning: a note shortened (NOTE_CATEGORIES), another warning whole on one line."""
@@ -128,7 +134,7 @@ class Console:
         # Our warnings (a far goal, ...) name their field already; the source line adds nothing.
         self.notes.append(f"warning: {text}")
         if self.verbosity > QUIET:
-            print(f"drake-mm: warning: {text}".replace("\n", " "), file=self.stream if file is None else file)
+            print(printable(f"drake-mm: warning: {text}".replace("\n", " ")), file=self.stream if file is None else file)
 
     def drake_record(self, record) -> None:
         """A record of Drake's logger: errors always, warnings as notes, INFO only with -v."""
@@ -139,7 +145,7 @@ class Console:
         elif record.levelno >= logging.WARNING:
             self._note(text, [], None)
         elif self.verbosity == VERBOSE:
-            print(f"drake-mm: drake: {text}", file=self.stream)
+            print(printable_lines(f"drake-mm: drake: {text}"), file=self.stream)
 
     @contextlib.contextmanager
     def capture(self):

@@ -1,6 +1,7 @@
 """`drake-mm simulate`: run a scenario and write its results."""
 
 import json
+import re
 from pathlib import Path
 
 
@@ -59,19 +60,36 @@ def cmd_simulate(args) -> int:
         try:
             result = run_scenario(scenario, out_dir, meshcat=meshcat, progress=console.verbosity > QUIET, live=live,
                                   realtime_rate=rate, replay=not args.no_replay)
+        except OSError as e:   # summary.json itself (atomic_io names it): no summary lists what was kept
+            raise OSError(e.errno, f"{e.filename or 'a result'} could not be written ({e.strerror}); the run's other "
+                          f"files may be in {out_dir}/, but no summary lists them") from None
         finally:   # also for a run that ended in a bug: its notes may say why
-            notes = console.write_notes(out_dir)
+            try:
+                notes = console.write_notes(out_dir)
+            except OSError as e:   # a full disk: the summary, written before, says how the run went
+                notes, notes_error = None, f"{NOTES_FILE} could not be written ({e.strerror})"
+            else:
+                notes_error = None
     s = result.summary
     keys = ("status", "reason", "final_task_error_norm", "max_constraint_residual", "sim_time_s", "wall_time_s",
             "realtime_factor", "steps", "derivative_evaluations")
     slip = [k for k in ("max_lateral_slip_speed", "max_longitudinal_slip_speed", "slip_distance")
             if s.get(k) is not None]   # formulation contact
     print(json.dumps({k: s[k] for k in keys + tuple(slip)}, indent=2))
-    replay = meshcat is not None and not args.no_replay
-    # One line: where everything is (summary.json, log.npz, the plots: see README), what to open.
+    written = s.get("files", [])
+    replay = meshcat is not None and not args.no_replay and "replay.html" in written
+    # One line: where everything is (summary.json, log.npz, the plots: see README), what to open; on a
+    # full disk what could not be written and what was kept (summary.json always: else OSError above).
     said = [f"drake-mm: results in {out_dir}/"]
+    if s.get("output_errors"):
+        failed = [e.split(": ", 1) for e in s["output_errors"]]
+        why = sorted({re.sub(r"^\[Errno \d+\] ([^:]+).*", r"\1", reason) for _, reason in failed})
+        said = [f"drake-mm: could not write {', '.join(name for name, _ in failed)} in {out_dir}/ ({'; '.join(why)}); "
+                f"kept {', '.join(written)}"]
     if notes is not None:
         said.append(f"the notes in full in {NOTES_FILE}")
+    if notes_error is not None:
+        said.append(notes_error)
     if replay:
         said.append(f"play the run: open {(out_dir / 'replay.html').resolve().as_uri()}")
     console.say("; ".join(said))

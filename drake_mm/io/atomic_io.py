@@ -41,7 +41,10 @@ def atomic_path(path: str | Path):
     `path` is left as it was.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as e:
+        raise _naming(e, path) from None
     os.close(fd)
     try:
         yield Path(tmp)
@@ -49,10 +52,20 @@ def atomic_path(path: str | Path):
             os.fsync(f.fileno())
         os.chmod(tmp, 0o644 & ~_umask())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(e, OSError):
+            raise _naming(e, path) from None
         raise
+
+
+def _naming(e: OSError, path: Path) -> OSError:
+    """The error of writing `path`, naming it: a write into an open file raises ENOSPC or EFBIG (`ulimit -f`)
+    with no file name ('[Errno 28] No space left on device'), and mkstemp's names the temporary file."""
+    if e.errno is None:
+        return e
+    return OSError(e.errno, e.strerror, str(path))   # the errno's subclass (PEP 3151)
 
 
 def _umask() -> int:

@@ -11,6 +11,12 @@ def one_line(text) -> str:
     return " ".join(str(text).splitlines())
 
 
+def printable(text) -> str:
+    """The text with every control or format character escaped (a newline as \\n, ESC as \\x1b), for a
+    terminal: a path may hold any byte but '/', and printed raw an escape sequence rewrites the screen."""
+    return "".join(c if c.isprintable() or c == " " else repr(c)[1:-1] for c in str(text))
+
+
 class InputError(ValueError):
     """A malformed robot description or scenario: names the file and the field.
 

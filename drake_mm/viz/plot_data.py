@@ -125,7 +125,7 @@ def load_run(out_dir) -> RunData:
         InputError naming the directory when it has no log.npz, or the file and the array (or the
         summary) that is not what `drake-mm simulate` writes.
     """
-    from drake_mm.io.errors import InputError
+    from drake_mm.io.errors import InputError, printable
     from drake_mm.io.npz_read import npz_headers, read_npz
     out_dir = Path(out_dir)
     path = out_dir / "log.npz"
@@ -133,7 +133,8 @@ def load_run(out_dir) -> RunData:
         raise InputError(out_dir, "", "no log.npz here; expected an output directory of `drake-mm simulate`")
     _check_log(path, npz_headers(path, "log", _RERUN))
     log = read_npz(path, "log", _RERUN)
-    return RunData(out_dir.resolve().name, log, _read_summary(out_dir / "summary.json"))
+    # The label is drawn and printed: a directory name's control characters escaped (no missing glyphs).
+    return RunData(printable(out_dir.resolve().name), log, _read_summary(out_dir / "summary.json"))
 
 
 def _union(runs, key, names_key, units_key):

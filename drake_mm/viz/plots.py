@@ -50,8 +50,8 @@ def _applies(name: str, runs: list[RunData]) -> bool:
     if name == "wheels.png":
         return any("wheel_speeds" in r.log for r in runs)
     if name == "constraint.png":
-        return any(r.log.get("constraint_residual", np.zeros((0, 0))).ndim == 2
-                   and r.log["constraint_residual"].shape[1] > 0 for r in runs)
+        residuals = [r.log.get("constraint_residual", np.zeros((0, 0))) for r in runs]   # a log may have none
+        return any(res.ndim == 2 and res.shape[1] > 0 for res in residuals)
     return True
 
 
