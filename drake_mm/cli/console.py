@@ -27,13 +27,13 @@ from drake_mm.description.types import ArmFileNote
 from drake_mm.io import atomic_io
 from drake_mm.io.errors import printable
 from drake_mm.model.arm_file import ParserWarningsNote
-from drake_mm.viz.viewer import StandInVisualNote
+from drake_mm.viz.viewer import StandInVisualNote, UndrawnMeshNote
 
 QUIET, NORMAL, VERBOSE = -1, 0, 1
 NOTE_WIDTH = 100          # characters of a note's terminal line, prefix included
 SUMMARY_WIDTH = 110       # a note's own one-line summary, written to fit: cut only beyond this
 NOTES_FILE = "notes.txt"
-NOTE_CATEGORIES = (ArmFileNote, ParserWarningsNote, StandInVisualNote)
+NOTE_CATEGORIES = (ArmFileNote, ParserWarningsNote, StandInVisualNote, UndrawnMeshNote)
 
 _PATH = re.compile(r"(?<![\w.:/])/(?:[^\s/:;,'\"()]+/)+([^\s/:;,'\"()]+)")   # an absolute path: its last part
 _LIST = re.compile(r"\(([^()]*,[^()]*)\)")                                 # a parenthesized list

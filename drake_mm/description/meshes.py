@@ -28,7 +28,8 @@ from drake_mm.io import atomic_io
 from drake_mm.io.errors import InputError
 from drake_mm.io.file_access import mesh_cache_dirs, mesh_cache_fallback, mesh_cache_root, read_capped
 
-CONVERTED_SUFFIXES = (".stl",)   # what drawable_mesh converts to .obj (Meshcat draws .obj, .gltf, .dae)
+DRAWN_SUFFIXES = (".obj", ".gltf", ".dae")   # what Drake's Meshcat draws (it embeds, and skips, the rest)
+CONVERTED_SUFFIXES = (".stl",)   # what drawable_mesh converts to .obj
 # Part of each cache key: a change of how the OBJ is written gets new cache files, never a stale one.
 FORMAT_VERSION = b"drake_mm stl->obj 1"
 OBJ_DIGITS = 7   # significant digits of a vertex coordinate: 0.1 um on a 1 m robot

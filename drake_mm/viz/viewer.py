@@ -13,21 +13,26 @@ end-effector path and a fading base trail, framed on the robot's own geometry. A
 link a user expects to see that is drawn by nothing (no `visuals`, an arm file's
 link without <visual>, not welded to a drawn one, not a massless frame) gets a
 stand-in no larger than the robot, said once per description in a StandInVisualNote
-warning.
+warning. A mesh visual Meshcat does not draw (an .stl of an SDFormat file: drake_mm converts a
+URDF's, description/meshes.py) is left out of the view: Drake's Meshcat skips drawing it with a
+warning but still embeds its bytes in replay.html (a 300 MB STL made a 421 MB replay).
 """
 
 import time
 import warnings
 
 import numpy as np
-from pydrake.geometry import (Box, Capsule, GeometryInstance, MakePhongIllustrationProperties, Meshcat, MeshcatVisualizer,
-                              MeshcatVisualizerParams, Rgba, Role)
+from pathlib import Path
+
+from pydrake.geometry import (Box, Capsule, Convex, GeometryInstance, MakePhongIllustrationProperties, Mesh, Meshcat,
+                              MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_mm.model.constraints import DifferentialDrive
+from drake_mm.description.meshes import DRAWN_SUFFIXES
 from drake_mm.description.types import RobotDescription, has_wheels
 from drake_mm.model.plant_builder import add_robot
 from drake_mm.viz.interpolation import distinct_times, hermite
@@ -50,7 +55,30 @@ class StandInVisualNote(UserWarning):
     """Links without visual geometry are drawn as stand-ins (their inertia box or a capsule)."""
 
 
-_NOTED: set = set()   # descriptions whose StandInVisualNote was given (once per process)
+_NOTED: set = set()   # descriptions (and ("undrawn", description)) whose note was given, once per process
+
+
+class UndrawnMeshNote(UserWarning):
+    """Mesh visuals in a format Meshcat does not draw are left out of the view (not embedded either)."""
+
+
+def remove_undrawn_meshes(plant, scene_graph, description: RobotDescription) -> list[str]:
+    """Takes the illustration role from every mesh visual Meshcat does not draw (see the module doc);
+    returns their file names, said once per description in an UndrawnMeshNote."""
+    inspector = scene_graph.model_inspector()
+    removed = []
+    for gid in inspector.GetAllGeometryIds(Role.kIllustration):
+        shape = inspector.GetShape(gid)
+        if isinstance(shape, (Mesh, Convex)) and shape.source().is_path() and \
+                Path(shape.source().path()).suffix.lower() not in DRAWN_SUFFIXES:
+            scene_graph.RemoveRole(plant.get_source_id(), gid, Role.kIllustration)
+            removed.append(Path(shape.source().path()).name)
+    if removed and ("undrawn", description.source) not in _NOTED:
+        _NOTED.add(("undrawn", description.source))
+        warnings.warn(f"{description.source}: {len(removed)} mesh visual(s) in a format Meshcat does not draw "
+                      f"({', '.join(sorted(set(removed))[:5])}) left out of the view and of replay.html; convert "
+                      f"them to {', '.join(DRAWN_SUFFIXES)}", UndrawnMeshNote, stacklevel=3)
+    return removed
 
 
 def inertia_box(spatial_inertia) -> tuple[np.ndarray, RigidTransform] | None:
@@ -204,6 +232,7 @@ class RobotView:
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
         handles = add_robot(plant, description)
         plant.Finalize()
+        self.undrawn_meshes = remove_undrawn_meshes(plant, scene_graph, description)
         # The camera frames the robot's own geometry; the stand-ins only when it has none.
         self._framed = GeometryBoxes(plant, scene_graph)
         self.stand_ins, self.stand_in_ids = add_stand_in_visuals(plant, scene_graph, handles, description, self._framed)
