@@ -125,3 +125,8 @@ def test_a_mesh_that_is_a_directory_or_a_fifo_is_called_what_it_is(tmp_path, mak
     with pytest.raises(DescriptionError) as info:
         load_description(robot)
     assert said in str(info.value) and "does not exist" not in str(info.value)
+
+
+def test_a_robot_file_that_is_gone_is_an_arm_file_error_not_a_traceback(tmp_path):
+    with pytest.raises(file_text.ArmFileError, match="cannot be read .No such file or directory"):
+        file_text.read_joint_types(tmp_path / "gone.urdf")

@@ -82,7 +82,11 @@ def xml_root(path: Path, what: str = "URDF or SDFormat") -> ET.Element:
             return ET.fromstring(file_bytes(path))
         except ET.ParseError as e:
             raise ArmFileError(f"could not be parsed as XML ({e}); expected a valid {what} file") from None
-    return _kept(_ROOTS, _version(path), parse)
+    try:
+        version = _version(path)
+    except OSError as e:
+        raise ArmFileError(f"cannot be read ({e.strerror or e}); expected a readable {what} file") from None
+    return _kept(_ROOTS, version, parse)
 
 
 def read_mimics(path: Path) -> dict:
