@@ -25,14 +25,15 @@ from pathlib import Path
 
 from drake_mm.description.types import ArmFileNote
 from drake_mm.io import atomic_io
+from drake_mm.io.errors import printable
 from drake_mm.model.arm_file import ParserWarningsNote
-from drake_mm.viz.viewer import StandInVisualNote
+from drake_mm.viz.viewer import StandInVisualNote, UndrawnMeshNote
 
 QUIET, NORMAL, VERBOSE = -1, 0, 1
 NOTE_WIDTH = 100          # characters of a note's terminal line, prefix included
 SUMMARY_WIDTH = 110       # a note's own one-line summary, written to fit: cut only beyond this
 NOTES_FILE = "notes.txt"
-NOTE_CATEGORIES = (ArmFileNote, ParserWarningsNote, StandInVisualNote)
+NOTE_CATEGORIES = (ArmFileNote, ParserWarningsNote, StandInVisualNote, UndrawnMeshNote)
 
 _PATH = re.compile(r"(?<![\w.:/])/(?:[^\s/:;,'\"()]+/)+([^\s/:;,'\"()]+)")   # an absolute path: its last part
 _LIST = re.compile(r"\(([^()]*,[^()]*)\)")                                 # a parenthesized list
@@ -59,6 +60,11 @@ def shorten(text: str, width: int) -> str:
     if len(text) > width:
         text = text[:width - 1].rsplit(" ", 1)[0] + "…"
     return text
+
+
+def printable_lines(text: str) -> str:
+    """`printable` for each line of a text that is several lines on purpose (-v's notes in full)."""
+    return "\n".join(printable(line) for line in text.split("\n"))
 
 
 class _DrakeLog(logging.Handler):
@@ -93,10 +99,10 @@ class Console:
     def say(self, text: str) -> None:
         """A line of the command's own (results, where they are): not with -q."""
         if self.verbosity > QUIET:
-            print(text, file=self.stream, flush=True)
+            print(printable(text), file=self.stream, flush=True)
 
     def error(self, text: str) -> None:
-        print(text, file=self.stream, flush=True)
+        print(printable(text), file=self.stream, flush=True)
 
     def _note(self, full: str, details: list[str], short: str | None) -> None:
         # In notes.txt and with -v: the text, or (a note that lists them) its summary and a line per detail.
@@ -105,7 +111,7 @@ class Console:
         if self.verbosity == QUIET:
             return
         if self.verbosity == VERBOSE:
-            print(f"drake-mm: {entry}", file=self.stream)
+            print(printable_lines(f"drake-mm: {entry}"), file=self.stream)
             return
         prefix = "drake-mm: "
         if short is not None and len(prefix + short) <= SUMMARY_WIDTH:
@@ -117,7 +123,7 @@ class Console:
         self._said.add(line)
         if details or line != " ".join(full.split()):
             self.shortened += 1
-        print(prefix + line, file=self.stream)
+        print(printable(prefix + line), file=self.stream)
 
     def showwarning(self, message, category, filename, lineno, file=None, line=None) -> None:
         """warnings.showwarning: a note shortened (NOTE_CATEGORIES), another warning whole on one line."""
@@ -128,7 +134,7 @@ class Console:
         # Our warnings (a far goal, ...) name their field already; the source line adds nothing.
         self.notes.append(f"warning: {text}")
         if self.verbosity > QUIET:
-            print(f"drake-mm: warning: {text}".replace("\n", " "), file=self.stream if file is None else file)
+            print(printable(f"drake-mm: warning: {text}".replace("\n", " ")), file=self.stream if file is None else file)
 
     def drake_record(self, record) -> None:
         """A record of Drake's logger: errors always, warnings as notes, INFO only with -v."""
@@ -139,7 +145,7 @@ class Console:
         elif record.levelno >= logging.WARNING:
             self._note(text, [], None)
         elif self.verbosity == VERBOSE:
-            print(f"drake-mm: drake: {text}", file=self.stream)
+            print(printable_lines(f"drake-mm: drake: {text}"), file=self.stream)
 
     @contextlib.contextmanager
     def capture(self):
