@@ -116,3 +116,32 @@ def test_a_long_reason_is_cut_when_written_so_the_table_stays_readable(tmp_path)
     (row,) = sweep.read_rows(tmp_path / "results.csv")
     assert len(row["reason"]) <= sweep_table.REASON_CHARS and row["reason"].startswith("ValueError: yyy")
     assert row["reason"].endswith("(traceback in tracebacks/0123456789abcdef.txt)")
+
+
+def test_a_table_beyond_its_cap_is_one_line_before_it_is_read(out, monkeypatch):
+    monkeypatch.setenv("DRAKE_MM_MAX_SWEEP_TABLE_MB", "0.0001")   # 100 bytes: the table is larger
+    with pytest.raises(Exception) as caught:
+        sweep_table.read_table(out / "results.csv")
+    message = str(caught.value)
+    assert "results.csv" in message and "DRAKE_MM_MAX_SWEEP_TABLE_MB" in message and "\n" not in message
+
+
+def test_a_row_that_cannot_be_appended_names_the_table_and_what_is_kept(tmp_path):
+    """A full disk (here `ulimit -f`) while a row is appended: the table is named, the rows before kept."""
+    import subprocess
+    import sys
+    code = ("import resource, sys\nfrom pathlib import Path\nfrom drake_mm.sweep.table import Table\n"
+            "t = Table(Path(sys.argv[1]), ['run_id', 'status', 'reason'])\n"
+            "t.append({'run_id': 'a', 'status': 'ok', 'reason': ''})\n"
+            "resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))\n"
+            "t.append({'run_id': 'b', 'status': 'failed', 'reason': 'x' * 1500})\n"
+            "t.append({'run_id': 'c', 'status': 'failed', 'reason': 'x' * 1500})\n"
+            "t.append({'run_id': 'd', 'status': 'failed', 'reason': 'x' * 1500})\n")
+    path = tmp_path / "results.csv"
+    done = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120)
+    assert done.returncode != 0
+    last = done.stderr.strip().splitlines()[-1]
+    assert str(path) in last and "could not append run" in last and "rows before it are kept" in last, last
+    kept = [row["run_id"] for row in csv.DictReader(io.StringIO(path.read_text()))]
+    # Rows a, b, c whole; d torn at the file size limit (no line break: a resume drops it and runs it again).
+    assert kept == ["a", "b", "c", "d"] and not path.read_bytes().endswith(b"\n")

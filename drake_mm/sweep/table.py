@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_mm.io import atomic_io
+from drake_mm.io.file_access import read_capped
 from drake_mm.sweep.spec import SweepError, SweepSpec
 
 SUMMARY_COLUMNS = ("final_task_error_norm", "peak_task_error_norm", "max_constraint_residual",
@@ -74,7 +75,7 @@ def read_table(csv_path: Path) -> TableRead:
     """
     if not csv_path.is_file():
         return TableRead(None, [], [])
-    data = csv_path.read_bytes()
+    data = read_capped(csv_path, "sweep_table")   # a table beyond its cap is one line, not gigabytes read
     # A byte that is not UTF-8 is kept as a lone surrogate, so that the row holding it is named.
     text = data.decode("utf-8", errors="surrogateescape")
     name, rows, notes, seen, placed = csv_path.name, [], [], {}, {}
@@ -199,8 +200,12 @@ class Table:
         line = io.StringIO(newline="")
         csv.DictWriter(line, self.columns).writerow(cells)
         data = line.getvalue().encode("utf-8")
-        while data:   # one write for a row of any usual size; a short write (full disk) goes on
-            data = data[os.write(self._fd, data):]
+        try:
+            while data:   # one write for a row of any usual size; a short write (full disk) goes on
+                data = data[os.write(self._fd, data):]
+        except OSError as e:   # ENOSPC, a file size limit: name the table and what is kept
+            raise SweepError(str(self.path), "", f"could not append run {row['run_id']}'s row ({e.strerror or e}); "
+                             "the rows before it are kept: free space and rerun the same command to resume") from None
         self.done.add(row["run_id"])
 
     def close(self):
