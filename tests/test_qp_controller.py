@@ -399,3 +399,13 @@ def test_the_active_set_solution_is_the_qp_optimum_from_a_solver(rng):
             assert cost(solved) <= cost(result.GetSolution(a)) + 1e-9
             np.testing.assert_allclose(solved, result.GetSolution(a), atol=1e-5)   # Clarabel's interior-point accuracy
     assert feasible >= 10 and answered == feasible   # up to 3 active rows of 8, as drawn here
+
+
+def test_the_qp_runs_on_the_discrete_contact_plant_with_its_ticks_counted():
+    """Formulation contact checks its whole discrete state for finiteness: the QP's tick counters must be finite."""
+    result = run_scenario(load_scenario("paper_5dof", "{formulation: contact, duration: 1.0, controller: {kind: qp}}"),
+                          replay=False)
+    s = result.summary
+    assert s["status"] == "ok", s["reason"]
+    assert s["qp_ticks"] == 500 and s["controller_failure"] is None
+    assert s["final_task_error_norm"] < 1e-2   # tracking the line mid-motion (1 s of 5), wheels on a floor

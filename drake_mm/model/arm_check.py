@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import re
 import warnings
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -139,8 +140,8 @@ def check_file_numbers(d: RobotDescription, field: str, where: str, path: Path) 
         key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
         if key in _NUMBERS_CHECKED:   # a file is parsed several times per load (robot_file, the arm, the plant)
             return
-        root = ET.parse(path).getroot()
-    except (ET.ParseError, OSError):
+        root = xml_root(path)   # parsed once per version of the file, shared: read only
+    except (ArmFileError, OSError):
         return   # add_arm_file says why, in its words
     sdf = root.tag == "sdf"
     parents = {child: parent for parent in root.iter() for child in parent}
@@ -257,7 +258,7 @@ def read_rate_limits(d: RobotDescription, field: str, where: str, path: Path) ->
 
     Read from the text: Drake's parser keeps a URDF effort only on the actuator of a
     <transmission> it supports (TIAGo's wrist joints have a DifferentialTransmission, so none)."""
-    root = ET.parse(path).getroot()
+    root = xml_root(path)
     sdf = root.tag == "sdf"
     out = {}
     for joint in root.iter("joint"):

@@ -60,6 +60,7 @@ SOLVER_TOLERANCE = 1e-10      # OSQP's eps_abs and eps_rel (with polishing: the 
 # The `qp_status` output: what the tick did.
 TICK_UNCONSTRAINED, TICK_SOLVED, TICK_INFEASIBLE, TICK_FAILED = 0.0, 1.0, 2.0, 3.0
 TICK_NAMES = ("unconstrained", "solved", "infeasible", "failed")   # by code
+NO_FAILURE = -1.0   # the first failure's time and result before there is one (tick_counts)
 _NO_LIMITS = np.zeros(0)
 
 
@@ -131,10 +132,11 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
                                      prerequisites_of_calc={self._tick.ticket()})
         # Sampled: what each tick did, counted in the context (a member would count every context's
         # evaluations, a cache recomputation twice): ticks per TICK_* code, then the first failure's time
-        # and its SolutionResult. Read by tick_counts(); the summary reports them.
+        # and its SolutionResult, NO_FAILURE (-1) until one: a finite sentinel, since a discrete plant's run
+        # checks that the whole discrete state is finite. Read by tick_counts(); the summary reports them.
         self._counts = None
         if period is not None:
-            self._counts = self.DeclareDiscreteState(np.array([0.0] * len(TICK_NAMES) + [np.nan, np.nan]))
+            self._counts = self.DeclareDiscreteState(np.array([0.0] * len(TICK_NAMES) + [NO_FAILURE, NO_FAILURE]))
             self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._count_tick)
 
     @property
@@ -150,7 +152,7 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
             return None
         x = context.get_discrete_state(self._counts).value()
         counts = {name: int(x[i]) for i, name in enumerate(TICK_NAMES)}
-        failed = not np.isnan(x[len(TICK_NAMES)])
+        failed = x[len(TICK_NAMES)] != NO_FAILURE
         counts["first_failure_time_s"] = float(x[len(TICK_NAMES)]) if failed else None
         counts["first_failure_result"] = SolutionResult(int(x[len(TICK_NAMES) + 1])).name if failed else None
         return counts
@@ -159,7 +161,7 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
         tick = self._tick.Eval(context)
         x = context.get_discrete_state(self._counts).value().copy()
         x[int(tick.status)] += 1
-        if tick.status == TICK_FAILED and np.isnan(x[len(TICK_NAMES)]):
+        if tick.status == TICK_FAILED and x[len(TICK_NAMES)] == NO_FAILURE:
             x[len(TICK_NAMES):] = context.get_time(), tick.solver_result.value
         discrete_state.get_mutable_vector(self._counts).SetFromVector(x)
 
