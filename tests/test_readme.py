@@ -41,6 +41,15 @@ NOT_RUN = {
     "simulate paper_5dof --no-replay --scenario_text {formulation: contact}":
         "tests/test_contact.py (paper_runs: contact at the default time step 0.001, status ok and the ideal's path)",
     "simulate tiago": "tests/test_robot_file.py (test_tiago_pose_scenario_converges[projection]: the goal reached)",
+    # The limit scenarios: tests/test_limit_scenarios.py runs each under both controllers in-process.
+    "simulate paper_5dof_joint_limit --out out/limit_rac": "tests/test_limit_scenarios.py runs it",
+    "simulate paper_5dof_joint_limit --scenario_text {controller: {kind: qp}} --out out/limit_qp":
+        "tests/test_limit_scenarios.py runs it",
+    "plot out/limit_rac out/limit_qp": "overlays the two runs above (tests/test_plots.py overlays runs)",
+    "simulate tiago_low_reach --out out/low_rac": "tests/test_limit_scenarios.py runs it",
+    "simulate tiago_low_reach --scenario_text {controller: {kind: qp}} --out out/low_qp":
+        "tests/test_limit_scenarios.py runs it",
+    "sweep sweep_joint_limit": "8 runs (minutes; tests/test_limit_scenarios.py and test_sweep_plots.py run its parts)",
 }
 
 

@@ -9,6 +9,7 @@ import numpy as np
 from drake_mm.cli.console import QUIET
 from drake_mm.cli.simulate import add_subcommand
 from drake_mm.io.resources import diagrams_dir, resolve_bundled_or_path
+from drake_mm.sweep.executors import SchedulerLost
 from drake_mm.sweep.runner import SweepInterrupted, run_sweep
 from drake_mm.sweep.spec import DEFAULT_MAX_RUNS, SweepError, load_sweep
 
@@ -71,7 +72,12 @@ def _cmd_sweep(args) -> int:
         print(f"sweep: {e}; the rows so far are in {out / 'results.csv'}; rerun the same command to resume "
               "(interrupted runs are run again)", file=sys.stderr)
         return 1
+    except SchedulerLost as e:
+        print(f"sweep: {e}", file=sys.stderr)
+        return 1
     status = table.get("status", np.array([]))
-    print(f"sweep: {len(status)} rows in {out / 'results.csv'} ({int(np.sum(status == 'ok'))} ok, "
-          f"{int(np.sum(status != 'ok'))} failed, invalid or error); columns also in results.npz")
+    ok, limited = int(np.sum(status == "ok")), int(np.sum(status == "limit_exceeded"))
+    print(f"sweep: {len(status)} rows in {out / 'results.csv'} ({ok} ok, " +
+          (f"{limited} limit_exceeded, " if limited else "") +
+          f"{len(status) - ok - limited} failed, invalid or error); columns also in results.npz")
     return 0

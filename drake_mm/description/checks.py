@@ -87,6 +87,16 @@ def check_fields(d: RobotDescription) -> None:
         value = getattr(b, field)
         if value is not None:
             lengths(d, value, f"base.{field}", positive=True)
+    for field, unit in (("wheel_speed_limit", "rad/s"), ("wheel_torque_limit", "N·m")):
+        value = getattr(b, field)
+        if value is None:
+            continue
+        require_finite(value, src, f"base.{field}", positive=True, hint=f" ({unit}, each drive wheel)")
+        if b.kind == "differential_drive" and not (b.wheel_radius and b.axle_track):
+            raise err(d, f"base.{field}", "needs base.wheel_radius and base.axle_track (to turn η and τ into "
+                       "the wheels' speeds and torques); expected both, or no wheel limit")
+        if b.kind not in ("differential_drive", "differential_drive_wheels"):
+            raise err(d, f"base.{field}", f"is only for a differential drive, not {b.kind}; remove it")
     if b.kind == "car_like":
         if b.steering_joint is None or b.wheelbase is None:
             raise err(d, "base", "a car_like base needs 'steering_joint' (the DH row right after the "
@@ -141,7 +151,8 @@ def check_fields(d: RobotDescription) -> None:
             raise err(d, "links", f"joint {name!r} has no link; expected one with its mass and box or inertia")
 
     one_of(d, d.task.kind, TASK_KINDS, "task.kind", "task")
-    _check_tool_frame(d)
+    _check_tool_frame(d, d.task.end_effector_offset, "task.end_effector_offset")
+    _check_task_frames(d)
     check_fixed_pose(d, d.world_from_frame0, "world_from_frame0", base_frames=(None, "", "world"),
                      example="[0, 90, 0]", where=" (frame {0} is posed in the world)")
     if d.arm_model is not None:
@@ -149,19 +160,48 @@ def check_fields(d: RobotDescription) -> None:
 
 
 def check_actuators(d: RobotDescription) -> None:
-    """One limit per actuator (n − k of them): n counts the arm file's joints, so this runs once they are known."""
+    """One limit per actuator (n − k of them): n counts the arm file's joints, so this runs once they are known.
+    Each a positive number (.inf: no limit), or null: the arm or robot file's own, else no limit."""
     kind = d.base.kind
     num_actuators = d.num_actuators
     for field in ("torque_limits", "velocity_limits"):
         value = getattr(d.actuators, field)
-        if value is not None:
-            require_finite(value, d.source, f"actuators.{field}", size=num_actuators, positive=True,
-                           hint=f" (one per actuator, n - k = {num_actuators} for a {kind} base)"
-                           if len(value) != num_actuators else "")
+        if value is None:
+            continue
+        if len(value) != num_actuators:
+            raise err(d, f"actuators.{field}", f"has {len(value)} values; expected {num_actuators} values (one per "
+                      f"actuator, n - k = {num_actuators} for a {kind} base)")
+        for i, x in enumerate(value):
+            number = isinstance(x, (int, float)) and not isinstance(x, bool)
+            if x is not None and (not number or not x > 0):   # NaN fails x > 0 too
+                raise err(d, f"actuators.{field}[{i}]", f"is {f'{x:g}' if number else repr(x)}; expected a positive "
+                          "number (.inf: no limit; null: the arm or robot file's)")
 
 
-def _check_tool_frame(d: RobotDescription) -> None:
-    offset, field = d.task.end_effector_offset, "task.end_effector_offset"
+def _check_task_frames(d: RobotDescription) -> None:
+    """Several end-effector frames: each a position or a pose (a planar posture's yaw is one chain's),
+    their labels distinct, and the single-frame fields left unset."""
+    frames = d.task.frames
+    if not frames:
+        return
+    if d.task.kind != "planar_posture" or [float(x) if not isinstance(x, str) else x
+                                           for x in d.task.end_effector_offset] != [0.0, 0.0, 0.0]:
+        raise err(d, "task", "gives kind or end_effector_offset beside frames; expected each frame's kind "
+                  "and end_effector_offset under task.frames")
+    for k, frame in enumerate(frames):
+        one_of(d, frame.kind, ("position", "pose"), f"task.frames[{k}].kind", "task frame kind")
+        _check_tool_frame(d, frame.end_effector_offset, f"task.frames[{k}].end_effector_offset")
+    labels = [f.name or f.frame or "(the end-effector frame)" for f in frames]
+    for k, label in enumerate(labels):
+        if label in labels[:k]:
+            raise err(d, f"task.frames[{k}]", f"is the second frame labelled {label!r}; expected distinct "
+                      "names (set `name:` to tell two uses of one frame apart)")
+        if "." in label:
+            raise err(d, f"task.frames[{k}].name", f"is {label!r}; expected a label without '.' (rows are "
+                      "named label.row)")
+
+
+def _check_tool_frame(d: RobotDescription, offset, field: str) -> None:
     if len(offset) not in (3, 6):
         raise err(d, field, f"has {len(offset)} values; expected [x, y, z] or [x, y, z, roll, pitch, yaw] "
                    f"(a tool frame; lengths in {d.length_unit}, angles in {d.angle_unit})")

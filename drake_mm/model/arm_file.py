@@ -44,7 +44,8 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform
 
 from drake_mm.description.types import PACKAGE_NAME
-from drake_mm.description.file_text import ArmFileError, find_package, locked_positions, prepared_urdf_text, read_mimics
+from drake_mm.description.file_text import (ArmFileError, find_package, locked_positions, prepared_urdf_text, read_mimics,
+                                            source_text)
 from drake_mm.description.meshes import MeshConversionError, drawable_mesh, needs_conversion
 from drake_mm.io import file_access
 from drake_mm.io.errors import InputError
@@ -63,13 +64,16 @@ class ArmParts:
 
 _PARSED: set = set()   # files whose Drake parser warnings were shown (once per process)
 
-# Drake's parser warnings about what drake_mm leaves out on purpose: tags Drake does not read
-# (a joint's <calibration>, <safety_controller>, ...), transmissions other than Drake's own (drake_mm's
-# actuators are the description's), joint friction (eq. 7 has none, see the damping note). Each is
-# (pattern of the message, its kind in the summary).
+# Drake's parser warnings about what drake_mm leaves out on purpose: tags and attributes Drake does not
+# read (a joint's <calibration>, <safety_controller>, a link's `type`, ...), transmissions (drake_mm's
+# actuators are the description's, so their type, gear ratio or joint do not matter), joint friction
+# (eq. 7 has none, see the damping note). Each is (pattern of the message, its kind in the summary).
 IGNORED_PARSER_WARNINGS = (
     (re.compile(r"The tag '([^']+)' found as a child of '[^']+' is currently unsupported"), None),   # the tag
+    (re.compile(r"The attribute '([^']+)' found in a '[^']+' tag is currently unsupported"), None),
     (re.compile(r"<transmission> has a type that isn't 'SimpleTransmission'"), "transmission"),
+    (re.compile(r"'transmission' element contains a mechanicalReduction element"), "transmission"),
+    (re.compile(r"Skipping transmission since it's attached to a fixed joint"), "transmission"),
     (re.compile(r"non-zero value for the 'friction' attribute"), "friction"),
 )
 
@@ -173,8 +177,8 @@ def register_packages(package_map, path: Path, packages=()) -> list[str]:
             package_map.Add(name, str(directory))
     notes = []
     try:
-        text = Path(path).read_text(errors="replace")
-    except OSError:
+        text = source_text(Path(path))
+    except ArmFileError:
         return notes
     for name in sorted(set(re.findall(r"package://([^/\"'<>\s]+)/", text))):
         if package_map.Contains(name):

@@ -24,7 +24,6 @@ What was found and held is said in `robot_file.notes`.
 
 import dataclasses
 import math
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -33,11 +32,11 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_mm.model.arm_check import parse_model_file
+from drake_mm.model.arm_check import parse_model_file, read_rate_limits
 from drake_mm.description.arm_section import check_packages, locked_position
 from drake_mm.description.paths import resolve_model_file
 from drake_mm.description.types import ANGLE_UNITS, LENGTH_UNITS, ArmModel, ArmPackage, Base, DescriptionError, DhJoint, LockedJoint, RobotDescription
-from drake_mm.description.file_text import ArmFileError, read_joint_types
+from drake_mm.description.file_text import ArmFileError, read_joint_types, xml_root
 from drake_mm.model.plant_builder import welded_group
 
 ROBOT_FILE_BASE_KINDS = ("differential_drive", "omnidirectional")
@@ -67,7 +66,7 @@ def _link_cylinders(path: Path, link_name: str) -> list[tuple[float, np.ndarray]
     """(radius, the cylinder's axis in the link frame) of each <collision> or <visual> cylinder of
     the link, read from a URDF (<origin rpy>, <cylinder radius>) or an SDFormat file (<pose> in
     the link frame, <cylinder><radius>); a pose relative to another frame is not read."""
-    root = ET.parse(path).getroot()
+    root = xml_root(path)
     link = next((l for l in root.iter("link") if l.get("name") == link_name), None)
     if link is None:
         return []
@@ -156,6 +155,22 @@ def _wheels(d: RobotDescription, path: Path, free_plant, plant, base) -> tuple[n
         notes.append(f"wheel radius {radius:.6g} m: the wheel links' cylinders")
     p_BP = 0.5 * (c_left + c_right) - np.array([0.0, 0.0, radius])
     return p_BP, radius, track, notes, [float(np.sign(a[1])) for a in axes]
+
+
+def _wheel_limits(d: RobotDescription, path: Path) -> dict:
+    """Base's wheel_speed_limit (rad/s) and wheel_torque_limit (N·m) from the drive wheels' <limit velocity
+    effort>, the smaller of the two wheels' (the envelope holds for both), where the file gives them and
+    this drake_mm's Base has the fields (the QP's wheel envelope)."""
+    fields = {f.name for f in dataclasses.fields(Base)}
+    if not d.robot_file.wheel_joints or not {"wheel_speed_limit", "wheel_torque_limit"} & fields:
+        return {}
+    rates = read_rate_limits(d, "robot_file.file", repr(d.robot_file.file), path)
+    out = {}
+    for field, k in (("wheel_speed_limit", 0), ("wheel_torque_limit", 1)):
+        value = min(rates.get(name, (math.inf, math.inf))[k] for name in d.robot_file.wheel_joints)
+        if field in fields and math.isfinite(value):
+            out[field] = float(value)
+    return out
 
 
 def _check_names(d: RobotDescription, free_plant, parts) -> dict:
@@ -296,7 +311,7 @@ def expand_robot_file(d: RobotDescription) -> RobotDescription:
     kind = "differential_drive_wheels" if rf.wheel_coordinates else rf.base_kind
     base_section = Base(joints=list(BASE_ROWS), kind=kind,
                         wheel_radius=None if radius is None else radius * s,
-                        axle_track=None if track is None else track * s)
+                        axle_track=None if track is None else track * s, **_wheel_limits(d, path))
     robot_file = dataclasses.replace(rf, notes=notes, wheel_signs=signs)
     return dataclasses.replace(d, joints=rows, links=[], base=base_section, world_from_frame0=world,
                                arm_model=arm, robot_file=robot_file)

@@ -35,13 +35,13 @@ MAX_CONTACT_TIME_STEP = 0.01
 
 
 def task_size_of(description) -> int:
-    """p, the number of task coordinates: 6 for a 'pose' task (x, y, z, roll, pitch, yaw), else 3."""
-    return 6 if description.task.kind == "pose" else 3
+    """p, the number of task coordinates: per task frame 6 for a 'pose' (x, y, z, roll, pitch, yaw), else 3."""
+    return sum(6 if frame.kind == "pose" else 3 for frame in description.task_frames())
 
 
 def validate_scenario(scenario: Scenario, source: str | None = None) -> None:
     """Checks types, sizes against the robot (n positions, m = n − k actuators, p task
-    coordinates: 3, or 6 for a 'pose' task), finiteness and ranges.
+    coordinates: 3, or 6 for a 'pose' task, per task frame), finiteness and ranges.
 
     About 0.2 ms: the robot's description is the shared, cached one (model/description_cache.py).
     (The station also warns about unreachable goals: scenario.reach.)
@@ -61,7 +61,7 @@ def validate_scenario(scenario: Scenario, source: str | None = None) -> None:
     with raising_as(ScenarioError):
         _validate_run(scenario, src, n, m)
         _validate_reference(scenario.reference, src, p)
-        _validate_controller(scenario.controller, src, n, p)
+        _validate_controller(scenario.controller, src, n, m, p)
         _validate_simulator(scenario, src)
         _validate_mismatch(scenario, src, description)
         _validate_contact(scenario, src, description)
@@ -91,6 +91,8 @@ def _validate_run(scenario: Scenario, src: str, n: int, m: int) -> None:
         value = getattr(scenario, field)
         if value is not None:
             require_finite(value, src, field, size=size, hint=f" ({what})")
+    if scenario.position_limits is not None:
+        _validate_position_limits(scenario.position_limits, src, n)
     require_finite(scenario.duration, src, "duration", positive=True, hint=" (the end time of the run, s)")
     require_finite(scenario.log_period, src, "log_period", nonnegative=True)
     if 0 < scenario.log_period < MIN_LOG_PERIOD:
@@ -99,6 +101,19 @@ def _validate_run(scenario: Scenario, src: str, n: int, m: int) -> None:
     require_finite(scenario.min_step_size, src, "min_step_size", nonnegative=True, hint=" (0 disables it)")
     require_finite(scenario.constraint_stabilization, src, "constraint_stabilization", nonnegative=True,
                    hint=" (γ in 1/s; 0 disables the drift correction)")
+
+
+def _validate_position_limits(limits, src: str, n: int) -> None:
+    """position_limits: n pairs [lower, upper], no NaN, lower ≤ upper (±inf for an open side)."""
+    if len(limits) != n:
+        raise ScenarioError(src, "position_limits", f"has {len(limits)} pairs; expected {n}, one [lower, upper] "
+                            "per coordinate of q (-.inf/.inf for an open side)")
+    for i, pair in enumerate(limits):
+        field = f"position_limits[{i}]"
+        if len(pair) != 2 or any(isinstance(x, bool) or not isinstance(x, (int, float)) or x != x for x in pair):
+            raise ScenarioError(src, field, f"is {pair!r}; expected [lower, upper], two numbers (no NaN)")
+        if pair[0] > pair[1]:
+            raise ScenarioError(src, field, f"lower {pair[0]:g} is above upper {pair[1]:g}; expected lower ≤ upper")
 
 
 def _validate_reference(ref, src: str, p: int) -> None:
@@ -132,8 +147,9 @@ def _validate_reference(ref, src: str, p: int) -> None:
                                 f"{MIN_SEGMENT_DURATION:g} s ending at a finite time")
 
 
-def _validate_controller(c, src: str, n: int, p: int) -> None:
-    """controller: stable gains, one per task coordinate; damping, null space and priority levels."""
+def _validate_controller(c, src: str, n: int, m: int, p: int) -> None:
+    """controller: stable gains, one per task coordinate; damping, null space and priority levels; the
+    kind, rate, sensor noise and delay."""
     hurwitz = (" (ë + K1 ė + K0 e = 0 is stable iff s² + K1_i s + K0_i is Hurwitz for every i, which for "
                "diagonal gains is exactly K0_i > 0 and K1_i > 0)")
     for name, gains in (("K0", c.K0), ("K1", c.K1)):
@@ -156,6 +172,7 @@ def _validate_controller(c, src: str, n: int, p: int) -> None:
         if c.rate > MAX_CONTROL_RATE:
             raise ScenarioError(src, "controller.rate", f"is {c.rate:g} Hz; expected at most {MAX_CONTROL_RATE:g} Hz "
                                 "(a period of at least 10 µs)")
+    _validate_sensing(c, src, n, m)
     if c.kind == "qp":
         if c.priority:
             raise ScenarioError(src, "controller.priority", "is given with kind qp; expected one of them (the QP's "
@@ -163,6 +180,31 @@ def _validate_controller(c, src: str, n: int, p: int) -> None:
         if ns.objective == "manipulability":
             raise ScenarioError(src, "controller.null_space.objective", "is manipulability with kind qp; expected "
                                 "posture or none")
+
+
+def _validate_sensing(c, src: str, n: int, m: int) -> None:
+    """controller.noise and controller.delay_periods: non-negative deviations (one per coordinate or one
+    for all), a seed numpy takes, a whole number of periods, and a rate to count them in."""
+    if c.noise is not None:
+        for field, size, what in (("q", n, "position, m or rad"), ("eta", m, "actuator velocity, m/s or rad/s")):
+            value = getattr(c.noise, field)
+            name = f"controller.noise.{field}"
+            if isinstance(value, (list, tuple)):
+                require_finite(value, src, name, size=size, hint=f" (one standard deviation per {what}, "
+                               "or one number for all)")
+            require_finite(value, src, name, nonnegative=True, hint=" (a standard deviation; 0 for none)")
+        require_finite(c.noise.seed, src, "controller.noise.seed", nonnegative=True,
+                       hint=" (numpy's Generator takes seeds ≥ 0)")
+    require_finite(c.delay_periods, src, "controller.delay_periods", nonnegative=True,
+                   hint=" (controller periods; 0 for none)")
+    if c.delay_periods != int(c.delay_periods):
+        raise ScenarioError(src, "controller.delay_periods", f"is {c.delay_periods:g}; expected a whole number of "
+                            "controller periods (the delay is K / controller.rate)")
+    if c.sample_rate() is None:
+        for field, given in (("noise", c.noise is not None), ("delay_periods", c.delay_periods != 0)):
+            if given:
+                raise ScenarioError(src, f"controller.{field}", "is given without controller.rate; expected a rate "
+                                    "(Hz) for the sampled controller that sees it, e.g. controller: {rate: 500}")
 
 
 def check_gains(gains, source: str, field: str, size: int, what: str, hint: str = "") -> None:
@@ -225,11 +267,16 @@ def _validate_simulator(scenario: Scenario, src: str) -> None:
                    hint=" (0 runs as fast as possible)")
     span = scenario.duration - cfg.start_time
     if span / cfg.max_step_size > MAX_STEPS:
-        field, value = (("duration", f"{scenario.duration:g} s") if span / 0.1 > MAX_STEPS
-                        else ("simulator_config.max_step_size", f"{cfg.max_step_size:g} s"))
+        # Blame what makes the span long: a start_time far before 0 is not the duration's fault.
+        if span / 0.1 <= MAX_STEPS:
+            field, value = "simulator_config.max_step_size", f"{cfg.max_step_size:g} s"
+        elif scenario.duration >= -cfg.start_time:
+            field, value = "duration", f"{scenario.duration:g} s"
+        else:
+            field, value = "simulator_config.start_time", f"{cfg.start_time:g} s"
         raise ScenarioError(src, field, f"is {value}, so the run needs at least {span / cfg.max_step_size:.3g} "
-                            f"steps (duration / max_step_size); expected at most {MAX_STEPS:.0e} steps (a shorter "
-                            "duration or a larger max_step_size)")
+                            f"steps ((duration - start_time) / max_step_size); expected at most {MAX_STEPS:.0e} "
+                            "steps (a shorter duration, a start_time nearer 0 or a larger max_step_size)")
     if scenario.log_period > 0 and span / scenario.log_period > MAX_STEPS:
         raise ScenarioError(src, "log_period", f"is {scenario.log_period:g} s, {span / scenario.log_period:.3g} "
                             f"samples over the run; expected at most {MAX_STEPS:.0e} samples (a larger log_period)")

@@ -11,10 +11,17 @@ import math
 
 import numpy as np
 
-from drake_mm.sim.actuator_limits import position_limit_report, saturation_time, velocity_limit_report
+from drake_mm.sim.actuator_limits import (VELOCITY_LIMIT_TOLERANCE, position_limit_report, saturation_time,
+                                          torque_limit_report, velocity_limit_report)
 from drake_mm.sim.log import peak_error_norm, slip_summary
 from drake_mm.sim.results import SUMMARY
-from drake_mm.station.closed_loop import ClosedLoop
+from drake_mm.systems.qp_controller import TICK_NAMES
+from drake_mm.station.closed_loop import ClosedLoop, find_qp
+
+
+# Of base.wheel_torque_limit: the QP holds wheel torques to its solver's tolerance, and they are held
+# constant between samples.
+WHEEL_TORQUE_TOLERANCE = 1e-6
 
 
 def finite_or_none(x):
@@ -46,6 +53,8 @@ class RunFacts:
     last_task_error: tuple = ()          # r̃ at the last step
     velocity_breach: str = ""            # why η broke its velocity limits; "" if it did not
     position_breach: str = ""            # why q went beyond its position limits; "" if it did not
+    wheel_breach: str = ""               # why the drive wheels went beyond their envelope; "" if they did not
+    torque_breach: str = ""              # why τ went beyond its torque limits; "" if it did not
 
 
 def _reference_rate(station: ClosedLoop):
@@ -80,9 +89,17 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         + ")")
     lower, upper = robot.description.position_limits()
     position, position_breach = position_limit_report(log["q"], lower, upper, robot.position_names)
+    wheels, wheel_breach = wheel_limit_report(robot.description, log)
+    if wheel_breach:
+        wheel_breach += ("" if station.scenario.controller.kind == "qp" else
+                         " (controller kind rac does not know it; controller {kind: qp} holds it)")
+    ticks = qp_ticks(station, integrator.get_context())   # the simulator's context: where the QP counted
     if position_breach:
-        position_breach += (" (between the QP's samples; raise controller.rate)" if station.scenario.controller.kind
-                            == "qp" else " (controller kind rac does not know them; controller {kind: qp} holds them)")
+        position_breach += (" (controller kind rac does not know them; controller {kind: qp} holds them)"
+                            if station.scenario.controller.kind != "qp" else
+                            " (the QP's solvers failed, see controller_failure)" if ticks["controller_failure"]
+                            else " (between the QP's samples; raise controller.rate)")
+    torque, torque_breach = torque_limit_report(log["tau"], actuators.torque_limits, robot.velocity_names)
     numbers = {
         "last_task_error_norm": finite_or_none(np.linalg.norm(last)),
         # Between the steps too (sim/log.peak_error_norm): a peak inside a long step is not missed.
@@ -97,23 +114,83 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
         "torque_saturation_time_s": saturation_time(log["t"], log["tau"], actuators.torque_limits),
         **velocity,
         **position,
+        **wheels,
+        **torque,
         # A discrete plant (formulation contact) takes fixed steps without the integrator.
         "steps": int(integrator.get_num_steps_taken()) if steps is None else int(steps),
         "derivative_evaluations": int(integrator.get_num_derivative_evaluations()),
         "log_samples": int(len(log["t"]) if log_samples is None else log_samples),
         # Formulation contact: the wheels' slip measured on the contact plant (else None: ideal rolling).
         **slip_summary(log),
+        **ticks,
     }
     return RunFacts(station, status, reason, exception, sim_time, wall, numbers, tuple(last), breach,
-                    position_breach)
+                    position_breach, wheel_breach, torque_breach)
+
+
+def wheel_limit_report(description, log: dict) -> tuple[dict, str]:
+    """How far the drive wheels went beyond the base's wheel_speed_limit (rad/s) and wheel_torque_limit
+    (N·m) (0 when held or not given), and why, beyond VELOCITY_LIMIT_TOLERANCE of the speed limit (η's
+    rule) or WHEEL_TORQUE_TOLERANCE of the torque limit (held exactly between samples)."""
+    base = description.base
+    if "wheel_speeds" in log:
+        columns = {"speed": log["wheel_speeds"], "torque": log["wheel_torques"]}
+    elif base.kind == "differential_drive_wheels":   # η and τ begin with the wheels' own
+        columns = {"speed": log["eta"][:, :2], "torque": log["tau"][:, :2]}
+    else:
+        columns = {}
+    out, breaches = {}, []
+    for what, limit, unit, tolerance in (("speed", base.wheel_speed_limit, "rad/s", VELOCITY_LIMIT_TOLERANCE),
+                                         ("torque", base.wheel_torque_limit, "N·m", WHEEL_TORQUE_TOLERANCE)):
+        values = columns.get(what)
+        if limit is None or values is None or len(values) == 0:
+            out[f"max_wheel_{what}_limit_violation"] = 0.0
+            continue
+        over = np.abs(values) - limit
+        worst = float(max(np.max(over), 0.0))
+        out[f"max_wheel_{what}_limit_violation"] = finite_or_none(worst)
+        if not worst <= tolerance * limit:   # NaN too
+            side = ("left", "right")[int(np.unravel_index(np.nanargmax(over), over.shape)[1])]
+            breaches.append(f"the {side} wheel's {what} went {worst:.3g} {unit} beyond base.wheel_{what}_limit "
+                            f"{limit:g} {unit}")
+    return out, "; ".join(breaches)
+
+
+def qp_ticks(station: ClosedLoop, root_context) -> dict:
+    """The QP's ticks: how many, how many needed the slack program because the bounds could not all hold
+    (`qp_infeasible_ticks`), and `controller_failure`, one line if a solver failed (None otherwise;
+    all None for a controller without a sampled QP)."""
+    qp = find_qp(station.controller)
+    counts = None if qp is None else qp.tick_counts(qp.GetMyContextFromRoot(root_context))
+    if counts is None:
+        return {"qp_ticks": None, "qp_infeasible_ticks": None, "controller_failure": None}
+    ticks = sum(counts[name] for name in TICK_NAMES)
+    result = counts["first_failure_result"]
+    why = (" (the bounds alone cannot all hold, e.g. torque limits too small to stop a joint before its position "
+           "limit)") if result == "kInfeasibleConstraints" else ""
+    failure = None if not counts["failed"] else (
+        f"the QP's solvers failed at {counts['failed']} of {ticks} ticks (first at t = "
+        f"{counts['first_failure_time_s']:.6g} s: {result}{why}); those ticks applied the unconstrained τ "
+        "clipped to the torque limits")
+    return {"qp_ticks": ticks, "qp_infeasible_ticks": counts["infeasible"], "controller_failure": failure}
+
+
+def sensing(controller) -> dict:
+    """What the controller saw: the rate is said beside it; the noise (σ of q and η, the seed) and the delay."""
+    noise = controller.noise
+    rate = controller.sample_rate()
+    return {"sensor_noise": None if noise is None else {"q": noise.q, "eta": noise.eta, "seed": noise.seed},
+            "sensor_delay_periods": int(controller.delay_periods),
+            "sensor_delay_s": float(controller.delay_periods / rate) if rate else 0.0}
 
 
 def summarize(facts: RunFacts, written: Written | None = None) -> dict:
     """The run's summary: its status and every field, decided here only.
 
     The status is the run's outcome, except that a run that ended "ok" is "limit_exceeded" when η
-    broke its velocity limits by more than actuator_limits.VELOCITY_LIMIT_TOLERANCE or q its position
-    limits by more than actuator_limits.POSITION_LIMIT_TOLERANCE, and "failed"
+    broke its velocity limits by more than actuator_limits.VELOCITY_LIMIT_TOLERANCE, q its position
+    limits by more than actuator_limits.POSITION_LIMIT_TOLERANCE or τ its torque limits by more than
+    actuator_limits.TORQUE_LIMIT_TOLERANCE, and "failed"
     when a file could not be written (`written.errors`, also in the reason). A run that did not
     finish ("failed", "error", "interrupted") has no final error (None; its last one is
     `last_task_error_norm`); a file that could not be written does not unfinish it.
@@ -124,8 +201,10 @@ def summarize(facts: RunFacts, written: Written | None = None) -> dict:
     """
     station, status, reason = facts.station, facts.status, facts.reason
     scenario, robot = station.scenario, station.robot
-    if status == "ok" and (facts.velocity_breach or facts.position_breach):
-        status, reason = "limit_exceeded", "; ".join(b for b in (facts.position_breach, facts.velocity_breach) if b)
+    breaches = [b for b in (facts.position_breach, facts.velocity_breach, facts.wheel_breach, facts.torque_breach)
+                if b]
+    if status == "ok" and breaches:
+        status, reason = "limit_exceeded", "; ".join(breaches)
     finished = facts.numbers is not None and status in ("ok", "limit_exceeded")
     if written is not None and written.errors:
         note = f"results could not be written ({'; '.join(written.errors)})"
@@ -136,7 +215,8 @@ def summarize(facts: RunFacts, written: Written | None = None) -> dict:
                "failure_time_s": None if finished else finite_or_none(facts.sim_time),
                "robot": robot.name, "formulation": scenario.formulation,
                # The controller of the scenario (a user's own controller: what the scenario would have run).
-               "controller": scenario.controller.kind, "control_rate_hz": scenario.controller.sample_rate()}
+               "controller": scenario.controller.kind, "control_rate_hz": scenario.controller.sample_rate(),
+               **sensing(scenario.controller)}
     if facts.numbers is None:   # a bug while gathering the log: what is known
         summary.update({"final_task_error": None, "final_task_error_norm": None})
     else:

@@ -26,12 +26,14 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_mm.model.plant_model import PlantModel
 from drake_mm.model.robot import Robot
 from drake_mm.scenario.config import Scenario
+from drake_mm.scenario.controller_config import SensorNoiseConfig, per_coordinate
 from drake_mm.station.formulations import Formulation
 from drake_mm.station.station import StationDiagram, make_station
 from drake_mm.systems import references
 from drake_mm.systems.controllers import ReducedInverseDynamicsController, ResolvedAccelerationController
 from drake_mm.systems.priority_controller import priority_controller_factory
-from drake_mm.systems.qp_controller import QpLimits, TaskSpaceQpController
+from drake_mm.systems.qp_controller import QpLimits, TaskSpaceQpController, wheel_maps
+from drake_mm.systems.sensor_model import SampledSensor
 
 CONTROLLER_PORTS = ("reduced_state", "model_at_state", "task_reference")   # inputs; output: actuation
 
@@ -131,8 +133,9 @@ def make_controller(station: StationDiagram, outer_loop: System | None = None) -
     scenario, plant, plant_model = station.scenario, station.controller_plant, station.controller_plant_model
     limits = station.controller_robot.description.actuators
     rate = scenario.controller.sample_rate()
+    sensor = _sensor(station, rate)
     if outer_loop is None and scenario.controller.kind == "qp":
-        return _sampled(_qp_controller(station, rate), rate, ("actuation", "qp_status"))
+        return _sampled(make_qp_controller(station, rate), rate, ("actuation", "qp_status"), sensor)
     if outer_loop is None and scenario.controller.priority:
         outer_loop = priority_controller_factory(scenario.controller.priority)(
             plant, plant_model, scenario, station.q0, limits.velocity_limits)
@@ -155,31 +158,65 @@ def make_controller(station: StationDiagram, outer_loop: System | None = None) -
     builder.ExportOutput(inverse_dynamics.GetOutputPort("actuation"), "actuation")
     diagram = builder.Build()
     diagram.set_name("controller")
-    return diagram if rate is None else _sampled(diagram, rate, ("actuation",))
+    return diagram if rate is None else _sampled(diagram, rate, ("actuation",), sensor)
 
 
-def _qp_controller(station: StationDiagram, rate: float) -> System:
-    """The task-space QP on the station's (nominal) model, bounded by its description's limits."""
+def make_qp_controller(station: StationDiagram, rate: float, solve_every_tick: bool = False) -> TaskSpaceQpController:
+    """The task-space QP on the station's (nominal) model, bounded by its description's limits, unsampled
+    (make_controller samples it).
+
+    Args:
+        rate: Hz, the period of its velocity bounds.
+        solve_every_tick: solve the program even when the unconstrained optimum holds every bound.
+    """
     d = station.controller_robot.description
     torque, velocity = d.actuators.torque_limits, d.actuators.velocity_limits
     lower, upper = d.position_limits()
+    base = d.base
+    maps = wheel_maps(station.controller_plant_model.constraint, d, len(station.eta0))
+    wheels = {} if maps is None else {"wheel_speed": base.wheel_speed_limit, "wheel_torque": base.wheel_torque_limit,
+                                      "wheel_speed_map": maps[0], "wheel_torque_map": maps[1]}
     limits = QpLimits(torque_lower=None if torque is None else -np.asarray(torque, float),
                       torque_upper=None if torque is None else np.asarray(torque, float),
                       velocity=None if velocity is None else np.asarray(velocity, float),
-                      position_lower=lower, position_upper=upper)
+                      position_lower=lower, position_upper=upper, **wheels)
     qp = TaskSpaceQpController(station.controller_plant, station.controller_plant_model, station.scenario.controller,
-                               station.q0, limits, period=1.0 / rate)
+                               station.q0, limits, period=1.0 / rate, solve_every_tick=solve_every_tick)
     qp.set_name("task_space_qp")
     return qp
 
 
-def _sampled(controller: System, rate: float, outputs: tuple[str, ...]) -> Diagram:
+def _sensor(station: StationDiagram, rate: float | None) -> SampledSensor | None:
+    """The scenario's noise and delay on what the controller sees (None when it sees the true state now)."""
+    config = station.scenario.controller
+    if rate is None or not config.imperfect_sensing():
+        return None
+    n, m = len(station.q0), len(station.eta0)
+    noise = config.noise or SensorNoiseConfig()
+    sensor = SampledSensor(1.0 / rate, np.concatenate([per_coordinate(noise.q, n), per_coordinate(noise.eta, m)]),
+                           noise.seed, int(config.delay_periods), np.concatenate([station.q0, station.eta0]))
+    sensor.set_name("sensor")
+    return sensor
+
+
+def _sampled(controller: System, rate: float, outputs: tuple[str, ...], sensor: SampledSensor | None = None) -> Diagram:
     """`controller` run at `rate` Hz: each output held between samples by a ZeroOrderHold, so the
-    controller is evaluated at the sample times only."""
+    controller is evaluated at the sample times only.
+
+    Args:
+        sensor: between the state and the controller (noise, delay); the controller then computes its
+            model from what the sensor says (its `model_at_state` input, the true state's, is not exported).
+    """
     builder = DiagramBuilder()
     builder.AddSystem(controller)
     for name in CONTROLLER_PORTS:
-        if controller.HasInputPort(name):
+        if not controller.HasInputPort(name):
+            continue
+        if sensor is not None and name == "reduced_state":
+            builder.AddSystem(sensor)
+            builder.ExportInput(sensor.GetInputPort("reduced_state"), name)
+            builder.Connect(sensor.GetOutputPort("measured_state"), controller.GetInputPort(name))
+        elif sensor is None or name != "model_at_state":
             builder.ExportInput(controller.GetInputPort(name), name)
     for name in outputs:
         port = controller.GetOutputPort(name)
@@ -190,6 +227,18 @@ def _sampled(controller: System, rate: float, outputs: tuple[str, ...]) -> Diagr
     diagram = builder.Build()
     diagram.set_name("controller")
     return diagram
+
+
+def find_qp(system: System) -> TaskSpaceQpController | None:
+    """The task-space QP inside `system` (the controller, or a diagram around it), None if it has none."""
+    if isinstance(system, TaskSpaceQpController):
+        return system
+    if isinstance(system, Diagram):
+        for child in system.GetSystems():
+            found = find_qp(child)
+            if found is not None:
+                return found
+    return None
 
 
 def build_closed_loop(scenario: Scenario, controller: System | None = None, reference: System | None = None,

@@ -1,13 +1,16 @@
 """Task-space inverse dynamics as a QP in the reduced coordinates: the RAC task under the robot's limits.
 
-Variables x = (a, τ): a = η̇ (m) and the actuation τ (m). Per tick, with the model at the state:
+Variables a = η̇ (m); the actuation follows from eq. 8, M a + m = SᵀS τ, as τ(a) = (SᵀS)⁻¹(M a + m) (the
+equality eliminated rather than kept as a constraint over (a, τ): half the variables, the same optimum).
+Per tick, with the model at the state:
 
     minimize   ½ |a − z|²                               posture and damping, the lowest task
-    subject to M a − SᵀS τ = −m                          eq. 8, as an equality
-               B a = w                                  the RAC task (eq. 10-11): w = r̈_d + K1 ė + K0 e − Ḃη
-               τ_lo ≤ τ ≤ τ_hi                          torque bounds
+    subject to B a = w                                  the RAC task (eq. 10-11): w = r̈_d + K1 ė + K0 e − Ḃη
+               τ_lo ≤ τ(a) ≤ τ_hi                       torque bounds
                −η_max ≤ η + h a ≤ η_max                 velocity bounds over the next period h
                ω²(lo − q) − 2ω q̇ ≤ Ṡη + S a ≤ ω²(hi − q) − 2ω q̇   position bounds, ω = 1/POSITION_TIME_CONSTANT
+               −ω_max ≤ W (η + h a) ≤ ω_max              a differential drive's wheel speeds over the next period
+               −τ_w,max ≤ T τ(a) ≤ τ_w,max               and its wheel torques, (ω_L, ω_R) = W η, (τ_L, τ_R) = T τ
 
 z is the RAC's null-space motion (gain ∇w − damping η), so without an active bound the minimizer is
 a = z + B⁺(w − B z) = B⁺w + N z: the RAC's own redundancy resolution (eq. 10-11 with its projector),
@@ -26,8 +29,9 @@ constant-acceleration prediction over a horizon T gives ë + (2/T) ė + (2/T²) 
 and overshot the paper robot's θ4 limit by 1.4 mrad, measured). Linear in a and inactive far from the
 limits, so that the unconstrained ticks are exactly the RAC's.
 
-The programs are built once (pydrake MathematicalProgram; OSQP, Clarabel for the slack program) and its coefficients are updated per
-tick. A tick whose unconstrained optimum already satisfies every bound (checked to BOUND_TOLERANCE)
+The programs are built once (pydrake MathematicalProgram; OSQP, Clarabel for the slack program) and
+their coefficients are updated per tick; a tick that solves builds no matrix (the arrays are written in
+place) and skips Drake's convexity check of the cost. A tick whose unconstrained optimum already satisfies every bound (checked to BOUND_TOLERANCE)
 is the QP's optimum by the KKT conditions (all multipliers zero) and skips the solver, unless
 `solve_every_tick` asks for it (the tests compare the two).
 """
@@ -36,7 +40,7 @@ import dataclasses
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolutionResult, SolverOptions
 from pydrake.systems.framework import ValueProducer
 
 from drake_mm import kernels
@@ -55,6 +59,8 @@ SOLVER_TOLERANCE = 1e-10      # OSQP's eps_abs and eps_rel (with polishing: the 
 
 # The `qp_status` output: what the tick did.
 TICK_UNCONSTRAINED, TICK_SOLVED, TICK_INFEASIBLE, TICK_FAILED = 0.0, 1.0, 2.0, 3.0
+TICK_NAMES = ("unconstrained", "solved", "infeasible", "failed")   # by code
+NO_FAILURE = -1.0   # the first failure's time and result before there is one (tick_counts)
 _NO_LIMITS = np.zeros(0)
 
 
@@ -66,6 +72,12 @@ class QpLimits:
     velocity: np.ndarray | None = None          # |η_i| ≤ velocity[i]
     position_lower: np.ndarray | None = None    # q_i ≥ ...; −inf where a coordinate has none
     position_upper: np.ndarray | None = None
+    # A differential drive's wheel envelope: |W η| ≤ wheel_speed (rad/s) over the next period and
+    # |T τ| ≤ wheel_torque (N·m), with (ω_L, ω_R) = W η and (τ_L, τ_R) = T τ (2 × m maps, wheel_maps()).
+    wheel_speed: float | None = None
+    wheel_torque: float | None = None
+    wheel_speed_map: np.ndarray | None = None
+    wheel_torque_map: np.ndarray | None = None
 
 
 class TaskSpaceQpController(LeafSystemWithoutContinuousState):
@@ -118,42 +130,88 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
                                      prerequisites_of_calc={self._tick.ticket()})
         self.DeclareVectorOutputPort("qp_status", 1, lambda c, o: o.SetAtIndex(0, self._tick.Eval(c).status),
                                      prerequisites_of_calc={self._tick.ticket()})
+        # Sampled: what each tick did, counted in the context (a member would count every context's
+        # evaluations, a cache recomputation twice): ticks per TICK_* code, then the first failure's time
+        # and its SolutionResult, NO_FAILURE (-1) until one: a finite sentinel, since a discrete plant's run
+        # checks that the whole discrete state is finite. Read by tick_counts(); the summary reports them.
+        self._counts = None
+        if period is not None:
+            self._counts = self.DeclareDiscreteState(np.array([0.0] * len(TICK_NAMES) + [NO_FAILURE, NO_FAILURE]))
+            self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._count_tick)
+
+    @property
+    def limits(self) -> QpLimits:
+        """The bounds it holds (checked copies)."""
+        return self._limits
+
+    def tick_counts(self, context) -> dict | None:
+        """What the ticks did so far in this (the system's) context: {TICK name: ticks, ...,
+        "first_failure_time_s", "first_failure_result"} (the failed solve's SolutionResult name);
+        None when the controller is not sampled (nothing counted)."""
+        if self._counts is None:
+            return None
+        x = context.get_discrete_state(self._counts).value()
+        counts = {name: int(x[i]) for i, name in enumerate(TICK_NAMES)}
+        failed = x[len(TICK_NAMES)] != NO_FAILURE
+        counts["first_failure_time_s"] = float(x[len(TICK_NAMES)]) if failed else None
+        counts["first_failure_result"] = SolutionResult(int(x[len(TICK_NAMES) + 1])).name if failed else None
+        return counts
+
+    def _count_tick(self, context, discrete_state):
+        tick = self._tick.Eval(context)
+        x = context.get_discrete_state(self._counts).value().copy()
+        x[int(tick.status)] += 1
+        if tick.status == TICK_FAILED and x[len(TICK_NAMES)] == NO_FAILURE:
+            x[len(TICK_NAMES):] = context.get_time(), tick.solver_result.value
+        discrete_state.get_mutable_vector(self._counts).SetFromVector(x)
 
     # --- one tick ------------------------------------------------------------------------------------------
     def _calc_tick(self, context, tick):
         v = self._model.eval(context)
         ref = np.array(input_vector(self._reference, context))
         law = self._law
-        w, z, lam2 = law.task_acceleration(v, ref), law.null_space_motion(v), law.damping(v.B)
+        z = law.null_space_motion(v)
         # The unconstrained optimum: the RAC's a (B⁺w + N z, or its damped inverse near a singularity, also
         # where B loses rank with the damping disabled) and its inverse dynamics (eq. 9).
         a = law.acceleration(v, ref, z, _NO_LIMITS, 0.0)
         tau = kernels.inverse_dynamics(v.D, v.h, v.S, v.Sdot_eta, a, self._orthonormal, _NO_LIMITS)
-        M, m_bias = v.reduced()
-        SS = v.S.T @ v.S
         rows = _BoundRows(self._limits, self._positions, v, self._h)
         if not self._solve_every_tick and rows.hold(a, tau):
             tick.set_value(_Tick(tau, TICK_UNCONSTRAINED))
             return
+        # Only a tick that solves needs the task in the program's form and τ as a function of a.
+        w, lam2 = law.task_acceleration(v, ref), law.damping(v.B)
+        M, m_bias = v.reduced()
+        P = None if self._orthonormal else np.linalg.inv(v.S.T @ v.S)   # τ = P (M a + m), eq. 8
+        if not self._solve_every_tick and lam2 == 0.0:
+            solved = _active_set_solution(z, v.B, w, _Inequalities(rows, M, m_bias, P), a)
+            if solved is not None:
+                tick.set_value(_Tick(kernels.inverse_dynamics(v.D, v.h, v.S, v.Sdot_eta, solved, self._orthonormal,
+                                                              _NO_LIMITS), TICK_SOLVED))
+                return
         for kind, status in (("task", TICK_SOLVED), ("slack", TICK_INFEASIBLE)):
             program, (solver, options) = self._programs[kind], self._solvers[kind]
-            program.update(M, m_bias, SS, v.B, w, z, lam2, rows)
-            result = solver.Solve(program.prog, np.concatenate([a, tau, np.zeros(program.slack_size)]), options)
+            program.update(M, m_bias, P, v.B, w, z, lam2, rows)
+            result = solver.Solve(program.prog, np.concatenate([a, np.zeros(program.slack_size)]), options)
             if result.is_success():
-                x = result.GetSolution(program.x)
-                tick.set_value(_Tick(x[self._m:2 * self._m], status))
+                solved = result.GetSolution(program.x)[:self._m]
+                tick.set_value(_Tick(kernels.inverse_dynamics(v.D, v.h, v.S, v.Sdot_eta, solved, self._orthonormal,
+                                                              _NO_LIMITS), status))
                 return
-        # The slack program always has a solution (the bounds alone are a box and bands of a): a failure
-        # is the solver's. Hold the bounds as well as the unconstrained τ can: clip it, and say so.
+        failure = result.get_solution_result()
+        # The slack program relaxes the task only: when the bounds alone cannot all hold (torques too small to
+        # stop a joint before its limit) it has no solution either. Hold the bounds as well as the
+        # unconstrained τ can: clip it, and say so.
         low = -np.inf if self._limits.torque_lower is None else self._limits.torque_lower
         high = np.inf if self._limits.torque_upper is None else self._limits.torque_upper
-        tick.set_value(_Tick(np.clip(tau, low, high), TICK_FAILED))
+        tick.set_value(_Tick(np.clip(tau, low, high), TICK_FAILED, failure))
 
 
 @dataclasses.dataclass
 class _Tick:
     tau: np.ndarray
     status: float
+    solver_result: SolutionResult = SolutionResult.kSolutionFound   # of the failed solve (TICK_FAILED)
 
 
 def _checked_limits(limits: QpLimits, n: int, m: int) -> QpLimits:
@@ -168,12 +226,43 @@ def _checked_limits(limits: QpLimits, n: int, m: int) -> QpLimits:
         if value.size != size or np.any(np.isnan(value)):
             raise ValueError(f"QpLimits.{field}: expected {size} numbers (no NaN), got {value.size}")
         out[field] = value
+    for field, map_field in (("wheel_speed", "wheel_speed_map"), ("wheel_torque", "wheel_torque_map")):
+        value, mapping = getattr(limits, field), getattr(limits, map_field)
+        out[field], out[map_field] = None, None
+        if value is None:
+            continue
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"QpLimits.{field}: is {value}; expected a positive number")
+        mapping = None if mapping is None else np.asarray(mapping, float)
+        if mapping is None or mapping.shape != (2, m) or not np.all(np.isfinite(mapping)):
+            raise ValueError(f"QpLimits.{map_field}: expected a finite 2 × {m} map (left, right wheel), got "
+                             f"{None if mapping is None else mapping.shape}")
+        out[field], out[map_field] = float(value), mapping
     if out["velocity"] is not None and np.any(out["velocity"] < 0):
         raise ValueError("QpLimits.velocity: expected non-negative bounds")
     for low, high in (("torque_lower", "torque_upper"), ("position_lower", "position_upper")):
         if out[low] is not None and out[high] is not None and np.any(out[low] > out[high]):
             raise ValueError(f"QpLimits.{low}: above {high}; expected lower ≤ upper")
     return QpLimits(**out)
+
+
+def wheel_maps(constraint, description, m: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """(W, T), 2 × m: (ω_L, ω_R) = W η and (τ_L, τ_R) = T τ of a differential drive; None for another base.
+
+    `differential_drive`: the wheel formulas of model/constraints.DifferentialDrive (linear in η's and τ's
+    first two entries, so their columns are the formulas at unit vectors); `differential_drive_wheels`:
+    η and τ begin with the wheels' own rates and torques."""
+    kind = description.base.kind
+    if kind == "differential_drive_wheels":
+        W = np.eye(2, m)
+        return W, W.copy()
+    if kind != "differential_drive" or not (description.base.wheel_radius and description.base.axle_track):
+        return None
+    r, b = description.base.wheel_radius, description.base.axle_track
+    unit = np.eye(m)
+    W = np.array([constraint.wheel_speeds(unit[:, j], r, b) for j in range(m)]).T
+    T = np.array([constraint.wheel_torques(unit[:, j], r, b) for j in range(m)]).T
+    return W, T
 
 
 def _bounded_positions(limits: QpLimits, n: int) -> np.ndarray:
@@ -196,6 +285,11 @@ class _BoundRows:
             G.append(h * np.eye(m))
             lower.append(-limits.velocity - v.eta)
             upper.append(limits.velocity - v.eta)
+        if limits.wheel_speed is not None:   # the wheels' speeds over the next period, as η's
+            W = limits.wheel_speed_map
+            G.append(h * W)
+            lower.append(-limits.wheel_speed - W @ v.eta)
+            upper.append(limits.wheel_speed - W @ v.eta)
         if positions is not None:
             bounded, lo, hi = positions
             omega = 1.0 / POSITION_TIME_CONSTANT
@@ -207,60 +301,152 @@ class _BoundRows:
         self.lower = np.concatenate(lower) if lower else np.zeros(0)
         self.upper = np.concatenate(upper) if upper else np.zeros(0)
         self.torque = (limits.torque_lower, limits.torque_upper)
+        self.wheel_torque = (limits.wheel_torque_map, limits.wheel_torque)
 
     def hold(self, a, tau) -> bool:
-        Ga = self.G @ a
-        ok = np.all(Ga >= self.lower - BOUND_TOLERANCE) and np.all(Ga <= self.upper + BOUND_TOLERANCE)
+        # Every tick asks this, most say yes: each check returns early, through ndarray methods (numpy's
+        # np.all wrappers cost µs each, measured).
+        if self.G.shape[0]:
+            Ga = self.G @ a
+            if (Ga < self.lower - BOUND_TOLERANCE).any() or (Ga > self.upper + BOUND_TOLERANCE).any():
+                return False
         low, high = self.torque
-        return bool(ok and (low is None or np.all(tau >= low - BOUND_TOLERANCE))
-                    and (high is None or np.all(tau <= high + BOUND_TOLERANCE)))
+        if low is not None and (tau < low - BOUND_TOLERANCE).any():
+            return False
+        if high is not None and (tau > high + BOUND_TOLERANCE).any():
+            return False
+        T, wheel = self.wheel_torque
+        return wheel is None or not (np.abs(T @ tau) > wheel + BOUND_TOLERANCE).any()
+
+
+class _Inequalities:
+    """Every bound of one tick as rows in a: lower ≤ C a ≤ upper (the velocity, position and wheel-speed
+    bands, then the torque and wheel-torque rows through τ = P (M a + m))."""
+
+    def __init__(self, rows: _BoundRows, M, m_bias, P):
+        A, offset = (M, m_bias) if P is None else (P @ M, P @ m_bias)
+        C, lower, upper = [rows.G], [rows.lower], [rows.upper]
+        low, high = rows.torque
+        if low is not None or high is not None:
+            m = M.shape[0]
+            C.append(A)
+            lower.append((np.full(m, -np.inf) if low is None else low) - offset)
+            upper.append((np.full(m, np.inf) if high is None else high) - offset)
+        T, wheel = rows.wheel_torque
+        if wheel is not None:
+            C.append(T @ A)
+            lower.append(-wheel - T @ offset)
+            upper.append(wheel - T @ offset)
+        self.C, self.lower, self.upper = np.vstack(C), np.concatenate(lower), np.concatenate(upper)
+
+
+ACTIVE_SET_ITERATIONS = 8   # active-set changes tried before handing the tick to OSQP
+
+
+def _active_set_solution(z, B, w, bounds: _Inequalities, a0) -> np.ndarray | None:
+    """The task program's optimum by a primal active-set method, certified by the KKT conditions; None when
+    it does not settle within ACTIVE_SET_ITERATIONS (then OSQP solves the tick).
+
+    With the active rows E = [B; C_act] held at e = [w; their bounds], the minimizer of ½|a − z|² is
+    a = z − Eᵀλ with (E Eᵀ) λ = E z − e. It is the QP's optimum when every other row holds and each active
+    row's multiplier pushes the right way (λ ≥ 0 at an upper bound, ≤ 0 at a lower one): the KKT conditions
+    of a convex program. Starts from the unconstrained optimum a0 and no active row; adds the most violated
+    row, or drops the active row with the wrong sign, one at a time. Exact to round-off (OSQP's polished
+    answer to ~1e-10), in ~10 µs where OSQP through MathematicalProgram takes ~100 (measured)."""
+    C, lower, upper = bounds.C, bounds.lower, bounds.upper
+    active = {}   # row → +1 at its upper bound, −1 at its lower one
+    p = B.shape[0]
+    a = a0
+    for _ in range(ACTIVE_SET_ITERATIONS + 1):
+        Ca = C @ a
+        violation = np.maximum(Ca - upper, lower - Ca)
+        worst = int(np.argmax(violation)) if violation.size else -1
+        if worst >= 0 and violation[worst] > BOUND_TOLERANCE:
+            active[worst] = 1.0 if Ca[worst] > upper[worst] else -1.0
+        elif active and signs.min() < -1e-12:
+            del active[index[int(np.argmin(signs))]]
+        else:
+            return a
+        index = list(active)
+        E = np.vstack([B, C[index]])
+        e = np.concatenate([w, [upper[i] if active[i] > 0 else lower[i] for i in index]])
+        # The small SPD solve in the kernels' Cholesky (numpy.linalg's wrappers cost ~10x the arithmetic).
+        L, det = kernels.cholesky(E @ E.T)
+        if det == 0.0:                   # dependent rows (a bound along the task): OSQP's case
+            return None
+        lam = kernels.cholesky_solve(L, E @ z - e)
+        a = z - E.T @ lam
+        if np.abs(E @ a - e).max(initial=0.0) > 1e-9 * (1.0 + np.abs(e).max(initial=0.0)):
+            return None                  # nearly dependent rows: the solve lost the equalities
+        signs = np.array([active[i] for i in index]) * lam[p:]
+    return None
 
 
 class _Program:
-    """One MathematicalProgram over x = (a, τ[, s]), built once; `update` writes a tick's coefficients."""
+    """One MathematicalProgram over x = (a[, s]), built once; `update` writes a tick's coefficients.
+
+    τ is not a variable: the dynamics (eq. 8) fix it, τ = P (M a + m) with P = (SᵀS)⁻¹ (I for orthonormal
+    columns), so the torque bounds are rows in a. Half the variables and no equality for the dynamics: the
+    same optimum as the program over (a, τ), solved in about half the time (measured, OSQP)."""
 
     def __init__(self, n: int, m: int, p: int, limits: QpLimits, slack: bool):
         self.prog = MathematicalProgram()
-        self.slack_size = p if slack else 0
-        self.x = self.prog.NewContinuousVariables(2 * m + self.slack_size, "x")
+        self.slack_size = k = p if slack else 0
+        size = m + k
+        self.x = self.prog.NewContinuousVariables(size, "x")
         self._m, self._p = m, p
-        size = 2 * m + self.slack_size
-        self._cost = self.prog.AddQuadraticCost(np.eye(size), np.zeros(size), self.x, is_convex=True)
-        self._dynamics = self.prog.AddLinearEqualityConstraint(np.zeros((m, size)), np.zeros(m), self.x)
-        self._task = self.prog.AddLinearEqualityConstraint(np.zeros((p, size)), np.zeros(p), self.x)
-        rows = (m if limits.velocity is not None else 0) + int(np.count_nonzero(_bounded_positions(limits, n)))
-        self._bands = self.prog.AddLinearConstraint(np.zeros((rows, size)), np.full(rows, -np.inf),
-                                                    np.full(rows, np.inf), self.x) if rows else None
+        # The coefficients' arrays, written in place per tick (Drake copies them on update).
+        self._Q, self._b = np.eye(size), np.zeros(size)
+        if k:
+            self._Q[m:, m:] = TASK_SLACK_WEIGHT * np.eye(p)
+        self._A_task = np.zeros((p, size))
+        if k:
+            self._A_task[:, m:] = -np.eye(p)
+        self._cost = self.prog.AddQuadraticCost(self._Q, self._b, self.x, is_convex=True)
+        self._task = self.prog.AddLinearEqualityConstraint(self._A_task, np.zeros(p), self.x)
+        rows = ((m if limits.velocity is not None else 0) + (2 if limits.wheel_speed is not None else 0)
+                + int(np.count_nonzero(_bounded_positions(limits, n))))
+        self._G = np.zeros((rows, size))
+        self._bands = self.prog.AddLinearConstraint(self._G, np.full(rows, -np.inf), np.full(rows, np.inf),
+                                                    self.x) if rows else None
         low = np.full(m, -np.inf) if limits.torque_lower is None else limits.torque_lower
         high = np.full(m, np.inf) if limits.torque_upper is None else limits.torque_upper
-        if np.isfinite(low).any() or np.isfinite(high).any():
-            self.prog.AddBoundingBoxConstraint(low, high, self.x[m:2 * m])
+        self._torque_bounds = (low, high) if (np.isfinite(low).any() or np.isfinite(high).any()) else None
+        self._wheel = None if limits.wheel_torque is None else (limits.wheel_torque_map, limits.wheel_torque)
+        torque_rows = (m if self._torque_bounds else 0) + (2 if self._wheel else 0)
+        self._T = np.zeros((torque_rows, size))
+        self._torques = self.prog.AddLinearConstraint(self._T, np.full(torque_rows, -np.inf),
+                                                      np.full(torque_rows, np.inf), self.x) if torque_rows else None
 
-    def update(self, M, m_bias, SS, B, w, z, lam2, rows: _BoundRows) -> None:
-        m, p, k = self._m, self._p, self.slack_size
-        size = 2 * m + k
-        Q = np.zeros((size, size))
-        b = np.zeros(size)
+    def update(self, M, m_bias, P, B, w, z, lam2, rows: _BoundRows) -> None:
+        m, p = self._m, self._p
+        Q, b = self._Q, self._b
         Q[:m, :m] = np.eye(m)
         b[:m] = -z
-        Q[m:2 * m, m:2 * m] = 1e-12 * np.eye(m)   # τ is fixed by the dynamics; a tiny weight keeps Q definite
-        A_task = np.zeros((p, size))
         if lam2 > 0.0:   # near a singularity: the task as a weighted term (the damped least-squares form)
             Q[:m, :m] += B.T @ B / lam2
             b[:m] -= B.T @ w / lam2
-            self._task.evaluator().UpdateCoefficients(A_task, np.zeros(p))
+            self._A_task[:, :m] = 0.0
+            self._task.evaluator().UpdateCoefficients(self._A_task, np.zeros(p))
         else:
-            A_task[:, :m] = B
-            if k:
-                A_task[:, 2 * m:] = -np.eye(p)
-                Q[2 * m:, 2 * m:] = TASK_SLACK_WEIGHT * np.eye(p)
-            self._task.evaluator().UpdateCoefficients(A_task, w)
-        self._cost.evaluator().UpdateCoefficients(Q, b)
-        A_dyn = np.zeros((m, size))
-        A_dyn[:, :m] = M
-        A_dyn[:, m:2 * m] = -SS
-        self._dynamics.evaluator().UpdateCoefficients(A_dyn, -m_bias)
+            self._A_task[:, :m] = B
+            self._task.evaluator().UpdateCoefficients(self._A_task, w)
+        self._cost.evaluator().UpdateCoefficients(Q, b, is_convex=True)   # convex by construction: no check
         if self._bands is not None:
-            G = np.zeros((rows.G.shape[0], size))
-            G[:, :m] = rows.G
-            self._bands.evaluator().UpdateCoefficients(G, rows.lower, rows.upper)
+            self._G[:, :m] = rows.G
+            self._bands.evaluator().UpdateCoefficients(self._G, rows.lower, rows.upper)
+        if self._torques is not None:
+            A, offset = (M, m_bias) if P is None else (P @ M, P @ m_bias)   # τ = A a + offset
+            blocks, lower, upper = [], [], []
+            if self._torque_bounds:
+                low, high = self._torque_bounds
+                blocks.append(A)
+                lower.append(low - offset)
+                upper.append(high - offset)
+            if self._wheel:
+                T, limit = self._wheel
+                blocks.append(T @ A)
+                lower.append(-limit - T @ offset)
+                upper.append(limit - T @ offset)
+            self._T[:, :m] = np.vstack(blocks)
+            self._torques.evaluator().UpdateCoefficients(self._T, np.concatenate(lower), np.concatenate(upper))

@@ -58,10 +58,32 @@ def _legend(ax, **kwargs):
         ax.legend(**kwargs)
 
 
-def _limits(ax, limits, k, color):
-    if limits is not None and k < len(limits) and np.isfinite(limits[k]):
-        for sign in (1, -1):
-            ax.axhline(sign * limits[k], color=color, ls=":", lw=1.0)
+def _limit_values(run, limits_key, k) -> tuple[list[float], str]:
+    """The finite limits of run's k-th column and their line style: a (lower, upper) pair of log keys
+    (q_lower, q_upper: dashed) or one key of symmetric ± limits (eta_limits, tau_limits: dotted)."""
+    if not limits_key:
+        return [], ""
+    if isinstance(limits_key, tuple):
+        arrays, style = [run.log.get(key) for key in limits_key], "--"
+    else:
+        limits = run.log.get(limits_key)
+        arrays, style = ([None] if limits is None else [-np.asarray(limits, float), limits]), ":"
+    values = [float(a[k]) for a in arrays if a is not None and a.ndim == 1 and k < len(a) and np.isfinite(a[k])]
+    return values, style
+
+
+def _fit_to_data(ax, data: list, limits: list[float]) -> None:
+    """y range: the data's, widened to take in the limits within one data span of it. A limit far beyond
+    the data (TIAGo's torso: 2000 N against a τ of 200) would squash the curves to a line; it is held there."""
+    finite = np.concatenate([np.asarray(x, float)[np.isfinite(x)] for x in data]) if data else np.zeros(0)
+    if finite.size == 0 or not limits:
+        return
+    lo, hi = float(finite.min()), float(finite.max())
+    span = max(hi - lo, 1e-3 * max(abs(lo), abs(hi)), 1e-9)
+    lo = min([lo] + [v for v in limits if lo - span <= v])
+    hi = max([hi] + [v for v in limits if v <= hi + span])
+    pad = 0.05 * (hi - lo)
+    ax.set_ylim(lo - pad, hi + pad)
 
 
 def _positive(x):
@@ -113,9 +135,18 @@ def _heading_arrows(ax, q, color, count=12):
               scale_units="xy", scale=1.0 / (0.08 * span), width=0.004, alpha=0.8)
 
 
+def _frame_columns(run) -> list[tuple[str, int, int]]:
+    """(label, column of x, column of y) of each task frame in r: `x_e`, `y_e` for one frame,
+    `label.x_e`, `label.y_e` per frame for several (the first two columns when r has no names)."""
+    names = run.names("task_names", run.log["r"].shape[1])
+    frames = [(name[:-len(".x_e")], k, names.index(name[:-len("x_e")] + "y_e")) for k, name in enumerate(names)
+              if name.endswith(".x_e") and name[:-len("x_e")] + "y_e" in names]
+    return frames or [("", 0, 1)]
+
+
 def plane_axes(ax, runs: list[RunData]) -> None:
     """The floor from above: base path (x, y = q's first two rows) with heading arrows (q's third),
-    end-effector path (r's x_e, y_e) and the reference (r_d), start and goal."""
+    each task frame's end-effector path (r's x_e, y_e) and reference (r_d), start and goal."""
     single = len(runs) == 1
     for k, run in enumerate(runs):
         q, r, rd = run.log["q"], run.log["r"], run.log["r_des"]
@@ -126,11 +157,16 @@ def plane_axes(ax, runs: list[RunData]) -> None:
         prefix = "" if single else f"{run.label}: "
         ax.plot(q[:, 0], q[:, 1], color=base_c, lw=2.0, alpha=0.8, label=f"{prefix}base (x, y)")
         _heading_arrows(ax, q, base_c)
-        ax.plot(r[:, 0], r[:, 1], color=ee_c, lw=1.5, ls="-" if single else "-.", label=f"{prefix}end effector")
-        ax.plot(rd[:, 0], rd[:, 1], color="C2" if single else c, ls="--", lw=1.0, label=f"{prefix}reference r_d")
         ax.plot(q[0, 0], q[0, 1], "o", color=base_c, ms=5)
-        ax.plot(rd[-1, 0], rd[-1, 1], "*", color="C2" if single else c, ms=11, label=f"{prefix}goal" if k == 0
-                else None)
+        for j, (frame, x, y) in enumerate(_frame_columns(run)):
+            which = f" ({frame})" if frame else ""
+            # Several frames: one colour each in a single run, one line style each in an overlay.
+            color, ref_color = (f"C{1 + 2 * j}", "C2") if single else (c, c)
+            ls = ("-" if single else "-.") if j == 0 else ":"
+            ax.plot(r[:, x], r[:, y], color=color, lw=1.5, ls=ls, label=f"{prefix}end effector{which}")
+            ax.plot(rd[:, x], rd[:, y], color=ref_color, ls="--", lw=1.0, label=f"{prefix}reference r_d{which}")
+            ax.plot(rd[-1, x], rd[-1, y], "*", color=ref_color, ms=11,
+                    label=f"{prefix}goal" if k == 0 and j == 0 else None)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -148,14 +184,15 @@ def plane_figure(runs: list[RunData]) -> Figure:
 
 
 def _series_figure(runs, specs, title):
-    """Columns of series, one axes per unit: specs = [(key, names_key, units_key, limits_key, what)]."""
+    """Columns of series, one axes per unit: specs = [(key, names_key, units_key, limits_key, what)], limits_key
+    None, a log key of ± limits or a (lower, upper) pair of log keys (see _limit_values)."""
     columns = [(key, names_key, limits_key, what, unit_groups(runs, key, names_key, units_key))
                for key, names_key, units_key, limits_key, what in specs]
     rows = max(len(c[4]) for c in columns)
     fig, axes = _grid(max(rows, 1), len(columns), title)
     for c, (key, names_key, limits_key, what, groups) in enumerate(columns):
         for i, (unit, names) in enumerate(groups):
-            ax = axes[i, c]
+            ax, data, drawn = axes[i, c], [], []
             for j, name in enumerate(names):
                 for k, run in enumerate(runs):
                     x = run.column(key, names_key, name)
@@ -163,9 +200,12 @@ def _series_figure(runs, specs, title):
                         continue
                     style = _style(runs, k, j)
                     ax.plot(run.log["t"], x, label=_name(runs, run, name), **style)
-                    limits = run.log.get(limits_key) if limits_key else None
-                    if limits is not None:
-                        _limits(ax, limits, run.names(names_key, run.log[key].shape[1]).index(name), style["color"])
+                    data.append(x)
+                    values, ls = _limit_values(run, limits_key, run.names(names_key, run.log[key].shape[1]).index(name))
+                    for value in values:
+                        ax.axhline(value, color=style["color"], ls=ls, lw=1.0)
+                    drawn += values
+            _fit_to_data(ax, data, drawn)
             ax.set_ylabel(_label(what, unit))
             _legend(ax, fontsize=7, loc="best", ncol=2 if len(names) * len(runs) > 4 else 1)
         for i in range(len(groups), rows):
@@ -174,21 +214,22 @@ def _series_figure(runs, specs, title):
 
 
 def actuators_figure(runs: list[RunData]) -> Figure:
-    """η and τ per actuator, dotted at ± their limits where the description gives them."""
+    """η and τ per actuator, dotted at ± their limits where the description (or its robot file) gives them."""
     return _series_figure(runs, [("eta", "eta_names", "eta_units", "eta_limits", "η"),
                                  ("tau", "eta_names", "tau_units", "tau_limits", "τ")],
-                          _title(runs, "Actuators: velocities η, actuation τ (dotted: ± limits)"))
+                          _title(runs, "Actuators: velocities η, actuation τ (dotted: ± limits, where near)"))
 
 
 def joints_figure(runs: list[RunData]) -> Figure:
-    """q and q̇ per coordinate."""
+    """q and q̇ per coordinate, q dashed at its position limits where they are finite."""
     # q̇'s names and units are q's with "_dot" and "/s".
     runs = [RunData(r.label, {"v_names": np.array([f"{n}_dot" for n in r.names("q_names", r.log["q"].shape[1])]),
                               "v_units": np.array([f"{u}/s" if u else "" for u in
                                                    r.units("q_units", r.log["q"].shape[1])]), **r.log}, r.summary)
             for r in runs]
-    return _series_figure(runs, [("q", "q_names", "q_units", None, "q"), ("v", "v_names", "v_units", None, "q̇")],
-                          _title(runs, "Configuration q and its rate q̇"))
+    return _series_figure(runs, [("q", "q_names", "q_units", ("q_lower", "q_upper"), "q"),
+                                 ("v", "v_names", "v_units", None, "q̇")],
+                          _title(runs, "Configuration q (dashed: its limits, where near) and its rate q̇"))
 
 
 def wheels_figure(runs: list[RunData]) -> Figure | None:
@@ -237,14 +278,22 @@ def constraint_figure(runs: list[RunData]) -> Figure | None:
 
 
 def _error_norms(run):
-    """(‖r̃ position rows‖, ‖r̃ angle rows‖) by the rows' units."""
+    """[(frame label, ‖r̃ position rows‖, ‖r̃ angle rows‖)] by the rows' units, one entry per task frame
+    (its rows named `label.…`; one entry with label "" for a one-frame task)."""
     e = run.log["task_error"]
     units = run.units("task_units", e.shape[1])
-    pos = [k for k, u in enumerate(units) if u == "m"]
-    ang = [k for k, u in enumerate(units) if u == "rad"]
-    if not pos and not ang:
-        pos = list(range(e.shape[1]))
-    return np.linalg.norm(e[:, pos], axis=1) if pos else None, np.linalg.norm(e[:, ang], axis=1) if ang else None
+    names = run.names("task_error_names", e.shape[1])
+    labels = list(dict.fromkeys(name.split(".")[0] if "." in name else "" for name in names))
+    norms = []
+    for label in labels:
+        mine = [k for k, name in enumerate(names) if (name.split(".")[0] if "." in name else "") == label]
+        pos = [k for k in mine if units[k] == "m"]
+        ang = [k for k in mine if units[k] == "rad"]
+        if not pos and not ang:
+            pos = mine
+        norms.append((label, np.linalg.norm(e[:, pos], axis=1) if pos else None,
+                      np.linalg.norm(e[:, ang], axis=1) if ang else None))
+    return norms
 
 
 def overview_figure(runs: list[RunData]) -> Figure:
@@ -256,12 +305,15 @@ def overview_figure(runs: list[RunData]) -> Figure:
     err, eta, tau = (fig.add_subplot(grid[i, 1]) for i in range(3))
     for k, run in enumerate(runs):
         t, c = run.log["t"], _color(k)
-        pos, ang = _error_norms(run)
         prefix = "" if len(runs) == 1 else f"{run.label}: "
-        if pos is not None:
-            err.semilogy(t, _positive(pos), color=c, label=f"{prefix}‖r̃‖ position [m]")
-        if ang is not None:
-            err.semilogy(t, _positive(ang), color=c, ls="--", label=f"{prefix}‖r̃‖ angle [rad]")
+        for j, (frame, pos, ang) in enumerate(_error_norms(run)):
+            # Several task frames: a colour each in a single run; in an overlay the run's colour, thinner after the first.
+            color, lw = (f"C{j}" if frame and len(runs) == 1 else c), (1.5 if j == 0 or len(runs) == 1 else 0.8)
+            which = f" ({frame})" if frame else ""
+            if pos is not None:
+                err.semilogy(t, _positive(pos), color=color, lw=lw, label=f"{prefix}‖r̃‖ position [m]{which}")
+            if ang is not None:
+                err.semilogy(t, _positive(ang), color=color, lw=lw, ls="--", label=f"{prefix}‖r̃‖ angle [rad]{which}")
         names = run.names("eta_names", run.log["eta"].shape[1])
         for j, name in enumerate(names):
             style = _style(runs, k, j)

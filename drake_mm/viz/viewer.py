@@ -13,21 +13,26 @@ end-effector path and a fading base trail, framed on the robot's own geometry. A
 link a user expects to see that is drawn by nothing (no `visuals`, an arm file's
 link without <visual>, not welded to a drawn one, not a massless frame) gets a
 stand-in no larger than the robot, said once per description in a StandInVisualNote
-warning.
+warning. A mesh visual Meshcat does not draw (an .stl of an SDFormat file: drake_mm converts a
+URDF's, description/meshes.py) is left out of the view: Drake's Meshcat skips drawing it with a
+warning but still embeds its bytes in replay.html (a 300 MB STL made a 421 MB replay).
 """
 
 import time
 import warnings
 
 import numpy as np
-from pydrake.geometry import (Box, Capsule, GeometryInstance, MakePhongIllustrationProperties, Meshcat, MeshcatVisualizer,
-                              MeshcatVisualizerParams, Rgba, Role)
+from pathlib import Path
+
+from pydrake.geometry import (Box, Capsule, Convex, GeometryInstance, MakePhongIllustrationProperties, Mesh, Meshcat,
+                              MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_mm.model.constraints import DifferentialDrive
+from drake_mm.description.meshes import DRAWN_SUFFIXES
 from drake_mm.description.types import RobotDescription, has_wheels
 from drake_mm.model.plant_builder import add_robot
 from drake_mm.viz.interpolation import distinct_times, hermite
@@ -50,7 +55,30 @@ class StandInVisualNote(UserWarning):
     """Links without visual geometry are drawn as stand-ins (their inertia box or a capsule)."""
 
 
-_NOTED: set = set()   # descriptions whose StandInVisualNote was given (once per process)
+_NOTED: set = set()   # descriptions (and ("undrawn", description)) whose note was given, once per process
+
+
+class UndrawnMeshNote(UserWarning):
+    """Mesh visuals in a format Meshcat does not draw are left out of the view (not embedded either)."""
+
+
+def remove_undrawn_meshes(plant, scene_graph, description: RobotDescription) -> list[str]:
+    """Takes the illustration role from every mesh visual Meshcat does not draw (see the module doc);
+    returns their file names, said once per description in an UndrawnMeshNote."""
+    inspector = scene_graph.model_inspector()
+    removed = []
+    for gid in inspector.GetAllGeometryIds(Role.kIllustration):
+        shape = inspector.GetShape(gid)
+        if isinstance(shape, (Mesh, Convex)) and shape.source().is_path() and \
+                Path(shape.source().path()).suffix.lower() not in DRAWN_SUFFIXES:
+            scene_graph.RemoveRole(plant.get_source_id(), gid, Role.kIllustration)
+            removed.append(Path(shape.source().path()).name)
+    if removed and ("undrawn", description.source) not in _NOTED:
+        _NOTED.add(("undrawn", description.source))
+        warnings.warn(f"{description.source}: {len(removed)} mesh visual(s) in a format Meshcat does not draw "
+                      f"({', '.join(sorted(set(removed))[:5])}) left out of the view and of replay.html; convert "
+                      f"them to {', '.join(DRAWN_SUFFIXES)}", UndrawnMeshNote, stacklevel=3)
+    return removed
 
 
 def inertia_box(spatial_inertia) -> tuple[np.ndarray, RigidTransform] | None:
@@ -204,6 +232,7 @@ class RobotView:
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
         handles = add_robot(plant, description)
         plant.Finalize()
+        self.undrawn_meshes = remove_undrawn_meshes(plant, scene_graph, description)
         # The camera frames the robot's own geometry; the stand-ins only when it has none.
         self._framed = GeometryBoxes(plant, scene_graph)
         self.stand_ins, self.stand_in_ids = add_stand_in_visuals(plant, scene_graph, handles, description, self._framed)
@@ -222,17 +251,26 @@ class RobotView:
             if has_wheels(description) else None
         self._wheel_angles = np.zeros(2)
         self._last_live = (-np.inf, None)   # (wall time, sim time) of the last live draw
-        self.overlays = RunOverlays(meshcat, description.task.kind, reference, scale=self._robot_size())
+        # One set of overlays per task frame (each its own path and target); the first draws the base trail.
+        frames = description.task_frames()
+        scale, rows = self._robot_size(), np.cumsum([0] + [6 if f.kind == "pose" else 3 for f in frames])
+        self.frame_overlays = [RunOverlays(meshcat, f.kind, reference, scale=scale,
+                                           path=OVERLAY_PATH if len(frames) == 1 else f"{OVERLAY_PATH}/{f.name}",
+                                           rows=None if len(frames) == 1 else slice(rows[k], rows[k + 1]),
+                                           base_trail=k == 0) for k, f in enumerate(frames)]
+        self.overlays = self.frame_overlays[0]
 
     def _robot_size(self) -> float:
         """The diagonal of the robot's bounding box at q = 0 (m): sets marker and tube sizes."""
         return robot_extent(self._framed, self._plant_context) or 0.5
 
     def _points(self):
-        """(base trail point on the floor, end-effector point) at the plant context's positions."""
+        """(base trail point on the floor, each task frame's end-effector point (k, 3)) at the plant
+        context's positions."""
         base = self._handles.base_body.EvalPoseInWorld(self._plant_context).translation().copy()
         base[2] = FLOOR_LIFT
-        ee = self._handles.end_effector_frame.CalcPoseInWorld(self._plant_context).translation()
+        ee = np.array([frame.CalcPoseInWorld(self._plant_context).translation()
+                       for frame in self._handles.task_frames])
         return base, ee
 
     def frame_camera(self, frames, extra_points=()) -> None:
@@ -274,11 +312,13 @@ class RobotView:
         base, ee = self._points()
         reference = self.overlays.reference
         if last_t is None:
-            self.overlays.draw_reference(ee[2])
+            for overlays, p in zip(self.frame_overlays, ee):
+                overlays.draw_reference(p[2])
             # The run's workspace is not known yet: the robot where it starts and where r_d goes.
-            self.frame_camera(q, [self.overlays.reference_points(ee[2])])
-        pose = None if reference is None else self.overlays.r_des_pose(reference.value(t)[:, 0], ee[2])
-        self.overlays.draw_live(t, base, ee, pose, now)
+            self.frame_camera(q, [o.reference_points(p[2]) for o, p in zip(self.frame_overlays, ee)])
+        for overlays, p in zip(self.frame_overlays, ee):
+            pose = None if reference is None else overlays.r_des_pose(reference.value(t)[:, 0], p[2])
+            overlays.draw_live(t, base, p, pose, now)
 
     def record(self, log: dict) -> None:
         """Records the logged motion (per-step `t`, `q`, `v`, `eta`) as Meshcat's animation and
@@ -311,21 +351,25 @@ class RobotView:
         self._visualizer.StartRecording(set_transforms_while_recording=False)
         # A hair past each grid time, so Meshcat's frame index (time × rate, rounded down) is k.
         nudge = 1e-9 / self.frame_rate
-        base_points, ee_points = np.zeros((len(times), 3)), np.zeros((len(times), 3))
+        tasks = len(self.frame_overlays)
+        base_points, ee_points = np.zeros((len(times), 3)), np.zeros((len(times), tasks, 3))
         for k, (s, qk) in enumerate(zip(times, frames)):
             self.draw(s + nudge, qk, None if angles is None else angles[k], recording=True)
             base_points[k], ee_points[k] = self._points()
-        heights = ee_points[:, 2]
-        self.overlays.draw_reference(heights[0], r_des)
-        if r_des is not None:
-            self.overlays.record(times, base_points, ee_points, r_des, heights, nudge)
+        for j, overlays in enumerate(self.frame_overlays):
+            heights = ee_points[:, j, 2]
+            overlays.draw_reference(heights[0], r_des)
+            if r_des is not None:
+                overlays.record(times, base_points, ee_points[:, j], r_des, heights, nudge)
         self._visualizer.StopRecording()
         self._visualizer.PublishRecording()
-        self.frame_camera(frames, [ee_points, self.overlays.reference_points(heights[0], r_des)])
+        self.frame_camera(frames, [ee_points.reshape(-1, 3)] + [
+            o.reference_points(ee_points[0, j, 2], r_des) for j, o in enumerate(self.frame_overlays)])
         # And the final pose as the scene itself (what a viewer shows outside the animation).
         self.draw(times[-1], frames[-1], None if angles is None else angles[-1])
         if r_des is not None:
-            self.meshcat.SetTransform(f"{OVERLAY_PATH}/r_des", self.overlays.r_des_pose(r_des[-1], heights[-1]))
+            for j, overlays in enumerate(self.frame_overlays):
+                self.meshcat.SetTransform(f"{overlays.path}/r_des", overlays.r_des_pose(r_des[-1], ee_points[-1, j, 2]))
 
     def _frame_times(self, t) -> np.ndarray:
         period = 1.0 / self.frame_rate
