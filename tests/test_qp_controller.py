@@ -409,3 +409,30 @@ def test_the_qp_runs_on_the_discrete_contact_plant_with_its_ticks_counted():
     assert s["status"] == "ok", s["reason"]
     assert s["qp_ticks"] == 500 and s["controller_failure"] is None
     assert s["final_task_error_norm"] < 1e-2   # tracking the line mid-motion (1 s of 5), wheels on a floor
+
+
+def test_position_bounds_are_the_damper_unless_a_joint_closes_too_fast_to_stop():
+    from drake_mm.systems.qp_controller import POSITION_TIME_CONSTANT, position_acceleration_bounds
+    omega = 1.0 / POSITION_TIME_CONSTANT
+    lo, hi = np.array([-1.0]), np.array([1.0])
+    q, slow = np.array([0.9]), np.array([0.5 * omega * 0.1])   # closing on hi at half ω·e
+    lower, upper = position_acceleration_bounds(q, slow, lo, hi)
+    np.testing.assert_allclose(upper, omega ** 2 * 0.1 - 2 * omega * slow, atol=1e-12)   # the damper's
+    fast = np.array([5 * omega * 0.1])
+    _, upper = position_acceleration_bounds(q, fast, lo, hi)
+    np.testing.assert_allclose(upper, -fast ** 2 / (2 * 0.1))   # brake at ė²/2e: stops exactly at the limit
+    rng = np.random.default_rng(3)
+    q, qdot = rng.uniform(-1.2, 1.2, 1000), rng.uniform(-50, 50, 1000)
+    lower, upper = position_acceleration_bounds(q, qdot, -np.ones(1000), np.ones(1000))
+    assert np.all(lower <= upper)
+
+
+@pytest.mark.parametrize("speed", [3.0, 6.0])
+def test_a_joint_closing_on_its_limit_faster_than_the_damper_stops_it_is_braked_at_the_limit(speed):
+    """θ4 starts 0.05 rad below its limit at 3 or 6 rad/s (60 or 120 ω·e): the damper alone let it
+    through by 0.021 and 0.072 rad."""
+    text = f"{{duration: 0.6, controller: {{kind: qp}}, initial_velocities: [0, 0, {speed}, 0]}}"
+    result = run_scenario(load_scenario("paper_5dof_joint_limit", text), replay=False)
+    s = result.summary
+    assert s["status"] == "ok", s["reason"]
+    assert result.log["q"][:, 3].max() <= 0.35 + 1e-5 and s["controller_failure"] is None

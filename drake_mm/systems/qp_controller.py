@@ -24,7 +24,8 @@ row-space weighting.
 
 Position bounds: a velocity damper at the acceleration level. Where the bound binds, the distance to the
 limit e obeys ë + 2ω ė + ω² e = 0, critically damped, so the joint comes to rest at its limit without
-crossing it (a bound one period ahead lets it reach the limit at a speed no torque can stop; a
+crossing it; a joint closing faster than ω e (which the damper alone would let through) must brake at
+ė²/2e, enough to stop at the limit (`position_acceleration_bounds`) (a bound one period ahead lets it reach the limit at a speed no torque can stop; a
 constant-acceleration prediction over a horizon T gives ë + (2/T) ė + (2/T²) e = 0, damping ratio 0.71,
 and overshot the paper robot's θ4 limit by 1.4 mrad, measured). Linear in a and inactive far from the
 limits, so that the unconstrained ticks are exactly the RAC's.
@@ -274,6 +275,26 @@ def _bounded_positions(limits: QpLimits, n: int) -> np.ndarray:
     return mask
 
 
+def position_acceleration_bounds(q, qdot, lo, hi):
+    """(lower, upper) bounds on q̈ that keep q within [lo, hi]: the critically damped velocity damper
+    (ë + 2ω ė + ω² e ≥ 0 for the distance e to each limit), and, for a joint closing on a limit faster
+    than ω e, the braking deceleration ė² / 2e that stops it at the limit (the damper alone lets such
+    a joint cross: from e0 with ė0 < −ω e0 its solution e = (e0 + (ė0 + ω e0) t) e^(−ω t) reaches 0).
+    Slower, the damper is the tighter of the two, so the bounds far from a limit are the damper's."""
+    omega = 1.0 / POSITION_TIME_CONSTANT
+    e_lo, e_hi = q - lo, hi - q   # distances to the limits, ≥ 0 inside them
+    lower = -omega * omega * e_lo - 2.0 * omega * qdot
+    upper = omega * omega * e_hi - 2.0 * omega * qdot
+    with np.errstate(divide="ignore", invalid="ignore"):
+        closing_lo = (e_lo > 0) & (qdot < -omega * e_lo)
+        closing_hi = (e_hi > 0) & (qdot > omega * e_hi)
+        lower = np.where(closing_lo, np.maximum(lower, qdot * qdot / (2.0 * e_lo)), lower)
+        upper = np.where(closing_hi, np.minimum(upper, -qdot * qdot / (2.0 * e_hi)), upper)
+    # Braking hard enough can ask more than the other limit's damper allows (it bounds a fast joint's
+    # deceleration away from that limit too): the limit being closed on wins, so lower ≤ upper.
+    return np.where(closing_hi, np.minimum(lower, upper), lower), np.where(closing_lo, np.maximum(upper, lower), upper)
+
+
 class _BoundRows:
     """The inequality rows on a: lower ≤ G a ≤ upper (velocity and position bounds), at one state.
     `positions`: (mask of the bounded coordinates, their lower and upper limits), found once."""
@@ -292,11 +313,11 @@ class _BoundRows:
             upper.append(limits.wheel_speed - W @ v.eta)
         if positions is not None:
             bounded, lo, hi = positions
-            omega = 1.0 / POSITION_TIME_CONSTANT
-            damper = (-2.0 * omega * v.qdot - v.Sdot_eta)[bounded]   # q̈ = Ṡη + S a
             G.append(v.S[bounded])
-            lower.append(omega * omega * (lo - v.q[bounded]) + damper)
-            upper.append(omega * omega * (hi - v.q[bounded]) + damper)
+            q_lower, q_upper = position_acceleration_bounds(v.q[bounded], v.qdot[bounded], lo, hi)
+            drift = v.Sdot_eta[bounded]   # q̈ = Ṡη + S a
+            lower.append(q_lower - drift)
+            upper.append(q_upper - drift)
         self.G = np.vstack(G) if G else np.zeros((0, m))
         self.lower = np.concatenate(lower) if lower else np.zeros(0)
         self.upper = np.concatenate(upper) if upper else np.zeros(0)
