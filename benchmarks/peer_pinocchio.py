@@ -75,7 +75,7 @@ def build_pinocchio_model(description):
         joint_frame = model.addJointFrame(joint_id, body_frame)
         body_frame = model.addBodyFrame(f"link_{row.name}", joint_id, X_JC, joint_frame)
         parent_id, X_prev_child = joint_id, X_JC
-    X_E = X_prev_child * _se3(tool_frame(description))
+    X_E = X_prev_child * _se3(tool_frame(description.task.end_effector_offset))
     ee = model.addFrame(pin.Frame("end_effector", parent_id, body_frame, X_E, pin.FrameType.OP_FRAME))
     return model, ee
 
