@@ -123,14 +123,18 @@ def test_a_header_promising_more_than_its_member_holds_allocates_nothing(tmp_pat
                 buffer = io.BytesIO()
                 np.lib.format.write_array(buffer, value, allow_pickle=False)
                 z.writestr(f"{key}.npy", buffer.getvalue())
+    good = _run_dir(tmp_path, "good")
+    # The growth of the peak RSS over a good log's load (which imports and compiles whatever loading needs,
+    # so a machine whose kernel cache is cold measures the same): 1 GB for q alone before.
     code = ("import resource, sys; from drake_mm.viz.plot_data import load_run\n"
+            "load_run(sys.argv[2]); before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
             "try:\n    load_run(sys.argv[1])\nexcept ValueError as e:\n    print(e)\n"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)")
-    out = subprocess.run([sys.executable, "-c", code, str(d)], capture_output=True, text=True, timeout=120,
-                         env={"PYTHONPATH": str(Path(drake_mm.__file__).parents[1]), "PATH": "/usr/bin:/bin"})
-    message, rss_mb = out.stdout.strip().splitlines()
+            "print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) // 1024)")
+    out = subprocess.run([sys.executable, "-c", code, str(d), str(good)], capture_output=True, text=True,
+                         timeout=300, env={"PYTHONPATH": str(Path(drake_mm.__file__).parents[1]), "PATH": "/usr/bin:/bin"})
+    message, growth_mb = out.stdout.strip().splitlines()
     assert "log.npz: q: says shape (25000000, 5) of float64 (1000000000 bytes) but holds 800 bytes" in message
-    assert int(rss_mb) < 600, rss_mb
+    assert int(growth_mb) < 100, growth_mb
 
 
 def test_arrays_beyond_the_log_cap_are_refused_before_they_are_decompressed(tmp_path, monkeypatch):
