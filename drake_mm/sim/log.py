@@ -2,9 +2,9 @@
 
 A periodic logger (LogVectorOutput with a period) ends integrator steps at its
 sample times, so its period would change the simulated numbers. Instead the
-simulator's monitor, called after every step, records the step's end state
-and outputs (`StepRecorder`); the summary is computed from those per-step
-rows, and a positive `log_period` only resamples what is saved
+simulator's monitor, called after every step, records the step's end time
+and state, and the outputs are evaluated at them after the run (`StepRecorder`);
+the summary is computed from those per-step rows, and a positive `log_period` only resamples what is saved
 (`resample`): q by cubic Hermite with the logged q̇, the other columns
 linearly between steps, r and the error recomputed from the resampled q.
 """
@@ -39,65 +39,124 @@ LOG_FIELDS = {
 SLIP_FIELDS = ("wheel_lateral_slip", "wheel_longitudinal_slip")
 
 
-class _Rows:
-    """A growing float table: one row per step, amortized O(1) appends, ~8 bytes per number."""
-
-    def __init__(self, width: int):
-        self._data = np.empty((256, width))
-        self._size = 0
-
-    def append(self, row) -> None:
-        if self._size == len(self._data):
-            self._data = np.concatenate([self._data, np.empty_like(self._data)])
-        self._data[self._size] = row
-        self._size += 1
-
-    def view(self) -> np.ndarray:
-        return self._data[:self._size]
-
-
 class StepRecorder:
-    """Collects (t, q, q̇, η, τ, r_d, ṙ_d, r̈_d) at every step end from the station's output ports."""
+    """Records every step end's (t, x) and evaluates the per-step log from them after the run.
 
-    def __init__(self, station):
+    The monitor (sim/simulator.RunMonitor) calls `record` after every step. It stores the time
+    and the diagram's whole state, continuous and discrete (the reference's active segment, a
+    sampled controller's held τ, the drift rate ρ) in a preallocated table, doubled when full:
+    a copy, no evaluation. `arrays` then sets a scratch context to each row and reads the log's
+    ports there (q, q̇, η, τ, r_d, ṙ_d, r̈_d and the measured columns): the same computation at
+    the same (t, x) as reading them in the monitor, so the same numbers. Read in the monitor,
+    that evaluation would cost a whole evaluator + RAC + ID pass per step that the next step's
+    first stage does not reuse (the integrator invalidates the cache in between).
+
+    A diagram with abstract state (not a vector to copy) is read at every step instead
+    (`eager`), as is any diagram when `eager=True`: the oracle the lazy log is tested against.
+    """
+
+    def __init__(self, station, eager: bool = False):
         self._station = station
         self._ports = station.log_ports
+        self._eager = eager
         self._contexts = None
         robot = station.robot
         n, m, p = robot.num_positions, robot.num_actuators, robot.plant_model.task_size
         self._n, self._m, self._p = n, m, p
-        # Measured columns (formulation contact's wheel slip), recorded after the state's.
+        # Measured columns (formulation contact's wheel slip), logged after the state's.
         self._extra = {k: self._ports[k].size() for k in SLIP_FIELDS if k in self._ports}
-        self._rows = _Rows(1 + 2 * n + m + m + 3 * p + sum(self._extra.values()))
+        self._width = 1 + 2 * n + m + m + 3 * p + sum(self._extra.values())   # a row of the log's ports
+        self._data = None
+        self._size = 0
+        self._continuous = 0
+        self._groups = []   # (start, end) of each discrete group in a row, after t and x_c
 
     def bind(self, root_context) -> None:
-        """Uses this diagram context (the simulator's) from now on."""
-        self._contexts = {k: port.get_system().GetMyContextFromRoot(root_context)
-                          for k, port in self._ports.items()}
+        """Uses this diagram context (the simulator's) from now on; sizes the table for the run."""
+        self._eager = self._eager or root_context.num_abstract_states() > 0
+        self._contexts = self._port_contexts(root_context)
+        self._continuous = root_context.num_continuous_states()
+        start = 1 + self._continuous
+        self._groups = []
+        for i in range(root_context.num_discrete_state_groups()):
+            size = root_context.get_discrete_state(i).size()
+            self._groups.append((start, start + size))
+            start += size
+        self._scratch = None if self._eager else root_context.Clone()
+        # One row per step: room for the steps of a run at max_step_size, doubled if it takes more.
+        config = self._station.scenario.simulator_config
+        expected = self._station.scenario.duration / max(config.max_step_size, 1e-3)
+        self._data = np.empty((int(min(max(expected, 256), 1 << 16)), self._width if self._eager else start))
+        self._size = 0
 
-    def record(self, root_context) -> None:
-        ports, ctx = self._ports, self._contexts
-        # Every value is evaluated before the row is stored: a row is whole or absent.
-        row = np.concatenate([[root_context.get_time()], ports["plant_state"].Eval(ctx["plant_state"]),
-                              ports["reduced_state"].Eval(ctx["reduced_state"])[self._n:],
-                              ports["tau"].Eval(ctx["tau"]), ports["reference"].Eval(ctx["reference"])]
-                             + [ports[k].Eval(ctx[k]) for k in self._extra])
-        self._rows.append(row)
+    def _port_contexts(self, root_context) -> dict:
+        return {k: port.get_system().GetMyContextFromRoot(root_context) for k, port in self._ports.items()}
 
-    def last_q(self):
-        return self._rows.view()[-1, 1:1 + self._n]
+    def _port_row(self, ctx: dict) -> np.ndarray:
+        """The log's port values at the contexts `ctx` (one row of the per-step table)."""
+        ports = self._ports
+        return np.concatenate([ports["plant_state"].Eval(ctx["plant_state"]),
+                               ports["reduced_state"].Eval(ctx["reduced_state"])[self._n:],
+                               ports["tau"].Eval(ctx["tau"]), ports["reference"].Eval(ctx["reference"])]
+                              + [ports[k].Eval(ctx[k]) for k in self._extra])
 
-    def last_eta(self):
-        n = self._n
-        return self._rows.view()[-1, 1 + 2 * n:1 + 2 * n + self._m]
+    def record(self, root_context) -> bool:
+        """Stores this step's row; False (and nothing stored) when its state is not finite."""
+        if self._size == len(self._data):
+            self._data = np.concatenate([self._data, np.empty_like(self._data)])
+        row = self._data[self._size]
+        row[0] = root_context.get_time()
+        if self._eager:   # every value is evaluated before the row counts: a row is whole or absent
+            row[1:] = self._port_row(self._contexts)
+        else:
+            if self._continuous:
+                row[1:1 + self._continuous] = root_context.get_continuous_state_vector().CopyToVector()
+            for i, (a, b) in enumerate(self._groups):
+                row[a:b] = root_context.get_discrete_state(i).value()
+        # The physical state: continuous, or (formulation contact, a discrete plant) discrete; other
+        # discrete state may be NaN by design (the projection's step starts before the first step).
+        physical = row[1:1 + self._continuous] if self._continuous and not self._eager else row[1:]
+        if not np.isfinite(physical).all():
+            return False
+        self._size += 1
+        return True
+
+    def current(self, root_context) -> tuple[np.ndarray, np.ndarray]:
+        """(q, η) at `root_context` (the live view's, at its own pace)."""
+        ports, ctx, n = self._ports, self._contexts, self._n
+        return ports["plant_state"].Eval(ctx["plant_state"])[:n], ports["reduced_state"].Eval(ctx["reduced_state"])[n:]
 
     def __len__(self) -> int:
-        return len(self._rows.view())
+        return self._size
+
+    def _port_rows(self) -> np.ndarray:
+        """The log's port values at every recorded step (t first)."""
+        recorded = self._data[:self._size]
+        if self._eager:
+            return recorded
+        scratch, ctx = self._scratch, self._port_contexts(self._scratch)
+        rows = np.empty((self._size, self._width))
+        for k, x in enumerate(recorded):
+            scratch.SetTime(x[0])
+            if self._continuous:
+                scratch.SetContinuousState(x[1:1 + self._continuous])
+            for i, (a, b) in enumerate(self._groups):
+                scratch.SetDiscreteState(i, x[a:b])
+            try:
+                rows[k, 1:] = self._port_row(ctx)
+            except (RuntimeError, ValueError, FloatingPointError):
+                # The state the run failed at: its evaluation is what ended the run (the next
+                # step's first stage raised it); a row is whole or absent.
+                if k == self._size - 1:
+                    return np.column_stack([recorded[:k, 0], rows[:k, 1:]])
+                raise
+        rows[:, 0] = recorded[:, 0]
+        return rows
 
     def arrays(self) -> dict:
         """The per-step log with r, the error, Aᵀq̇ (exact, from q and q̇) and the wheels."""
         n, m, p = self._n, self._m, self._p
-        rows = self._rows.view()
+        rows = np.zeros((0, self._width)) if self._data is None else self._port_rows()
         columns = np.cumsum([0, 1, n, n, m, m, p, p])
         t, q, v, eta, tau, r_des, rdot_des = (rows[:, a:b] for a, b in zip(columns[:-1], columns[1:]))
         log = {"t": t[:, 0], "q": q, "v": v, "eta": eta, "tau": tau, "r_des": r_des, "rdot_des": rdot_des}

@@ -8,7 +8,6 @@ import math
 import sys
 import time
 
-import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
@@ -22,17 +21,21 @@ from drake_mm.viz.viewer import LIVE_FRAME_RATE, RobotView
 class RunMonitor:
     """The simulator's monitor, called after every step (and at Initialize); it only observes.
 
-    It stops a run whose state turns non-finite, records the step (sim/log.StepRecorder),
-    draws the live viewer (throttled by wall time) and prints progress. It never writes to
+    It stops a run whose state turns non-finite, records the step's (t, x) (sim/log.StepRecorder:
+    a copy; the log's values are evaluated at those states after the run), draws the live viewer (throttled by wall time) and prints progress. It never writes to
     the context (Drake hands a monitor a const one): the physics, the projection
     formulation's drift correction included, is in the diagram (systems/projection.py). None
     of it adds an event, so the steps are the integrator's alone.
     """
 
     def __init__(self, station: ClosedLoop, simulator, progress: bool = False, live: bool = False,
-                 view: RobotView | None = None):
+                 view: RobotView | None = None, eager_log: bool = False):
+        """Args:
+            eager_log: read the log's ports at every step end (StepRecorder `eager`) instead of
+                evaluating them after the run: the same numbers, at a full evaluation per step.
+        """
         self.station, self.simulator = station, simulator
-        self.recorder = StepRecorder(station)
+        self.recorder = StepRecorder(station, eager=eager_log)
         self._bound = False
         self._view = view
         self._progress, self._live = progress, live and view is not None
@@ -43,19 +46,18 @@ class RunMonitor:
         if not self._bound:   # the simulator's context, bound on the first call
             self.recorder.bind(self.simulator.get_context())
             self._bound = True
-        x = _state_vector(context)
-        if not np.all(np.isfinite(x)):
+        if not self.recorder.record(context):
             return EventStatus.Failed(self.station.diagram,
                                       f"the state became non-finite at t = {context.get_time():.6g} s")
-        self.recorder.record(context)
         if self._live:
-            self._view.draw_live(context.get_time(), self.recorder.last_q(), self.recorder.last_eta())
+            self._view.draw_live(context.get_time(), *self.recorder.current(context))
             self._draw_contact_forces()
-        now = time.perf_counter()
-        if self._progress and now - self._last_print > 2.0:
-            self._last_print = now
-            print(f"  t = {context.get_time():8.3f} / {self.station.scenario.duration:g} s",
-                  file=sys.stderr, flush=True)
+        if self._progress:
+            now = time.perf_counter()
+            if now - self._last_print > 2.0:
+                self._last_print = now
+                print(f"  t = {context.get_time():8.3f} / {self.station.scenario.duration:g} s",
+                      file=sys.stderr, flush=True)
         return EventStatus.Succeeded()
 
     def _draw_contact_forces(self):
@@ -80,14 +82,6 @@ class RunMonitor:
         # r_d(t) exactly where the source can say it (a TaskReferenceSource); else linear between steps.
         exact = (lambda t: source.evaluate(t)[0]) if hasattr(source, "evaluate") else None
         return per_step if period <= 0 else resample(station.robot, per_step, period, exact)
-
-
-def _state_vector(context) -> np.ndarray:
-    """The diagram's state: continuous, or (formulation contact, a discrete plant) discrete."""
-    if context.num_continuous_states():
-        return context.get_continuous_state_vector().CopyToVector()
-    discrete = context.get_discrete_state()
-    return np.concatenate([discrete.get_vector(i).value() for i in range(discrete.num_groups())] or [np.zeros(0)])
 
 
 def advance(simulator, duration: float) -> tuple[RunOutcome, float]:
@@ -136,7 +130,8 @@ def gather(station: ClosedLoop, simulator, monitor: "RunMonitor", outcome: RunOu
 
 
 def prepare_simulator(station: ClosedLoop, progress: bool = False, live: bool = False,
-                      realtime_rate: float | None = None, view: RobotView | None = None):
+                      realtime_rate: float | None = None, view: RobotView | None = None,
+                      eager_log: bool = False):
     """A Simulator for the station with the scenario's config, q0/η0 set and a RunMonitor.
 
     Args:
@@ -144,6 +139,7 @@ def prepare_simulator(station: ClosedLoop, progress: bool = False, live: bool = 
         view: the runner's RobotView of the robot (viz/viewer.py), if any.
         realtime_rate: overrides simulator_config.target_realtime_rate (pacing only: the
             steps and numbers do not change).
+        eager_log: the monitor reads the log's ports at every step (RunMonitor); the same log.
 
     Returns:
         (simulator, monitor)
@@ -158,6 +154,6 @@ def prepare_simulator(station: ClosedLoop, progress: bool = False, live: bool = 
         integrator.set_requested_minimum_step_size(scenario.min_step_size)
         integrator.set_throw_on_minimum_step_size_violation(True)
     station.set_initial_state(simulator.get_mutable_context())
-    monitor = RunMonitor(station, simulator, progress=progress, live=live, view=view)
+    monitor = RunMonitor(station, simulator, progress=progress, live=live, view=view, eager_log=eager_log)
     simulator.set_monitor(monitor)
     return simulator, monitor
