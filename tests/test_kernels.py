@@ -304,7 +304,7 @@ def test_a_custom_constraint_uses_the_same_force_formula(paper_robot, rng):
         qdot = dd.configuration_kinematics(q) @ eta + 0.03
         D, h = paper_robot.mass_matrix(q), paper_robot.coriolis(q, qdot)
         tau = rng.uniform(-1, 1, 4)
-        a = kernels.constraint_force(kernels.DIFFERENTIAL_DRIVE, 0.0, 5.0, q, qdot, D, h, tau)
+        a = kernels.constraint_force(kernels.DIFFERENTIAL_DRIVE, 0.0, 5.0, q, qdot, D, h, tau, np.zeros(0))
         b = kernels.constraint_force_from(custom.configuration_kinematics(q), custom.constraint_matrix(q),
                                           custom.constraint_rate_term(q, qdot), 5.0, qdot, D, h, tau)
         np.testing.assert_allclose(b, a, atol=1e-11)   # the custom rates are exact (AutoDiffXd through A)

@@ -113,8 +113,12 @@ def warm_up() -> None:
             base_vector(term, kind, 0.5, q, x)
         eta_view = eta.copy()
         eta_view.setflags(write=False)
+        kc = num_constraints(kind)
+        rho_view = np.zeros(kc)
+        rho_view.setflags(write=False)   # ConstraintProjection passes its discrete state's read-only view
         for tau in (eta, eta_view):
-            constraint_force(kind, 0.5, 20.0, q, qdot, D, h, tau)
+            for rho in (np.zeros(0), np.zeros(kc), rho_view):
+                constraint_force(kind, 0.5, 20.0, q, qdot, D, h, tau, rho)
         # One frame (the plant's F-ordered Jacobian) or two hands (their Jacobians stacked, C-ordered).
         for task, tasks, Js_k in ((PLANAR_POSTURE, np.array([PLANAR_POSTURE]), Js), (POSE, np.array([POSE]), Js),
                                   (POSE, np.array([POSE, POSITION]), np.ones((12, n)))):

@@ -14,11 +14,15 @@ from drake_mm.kernels.linalg import cholesky, cholesky_solve, matmul, matvec, sp
 
 
 @cached_njit
-def constraint_force(kind, wheelbase, gamma, q, qdot, D, h, tau):
-    """S τ + A λ of a built-in base kind (see `constraint_force_from`)."""
+def constraint_force(kind, wheelbase, gamma, q, qdot, D, h, tau, rho):
+    """S τ + A λ of a built-in base kind (see `constraint_force_from`) with the drift rate ρ (k,
+    systems/projection.py) added to Ȧᵀq̇; an empty ρ is none. One call for ConstraintProjection's
+    evaluation: S, A, Ȧᵀq̇ and ρ's sum are formed here, not in three calls from Python."""
+    rate = base_vector(CONSTRAINT_RATE_TERM, kind, wheelbase, q, qdot)
+    if rho.shape[0]:
+        rate = rate + rho
     return constraint_force_from(base_matrix(CONFIGURATION_KINEMATICS, kind, wheelbase, q),
-                                 base_matrix(CONSTRAINT_MATRIX, kind, wheelbase, q),
-                                 base_vector(CONSTRAINT_RATE_TERM, kind, wheelbase, q, qdot), gamma, qdot, D, h, tau)
+                                 base_matrix(CONSTRAINT_MATRIX, kind, wheelbase, q), rate, gamma, qdot, D, h, tau)
 
 
 @cached_njit

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from drake_mm import kernels
 from drake_mm.description.types import has_wheels
 from drake_mm.model.constraints import DifferentialDrive
 from drake_mm.viz.interpolation import distinct_times, hermite, hermite_basis, sample_times
@@ -70,6 +71,7 @@ class StepRecorder:
         self._size = 0
         self._continuous = 0
         self._groups = []   # (start, end) of each discrete group in a row, after t and x_c
+        self.task_rate = None   # ṙ = B η at the steps, set by `arrays` when the evaluation gave it
 
     def bind(self, root_context) -> None:
         """Uses this diagram context (the simulator's) from now on; sizes the table for the run."""
@@ -129,13 +131,26 @@ class StepRecorder:
     def __len__(self) -> int:
         return self._size
 
-    def _port_rows(self) -> np.ndarray:
-        """The log's port values at every recorded step (t first)."""
+    def _model_port(self):
+        """The station's `model_at_state` output when it is the simulated robot's model (no model
+        mismatch: otherwise it is the controller's), else None."""
+        station = self._station
+        if station.mismatch.get("model_mismatch") or not station.station.HasOutputPort("model_at_state"):
+            return None
+        return station.station.GetOutputPort("model_at_state")
+
+    def _port_rows(self):
+        """(rows, r, Bη): the log's port values at every recorded step (t first), and r = f(q) and
+        ṙ = B η where the evaluation gave them (the station's model at state), else None."""
         recorded = self._data[:self._size]
         if self._eager:
-            return recorded
+            return recorded, None, None
         scratch, ctx = self._scratch, self._port_contexts(self._scratch)
+        model = self._model_port()
+        model_context = None if model is None else model.get_system().GetMyContextFromRoot(scratch)
         rows = np.empty((self._size, self._width))
+        r = np.empty((self._size, self._p)) if model is not None else None
+        rate = np.empty((self._size, self._p)) if model is not None else None
         for k, x in enumerate(recorded):
             scratch.SetTime(x[0])
             if self._continuous:
@@ -148,15 +163,25 @@ class StepRecorder:
                 # The state the run failed at: its evaluation is what ended the run (the next
                 # step's first stage raised it); a row is whole or absent.
                 if k == self._size - 1:
-                    return np.column_stack([recorded[:k, 0], rows[:k, 1:]])
+                    rows, r, rate = rows[:k], None if r is None else r[:k], None if rate is None else rate[:k]
+                    break
                 raise
-        rows[:, 0] = recorded[:, 0]
-        return rows
+            if model is not None:   # already computed for τ: the same object the controller read
+                values = model.Eval(model_context).values
+                r[k] = values.r
+                rate[k] = values.B @ values.eta
+        rows[:, 0] = recorded[:len(rows), 0]
+        return rows, r, rate
 
     def arrays(self) -> dict:
-        """The per-step log with r, the error, Aᵀq̇ (exact, from q and q̇) and the wheels."""
+        """The per-step log with r, the error, Aᵀq̇ (exact, from q and q̇) and the wheels; with
+        `task_rate` ṙ = B η at the steps for the summary's peak error (not a log.npz column)."""
         n, m, p = self._n, self._m, self._p
-        rows = np.zeros((0, self._width)) if self._data is None else self._port_rows()
+        r = rate = None
+        if self._data is None:
+            rows = np.zeros((0, self._width))
+        else:
+            rows, r, rate = self._port_rows()
         columns = np.cumsum([0, 1, n, n, m, m, p, p])
         t, q, v, eta, tau, r_des, rdot_des = (rows[:, a:b] for a, b in zip(columns[:-1], columns[1:]))
         log = {"t": t[:, 0], "q": q, "v": v, "eta": eta, "tau": tau, "r_des": r_des, "rdot_des": rdot_des}
@@ -164,16 +189,17 @@ class StepRecorder:
         for key, size in self._extra.items():
             log[key] = rows[:, start:start + size]
             start += size
-        return with_derived(self._station.robot, log)
+        self.task_rate = rate
+        return with_derived(self._station.robot, log, r)
 
 
-def with_derived(robot, log: dict) -> dict:
-    """Adds r, task_error, constraint_residual (and the wheels) computed from q, q̇, η, τ."""
+def with_derived(robot, log: dict, r: np.ndarray | None = None) -> dict:
+    """Adds r (unless given), task_error, constraint_residual (and the wheels) computed from q, q̇, η, τ."""
     q, v, size, p = log["q"], log["v"], len(log["t"]), robot.plant_model.task_size
-    r = np.array([robot.task_pose(qi) for qi in q]).reshape(size, p)
-    error = np.array([robot.task_error(rd, ri) for rd, ri in zip(log["r_des"], r)]).reshape(size, p)
-    residual = np.array([robot.constraint_residual(qi, vi) for qi, vi in zip(q, v)]).reshape(
-        size, robot.num_constraints)
+    if r is None:
+        r = np.array([robot.task_pose(qi) for qi in q]).reshape(size, p)
+    error = task_errors(robot, log["r_des"], r)
+    residual = constraint_residuals(robot, q, v)
     out = {"t": log["t"], "q": q, "v": v, "eta": log["eta"], "r": r, "r_des": log["r_des"],
            "rdot_des": log["rdot_des"], "task_error": error, "tau": log["tau"], "constraint_residual": residual}
     out.update({k: log[k] for k in SLIP_FIELDS if k in log})
@@ -184,6 +210,40 @@ def with_derived(robot, log: dict) -> dict:
         out["wheel_speeds"] = np.column_stack(DifferentialDrive.wheel_speeds(out["eta"].T, rw, b)).reshape(size, 2)
         out["wheel_torques"] = np.column_stack(DifferentialDrive.wheel_torques(out["tau"].T, rw, b)).reshape(size, 2)
     return out
+
+
+def task_errors(robot, r_des: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """r̃ = r_d − r row by row (kernels.task_error), column-wise unless a frame is a pose (its
+    rotation error is not a difference)."""
+    codes, size = robot.plant_model.task_code, len(r)
+    if any(code == kernels.POSE for code in codes):
+        return np.array([robot.task_error(rd, ri) for rd, ri in zip(r_des, r)]).reshape(r.shape)
+    error = r_des - r
+    for frame, code in enumerate(codes):   # 3 rows per frame; kernels.wrap_angle's formula on ψ_e's column
+        if code == kernels.PLANAR_POSTURE:
+            error[:, 3 * frame + 2] = (error[:, 3 * frame + 2] + math.pi) % (2 * math.pi) - math.pi
+    return error
+
+
+def constraint_residuals(robot, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+    """Aᵀ(q) q̇ row by row; for a built-in base kind its leaf formula runs on the columns at once
+    (A's entries are element-wise in q)."""
+    constraint, size, k = robot.constraint, len(q), robot.num_constraints
+    if not hasattr(constraint, "code") or size == 0:   # a custom constraint: its own A(q)
+        return np.array([robot.constraint_residual(qi, vi) for qi, vi in zip(q, qdot)]).reshape(size, k)
+    A = np.zeros((q.shape[1], k, size))   # A(q) per row, the rows on the last axis
+    kernels.LEAVES[constraint.code].py_func(kernels.CONSTRAINT_MATRIX, q.T, q.T, constraint.wheelbase, A,
+                                            np.zeros(0))
+    return np.einsum("nks,sn->sk", A, qdot)
+
+
+def drift_distance(t: np.ndarray, residual: np.ndarray) -> float:
+    """∫ |Aᵀq̇| dt over the run (m for a differential drive), by the trapezoid over the steps'
+    end values (the norm over the constraints); 0 for fewer than two steps or k = 0."""
+    if len(t) < 2 or residual.shape[1] == 0:
+        return 0.0
+    speed = np.linalg.norm(residual, axis=1)
+    return float(np.diff(t) @ (0.5 * (speed[1:] + speed[:-1])))
 
 
 def slip_summary(log: dict) -> dict:
@@ -227,7 +287,8 @@ def resample(robot, log: dict, period: float, reference=None) -> dict:
     return out
 
 
-def peak_error_norm(robot, log: dict, points_per_step: int = 16, reference_rate=None) -> float:
+def peak_error_norm(robot, log: dict, points_per_step: int = 16, reference_rate=None, task_rate=None,
+                    reference_breaks=None) -> float:
     """max_t |r̃(t)| over the continuous trajectory, not only at the step ends.
 
     Between two steps r̃ is the cubic Hermite through the steps' r̃ and ṙ̃ = ṙ_d − B η
@@ -239,6 +300,10 @@ def peak_error_norm(robot, log: dict, points_per_step: int = 16, reference_rate=
         reference_rate: optional ṙ_d(t), right-continuous. A step that starts at a break of the
             reference (where ṙ_d jumps) starts on the new segment, while the row logged at that
             instant holds the old one; with this, each step's starting slope is the new one.
+        task_rate: ṙ = B η at the steps if the caller has it (StepRecorder.task_rate), else
+            computed here from q and η.
+        reference_breaks: the times at which ṙ_d may jump; when given, `reference_rate` is called
+            only at the steps at those times (elsewhere it is the logged ṙ_d).
     """
     t, e = log["t"], log["task_error"]
     if len(t) == 0:
@@ -246,9 +311,17 @@ def peak_error_norm(robot, log: dict, points_per_step: int = 16, reference_rate=
     at_steps = float(np.max(np.linalg.norm(e, axis=1)))
     if len(t) < 2 or robot.plant_model.task_kind == "pose":
         return at_steps
-    rate = np.array([robot.posture_kinematics(q) @ eta for q, eta in zip(log["q"], log["eta"])])
+    rate = task_rate if task_rate is not None else np.array(
+        [robot.posture_kinematics(q) @ eta for q, eta in zip(log["q"], log["eta"])])
     edot = log["rdot_des"] - rate
-    edot_start = edot if reference_rate is None else np.array([reference_rate(s) for s in t]) - rate
+    if reference_rate is None:
+        edot_start = edot
+    elif reference_breaks is None:
+        edot_start = np.array([reference_rate(s) for s in t]) - rate
+    else:
+        edot_start = edot.copy()
+        for k in np.flatnonzero(np.isin(t, reference_breaks)):
+            edot_start[k] = reference_rate(t[k]) - rate[k]
     h00, h10, h01, h11 = hermite_basis(np.linspace(0.0, 1.0, points_per_step + 1)[None, :, None])
     between = 0.0
     for a in range(0, len(t) - 1, 4096):   # in blocks: memory stays small for 100k-step runs

@@ -18,6 +18,11 @@ from drake_mm.station.closed_loop import ClosedLoop
 from drake_mm.viz.viewer import LIVE_FRAME_RATE, RobotView
 
 
+# Integration schemes whose last stage is at the step's end (t + h, x_{n+1}) (measured with a
+# counting system: the monitor's port reads then hit Drake's cache).
+FIRST_SAME_AS_LAST = ("bogacki_shampine3", "runge_kutta5")
+
+
 class RunMonitor:
     """The simulator's monitor, called after every step (and at Initialize); it only observes.
 
@@ -120,7 +125,8 @@ def gather(station: ClosedLoop, simulator, monitor: "RunMonitor", outcome: RunOu
         discrete = station.formulation.discrete   # a discrete plant: no integrator steps
         facts = measure(station, per_step, outcome.status, outcome.reason, context.get_time(), wall,
                         simulator.get_integrator(), log_samples=len(log["t"]),
-                        steps=simulator.get_num_steps_taken() if discrete else None, exception=outcome.exception)
+                        steps=simulator.get_num_steps_taken() if discrete else None, exception=outcome.exception,
+                        task_rate=monitor.recorder.task_rate)
     except Exception as e:   # a bug in gathering the log
         note = f"the log could not be gathered ({bug_reason(e)})"
         outcome.record("error", f"{outcome.reason}; {note}" if outcome.reason else note, e)
@@ -154,6 +160,10 @@ def prepare_simulator(station: ClosedLoop, progress: bool = False, live: bool = 
         integrator.set_requested_minimum_step_size(scenario.min_step_size)
         integrator.set_throw_on_minimum_step_size_violation(True)
     station.set_initial_state(simulator.get_mutable_context())
-    monitor = RunMonitor(station, simulator, progress=progress, live=live, view=view, eager_log=eager_log)
+    # A first-same-as-last scheme's last stage is evaluated at the step's end state, so the ports'
+    # values there are in Drake's cache when the monitor reads them: reading costs no evaluation.
+    # Other schemes (runge_kutta3) would evaluate again: their states are evaluated after the run.
+    free = scenario.simulator_config.integration_scheme in FIRST_SAME_AS_LAST
+    monitor = RunMonitor(station, simulator, progress=progress, live=live, view=view, eager_log=eager_log or free)
     simulator.set_monitor(monitor)
     return simulator, monitor

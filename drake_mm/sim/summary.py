@@ -13,7 +13,7 @@ import numpy as np
 
 from drake_mm.sim.actuator_limits import (VELOCITY_LIMIT_TOLERANCE, position_limit_report, saturation_time,
                                           torque_limit_report, velocity_limit_report)
-from drake_mm.sim.log import peak_error_norm, slip_summary
+from drake_mm.sim.log import drift_distance, peak_error_norm, slip_summary
 from drake_mm.sim.results import SUMMARY
 from drake_mm.systems.qp_controller import TICK_NAMES
 from drake_mm.station.closed_loop import ClosedLoop, find_qp
@@ -65,13 +65,14 @@ def _reference_rate(station: ClosedLoop):
 
 def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: float, wall: float,
             integrator, log_samples: int | None = None, steps: int | None = None,
-            exception: str | None = None) -> RunFacts:
+            exception: str | None = None, task_rate: np.ndarray | None = None) -> RunFacts:
     """The run's facts, from the per-step `log` (so no output option changes them).
 
     Args:
         status, reason, exception: how the run ended (sim/outcome.RunOutcome).
         log_samples: rows of the saved (maybe resampled) log; default the per-step log's.
         steps: the step count when the integrator did not take the steps (a discrete plant).
+        task_rate: ṙ = B η at the steps, if the log's evaluation gave it (sim/log.StepRecorder).
     """
     robot = station.robot
     error = log["task_error"]
@@ -103,12 +104,17 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
     numbers = {
         "last_task_error_norm": finite_or_none(np.linalg.norm(last)),
         # Between the steps too (sim/log.peak_error_norm): a peak inside a long step is not missed.
-        "peak_task_error_norm": finite_or_none(peak_error_norm(robot, log, reference_rate=_reference_rate(station)))
+        "peak_task_error_norm": finite_or_none(peak_error_norm(
+            robot, log, reference_rate=_reference_rate(station), task_rate=task_rate,
+            reference_breaks=None if station.trajectory is None else station.trajectory.get_segment_times()))
         if have else None,
         # |Aᵀq̇| at every step end, as the integrator left it (the monitor only observes; the drift
         # correction acts in the diagram, within the next step). k = 0 (omnidirectional): 0.
         "max_constraint_residual": finite_or_none(np.max(np.abs(log["constraint_residual"]), initial=0.0))
         if have else None,
+        # ∫ |Aᵀq̇| dt (m for a differential drive: how far the wheels slid sideways), by the
+        # trapezoid over the step ends: the drift's cost over the run, not one step's.
+        "constraint_drift_distance": drift_distance(log["t"], log["constraint_residual"]) if have else None,
         "saturation_time_s": saturation_time(log["t"], log["tau"], actuators.torque_limits, log["eta"],
                                              actuators.velocity_limits),
         "torque_saturation_time_s": saturation_time(log["t"], log["tau"], actuators.torque_limits),

@@ -38,6 +38,9 @@ from drake_mm.systems.model_at_state import ModelAtStateInput
 from drake_mm.model.plant_model import PlantModel
 
 
+_NO_DRIFT_RATE = np.zeros(0)   # kernels.constraint_force's "no ρ"
+
+
 class ConstraintProjection(LeafSystemWithoutContinuousState):
     """Input ports `state` (q, q̇) (or the shared `model_at_state`) and `actuation` τ;
     output `generalized_force` S τ + A λ, the actuation plus the constraint force (eq. 7).
@@ -73,13 +76,8 @@ class ConstraintProjection(LeafSystemWithoutContinuousState):
         module doc's equation."""
         c = self._constraint
         if self._compiled:
-            if rho is None:
-                return kernels.constraint_force(c.code, c.wheelbase, self._gamma, q, qdot, D, h, tau)
-            # The kernel's known part of the constraint acceleration, Ȧᵀq̇, plus ρ.
-            S = kernels.base_matrix(kernels.CONFIGURATION_KINEMATICS, c.code, c.wheelbase, q)
-            A = kernels.base_matrix(kernels.CONSTRAINT_MATRIX, c.code, c.wheelbase, q)
-            rate = kernels.base_vector(kernels.CONSTRAINT_RATE_TERM, c.code, c.wheelbase, q, qdot) + rho
-            return kernels.constraint_force_from(S, A, rate, self._gamma, qdot, D, h, tau)
+            return kernels.constraint_force(c.code, c.wheelbase, self._gamma, q, qdot, D, h, tau,
+                                            _NO_DRIFT_RATE if rho is None else rho)
         # A custom constraint: its Python A(q), S(q), Ȧᵀq̇ in the same formula.
         qdot = np.asarray(qdot, float)
         rate = c.constraint_rate_term(q, qdot)
@@ -89,14 +87,9 @@ class ConstraintProjection(LeafSystemWithoutContinuousState):
     def _calc_force(self, context, output):
         v = self._model.eval(context)
         tau = input_vector(self._actuation, context)
-        if self._corrects:
-            output.SetFromVector(self.constraint_force(v.q, v.qdot, v.D, v.h, tau,
-                                                       context.get_discrete_state(self._rate).value()))
-        elif self._compiled:   # the hot path, without constraint_force's extra call
-            c = self._constraint
-            output.SetFromVector(kernels.constraint_force(c.code, c.wheelbase, self._gamma, v.q, v.qdot, v.D, v.h, tau))
-        else:
-            output.SetFromVector(self.constraint_force(v.q, v.qdot, v.D, v.h, tau))
+        # ρ as the discrete state's read-only view (no copy); one kernel call for a built-in kind.
+        rho = context.get_discrete_state(self._rate).get_value() if self._corrects else None
+        output.SetFromVector(self.constraint_force(v.q, v.qdot, v.D, v.h, tau, rho))
 
     def _update_drift_rate(self, context, discrete_state):
         """At a step's start: ρ from the drift the last step left and the expected step length."""
@@ -107,8 +100,11 @@ class ConstraintProjection(LeafSystemWithoutContinuousState):
             expected = max(expected, previous - before)
         rho = np.zeros(self._constraint.num_constraints)
         if expected > 0:   # NaN (the first step) or 0 (a repeated update at one time): no estimate
-            v = self._model.eval(context)
-            residual = self._constraint.constraint_matrix(v.q).T @ v.qdot
+            # Aᵀq̇ from the state alone: the model at the state (D, J, ...) would be a whole
+            # evaluation here, repeated by the step's first stage (this update invalidates it).
+            x = input_vector(self._model.state, context).copy()
+            n = x.size // 2
+            residual = self._constraint.constraint_matrix(x[:n]).T @ x[n:]
             g = self._gamma
             rho = residual * (g / math.expm1(g * expected) if g > 0 else 1.0 / expected)
         discrete_state.get_mutable_vector(self._rate).SetFromVector(rho)
