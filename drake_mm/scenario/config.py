@@ -5,6 +5,7 @@ a `Scenario` and merges `--scenario_text` on top, `scenario.validation` checks t
 controllers', contact plant's and model mismatch's settings are data modules of their own beside it.
 """
 
+import copy
 import dataclasses
 import typing
 
@@ -48,13 +49,41 @@ class ReferenceConfig:
     interpolation: str = "line"  # waypoints: line | quintic
 
 
+# (integration_scheme, accuracy) each formulation gets unless the scenario sets either: the
+# cheapest setting in the accuracy-vs-cost table `drake-mm bench` prints (README, Performance)
+# that meets, on the paper example, final task error ≤ 1e-6 and a peak error within 2e-6 of the
+# analytic one, and for the projection a step-end |Aᵀq̇| ≤ 1e-7 m/s on every bundled robot and on
+# 6–7-DOF arms on a differential drive (∫|Aᵀq̇|dt ≤ 1e-6 m over the paper run).
+# projection: runge_kutta3 @ 1e-6 (1596 evaluations; @ 2e-6 puma560_diffdrive drifts 1.1e-7 m/s,
+#   bogacki_shampine3 drifts 1e-5 on the 6–7-DOF arms at any accuracy tried).
+# reduced: bogacki_shampine3 @ 1e-5 (608 evaluations; it holds Aᵀq̇ = 0 exactly, so only the task
+#   targets apply); its last stage is at the step's end, so the run's monitor reads that cache.
+# contact: a discrete plant; the integrator takes no steps.
+FORMULATION_INTEGRATORS = {"projection": ("runge_kutta3", 1e-6), "reduced": ("bogacki_shampine3", 1e-5),
+                           "contact": ("runge_kutta3", 1e-6)}
+
+
 def _default_simulator_config() -> SimulatorConfig:
-    # The cheapest setting that meets, on the paper example and in both formulations, final
-    # task error ≤ 1e-6, max |Aᵀq̇| ≤ 1e-8 at every step end and a peak error within 2e-6
-    # of the analytic one (`drake-mm bench` prints the table it comes from; README,
-    # Performance): runge_kutta3 at 1e-6, ~1.6k evaluations for the 10 s run.
-    return SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-6, max_step_size=0.1,
+    scheme, accuracy = FORMULATION_INTEGRATORS["projection"]   # the default formulation's
+    return SimulatorConfig(integration_scheme=scheme, accuracy=accuracy, max_step_size=0.1,
                            use_error_control=True, target_realtime_rate=0.0)
+
+
+def integrator_for_formulation(before: "Scenario", after: "Scenario", sets_integrator: bool) -> "Scenario":
+    """`after` (a scenario merged over `before`) with its formulation's integrator when neither
+    scenario chose one: `before`'s (scheme, accuracy) is its formulation's default and the pass
+    that made `after` sets neither (`sets_integrator` False). A new Scenario or `after` itself."""
+    config = before.simulator_config
+    defaulted = (config.integration_scheme, config.accuracy) == FORMULATION_INTEGRATORS.get(before.formulation)
+    if sets_integrator or not defaulted or after.formulation not in FORMULATION_INTEGRATORS:
+        return after
+    scheme, accuracy = FORMULATION_INTEGRATORS[after.formulation]
+    config = after.simulator_config
+    if (config.integration_scheme, config.accuracy) == (scheme, accuracy):
+        return after
+    config = copy.deepcopy(config)   # a Drake struct (not a dataclass): set on a copy
+    config.integration_scheme, config.accuracy = scheme, accuracy
+    return dataclasses.replace(after, simulator_config=config)
 
 
 @dataclasses.dataclass

@@ -15,7 +15,7 @@ from pathlib import Path
 from drake_mm.description.paths import bundled_robot_names
 from drake_mm.io.errors import raising_as
 from drake_mm.io.resources import diagrams_dir, names_a_path, resolve_bundled_or_path
-from drake_mm.scenario.config import Scenario, ScenarioError
+from drake_mm.scenario.config import Scenario, ScenarioError, integrator_for_formulation
 from drake_mm.scenario.reach import REACH_FIELDS
 from drake_mm.scenario.validation import validate_scenario
 from drake_mm.io.typed_yaml import load_typed
@@ -33,9 +33,14 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
 
 
 def _merge(text: str, source: str, defaults: Scenario) -> Scenario:
-    """`text` merged over `defaults` by Drake's typed loader: a new Scenario (an empty text: `defaults`)."""
+    """`text` merged over `defaults` by Drake's typed loader: a new Scenario (an empty text: `defaults`),
+    with its formulation's integrator if neither sets one (config.integrator_for_formulation)."""
     loaded = load_typed(Scenario, text, source, ScenarioError, "a scenario like diagrams/paper_5dof.yaml", defaults)
-    return copy.deepcopy(loaded) if loaded is defaults else loaded   # Drake's loader copies `defaults` itself
+    loaded = copy.deepcopy(loaded) if loaded is defaults else loaded   # Drake's loader copies `defaults` itself
+    data = read_untyped(text, source) if text.strip() else None
+    config = data.get("simulator_config") if isinstance(data, dict) else None
+    sets = isinstance(config, dict) and bool({"integration_scheme", "accuracy"} & set(config))
+    return integrator_for_formulation(defaults, loaded, sets)
 
 
 def target_kind(target: str) -> str:
