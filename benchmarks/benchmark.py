@@ -28,6 +28,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from drake_mm.io import atomic_io
 from drake_mm.benchmarks.peer_pinocchio import PinocchioClosedLoop
 from drake_mm.benchmarks.qp_tick import format_qp_tick, run_qp_tick
+from drake_mm.benchmarks.step_cost import step_cost
 from drake_mm.model.loader import load_description
 from drake_mm.model.plant_builder import add_robot
 from drake_mm.scenario.loading import load_scenario
@@ -36,11 +37,17 @@ from drake_mm.station.closed_loop import build_closed_loop
 
 TOLERANCES = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
 
-# What the scenario's default integrator must meet on the paper example, in both formulations:
-# accuracy_table picks the cheapest setting that does.
-DEFAULT_TARGETS = {"final_task_error_norm": 1e-6, "max_constraint_residual": 1e-8, "peak_error_vs_analytic": 2e-6}
-DEFAULT_CANDIDATES = [(scheme, accuracy) for scheme in ("runge_kutta3", "runge_kutta5")
-                      for accuracy in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)]
+# What a formulation's default integrator (scenario/config.FORMULATION_INTEGRATORS) must meet on
+# the paper example; the drift targets hold the projection only (the reduced plant keeps
+# Aᵀq̇ = 0 by construction): accuracy_table picks each formulation's cheapest setting that does.
+DEFAULT_TARGETS = {"final_task_error_norm": 1e-6, "peak_error_vs_analytic": 2e-6,
+                   "max_constraint_residual": 1e-7, "constraint_drift_distance": 1e-6}
+PROJECTION_ONLY = ("max_constraint_residual", "constraint_drift_distance")
+DEFAULT_CANDIDATES = [(scheme, accuracy) for scheme in ("runge_kutta3", "bogacki_shampine3", "runge_kutta5")
+                      for accuracy in (1e-4, 1e-5, 2e-6, 1e-6, 1e-7)]
+# The targets of issue 23 (`drake-mm bench` prints each figure beside its target).
+TARGETS = {"per_evaluation_us": 30.0, "monitor_us_per_step": 15.0, "gather_ms": 5.0,
+           "wall_over_peer": {"projection": 0.9, "reduced": 0.5}}
 
 
 def analytic_peak_error(scenario) -> float:
@@ -53,8 +60,9 @@ def analytic_peak_error(scenario) -> float:
 
 
 def accuracy_table(formulations=("projection", "reduced"), candidates=None) -> dict:
-    """Cost and accuracy of each (scheme, accuracy) on the paper example, and the cheapest that
-    meets DEFAULT_TARGETS in every formulation (by the larger evaluation count of the two)."""
+    """Cost and accuracy of each (scheme, accuracy) on the paper example (evaluations, wall, final
+    task error, peak error vs the analytic peak, step-end drift and drift distance), and per
+    formulation the cheapest (fewest evaluations) that meets DEFAULT_TARGETS."""
     rows = []
     analytic = analytic_peak_error(load_scenario("paper_5dof"))
     for scheme, accuracy in candidates or DEFAULT_CANDIDATES:
@@ -62,21 +70,21 @@ def accuracy_table(formulations=("projection", "reduced"), candidates=None) -> d
             s = run_scenario(load_scenario("paper_5dof", f"{{formulation: {formulation}, simulator_config: "
                                                          f"{{integration_scheme: {scheme}, accuracy: {accuracy}}}}}")).summary
             measured = {"final_task_error_norm": s["final_task_error_norm"],
+                        "peak_error_vs_analytic": abs(s["peak_task_error_norm"] - analytic),
                         "max_constraint_residual": s["max_constraint_residual"],
-                        "peak_error_vs_analytic": abs(s["peak_task_error_norm"] - analytic)}
+                        "constraint_drift_distance": s["constraint_drift_distance"]}
+            held = {k: v for k, v in DEFAULT_TARGETS.items() if formulation == "projection" or k not in PROJECTION_ONLY}
             rows.append({"scheme": scheme, "accuracy": accuracy, "formulation": formulation, **measured,
                          "derivative_evaluations": s["derivative_evaluations"], "wall_time_s": s["wall_time_s"],
-                         "meets": s["status"] == "ok" and all(measured[k] <= v for k, v in DEFAULT_TARGETS.items())})
-    best = None
-    for scheme, accuracy in candidates or DEFAULT_CANDIDATES:
-        pair = [r for r in rows if r["scheme"] == scheme and r["accuracy"] == accuracy]
-        if all(r["meets"] for r in pair):
-            cost = max(r["derivative_evaluations"] for r in pair)
-            if best is None or cost < best[2]:
-                best = (scheme, accuracy, cost)
+                         "meets": s["status"] == "ok" and all(measured[k] <= v for k, v in held.items())})
+    cheapest = {}
+    for formulation in formulations:
+        meeting = [r for r in rows if r["formulation"] == formulation and r["meets"]]
+        best = min(meeting, key=lambda r: r["derivative_evaluations"], default=None)
+        cheapest[formulation] = None if best is None else {
+            "integration_scheme": best["scheme"], "accuracy": best["accuracy"], "evaluations": best["derivative_evaluations"]}
     return {"rows": rows, "analytic_peak_error": analytic, "targets": DEFAULT_TARGETS,
-            "cheapest_meeting_targets": None if best is None else {"integration_scheme": best[0],
-                                                                   "accuracy": best[1], "evaluations": best[2]}}
+            "cheapest_meeting_targets": cheapest}
 
 
 def _plant_floor(description):
@@ -235,25 +243,34 @@ def run_benchmark(quick: bool = False) -> dict:
                        "final_task_error_norm": out["final_task_error_norm"],
                        "wall_time_ratio_drake_mm_over_peer": s["wall_time_s"] / out["wall_time_s"]}
 
-    # 4b. The paper example at the scenario's defaults, both formulations, against the peer at rtol 1e-6.
-    defaults = {}
-    for formulation in ("projection", "reduced"):
-        walls, summary = [], None
-        for _ in range(3):   # median of 3: a shared machine
+    # 4b. The paper example at the scenario's defaults, both formulations, against the peer at rtol 1e-6,
+    # interleaved round by round: the ratio of each round, then the median (a shared machine).
+    defaults, rounds = {f: {"walls": [], "run_scenario_s": [], "ratios": []} for f in ("projection", "reduced")}, 5
+    peer_walls = []
+    for _ in range(rounds):
+        peer_walls.append(peer.run(rtol=1e-6, atol=1e-6)["wall_time_s"])
+        for formulation, d in defaults.items():
             start = time.perf_counter()
             summary = run_scenario(load_scenario("paper_5dof", f"{{formulation: {formulation}}}")).summary
-            walls.append((summary["wall_time_s"], time.perf_counter() - start))
-        defaults[formulation] = {"wall_time_s": statistics.median(w for w, _ in walls),
-                                 "run_scenario_s": statistics.median(w for _, w in walls),
-                                 **{k: summary[k] for k in ("integration_scheme", "accuracy", "steps",
-                                                            "derivative_evaluations", "final_task_error_norm",
-                                                            "peak_task_error_norm", "max_constraint_residual")}}
-    peer_wall = statistics.median(peer.run(rtol=1e-6, atol=1e-6)["wall_time_s"] for _ in range(3))
+            d["run_scenario_s"].append(time.perf_counter() - start)
+            d["walls"].append(summary["wall_time_s"])
+            d["ratios"].append(summary["wall_time_s"] / peer_walls[-1])
+            d["summary"] = summary
+    peer_wall = statistics.median(peer_walls)
     results["peer"]["rtol_1e-6_wall_time_s"] = peer_wall
-    for d in defaults.values():
-        d["wall_time_ratio_over_peer_rtol_1e-6"] = d["wall_time_s"] / peer_wall
-        d["runs_per_second_one_worker"] = 1.0 / d["run_scenario_s"]   # build + simulate + summarize
+    for formulation, d in defaults.items():
+        summary = d.pop("summary")
+        defaults[formulation] = {
+            "wall_time_s": statistics.median(d["walls"]), "run_scenario_s": statistics.median(d["run_scenario_s"]),
+            "wall_time_ratio_over_peer_rtol_1e-6": statistics.median(d["ratios"]),
+            "runs_per_second_one_worker": 1.0 / statistics.median(d["run_scenario_s"]),   # build + simulate + summarize
+            **{k: summary[k] for k in ("integration_scheme", "accuracy", "steps", "derivative_evaluations",
+                                       "final_task_error_norm", "peak_task_error_norm", "max_constraint_residual",
+                                       "constraint_drift_distance")}}
     results["scenario_defaults"] = defaults
+    # 4c. What a step costs beyond its evaluations: the monitor and the gather (step_cost.py).
+    results["step_cost"] = {f: step_cost(f, rounds=3 if quick else 7) for f in ("projection", "reduced")}
+    results["targets"] = TARGETS
     if not quick:
         results["accuracy_table"] = accuracy_table()
 
@@ -287,27 +304,31 @@ def format_table(r: dict) -> str:
                  f"{peer['rhs_evaluations']} rhs, {peer['rhs_us']:.1f} us/rhs ({peer['rhs_ratio_to_plant']:.1f} x floor), "
                  f"state error {peer['final_state_error']:.1e}")
     lines.append(f"    wall time drake_mm / peer = {peer['wall_time_ratio_drake_mm_over_peer']:.2f}")
-    lines += ["", "  paper example at the scenario defaults (median of 3; peer RK45 at rtol = atol = 1e-6):"]
+    lines += ["", "  paper example at the scenario defaults (median of 5 interleaved rounds; peer RK45 at rtol = atol = 1e-6):"]
     for formulation, d in r["scenario_defaults"].items():
         lines.append(f"    {formulation:10s} {d['integration_scheme']} @ {d['accuracy']:g}: wall {d['wall_time_s']:.3f} s, "
                      f"{d['derivative_evaluations']} evaluations, final task error {d['final_task_error_norm']:.1e}, "
-                     f"max |A^T qdot| {d['max_constraint_residual']:.1e}, "
+                     f"max |A^T qdot| {d['max_constraint_residual']:.1e}, drift {d['constraint_drift_distance']:.1e} m, "
                      f"{d['wall_time_ratio_over_peer_rtol_1e-6']:.2f} x the peer's wall; "
                      f"{d['runs_per_second_one_worker']:.2f} runs/s per worker")
+    lines += _target_lines(r)
     if "accuracy_table" in r:
         a = r["accuracy_table"]
-        lines += ["", f"  accuracy vs cost (targets: final error <= 1e-6, max |A^T qdot| <= 1e-8, "
-                      f"|peak - analytic {a['analytic_peak_error']:.6f}| <= 2e-6):",
-                  "    scheme        accuracy  formulation  evals   wall s   final err  max res   peak diff  meets"]
+        targets = a["targets"]
+        lines += ["", f"  accuracy vs cost on the paper example (targets: final error <= {targets['final_task_error_norm']:g}, "
+                      f"|peak - analytic {a['analytic_peak_error']:.6f}| <= {targets['peak_error_vs_analytic']:g}; projection: "
+                      f"max |A^T qdot| <= {targets['max_constraint_residual']:g} m/s, "
+                      f"drift <= {targets['constraint_drift_distance']:g} m):",
+                  "    scheme             accuracy  formulation  evals   wall s   final err  peak diff  max res   drift m   meets"]
         for row in a["rows"]:
-            lines.append(f"    {row['scheme']:13s} {row['accuracy']:8.0e}  {row['formulation']:11s} "
+            lines.append(f"    {row['scheme']:18s} {row['accuracy']:8.0e}  {row['formulation']:11s} "
                          f"{row['derivative_evaluations']:6d} {row['wall_time_s']:8.3f}   {row['final_task_error_norm']:.1e}"
-                         f"   {row['max_constraint_residual']:.1e}   {row['peak_error_vs_analytic']:.1e}   "
-                         f"{'yes' if row['meets'] else 'no'}")
-        best = a["cheapest_meeting_targets"]
-        chosen = "none" if best is None else \
-            f"{best['integration_scheme']} @ {best['accuracy']:g} ({best['evaluations']} evaluations)"
-        lines.append(f"    cheapest meeting the targets in both formulations: {chosen}")
+                         f"    {row['peak_error_vs_analytic']:.1e}   {row['max_constraint_residual']:.1e}   "
+                         f"{row['constraint_drift_distance']:.1e}   {'yes' if row['meets'] else 'no'}")
+        for formulation, best in a["cheapest_meeting_targets"].items():
+            chosen = "none" if best is None else \
+                f"{best['integration_scheme']} @ {best['accuracy']:g} ({best['evaluations']} evaluations)"
+            lines.append(f"    cheapest meeting the targets, {formulation}: {chosen}")
     lines += ["", "  scaling (differential drive + planar arm):", "    links  dof   plant us   diagram us   ratio"]
     for row in r["scaling"]:
         lines.append(f"    {row['links']:5d} {row['dof']:4d} {row['plant_us']:10.1f} {row['diagram_us']:12.1f} {row['ratio']:7.1f}")
@@ -317,6 +338,29 @@ def format_table(r: dict) -> str:
     lines += ["", f"  memory: peak Python allocations {m['peak_python_alloc_mb']:.1f} MB during the paper run, "
                   f"max RSS {m['max_rss_mb']:.0f} MB"]
     return "\n".join(lines)
+
+
+def _target_lines(r: dict) -> list[str]:
+    """Each timed figure of issue 23 beside its target and the peer, measured in this run."""
+    t, peer, cost, defaults = r["targets"], r["peer"], r["step_cost"], r["scenario_defaults"]
+    lines = ["", "  targets (measured in this run | target | peer | ratio):"]
+    for formulation in ("projection", "reduced"):
+        us = r["per_evaluation_us"][formulation]
+        lines.append(f"    per evaluation, {formulation:10s}  {us:8.1f} us   <= {t['per_evaluation_us']:g} us   "
+                     f"peer rhs {peer['rhs_us']:.1f} us   {us / peer['rhs_us']:.2f} x the peer  "
+                     f"{'met' if us <= t['per_evaluation_us'] else 'not met'}")
+    for formulation, c in cost.items():
+        lines.append(f"    monitor per step, {formulation:10s} {c['monitor_us_per_step']:6.1f} us  <= "
+                     f"{t['monitor_us_per_step']:g} us  ({c['steps']} steps, loop without it "
+                     f"{c['loop_without_monitor_ms']:.1f} ms)  {'met' if c['monitor_us_per_step'] <= t['monitor_us_per_step'] else 'not met'}")
+        lines.append(f"    gather after the run, {formulation:10s} {c['gather_ms']:5.1f} ms  <= {t['gather_ms']:g} ms  "
+                     f"{'met' if c['gather_ms'] <= t['gather_ms'] else 'not met'}")
+    for formulation, d in defaults.items():
+        ratio, target = d["wall_time_ratio_over_peer_rtol_1e-6"], t["wall_over_peer"][formulation]
+        lines.append(f"    paper run at the defaults, {formulation:10s} {d['wall_time_s'] * 1e3:6.1f} ms  "
+                     f"<= {target:g} x the peer   peer {peer['rtol_1e-6_wall_time_s'] * 1e3:.1f} ms   "
+                     f"{ratio:.2f} x the peer  {'met' if ratio <= target else 'not met'}")
+    return lines
 
 
 def run_from_args(args) -> int:

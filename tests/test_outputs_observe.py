@@ -112,9 +112,11 @@ def test_peak_error_is_found_between_steps():
     start, goal = log["r_des"][0], np.array([1.2, 0.6, 1.2])
     analytic = np.linalg.norm((goal - start) / 5.0) / (4 * math.e)
     assert abs(result.summary["peak_task_error_norm"] - analytic) < 2e-6
-    # Every 20th step of that accurate run (long steps on an exact trajectory): its samples miss the
-    # peak; the Hermite refinement between them finds it.
+    # Every 20th step of an accurate run (runge_kutta3 @ 1e-6: long steps on an exact trajectory):
+    # its samples miss the peak; the Hermite refinement between them finds it.
     from drake_mm.model.robot import load_robot
+    log = run_scenario(load_scenario("paper_5dof", "{formulation: reduced, simulator_config: "
+                                                   "{integration_scheme: runge_kutta3, accuracy: 1e-6}}")).log
     before_end = log["t"] < 4.9   # (no step straddles the line's end, where ė jumps)
     sparse = {k: v[before_end][::20] for k, v in log.items()}
     at_steps = np.max(np.linalg.norm(sparse["task_error"], axis=1))

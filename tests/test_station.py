@@ -193,7 +193,10 @@ BEFORE_THE_STATION = {
 
 @pytest.mark.parametrize("formulation", BEFORE_THE_STATION)
 def test_the_default_closed_loop_reproduces_the_run_before_the_station(formulation):
-    summary = drake_mm.run_scenario(load_scenario("paper_5dof", f"{{formulation: {formulation}}}")).summary
+    # At the integrator those runs used (runge_kutta3 @ 1e-6; the reduced formulation's default is
+    # bogacki_shampine3 @ 1e-5 since, scenario/config.FORMULATION_INTEGRATORS).
+    summary = drake_mm.run_scenario(load_scenario("paper_5dof", f"{{formulation: {formulation}, simulator_config: "
+                                                  "{integration_scheme: runge_kutta3, accuracy: 1e-6}}")).summary
     assert summary["status"] == "ok"
     assert {k: summary[k] for k in BEFORE_THE_STATION[formulation]} == BEFORE_THE_STATION[formulation]
 
