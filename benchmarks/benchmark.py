@@ -351,8 +351,9 @@ def _target_lines(r: dict) -> list[str]:
                      f"{'met' if us <= t['per_evaluation_us'] else 'not met'}")
     for formulation, c in cost.items():
         lines.append(f"    monitor per step, {formulation:10s} {c['monitor_us_per_step']:6.1f} us  <= "
-                     f"{t['monitor_us_per_step']:g} us  ({c['steps']} steps, loop without it "
-                     f"{c['loop_without_monitor_ms']:.1f} ms)  {'met' if c['monitor_us_per_step'] <= t['monitor_us_per_step'] else 'not met'}")
+                     f"{t['monitor_us_per_step']:g} us  (in its calls {c['monitor_call_us_per_step']:.1f} us; "
+                     f"{c['integration_scheme']}, {c['steps']} steps, loop without it {c['loop_without_monitor_ms']:.1f} ms)"
+                     f"  {'met' if c['monitor_us_per_step'] <= t['monitor_us_per_step'] else 'not met'}")
         lines.append(f"    gather after the run, {formulation:10s} {c['gather_ms']:5.1f} ms  <= {t['gather_ms']:g} ms  "
                      f"{'met' if c['gather_ms'] <= t['gather_ms'] else 'not met'}")
     for formulation, d in defaults.items():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from drake_mm.scenario.loading import load_scenario
-from drake_mm.sim.log import drift_distance
+from drake_mm.sim.log import drift_distance, peak_error_norm
 from drake_mm.sim.outcome import RunOutcome
 from drake_mm.sim.simulator import FIRST_SAME_AS_LAST, advance, gather, prepare_simulator
 from drake_mm.station.closed_loop import build_closed_loop
@@ -45,11 +45,17 @@ def test_the_log_evaluated_after_the_run_equals_reading_every_port_at_every_step
         assert np.array_equal(per_step[key], value), key
     for key, value in eager_log.items():
         assert np.array_equal(log[key], value), key
+    # r from the evaluation's model at the state is the Robot API's f(q), bit for bit.
+    robot = station.robot
+    assert np.array_equal(per_step["r"], np.array([robot.task_pose(q) for q in per_step["q"]]).reshape(
+        per_step["r"].shape))
     # Every summary number (the peak error from the evaluation's B η: the same to rounding).
     numbers, eager_numbers = dict(facts.numbers), dict(eager_facts.numbers)
     peak, eager_peak = numbers.pop("peak_task_error_norm"), eager_numbers.pop("peak_task_error_norm")
     assert numbers == eager_numbers
     assert peak == pytest.approx(eager_peak, rel=1e-12, abs=1e-15)
+    row_by_row = peak_error_norm(robot, per_step, reference_rate=lambda t: station.reference.evaluate(t)[1])
+    assert peak == pytest.approx(row_by_row, rel=1e-12, abs=1e-15)
 
 
 def test_a_first_same_as_last_scheme_reads_the_ports_from_the_cache_of_its_last_stage():

@@ -53,7 +53,10 @@ class StepRecorder:
     first stage does not reuse (the integrator invalidates the cache in between).
 
     A diagram with abstract state (not a vector to copy) is read at every step instead
-    (`eager`), as is any diagram when `eager=True`: the oracle the lazy log is tested against.
+    (`eager`), as is any diagram when `eager=True` (the monitor's choice for a first-same-as-last
+    scheme, whose last stage left these values in Drake's cache; and the oracle the log evaluated
+    after the run is tested against). Either way r and ṙ = B η come from the station's model at
+    the state when it is the simulated robot's (no model mismatch), else row by row (`with_derived`).
     """
 
     def __init__(self, station, eager: bool = False):
@@ -72,6 +75,7 @@ class StepRecorder:
         self._continuous = 0
         self._groups = []   # (start, end) of each discrete group in a row, after t and x_c
         self.task_rate = None   # ṙ = B η at the steps, set by `arrays` when the evaluation gave it
+        self._model = self._model_context = None
 
     def bind(self, root_context) -> None:
         """Uses this diagram context (the simulator's) from now on; sizes the table for the run."""
@@ -85,10 +89,15 @@ class StepRecorder:
             self._groups.append((start, start + size))
             start += size
         self._scratch = None if self._eager else root_context.Clone()
+        self._model = self._model_port()
+        self._model_context = None if self._model is None or not self._eager else \
+            self._model.get_system().GetMyContextFromRoot(root_context)
         # One row per step: room for the steps of a run at max_step_size, doubled if it takes more.
+        # An eager row: the ports' values, then r and B η from the model at the state if it is read.
         config = self._station.scenario.simulator_config
         expected = self._station.scenario.duration / max(config.max_step_size, 1e-3)
-        self._data = np.empty((int(min(max(expected, 256), 1 << 16)), self._width if self._eager else start))
+        eager_width = self._width + (0 if self._model is None else 2 * self._p)
+        self._data = np.empty((int(min(max(expected, 256), 1 << 16)), eager_width if self._eager else start))
         self._size = 0
 
     def _port_contexts(self, root_context) -> dict:
@@ -109,7 +118,12 @@ class StepRecorder:
         row = self._data[self._size]
         row[0] = root_context.get_time()
         if self._eager:   # every value is evaluated before the row counts: a row is whole or absent
-            row[1:] = self._port_row(self._contexts)
+            width = self._width
+            row[1:width] = self._port_row(self._contexts)
+            if self._model is not None:   # evaluated for τ already: the same object the controller read
+                values = self._model.Eval(self._model_context).values
+                row[width:width + self._p] = values.r
+                row[width + self._p:] = values.B @ values.eta
         else:
             if self._continuous:
                 row[1:1 + self._continuous] = root_context.get_continuous_state_vector().CopyToVector()
@@ -144,9 +158,12 @@ class StepRecorder:
         ṙ = B η where the evaluation gave them (the station's model at state), else None."""
         recorded = self._data[:self._size]
         if self._eager:
-            return recorded, None, None
+            width, p = self._width, self._p
+            if self._model is None:
+                return recorded, None, None
+            return recorded[:, :width], recorded[:, width:width + p], recorded[:, width + p:]
         scratch, ctx = self._scratch, self._port_contexts(self._scratch)
-        model = self._model_port()
+        model = self._model
         model_context = None if model is None else model.get_system().GetMyContextFromRoot(scratch)
         rows = np.empty((self._size, self._width))
         r = np.empty((self._size, self._p)) if model is not None else None

@@ -27,7 +27,9 @@ class RunMonitor:
     """The simulator's monitor, called after every step (and at Initialize); it only observes.
 
     It stops a run whose state turns non-finite, records the step's (t, x) (sim/log.StepRecorder:
-    a copy; the log's values are evaluated at those states after the run), draws the live viewer (throttled by wall time) and prints progress. It never writes to
+    a copy; the log's values are evaluated at those states after the run, or read from the
+    cache of a first-same-as-last scheme's last stage), draws the live viewer (throttled by
+    wall time) and prints progress. It never writes to
     the context (Drake hands a monitor a const one): the physics, the projection
     formulation's drift correction included, is in the diagram (systems/projection.py). None
     of it adds an event, so the steps are the integrator's alone.
