@@ -33,6 +33,7 @@ from drake_mm.model.loader import load_description
 from drake_mm.model.plant_builder import add_robot
 from drake_mm.scenario.loading import load_scenario
 from drake_mm.sim.run import run_scenario
+from drake_mm.sim.simulator import FIRST_SAME_AS_LAST
 from drake_mm.station.closed_loop import build_closed_loop
 
 TOLERANCES = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
@@ -43,6 +44,9 @@ TOLERANCES = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
 DEFAULT_TARGETS = {"final_task_error_norm": 1e-6, "peak_error_vs_analytic": 2e-6,
                    "max_constraint_residual": 1e-7, "constraint_drift_distance": 1e-6}
 PROJECTION_ONLY = ("max_constraint_residual", "constraint_drift_distance")
+MARGIN = 1.5   # a default meets each target with this factor to spare on the paper example
+# The projection's step-end drift target holds on these too (6-7-DOF arms on a differential drive).
+ARM_CHECKS = ("puma560_diffdrive", "planar_arm_4")
 DEFAULT_CANDIDATES = [(scheme, accuracy) for scheme in ("runge_kutta3", "bogacki_shampine3", "runge_kutta5")
                       for accuracy in (1e-4, 1e-5, 2e-6, 1e-6, 1e-7)]
 # The targets of issue 23 (`drake-mm bench` prints each figure beside its target).
@@ -62,7 +66,9 @@ def analytic_peak_error(scenario) -> float:
 def accuracy_table(formulations=("projection", "reduced"), candidates=None) -> dict:
     """Cost and accuracy of each (scheme, accuracy) on the paper example (evaluations, wall, final
     task error, peak error vs the analytic peak, step-end drift and drift distance), and per
-    formulation the cheapest (fewest evaluations) that meets DEFAULT_TARGETS."""
+    formulation the cheapest that meets DEFAULT_TARGETS with MARGIN to spare (and, for the
+    projection, the step-end drift target on ARM_CHECKS). Cost: the evaluations, plus one per step
+    for a scheme whose log is evaluated after the run (not first-same-as-last)."""
     rows = []
     analytic = analytic_peak_error(load_scenario("paper_5dof"))
     for scheme, accuracy in candidates or DEFAULT_CANDIDATES:
@@ -75,16 +81,46 @@ def accuracy_table(formulations=("projection", "reduced"), candidates=None) -> d
                         "constraint_drift_distance": s["constraint_drift_distance"]}
             held = {k: v for k, v in DEFAULT_TARGETS.items() if formulation == "projection" or k not in PROJECTION_ONLY}
             rows.append({"scheme": scheme, "accuracy": accuracy, "formulation": formulation, **measured,
-                         "derivative_evaluations": s["derivative_evaluations"], "wall_time_s": s["wall_time_s"],
-                         "meets": s["status"] == "ok" and all(measured[k] <= v for k, v in held.items())})
-    cheapest = {}
+                         "derivative_evaluations": s["derivative_evaluations"], "steps": s["steps"],
+                         "wall_time_s": s["wall_time_s"],
+                         "meets": s["status"] == "ok" and all(measured[k] <= v / MARGIN for k, v in held.items())})
+    for row in rows:
+        # A scheme that is not first-same-as-last has each step's log evaluated after the run (sim/log.py).
+        row["cost"] = row["derivative_evaluations"] + (0 if row["scheme"] in FIRST_SAME_AS_LAST else row["steps"])
+    cheapest, arm_checks = {}, []
     for formulation in formulations:
-        meeting = [r for r in rows if r["formulation"] == formulation and r["meets"]]
-        best = min(meeting, key=lambda r: r["derivative_evaluations"], default=None)
+        meeting = sorted((r for r in rows if r["formulation"] == formulation and r["meets"]), key=lambda r: r["cost"])
+        best = None
+        for row in meeting:
+            if formulation == "projection":   # the drift target on 6-7-DOF arms too
+                checks = [dict(_arm_drift(name, row["scheme"], row["accuracy"]), scheme=row["scheme"],
+                               accuracy=row["accuracy"]) for name in ARM_CHECKS]
+                arm_checks += checks
+                if not all(c["max_constraint_residual"] <= DEFAULT_TARGETS["max_constraint_residual"] for c in checks):
+                    continue
+            best = row
+            break
         cheapest[formulation] = None if best is None else {
-            "integration_scheme": best["scheme"], "accuracy": best["accuracy"], "evaluations": best["derivative_evaluations"]}
-    return {"rows": rows, "analytic_peak_error": analytic, "targets": DEFAULT_TARGETS,
-            "cheapest_meeting_targets": cheapest}
+            "integration_scheme": best["scheme"], "accuracy": best["accuracy"], "evaluations": best["derivative_evaluations"],
+            "cost": best["cost"]}
+    return {"rows": rows, "analytic_peak_error": analytic, "targets": DEFAULT_TARGETS, "margin": MARGIN,
+            "arm_checks": arm_checks, "cheapest_meeting_targets": cheapest}
+
+
+def _arm_drift(name: str, scheme: str, accuracy: float) -> dict:
+    """The projection's step-end drift of a 6-7-DOF arm on a differential drive at (scheme, accuracy)."""
+    if name == "planar_arm_4":   # 7 DOF: the generated planar arm of 4 links on the paper's base
+        path = Path(tempfile.gettempdir()) / "drake_mm_bench_arm4.yaml"
+        path.write_text(generated_arm_description(4))
+        text = (f"robot: {path}, initial_positions: [0, 0, 0, 0.3, 0.2, 0.2, 0.2], initial_velocities: "
+                f"[0.1, 0.1, 0.1, 0.1, 0.1, 0.1], reference: {{goal: [0.6, 0.3, 0.8]}}, ")
+        scenario = load_scenario("paper_5dof", f"{{{text}simulator_config: {{integration_scheme: {scheme}, "
+                                               f"accuracy: {accuracy}}}}}")
+    else:
+        scenario = load_scenario(name, f"{{simulator_config: {{integration_scheme: {scheme}, accuracy: {accuracy}}}}}")
+    s = run_scenario(scenario).summary
+    return {"robot": name, "max_constraint_residual": s["max_constraint_residual"],
+            "constraint_drift_distance": s["constraint_drift_distance"], "status": s["status"]}
 
 
 def _plant_floor(description):
@@ -319,16 +355,19 @@ def format_table(r: dict) -> str:
                       f"|peak - analytic {a['analytic_peak_error']:.6f}| <= {targets['peak_error_vs_analytic']:g}; projection: "
                       f"max |A^T qdot| <= {targets['max_constraint_residual']:g} m/s, "
                       f"drift <= {targets['constraint_drift_distance']:g} m):",
-                  "    scheme             accuracy  formulation  evals   wall s   final err  peak diff  max res   drift m   meets"]
+                  "    scheme             accuracy  formulation  evals   cost   wall s   final err  peak diff  max res   drift m   meets"]
         for row in a["rows"]:
             lines.append(f"    {row['scheme']:18s} {row['accuracy']:8.0e}  {row['formulation']:11s} "
-                         f"{row['derivative_evaluations']:6d} {row['wall_time_s']:8.3f}   {row['final_task_error_norm']:.1e}"
+                         f"{row['derivative_evaluations']:6d} {row['cost']:6d} {row['wall_time_s']:8.3f}   {row['final_task_error_norm']:.1e}"
                          f"    {row['peak_error_vs_analytic']:.1e}   {row['max_constraint_residual']:.1e}   "
                          f"{row['constraint_drift_distance']:.1e}   {'yes' if row['meets'] else 'no'}")
+        for c in a["arm_checks"]:
+            lines.append(f"    projection {c['scheme']} @ {c['accuracy']:g} on {c['robot']}: max |A^T qdot| "
+                         f"{c['max_constraint_residual']:.1e} m/s, drift {c['constraint_drift_distance']:.1e} m")
         for formulation, best in a["cheapest_meeting_targets"].items():
-            chosen = "none" if best is None else \
-                f"{best['integration_scheme']} @ {best['accuracy']:g} ({best['evaluations']} evaluations)"
-            lines.append(f"    cheapest meeting the targets, {formulation}: {chosen}")
+            chosen = "none" if best is None else (f"{best['integration_scheme']} @ {best['accuracy']:g} "
+                                                  f"({best['evaluations']} evaluations, cost {best['cost']})")
+            lines.append(f"    cheapest meeting the targets x {a['margin']:g}, {formulation}: {chosen}")
     lines += ["", "  scaling (differential drive + planar arm):", "    links  dof   plant us   diagram us   ratio"]
     for row in r["scaling"]:
         lines.append(f"    {row['links']:5d} {row['dof']:4d} {row['plant_us']:10.1f} {row['diagram_us']:12.1f} {row['ratio']:7.1f}")

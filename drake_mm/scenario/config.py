@@ -51,13 +51,15 @@ class ReferenceConfig:
 
 # (integration_scheme, accuracy) each formulation gets unless the scenario sets either: the
 # cheapest setting in the accuracy-vs-cost table `drake-mm bench` prints (README, Performance)
-# that meets, on the paper example, final task error ≤ 1e-6 and a peak error within 2e-6 of the
-# analytic one, and for the projection a step-end |Aᵀq̇| ≤ 1e-7 m/s on every bundled robot and on
-# 6–7-DOF arms on a differential drive (∫|Aᵀq̇|dt ≤ 1e-6 m over the paper run).
+# that meets, on the paper example and with a factor 1.5 to spare, final task error ≤ 1e-6 and
+# a peak error within 2e-6 of the analytic one, and for the projection a step-end |Aᵀq̇| ≤ 1e-7
+# m/s (also on 6–7-DOF arms on a differential drive) and ∫|Aᵀq̇|dt ≤ 1e-6 m over the paper run.
+# Cost: the evaluations, plus one per step where the log is evaluated after the run (sim/log.py).
 # projection: runge_kutta3 @ 1e-6 (1596 evaluations; @ 2e-6 puma560_diffdrive drifts 1.1e-7 m/s,
 #   bogacki_shampine3 drifts 1e-5 on the 6–7-DOF arms at any accuracy tried).
 # reduced: bogacki_shampine3 @ 1e-5 (608 evaluations; it holds Aᵀq̇ = 0 exactly, so only the task
-#   targets apply); its last stage is at the step's end, so the run's monitor reads that cache.
+#   targets apply); its last stage is at the step's end, so the run's monitor reads that cache
+#   (runge_kutta3 @ 1e-4, 444 + 146, is as cheap but its peak error is 1.8e-6 off).
 # contact: a discrete plant; the integrator takes no steps.
 FORMULATION_INTEGRATORS = {"projection": ("runge_kutta3", 1e-6), "reduced": ("bogacki_shampine3", 1e-5),
                            "contact": ("runge_kutta3", 1e-6)}

@@ -232,7 +232,7 @@ def with_derived(robot, log: dict, r: np.ndarray | None = None) -> dict:
 def task_errors(robot, r_des: np.ndarray, r: np.ndarray) -> np.ndarray:
     """r̃ = r_d − r row by row (kernels.task_error), column-wise unless a frame is a pose (its
     rotation error is not a difference)."""
-    codes, size = robot.plant_model.task_code, len(r)
+    codes = robot.plant_model.task_code
     if any(code == kernels.POSE for code in codes):
         return np.array([robot.task_error(rd, ri) for rd, ri in zip(r_des, r)]).reshape(r.shape)
     error = r_des - r
