@@ -23,6 +23,9 @@ CASES = ([(name, f"{{duration: 0.3, formulation: {f}, {LAZY}}}") for name in SCE
                             f"[0.9, 0.2, 0.6]], durations: [0.4, 0.4]}}}}"),
              ("paper_5dof", f"{{duration: 0.5, {LAZY}, controller: {{rate: 200.0}}}}"),
              ("paper_5dof", f"{{duration: 0.2, formulation: contact, {LAZY}}}"),
+             # the controller's model is not the plant's: r and B η row by row from the simulated robot
+             *[("paper_5dof", f"{{duration: 0.5, formulation: {f}, {LAZY}, model_mismatch: {{mass_scale: [1.2]}}}}")
+               for f in ("projection", "reduced")],
          ])
 
 

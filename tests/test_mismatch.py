@@ -86,11 +86,14 @@ def test_uniformly_scaled_true_masses_divide_the_gains(paper_robot, formulation)
         / scenario.reference.duration
     gains = {"K0": scenario.controller.K0[0], "K1": scenario.controller.K1[0]}
     assert len(set(scenario.controller.K0)) == len(set(scenario.controller.K1)) == 1   # one scalar ODE for all rows
-    nominal = _run(formulation).summary["peak_task_error_norm"]
+    # The peak to 1e-5 needs runge_kutta3 @ 1e-6 (the reduced formulation's default, bogacki_shampine3
+    # @ 1e-5, holds it to 2e-6 absolute, 1e-4 relative: README, Performance).
+    pinned = ", simulator_config: {integration_scheme: runge_kutta3, accuracy: 1e-6}"
+    nominal = _run(formulation, pinned).summary["peak_task_error_norm"]
     assert nominal == pytest.approx(speed / (4 * np.e), rel=1e-5)
     assert _linear_error_peak(1.0, speed, **gains) == pytest.approx(speed / (4 * np.e), rel=1e-6)
     for c in (2.0, 0.5):
-        s = _run(formulation, f", model_mismatch: {{mass_scale: [{c}]}}").summary
+        s = _run(formulation, f"{pinned}, model_mismatch: {{mass_scale: [{c}]}}").summary
         assert s["status"] == "ok" and s["model_mismatch"] is True and s["model_mismatch_fields"] == "mass_scale"
         # 2 % covers the neglected (1 − 1/c) M⁻¹m terms (velocities ~0.2 m/s); c = 2 vs 0.5 differ by 3×.
         assert s["peak_task_error_norm"] == pytest.approx(_linear_error_peak(c, speed, **gains), rel=2e-2), c
