@@ -95,3 +95,20 @@ def test_the_summary_reports_the_drift_distance_of_the_projection():
     s = run_scenario(load_scenario("paper_5dof", "{duration: 2.0, simulator_config: {accuracy: 1e-4}}")).summary
     # Loose accuracy: every step drifts, and ∫|Aᵀq̇|dt is bounded by the peak residual times the time.
     assert 0 < s["constraint_drift_distance"] <= s["max_constraint_residual"] * 2.0
+
+
+@pytest.mark.parametrize("scheme", ["runge_kutta3", "bogacki_shampine3"])   # recorded after the run, read eagerly
+def test_a_non_finite_state_fails_the_run_before_any_evaluation_and_is_not_recorded(scheme):
+    from pydrake.systems.framework import EventStatus
+    station = build_closed_loop(load_scenario("paper_5dof", f"{{formulation: reduced, duration: 0.1, "
+                                              f"simulator_config: {{integration_scheme: {scheme}}}}}"))
+    simulator, monitor = prepare_simulator(station)
+    simulator.Initialize()
+    context = simulator.get_mutable_context()
+    rows = len(monitor.recorder)
+    x = context.get_continuous_state_vector().CopyToVector()
+    x[0] = np.nan
+    context.SetContinuousState(x)
+    status = monitor(context)
+    assert status.severity() == EventStatus.Severity.kFailed and "non-finite" in status.message()
+    assert len(monitor.recorder) == rows

@@ -117,8 +117,11 @@ class StepRecorder:
             self._data = np.concatenate([self._data, np.empty_like(self._data)])
         row = self._data[self._size]
         row[0] = root_context.get_time()
-        if self._eager:   # every value is evaluated before the row counts: a row is whole or absent
-            width = self._width
+        if self._eager:
+            # The state is checked before any evaluation: a non-finite one fails the run, not a kernel.
+            if not np.isfinite(_physical_state(root_context)).all():
+                return False
+            width = self._width   # every value is evaluated before the row counts: a row is whole or absent
             row[1:width] = self._port_row(self._contexts)
             if self._model is not None:   # evaluated for τ already: the same object the controller read
                 values = self._model.Eval(self._model_context).values
@@ -129,11 +132,10 @@ class StepRecorder:
                 row[1:1 + self._continuous] = root_context.get_continuous_state_vector().CopyToVector()
             for i, (a, b) in enumerate(self._groups):
                 row[a:b] = root_context.get_discrete_state(i).value()
-        # The physical state: continuous, or (formulation contact, a discrete plant) discrete; other
-        # discrete state may be NaN by design (the projection's step starts before the first step).
-        physical = row[1:1 + self._continuous] if self._continuous and not self._eager else row[1:]
-        if not np.isfinite(physical).all():
-            return False
+            # The physical state: continuous, or (a discrete plant) discrete; other discrete state may
+            # be NaN by design (the projection's step starts before the first step).
+            if not np.isfinite(row[1:1 + self._continuous] if self._continuous else row[1:]).all():
+                return False
         self._size += 1
         return True
 
@@ -208,6 +210,14 @@ class StepRecorder:
             start += size
         self.task_rate = rate
         return with_derived(self._station.robot, log, r)
+
+
+def _physical_state(context) -> np.ndarray:
+    """The diagram's state: continuous, or (formulation contact, a discrete plant) discrete."""
+    if context.num_continuous_states():
+        return context.get_continuous_state_vector().CopyToVector()
+    discrete = context.get_discrete_state()
+    return np.concatenate([discrete.get_vector(i).value() for i in range(discrete.num_groups())] or [np.zeros(0)])
 
 
 def with_derived(robot, log: dict, r: np.ndarray | None = None) -> dict:
