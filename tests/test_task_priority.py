@@ -112,7 +112,10 @@ def test_closed_loop_top_task_follows_its_error_dynamics_under_conflict(paper_ro
     q0 = [0.0, 0.0, 0.0, 0.3, 0.6]
     r0 = paper_robot.task_pose(np.array(q0))
     goal = (r0 + np.array([0.15, -0.1, 0.3])).tolist()
+    # The error to 1e-6 of the analytic one along the way needs runge_kutta3 @ 1e-6 (the reduced
+    # formulation's default, bogacki_shampine3 @ 1e-5, is 1.4e-6 off here).
     scenario = load_scenario("paper_5dof", "{formulation: reduced, duration: 2.0, log_period: 0.05, "
+                                           "simulator_config: {integration_scheme: runge_kutta3, accuracy: 1e-6}, "
                                            f"initial_positions: {q0}, reference: "
                                            f"{{start: {goal}, goal: {goal}, duration: 1.0}}}}")
     tasks = [PriorityTask("r", [0, 1, 2], K0=[16.0] * 3, K1=[8.0] * 3),
