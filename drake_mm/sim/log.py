@@ -76,6 +76,7 @@ class StepRecorder:
         self._groups = []   # (start, end) of each discrete group in a row, after t and x_c
         self.task_rate = None   # ṙ = B η at the steps, set by `arrays` when the evaluation gave it
         self._model = self._model_context = None
+        self._scratch = None   # the context the log is evaluated on after the run (not eager)
 
     def bind(self, root_context) -> None:
         """Uses this diagram context (the simulator's) from now on; sizes the table for the run."""
