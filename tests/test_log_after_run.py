@@ -52,6 +52,13 @@ def test_the_log_evaluated_after_the_run_equals_reading_every_port_at_every_step
     robot = station.robot
     assert np.array_equal(per_step["r"], np.array([robot.task_pose(q) for q in per_step["q"]]).reshape(
         per_step["r"].shape))
+    # r̃ and Aᵀq̇, computed column-wise, are the Robot API's row by row (to rounding: numpy's and
+    # the compiled kernels' sin/cos may differ in the last bit).
+    for key, row_by_row in (("task_error", [robot.task_error(rd, r) for rd, r in zip(per_step["r_des"], per_step["r"])]),
+                            ("constraint_residual", [robot.constraint_residual(q, v)
+                                                     for q, v in zip(per_step["q"], per_step["v"])])):
+        np.testing.assert_allclose(per_step[key], np.array(row_by_row).reshape(per_step[key].shape), rtol=1e-12,
+                                   atol=1e-12 * max(1.0, float(np.max(np.abs(per_step["v"]), initial=0.0))), err_msg=key)
     # Every summary number (the peak error from the evaluation's B η: the same to rounding).
     numbers, eager_numbers = dict(facts.numbers), dict(eager_facts.numbers)
     peak, eager_peak = numbers.pop("peak_task_error_norm"), eager_numbers.pop("peak_task_error_norm")
