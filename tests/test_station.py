@@ -193,11 +193,15 @@ BEFORE_THE_STATION = {
 
 @pytest.mark.parametrize("formulation", BEFORE_THE_STATION)
 def test_the_default_closed_loop_reproduces_the_run_before_the_station(formulation, paper_run):
-    if formulation == "projection":   # the bundled scenario's formulation: its run, shared
-        summary = paper_run.summary
-        assert summary["formulation"] == "projection"
+    # At the integrator those runs used (runge_kutta3 @ 1e-6; the reduced formulation's default is
+    # bogacki_shampine3 @ 1e-5 since, scenario/config.FORMULATION_INTEGRATORS).
+    scenario = load_scenario("paper_5dof", f"{{formulation: {formulation}, simulator_config: "
+                                           "{integration_scheme: runge_kutta3, accuracy: 1e-6}}")
+    if repr(scenario.simulator_config) == repr(load_scenario("paper_5dof").simulator_config) and \
+            formulation == "projection":
+        summary = paper_run.summary   # the bundled scenario itself (projection's default integrator): its run
     else:
-        summary = drake_mm.run_scenario(load_scenario("paper_5dof", f"{{formulation: {formulation}}}")).summary
+        summary = drake_mm.run_scenario(scenario).summary
     assert summary["status"] == "ok"
     assert {k: summary[k] for k in BEFORE_THE_STATION[formulation]} == BEFORE_THE_STATION[formulation]
 
