@@ -71,6 +71,13 @@ def written(path, text):
     return path
 
 
+def pytest_xdist_auto_num_workers(config):
+    """`-n auto` (pyproject's addopts): one test process per core, at most 4 (each holds Drake, numba's
+    kernels and a plant or two: a few hundred MB), at least 1."""
+    import os
+    return max(1, min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 4))
+
+
 def has_example_robot_data(robot_dir: str) -> bool:
     """Is example-robot-data's `robots/<robot_dir>` installed (the stock_arms extra: TIAGo, PR2)?"""
     return any((Path(root) / "cmeel.prefix/share/example-robot-data/robots" / robot_dir).is_dir()
