@@ -72,3 +72,14 @@ def test_a_start_time_far_before_zero_is_blamed_not_the_duration():
     with pytest.raises(ScenarioError, match=r"--scenario_text: simulator_config.start_time: is -1e\+300 s, so the "
                                             r"run needs"):
         load_scenario("paper_5dof", "{simulator_config: {start_time: -1e300}}")
+
+
+def test_exponent_numbers_are_numbers_in_every_field_kind():
+    """YAML 1.2 reads 1e-3 as a number; PyYAML (1.1, inside Drake's Python loader) as text, which a field
+    taking a number or a list refused: 'cannot accept a yaml value '1e-3' of type str'."""
+    import yaml
+    from drake_mm.scenario.loading import load_scenario
+    s = load_scenario("paper_5dof", "{controller: {rate: 5e2, noise: {q: 1e-3, eta: [2e-3, 0, 0, 1E-4], seed: 1}}}")
+    assert s.controller.noise.q == 1e-3 and s.controller.noise.eta == [2e-3, 0.0, 0.0, 1e-4]
+    assert s.controller.rate == 500.0
+    assert yaml.safe_load("a: 1e-3") == {"a": "1e-3"}   # PyYAML's own SafeLoader is left as it is

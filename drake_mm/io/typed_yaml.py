@@ -26,10 +26,16 @@ import typing
 import numpy as np
 import yaml
 from pydrake.common import pretty_class_name
+from pydrake.common import yaml as drake_yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from drake_mm.io.errors import InputError, one_line_error, raising_as
-from drake_mm.io.yaml_input import plain, read_untyped
+from drake_mm.io.yaml_input import plain, read_exponents_as_numbers, read_untyped
+
+# Drake's Python loader reads the text with PyYAML (YAML 1.1): `1e-3` is a string there, which a float
+# field takes (converted) but a number-or-list field (noise: {q: 1e-3}) refuses. Its loader class is
+# private; what it reads is made YAML 1.2's here, as drake_mm's own reading (yaml_input) already is.
+read_exponents_as_numbers(drake_yaml._SchemaLoader)
 
 
 def _is_number(x) -> bool:

@@ -58,10 +58,17 @@ class _TagTolerantLoader(yaml.SafeLoader):
         return tuple(duplicates)
 
 
-# PyYAML (YAML 1.1) reads `1e3` and `1e-9` as strings; Drake (YAML 1.2) as numbers.
-_TagTolerantLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-    list("-+0123456789"))
+# PyYAML (YAML 1.1) reads `1e3` and `1e-9` as strings; YAML 1.2 (and Drake's C++ loader) as numbers.
+YAML_12_FLOAT = re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
+
+
+def read_exponents_as_numbers(loader_class) -> None:
+    """Makes `loader_class` (a PyYAML SafeLoader subclass) read `1e-3` as the number YAML 1.2 says it is;
+    the resolver table is the subclass's own copy, so yaml.SafeLoader itself is left as it is."""
+    loader_class.add_implicit_resolver("tag:yaml.org,2002:float", YAML_12_FLOAT, list("-+0123456789"))
+
+
+read_exponents_as_numbers(_TagTolerantLoader)
 
 
 def _construct_map(loader, node):
