@@ -5,6 +5,7 @@ import re
 
 import numpy as np
 import pytest
+from conftest import load_example_robot
 
 import drake_mm
 from drake_mm.description.paths import bundled_robot_path
@@ -47,10 +48,7 @@ def test_bad_limits_are_one_line_naming_the_row(tmp_path, limits, words):
 def test_a_robot_files_joint_limits_come_from_the_file():
     """TIAGo's URDF: torso_lift_joint [0, 0.35] m, arm_1_joint [0, 2.74889357] rad (its <limit> values);
     the base coordinates unlimited."""
-    try:
-        d = drake_mm.load_description("tiago")
-    except DescriptionError as e:
-        pytest.skip(f"TIAGo not installed: {e}")
+    d = load_example_robot("tiago", "tiago_description").description   # skips only when it is not installed
     lower, upper = d.position_limits()
     names = d.position_names
     assert (lower[names.index("torso_lift_joint")], upper[names.index("torso_lift_joint")]) == (0.0, 0.35)
