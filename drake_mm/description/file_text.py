@@ -36,7 +36,8 @@ _BYTES: collections.OrderedDict = collections.OrderedDict()
 _ROOTS: collections.OrderedDict = collections.OrderedDict()
 
 
-def _version(path: Path) -> tuple:
+def file_version(path: Path) -> tuple:
+    """What tells one version of a file from another: its real path, inode, mtime and size."""
     info = os.stat(path)
     return os.path.realpath(path), info.st_ino, info.st_mtime_ns, info.st_size
 
@@ -59,7 +60,7 @@ def file_bytes(path: Path) -> bytes:
         ArmFileError: missing, not a regular file, larger than the cap, unreadable.
     """
     try:
-        return _kept(_BYTES, _version(path), lambda: read_capped(path, "robot_file"))
+        return _kept(_BYTES, file_version(path), lambda: read_capped(path, "robot_file"))
     except InputError as e:
         raise ArmFileError(e.problem) from None
     except OSError as e:
@@ -83,7 +84,7 @@ def xml_root(path: Path, what: str = "URDF or SDFormat") -> ET.Element:
         except ET.ParseError as e:
             raise ArmFileError(f"could not be parsed as XML ({e}); expected a valid {what} file") from None
     try:
-        version = _version(path)
+        version = file_version(path)
     except OSError as e:
         raise ArmFileError(f"cannot be read ({e.strerror or e}); expected a readable {what} file") from None
     return _kept(_ROOTS, version, parse)

@@ -27,6 +27,7 @@ BASE_KINDS = ("differential_drive", "omnidirectional", "car_like", "differential
 # Number of wheel constraints k of each kind (n − k actuators).
 BASE_CONSTRAINTS = {"differential_drive": 1, "omnidirectional": 0, "car_like": 2, "differential_drive_wheels": 3}
 TASK_KINDS = ("planar_posture", "position", "pose")
+TASK_SIZES = {"planar_posture": 3, "position": 3, "pose": 6}   # rows of r per task frame of each kind
 VISUAL_SIZES = {"box": 3, "cylinder": 2, "sphere": 1}
 # Sanity ranges: a value beyond them is a units mistake (or a typo), and would
 # overflow the inertias Drake computes (mass x length^2) long before it meant anything.
@@ -121,6 +122,11 @@ class TaskFrame:
     frame: str = ""
     kind: str = "position"   # position | pose (planar_posture is a single-frame task: Task.kind)
     end_effector_offset: typing.List[Angle] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    @property
+    def size(self) -> int:
+        """Its rows of r: 3, or 6 for a pose."""
+        return TASK_SIZES[self.kind]
 
 
 @dataclasses.dataclass

@@ -24,7 +24,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_mm.io import file_access
-from drake_mm.description.file_text import ArmFileError, xml_root
+from drake_mm.description.file_text import ArmFileError, file_version, xml_root
 from drake_mm.model.arm_file import add_arm_file, configure_parser
 from drake_mm.description.arm_section import arm_roots
 from drake_mm.io.resources import models_dir
@@ -33,7 +33,7 @@ from drake_mm.description.values import err
 from drake_mm.io.errors import one_line_error, raising_as
 
 _NOTED: set = set()   # (description, arm file) pairs whose ArmFileNote was given
-_NUMBERS_CHECKED: set = set()   # (file, mtime, size) whose numbers passed check_file_numbers
+_NUMBERS_CHECKED: set = set()   # file_text.file_version of the files whose numbers passed check_file_numbers
 
 
 def parse_error(field: str, where: str, path: Path, e: Exception) -> str:
@@ -136,8 +136,7 @@ def check_file_numbers(d: RobotDescription, field: str, where: str, path: Path) 
         DescriptionError naming `field`, the file as written and the element.
     """
     try:
-        stat = path.stat()
-        key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+        key = file_version(path)
         if key in _NUMBERS_CHECKED:   # a file is parsed several times per load (robot_file, the arm, the plant)
             return
         root = xml_root(path)   # parsed once per version of the file, shared: read only

@@ -48,10 +48,12 @@ TASK_CODES = {"planar_posture": kernels.PLANAR_POSTURE, "position": kernels.POSI
 
 @dataclasses.dataclass(frozen=True)
 class TaskPart:
-    """One frame of the task: its rows' label ("" for a one-frame task), kind and Drake frame."""
+    """One frame of the task: its rows' label ("" for a one-frame task), kind, kernel code, rows of r and
+    Drake frame."""
     label: str
     kind: str
     code: int
+    size: int
     frame: object
 
 
@@ -72,7 +74,7 @@ class PlantModel:
         self.description = description
         self.world = plant.world_frame()
         # The task's frames (one, or several: two hands), r stacking their rows in order.
-        self.parts = [TaskPart(f.name, f.kind, TASK_CODES[f.kind],
+        self.parts = [TaskPart(f.name, f.kind, TASK_CODES[f.kind], f.size,
                                plant.GetFrameByName(frame.name(), handles.model_instance))
                       for f, frame in zip(description.task_frames(), handles.task_frames)]
         # "planar_posture" | "position" | "pose" for a one-frame task, else "frames".
@@ -97,7 +99,7 @@ class PlantModel:
         # One kind code per frame: the compiled kernels' task argument.
         self.task_code = np.array([part.code for part in self.parts], dtype=np.int64)
         self._poses = [k for k, part in enumerate(self.parts) if part.kind == "pose"]
-        self._rows = np.cumsum([0] + [len(TASK_ROWS[part.kind][0]) for part in self.parts])
+        self._rows = np.cumsum([0] + [part.size for part in self.parts])
         self._no_eta = np.zeros(0)
         # Float plant and a built-in base kind: `evaluate` runs as one compiled kernel after the plant calls.
         self._compiled = self.scalar_type is float and hasattr(self.constraint, "code")
@@ -205,7 +207,7 @@ class PlantModel:
         blocks = []
         for part in self.parts:
             Js = self._spatial_jacobian(context, part.frame)
-            J = kernels.zeros_for((len(TASK_ROWS[part.kind][0]), self.n), Js)
+            J = kernels.zeros_for((part.size, self.n), Js)
             kernels.run(kernels.task_jacobian_from_spatial, part.code, Js, self.yaw_signs, J)
             blocks.append(J)
         return blocks[0] if len(blocks) == 1 else np.vstack(blocks)
@@ -216,7 +218,7 @@ class PlantModel:
         blocks = []
         for part in self.parts:
             bias = self._spatial_bias(context, part.frame)
-            out = kernels.zeros_for(len(TASK_ROWS[part.kind][0]), bias)
+            out = kernels.zeros_for(part.size, bias)
             kernels.run(kernels.task_bias_from_spatial, part.code, bias, out)
             blocks.append(out)
         return blocks[0] if len(blocks) == 1 else np.concatenate(blocks)

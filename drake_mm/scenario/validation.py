@@ -36,7 +36,7 @@ MAX_CONTACT_TIME_STEP = 0.01
 
 def task_size_of(description) -> int:
     """p, the number of task coordinates: per task frame 6 for a 'pose' (x, y, z, roll, pitch, yaw), else 3."""
-    return sum(6 if frame.kind == "pose" else 3 for frame in description.task_frames())
+    return sum(frame.size for frame in description.task_frames())
 
 
 def validate_scenario(scenario: Scenario, source: str | None = None) -> None:

@@ -23,6 +23,9 @@ POSITION_LIMIT_TOLERANCE = 1e-5
 # Fraction of a torque limit that τ may exceed it by: a QP solver's tolerance (the QP at 500 Hz crosses the
 # paper robot's heading torque bound by 3e-9 of it, measured); drake_mm's clipping, not at all.
 TORQUE_LIMIT_TOLERANCE = 1e-6
+# Of base.wheel_torque_limit: the QP holds wheel torques to its solver's tolerance, and they are held
+# constant between samples.
+WHEEL_TORQUE_TOLERANCE = 1e-6
 
 
 def max_limit_violation(x, limits) -> float | None:
@@ -112,3 +115,30 @@ def position_limit_report(q, lower, upper, names) -> tuple[dict, str]:
     return {"max_position_limit_violation": worst}, (
         f"{names[i]} went {worst:.3g} beyond its limits [{lower[i]:g}, {upper[i]:g}]")
 
+
+def wheel_limit_report(description, log: dict) -> tuple[dict, str]:
+    """How far the drive wheels went beyond the base's wheel_speed_limit (rad/s) and wheel_torque_limit
+    (N·m) (0 when held or not given), and why, beyond VELOCITY_LIMIT_TOLERANCE of the speed limit (η's
+    rule) or WHEEL_TORQUE_TOLERANCE of the torque limit (held exactly between samples)."""
+    base = description.base
+    if "wheel_speeds" in log:
+        columns = {"speed": log["wheel_speeds"], "torque": log["wheel_torques"]}
+    elif base.kind == "differential_drive_wheels":   # η and τ begin with the wheels' own
+        columns = {"speed": log["eta"][:, :2], "torque": log["tau"][:, :2]}
+    else:
+        columns = {}
+    out, breaches = {}, []
+    for what, limit, unit, tolerance in (("speed", base.wheel_speed_limit, "rad/s", VELOCITY_LIMIT_TOLERANCE),
+                                         ("torque", base.wheel_torque_limit, "N·m", WHEEL_TORQUE_TOLERANCE)):
+        values = columns.get(what)
+        if limit is None or values is None or len(values) == 0:
+            out[f"max_wheel_{what}_limit_violation"] = 0.0
+            continue
+        over = np.abs(values) - limit
+        worst = float(max(np.max(over), 0.0))
+        out[f"max_wheel_{what}_limit_violation"] = worst if math.isfinite(worst) else None   # JSON has no NaN
+        if not worst <= tolerance * limit:   # NaN too
+            side = ("left", "right")[int(np.unravel_index(np.nanargmax(over), over.shape)[1])]
+            breaches.append(f"the {side} wheel's {what} went {worst:.3g} {unit} beyond base.wheel_{what}_limit "
+                            f"{limit:g} {unit}")
+    return out, "; ".join(breaches)

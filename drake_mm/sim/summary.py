@@ -11,17 +11,12 @@ import math
 
 import numpy as np
 
-from drake_mm.sim.actuator_limits import (VELOCITY_LIMIT_TOLERANCE, position_limit_report, saturation_time,
-                                          torque_limit_report, velocity_limit_report)
+from drake_mm.sim.actuator_limits import (position_limit_report, saturation_time, torque_limit_report,
+                                          velocity_limit_report, wheel_limit_report)
 from drake_mm.sim.log import drift_distance, peak_error_norm, slip_summary
 from drake_mm.sim.results import SUMMARY
 from drake_mm.systems.qp_controller import TICK_NAMES
 from drake_mm.station.closed_loop import ClosedLoop, find_qp
-
-
-# Of base.wheel_torque_limit: the QP holds wheel torques to its solver's tolerance, and they are held
-# constant between samples.
-WHEEL_TORQUE_TOLERANCE = 1e-6
 
 
 def finite_or_none(x):
@@ -132,34 +127,6 @@ def measure(station: ClosedLoop, log: dict, status: str, reason: str, sim_time: 
     }
     return RunFacts(station, status, reason, exception, sim_time, wall, numbers, tuple(last), breach,
                     position_breach, wheel_breach, torque_breach)
-
-
-def wheel_limit_report(description, log: dict) -> tuple[dict, str]:
-    """How far the drive wheels went beyond the base's wheel_speed_limit (rad/s) and wheel_torque_limit
-    (N·m) (0 when held or not given), and why, beyond VELOCITY_LIMIT_TOLERANCE of the speed limit (η's
-    rule) or WHEEL_TORQUE_TOLERANCE of the torque limit (held exactly between samples)."""
-    base = description.base
-    if "wheel_speeds" in log:
-        columns = {"speed": log["wheel_speeds"], "torque": log["wheel_torques"]}
-    elif base.kind == "differential_drive_wheels":   # η and τ begin with the wheels' own
-        columns = {"speed": log["eta"][:, :2], "torque": log["tau"][:, :2]}
-    else:
-        columns = {}
-    out, breaches = {}, []
-    for what, limit, unit, tolerance in (("speed", base.wheel_speed_limit, "rad/s", VELOCITY_LIMIT_TOLERANCE),
-                                         ("torque", base.wheel_torque_limit, "N·m", WHEEL_TORQUE_TOLERANCE)):
-        values = columns.get(what)
-        if limit is None or values is None or len(values) == 0:
-            out[f"max_wheel_{what}_limit_violation"] = 0.0
-            continue
-        over = np.abs(values) - limit
-        worst = float(max(np.max(over), 0.0))
-        out[f"max_wheel_{what}_limit_violation"] = finite_or_none(worst)
-        if not worst <= tolerance * limit:   # NaN too
-            side = ("left", "right")[int(np.unravel_index(np.nanargmax(over), over.shape)[1])]
-            breaches.append(f"the {side} wheel's {what} went {worst:.3g} {unit} beyond base.wheel_{what}_limit "
-                            f"{limit:g} {unit}")
-    return out, "; ".join(breaches)
 
 
 def qp_ticks(station: ClosedLoop, root_context) -> dict:

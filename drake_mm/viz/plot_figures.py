@@ -135,11 +135,16 @@ def _heading_arrows(ax, q, color, count=12):
               scale_units="xy", scale=1.0 / (0.08 * span), width=0.004, alpha=0.8)
 
 
+def _frame_label(name: str) -> str:
+    """The task frame a row of r (or r̃) belongs to: `label` of `label.x_e`; "" for a one-frame task's `x_e`."""
+    return name.split(".")[0] if "." in name else ""
+
+
 def _frame_columns(run) -> list[tuple[str, int, int]]:
     """(label, column of x, column of y) of each task frame in r: `x_e`, `y_e` for one frame,
     `label.x_e`, `label.y_e` per frame for several (the first two columns when r has no names)."""
     names = run.names("task_names", run.log["r"].shape[1])
-    frames = [(name[:-len(".x_e")], k, names.index(name[:-len("x_e")] + "y_e")) for k, name in enumerate(names)
+    frames = [(_frame_label(name), k, names.index(name[:-len("x_e")] + "y_e")) for k, name in enumerate(names)
               if name.endswith(".x_e") and name[:-len("x_e")] + "y_e" in names]
     return frames or [("", 0, 1)]
 
@@ -283,10 +288,10 @@ def _error_norms(run):
     e = run.log["task_error"]
     units = run.units("task_units", e.shape[1])
     names = run.names("task_error_names", e.shape[1])
-    labels = list(dict.fromkeys(name.split(".")[0] if "." in name else "" for name in names))
+    labels = list(dict.fromkeys(_frame_label(name) for name in names))
     norms = []
     for label in labels:
-        mine = [k for k, name in enumerate(names) if (name.split(".")[0] if "." in name else "") == label]
+        mine = [k for k, name in enumerate(names) if _frame_label(name) == label]
         pos = [k for k in mine if units[k] == "m"]
         ang = [k for k in mine if units[k] == "rad"]
         if not pos and not ang:

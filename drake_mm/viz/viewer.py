@@ -253,7 +253,7 @@ class RobotView:
         self._last_live = (-np.inf, None)   # (wall time, sim time) of the last live draw
         # One set of overlays per task frame (each its own path and target); the first draws the base trail.
         frames = description.task_frames()
-        scale, rows = self._robot_size(), np.cumsum([0] + [6 if f.kind == "pose" else 3 for f in frames])
+        scale, rows = self._robot_size(), np.cumsum([0] + [f.size for f in frames])
         self.frame_overlays = [RunOverlays(meshcat, f.kind, reference, scale=scale,
                                            path=OVERLAY_PATH if len(frames) == 1 else f"{OVERLAY_PATH}/{f.name}",
                                            rows=None if len(frames) == 1 else slice(rows[k], rows[k + 1]),
