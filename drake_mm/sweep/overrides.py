@@ -10,7 +10,6 @@ validation, so an invalid value is an InputError that the run reports as its row
 import copy
 import dataclasses
 import hashlib
-import json
 import math
 import typing
 import warnings

@@ -33,14 +33,12 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from drake_mm.io import atomic_io, interrupts
 from drake_mm.sweep.executors import (TRACEBACK, Progress, SchedulerLost, check_dask_address, connect_dask, execute,
-                                      quiet_once_lost, row_of, run_one)
-from drake_mm.sweep.overrides import BaseScenarios, base_scenario, build_override, validate_spec
-from drake_mm.sweep.runs import RunSpec, base_fingerprint, expand, iter_runs, scenario_for, spec_fingerprint
-from drake_mm.sweep.spec import DEFAULT_MAX_RUNS, Distribution, SweepError, SweepSpec, check_size, count_runs, load_sweep
+                                      quiet_once_lost, row_of)
+from drake_mm.sweep.overrides import BaseScenarios, validate_spec
+from drake_mm.sweep.runs import base_fingerprint, iter_runs, spec_fingerprint
+from drake_mm.sweep.spec import DEFAULT_MAX_RUNS, SweepError, SweepSpec, check_size
 from drake_mm.sweep.table import Table, columns_for, load_table, read_rows, write_columnar
 
 class SweepInterrupted(Exception):
