@@ -402,7 +402,8 @@ def test_the_active_set_solution_is_the_qp_optimum_from_a_solver(rng):
 
 
 def test_the_qp_runs_on_the_discrete_contact_plant_with_its_ticks_counted():
-    """Formulation contact checks its whole discrete state for finiteness: the QP's tick counters must be finite."""
+    """The QP sampled on formulation contact's discrete plant (it failed at t = 0 there: its tick counters'
+    NaN read as the plant's state; see also test_station's non-finite controller state)."""
     result = run_scenario(load_scenario("paper_5dof", "{formulation: contact, duration: 1.0, controller: {kind: qp}}"),
                           replay=False)
     s = result.summary

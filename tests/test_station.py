@@ -230,3 +230,25 @@ def test_the_task_space_qp_is_a_controller_the_closed_loop_takes_as_it_is():
     summary = run_closed_loop(loop).summary
     assert summary["status"] == "ok" and summary["final_task_error_norm"] < 1e-6
     assert 0.01 < summary["peak_task_error_norm"] < 0.03   # the paper's transient (0.020 under ID + RAC)
+
+
+def test_a_users_controller_may_hold_non_finite_discrete_state_on_the_discrete_plant():
+    """Formulation contact's plant is discrete: the run checks the plant's state for finiteness, not every
+    discrete state in the diagram (a controller's own, here NaN until it has a measurement, is its business)."""
+    from pydrake.systems.framework import LeafSystem
+    from pydrake.systems.primitives import ConstantVectorSource
+    from drake_mm.sim.run import run_closed_loop
+
+    class NotYetMeasured(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.DeclareDiscreteState(np.array([np.nan]))
+
+    scenario = load_scenario("paper_5dof", "{formulation: contact, duration: 0.1}")
+    builder = DiagramBuilder()
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(4)))
+    builder.AddSystem(NotYetMeasured())
+    builder.ExportOutput(zero.get_output_port(), "actuation")
+    result = run_closed_loop(build_closed_loop(scenario, controller=builder.Build()), replay=False)
+    assert result.summary["status"] == "ok", result.summary["reason"]
+    assert result.summary["steps"] > 0 and len(result.log["t"]) > 1

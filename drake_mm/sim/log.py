@@ -83,6 +83,9 @@ class StepRecorder:
         self._eager = self._eager or root_context.num_abstract_states() > 0
         self._contexts = self._port_contexts(root_context)
         self._continuous = root_context.num_continuous_states()
+        # A discrete plant (formulation contact): its own state is the physical one.
+        self._plant_context = None if self._continuous else \
+            self._station.plant.GetMyContextFromRoot(root_context)
         start = 1 + self._continuous
         self._groups = []
         for i in range(root_context.num_discrete_state_groups()):
@@ -120,7 +123,7 @@ class StepRecorder:
         row[0] = root_context.get_time()
         if self._eager:
             # The state is checked before any evaluation: a non-finite one fails the run, not a kernel.
-            if not np.isfinite(_physical_state(root_context)).all():
+            if not np.isfinite(self._physical_state(root_context)).all():
                 return False
             width = self._width   # every value is evaluated before the row counts: a row is whole or absent
             row[1:width] = self._port_row(self._contexts)
@@ -133,12 +136,19 @@ class StepRecorder:
                 row[1:1 + self._continuous] = root_context.get_continuous_state_vector().CopyToVector()
             for i, (a, b) in enumerate(self._groups):
                 row[a:b] = root_context.get_discrete_state(i).value()
-            # The physical state: continuous, or (a discrete plant) discrete; other discrete state may
-            # be NaN by design (the projection's step starts before the first step).
-            if not np.isfinite(row[1:1 + self._continuous] if self._continuous else row[1:]).all():
+            physical = row[1:1 + self._continuous] if self._continuous else self._physical_state(root_context)
+            if not np.isfinite(physical).all():
                 return False
         self._size += 1
         return True
+
+    def _physical_state(self, root_context) -> np.ndarray:
+        """The plant's state: the diagram's continuous state, or (formulation contact) the discrete plant's
+        (q, v). Other discrete state may be NaN by design (the projection's step start before the first
+        step, a controller's of the user's before its first measurement): not the run's to judge."""
+        if self._continuous:
+            return root_context.get_continuous_state_vector().CopyToVector()
+        return self._station.plant.GetPositionsAndVelocities(self._plant_context)
 
     def current(self, root_context) -> tuple[np.ndarray, np.ndarray]:
         """(q, η) at `root_context` (the live view's, at its own pace)."""
@@ -211,14 +221,6 @@ class StepRecorder:
             start += size
         self.task_rate = rate
         return with_derived(self._station.robot, log, r)
-
-
-def _physical_state(context) -> np.ndarray:
-    """The diagram's state: continuous, or (formulation contact, a discrete plant) discrete."""
-    if context.num_continuous_states():
-        return context.get_continuous_state_vector().CopyToVector()
-    discrete = context.get_discrete_state()
-    return np.concatenate([discrete.get_vector(i).value() for i in range(discrete.num_groups())] or [np.zeros(0)])
 
 
 def with_derived(robot, log: dict, r: np.ndarray | None = None) -> dict:

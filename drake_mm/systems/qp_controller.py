@@ -133,8 +133,8 @@ class TaskSpaceQpController(LeafSystemWithoutContinuousState):
                                      prerequisites_of_calc={self._tick.ticket()})
         # Sampled: what each tick did, counted in the context (a member would count every context's
         # evaluations, a cache recomputation twice): ticks per TICK_* code, then the first failure's time
-        # and its SolutionResult, NO_FAILURE (-1) until one: a finite sentinel, since a discrete plant's run
-        # checks that the whole discrete state is finite. Read by tick_counts(); the summary reports them.
+        # and its SolutionResult, NO_FAILURE (-1: times and result codes are ≥ 0) until one. Read by
+        # tick_counts(); the summary reports them.
         self._counts = None
         if period is not None:
             self._counts = self.DeclareDiscreteState(np.array([0.0] * len(TICK_NAMES) + [NO_FAILURE, NO_FAILURE]))
